@@ -1,0 +1,18 @@
+"""MuJoCo ultrasound-scanning simulator.
+
+Parts, dm_control style: ``phantoms`` (anatomy and mechanics), ``scene`` (MJCF),
+``physics`` (named accessors), ``controller`` (hybrid force-position control),
+``ground_truth`` (image quality from geometry), ``task`` (actions, reward,
+termination), ``scanner`` (a batch of cells) and ``ultrasound_env`` (the TorchRL
+env); ``gym_env`` registers the same code with Gymnasium.
+"""
+
+from rus_coach.envs.ground_truth import Q_MAX, ground_truth_quality, ground_truth_score
+from rus_coach.envs.phantoms import PHANTOMS, Phantom, get_phantom
+from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES, paper_reward
+from rus_coach.envs.ultrasound_env import EnvConfig, UltrasoundScanEnv, make_env
+
+__all__ = [
+    "ACTION_LIMITS", "ACTION_NAMES", "EnvConfig", "PHANTOMS", "Phantom", "Q_MAX", "UltrasoundScanEnv",
+    "get_phantom", "ground_truth_quality", "ground_truth_score", "make_env", "paper_reward",
+]

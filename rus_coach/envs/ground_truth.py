@@ -1,0 +1,174 @@
+"""Ground-truth image quality from scan geometry alone (the task side).
+
+What a sonographer rates when judging a bladder view, computed analytically
+from the phantom's anatomy, the probe pose and the normal force:
+
+* ``section``   how much of the bladder's standard cross-section the imaging plane
+  cuts: area of the cut ellipse over the area of the uncompressed longitudinal
+  section (e1 x e3); it falls when the plane is offset or the bladder flattened;
+* ``visible``   fraction of the cut section that is actually imaged: inside the fan
+  (not clipped by its sides or depth), under coupled scanlines, not shadowed by
+  bone;
+* ``centring``  Gaussian in the angle between the central scanline and the section's
+  centroid;
+* ``alignment`` Gaussian in the angle between the imaging plane and the bladder's
+  standard longitudinal plane (a sonographer's "standard view");
+* ``coupling``  coupled fraction of the field of view: grows with force (curved face
+  pressed into the surface), shrinks with in-plane tilt (one side lifts off).
+
+The score is their product, in [0, 1], 1 at :attr:`Phantom.optimal_pose`; the
+integer rating thresholds it (``QUALITY_THRESHOLDS``), and is 0 below the
+phantom's minimum contact force, as in the paper. The thresholds make the
+q = 5 set narrow (about +-6 mm, +-0.06 rad, -1.7/+3 N around the optimum) yet
+several times wider than the controller's tracking error.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from rus_coach.envs.phantoms import Phantom, get_phantom
+from rus_coach.envs.probe import imaging_frame
+
+Q_MAX = 5
+"""Highest quality rating."""
+
+QUALITY_THRESHOLDS = (0.15, 0.35, 0.7, 0.9)
+"""Score thresholds for ratings 2, 3, 4, 5 (below the first, an image in contact rates 1)."""
+
+CENTRING_SIGMA = 0.15
+"""Angular width (rad) of the centring Gaussian."""
+
+ALIGNMENT_SIGMA = 0.09
+"""Angular width (rad) of the standard-plane alignment Gaussian."""
+
+_N_SAMPLES = 96
+
+
+def _disk_samples(n: int) -> np.ndarray:
+    """Deterministic, evenly spread points in the unit disk (sunflower pattern) -> [n, 2]."""
+    i = np.arange(n) + 0.5
+    r = np.sqrt(i / n)
+    theta = i * np.pi * (3.0 - np.sqrt(5.0))
+    return np.stack([r * np.cos(theta), r * np.sin(theta)], axis=-1)
+
+
+_DISK = _disk_samples(_N_SAMPLES)
+
+
+class QualityScore(NamedTuple):
+    """Continuous ground-truth score and its factors, each [B] in [0, 1]."""
+
+    score: np.ndarray
+    section: np.ndarray
+    visible: np.ndarray
+    centring: np.ndarray
+    alignment: np.ndarray
+    coupling: np.ndarray
+    in_contact: np.ndarray
+
+
+def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
+    """Closest distance between segments p0-p1 and q0-q1 (broadcast over leading dims)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a = np.sum(d1 * d1, -1)
+    e = np.sum(d2 * d2, -1)
+    f = np.sum(d2 * r, -1)
+    c = np.sum(d1 * r, -1)
+    b = np.sum(d1 * d2, -1)
+    denom = np.maximum(a * e - b * b, 1e-18)
+    s = np.clip((b * f - c * e) / denom, 0.0, 1.0)
+    t = np.clip((b * s + f) / np.maximum(e, 1e-18), 0.0, 1.0)
+    s = np.clip((b * t - c) / np.maximum(a, 1e-18), 0.0, 1.0)
+    diff = (p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None])
+    return np.linalg.norm(diff, axis=-1)
+
+
+def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
+    """Continuous quality score for poses ``(x, y, roll, pitch, yaw)`` [B, 5] and forces [B]."""
+    phantom = get_phantom(phantom)
+    pose = np.atleast_2d(np.asarray(pose, float))
+    force = np.broadcast_to(np.asarray(force, float), pose.shape[:1]).astype(float)
+    frame = imaging_frame(phantom, pose, force)
+    probe = phantom.probe
+    half_fov = probe.half_fov
+
+    # --- cut of the (compressed) bladder by the imaging plane, in the ellipsoid's unit-sphere space
+    centre, radii = phantom.deformed_bladder(force)
+    rot = phantom.bladder.rotation
+    affine = rot[None] * radii[:, None, :]                      # M = R diag(radii): sphere -> phantom
+    normal_s = np.einsum("bji,bj->bi", affine, frame.normal)    # plane normal in sphere space (M^T n)
+    norm_s = np.linalg.norm(normal_s, axis=-1)
+    unit_s = normal_s / norm_s[:, None]
+    offset = np.einsum("bi,bi->b", frame.normal, frame.apex - centre) / norm_s
+    cuts = np.abs(offset) < 1.0
+    rho = np.sqrt(np.clip(1.0 - offset**2, 0.0, None))
+    # area: pi rho^2 in sphere space, scaled by |det M| |M^-T n_s| (Nanson's formula)
+    inv_t = np.linalg.inv(np.swapaxes(affine, -1, -2))
+    area_scale = np.prod(radii, -1) * np.linalg.norm(np.einsum("bij,bj->bi", inv_t, unit_s), axis=-1)
+    area = np.pi * rho**2 * area_scale
+    reference_area = np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2]
+    section = np.where(cuts, np.clip(area / reference_area, 0.0, 1.0), 0.0)
+
+    # --- sample the cut disk and map it into the imaging plane
+    helper = np.where(np.abs(unit_s[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    u = np.cross(unit_s, helper)
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
+    w = np.cross(unit_s, u)
+    pts_s = (offset[:, None, None] * unit_s[:, None, :]
+             + rho[:, None, None] * (_DISK[None, :, :1] * u[:, None, :] + _DISK[None, :, 1:] * w[:, None, :]))
+    pts = centre[:, None, :] + np.einsum("bij,bnj->bni", affine, pts_s)
+    rel = pts - frame.apex[:, None, :]
+    lat = np.einsum("bni,bi->bn", rel, frame.lateral)
+    ax = np.einsum("bni,bi->bn", rel, frame.axial)
+    angle = np.arctan2(lat, ax)
+    rng = np.hypot(lat, ax)
+
+    # --- coupling: scanlines within the coupled arc, shifted by the in-plane tilt
+    down = np.array([0.0, 0.0, -1.0])
+    tilt = np.arctan2(frame.lateral @ down, frame.axial @ down)
+    half_coupled = phantom.coupled_half_angle(force)
+    lo = np.maximum(tilt - half_coupled, -half_fov)
+    hi = np.minimum(tilt + half_coupled, half_fov)
+    coupling = np.clip(hi - lo, 0.0, None) / (2.0 * half_fov)
+
+    in_fan = (np.abs(angle) <= half_fov) & (rng >= probe.radius) & (rng <= probe.radius + probe.depth)
+    coupled = (angle >= lo[:, None]) & (angle <= hi[:, None])
+    bone = phantom.bone
+    b_dir = np.asarray(bone.direction, float) / np.linalg.norm(bone.direction)
+    b0 = np.asarray(bone.centre) - bone.half_length * b_dir
+    b1 = np.asarray(bone.centre) + bone.half_length * b_dir
+    shadowed = _segment_distance(frame.apex[:, None, :], pts, b0, b1) < bone.radius
+    visible = np.where(cuts, np.mean(in_fan & coupled & ~shadowed, axis=-1), 0.0)
+
+    # --- centring of the section's centroid, alignment with the standard plane
+    centroid = centre + np.einsum("bij,bj->bi", affine, offset[:, None] * unit_s) - frame.apex
+    centroid_angle = np.arctan2(np.sum(centroid * frame.lateral, -1), np.sum(centroid * frame.axial, -1))
+    centring = 0.5 + 0.5 * np.exp(-0.5 * (centroid_angle / CENTRING_SIGMA) ** 2)
+    standard_normal = rot[:, 1]
+    misalign = np.arccos(np.clip(np.abs(frame.normal @ standard_normal), 0.0, 1.0))
+    alignment = 0.5 + 0.5 * np.exp(-0.5 * (misalign / ALIGNMENT_SIGMA) ** 2)
+
+    in_contact = force >= phantom.min_contact_force
+    score = np.where(in_contact, section * visible * centring * alignment * coupling, 0.0)
+    return QualityScore(score, section, visible, centring, alignment, coupling, in_contact)
+
+
+def quality_from_score(score, in_contact) -> np.ndarray:
+    """Integer rating 0..5 from a score in [0, 1]: 0 without contact, else 1 + thresholds passed."""
+    rating = 1 + np.searchsorted(np.asarray(QUALITY_THRESHOLDS), np.asarray(score), side="right")
+    return np.where(in_contact, rating, 0).astype(np.int64)
+
+
+def ground_truth_quality(phantom: Phantom | str, pose, force):
+    """Ground-truth rating in 0..5 for probe ``pose`` (x, y, roll, pitch, yaw) and normal ``force``.
+
+    Arrays are batched on the leading dimension ([B, 5] and [B] -> int array [B]);
+    a single pose of shape [5] gives a Python ``int``.
+    """
+    single = np.ndim(pose) == 1
+    result = ground_truth_score(phantom, pose, force)
+    rating = quality_from_score(result.score, result.in_contact)
+    return int(rating[0]) if single else rating

@@ -1,0 +1,106 @@
+"""A batch of independent scanning cells stepped in one process.
+
+Each cell has its own MjData and hybrid controller over one shared MjModel
+build. This is the physics side the env drives: it places the probe, tracks
+targets for one policy step, and reports measurements as NumPy arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController
+from rus_coach.envs.geometry import probe_rotation
+from rus_coach.envs.phantoms import Phantom
+from rus_coach.envs.physics import ScannerPhysics
+
+_HOME_SEED = np.array([0.0, 0.3, 0.0, 1.9, 0.0, 0.94, 0.0])
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """What the cells report after a step or reset, batched [B, ...]."""
+
+    probe_pose: np.ndarray
+    """[B, 6] (x, y, z, roll, pitch, yaw) of the array face in the phantom frame."""
+    force: np.ndarray
+    """[B] normal force from the wrist F/T sensor (N)."""
+    joint_pos: np.ndarray
+    """[B, 7] arm joint angles (rad)."""
+    peak_force: np.ndarray
+    """[B] highest force measured during the step (N)."""
+    safety_violation: np.ndarray
+    """[B] whether the force ceiling was exceeded during the step."""
+
+
+class BatchedScanner:
+    """``batch_size`` scanning cells on ``phantom``.
+
+    Args:
+        phantom: the phantom every cell scans.
+        batch_size: number of cells.
+        physics_timestep: physics step (s).
+        controller: hybrid controller gains and limits.
+        settle_time: control time (s) spent after placing the probe at a reset.
+    """
+
+    def __init__(self, phantom: Phantom, batch_size: int, physics_timestep: float = 0.002,
+                 controller: ControllerConfig | None = None, settle_time: float = 0.2) -> None:
+        self.phantom = phantom
+        self.cells = [ScannerPhysics(phantom, physics_timestep) for _ in range(batch_size)]
+        first = self.cells[0]
+        surface = np.array([0.0, 0.0, phantom.surface_z])
+        self.home = first.solve_ik(surface, probe_rotation(0.0, 0.0, 0.0), _HOME_SEED, iterations=400)
+        self.controllers = [HybridForcePositionController(c, self.home, controller) for c in self.cells]
+        self.settle_time = settle_time
+        self._peak = np.zeros(batch_size)
+        self._violation = np.zeros(batch_size, bool)
+
+    @property
+    def batch_size(self) -> int:
+        return len(self.cells)
+
+    def place(self, rows, targets: np.ndarray) -> None:
+        """Put cells ``rows`` at rest in contact at ``targets`` [len(rows), 6], then settle under control.
+
+        The face is placed where the target force would hold it (each layer's
+        spring pre-compressed by force / stiffness), so settling is short.
+        """
+        for row, target in zip(rows, np.asarray(targets, float)):
+            cell, ctrl = self.cells[row], self.controllers[row]
+            force = target[5]
+            position = np.array([target[0], target[1], float(self.phantom.tip_height(force))])
+            q = cell.solve_ik(position, probe_rotation(*target[2:5]), self.home, posture=self.home)
+            cell.place(q, np.array([-force / layer.stiffness for layer in self.phantom.layers]))
+            ctrl.reset()
+            ctrl.set_target(target[:5], force)
+            self._peak[row], self._violation[row] = ctrl.run(self.settle_time)
+
+    def step(self, targets: np.ndarray, duration: float) -> None:
+        """Track ``targets`` [B, 6] = (x, y, roll, pitch, yaw, fz) for ``duration`` seconds in every cell."""
+        for row, (ctrl, target) in enumerate(zip(self.controllers, np.asarray(targets, float))):
+            ctrl.set_target(target[:5], target[5])
+            self._peak[row], self._violation[row] = ctrl.run(duration)
+
+    def measure(self) -> Measurements:
+        """Current measurements of every cell (peak force and violation refer to the last step/placement)."""
+        for cell in self.cells:
+            cell.forward()
+        return Measurements(
+            probe_pose=np.stack([c.probe_pose() for c in self.cells]),
+            force=np.array([c.contact_force() for c in self.cells]),
+            joint_pos=np.stack([c.joint_pos() for c in self.cells]),
+            peak_force=self._peak.copy(),
+            safety_violation=self._violation.copy(),
+        )
+
+    def get_state(self, row: int) -> dict:
+        """Snapshot of one cell (physics and controller) for :meth:`set_state`."""
+        return {"physics": self.cells[row].get_state(), "controller": self.controllers[row].state()}
+
+    def set_state(self, row: int, state: dict) -> None:
+        """Restore one cell from :meth:`get_state` (e.g. to replay a corrected trajectory)."""
+        self.cells[row].set_state(state["physics"])
+        self.controllers[row].set_state(state["controller"])

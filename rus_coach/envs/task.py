@@ -1,0 +1,108 @@
+"""The scanning task: actions to probe targets, the paper's reward, termination.
+
+Reads measurements, never steps physics (dm_control's Task role). Action space
+and limits are the paper's (Implementation details): probe x, y in the phantom
+plane, roll, pitch, yaw, and normal force fz.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rus_coach.envs.ground_truth import Q_MAX, ground_truth_quality
+from rus_coach.envs.phantoms import Phantom
+
+ACTION_NAMES = ("x", "y", "roll", "pitch", "yaw", "fz")
+"""Order of the action / target components."""
+
+ACTION_LIMITS = np.array([
+    [-0.05, 0.05],   # x (m)
+    [-0.03, 0.03],   # y (m)
+    [-0.2, 0.2],     # roll (rad)
+    [-0.2, 0.2],     # pitch (rad)
+    [-0.5, 0.5],     # yaw (rad)
+    [5.0, 30.0],     # fz (N)
+])
+"""The paper's limits on the probe target, one row (low, high) per component."""
+
+ACTION_MODES = ("increment", "absolute")
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """How actions move the probe target, and how the task is scored."""
+
+    action_mode: str = "increment"
+    """'increment': an action in [-1, 1]^6 scales ``max_increment`` and adds it to the target;
+    'absolute': the action maps linearly onto ACTION_LIMITS (-1 -> low, +1 -> high)."""
+    max_increment: tuple[float, float, float, float, float, float] = (0.005, 0.003, 0.02, 0.02, 0.05, 1.25)
+    """Largest per-step change of (x, y, roll, pitch, yaw, fz) in increment mode (m, rad, N)."""
+    eta: float = 10.0
+    """Bonus for reaching q_max in the reward r_u = eta [q == q_max] + q / q_max (paper: 10)."""
+    terminate_quality: int | None = Q_MAX
+    """End the episode once the ground-truth quality reaches this value (None: never)."""
+    max_episode_steps: int = 50
+    """Episode length limit (paper: 50 steps)."""
+
+    def __post_init__(self) -> None:
+        if self.action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        inc = tuple(self.max_increment)
+        if len(inc) != 6 or not all(isinstance(v, (int, float)) and v > 0 for v in inc):
+            raise ValueError(f"max_increment must be 6 positive numbers (x, y, roll, pitch, yaw, fz), got {inc!r}")
+        if not self.eta >= 0:
+            raise ValueError(f"eta must be >= 0, got {self.eta!r}")
+        if self.terminate_quality is not None and self.terminate_quality not in range(1, Q_MAX + 1):
+            raise ValueError(f"terminate_quality must be None or an int in 1..{Q_MAX}, got {self.terminate_quality!r}")
+        if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps > 0):
+            raise ValueError(f"max_episode_steps must be a positive int, got {self.max_episode_steps!r}")
+
+
+def paper_reward(quality, eta: float = 10.0, q_max: int = Q_MAX) -> np.ndarray:
+    """Eq. (2) of the paper: r_u = eta * [q == q_max] + q / q_max."""
+    quality = np.asarray(quality)
+    return eta * (quality == q_max) + quality / q_max
+
+
+class ScanningTask:
+    """Maps actions to probe targets and scores what the probe sees."""
+
+    def __init__(self, phantom: Phantom, config: TaskConfig | None = None) -> None:
+        self.phantom = phantom
+        self.config = config or TaskConfig()
+        self._low, self._high = ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1]
+        self._increment = np.asarray(self.config.max_increment, float)
+
+    def sample_target(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """Uniformly random initial targets [n, 6] within the limits (the paper's random start)."""
+        return rng.uniform(self._low, self._high, size=(n, 6))
+
+    def next_target(self, target: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """Target [B, 6] after applying ``action`` [B, 6] in [-1, 1] (clipped to the limits)."""
+        action = np.clip(np.asarray(action, float), -1.0, 1.0)
+        if self.config.action_mode == "absolute":
+            new = self._low + (action + 1.0) * 0.5 * (self._high - self._low)
+        else:
+            new = np.asarray(target, float) + action * self._increment
+        return np.clip(new, self._low, self._high)
+
+    def quality(self, probe_pose: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """Ground-truth quality [B] from measured probe poses [B, 6] (x, y, z, r, p, yw) and forces [B]."""
+        return ground_truth_quality(self.phantom, probe_pose[:, [0, 1, 3, 4, 5]], force)
+
+    def reward(self, quality: np.ndarray) -> np.ndarray:
+        """Eq. (2) on ``quality`` [B]."""
+        return paper_reward(quality, self.config.eta)
+
+    def terminated(self, quality: np.ndarray) -> np.ndarray:
+        """Whether each episode ends by reaching the target quality [B]."""
+        if self.config.terminate_quality is None:
+            return np.zeros(np.shape(quality), bool)
+        return np.asarray(quality) >= self.config.terminate_quality
+
+    def observation(self, probe_pose: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """Proprioceptive state [B, 6]: measured (x, y, roll, pitch, yaw, fz) scaled to about [-1, 1]."""
+        measured = np.concatenate([probe_pose[:, [0, 1, 3, 4, 5]], np.asarray(force)[:, None]], axis=-1)
+        return (measured - 0.5 * (self._low + self._high)) / (0.5 * (self._high - self._low))
