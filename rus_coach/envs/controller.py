@@ -10,8 +10,9 @@ Motion is split along the phantom's surface normal (world z):
 * **force** (fz, along the surface normal, from the wrist F/T sensor): admittance
   control; the normal velocity is proportional to the force error
   (``v = -k_f (f* - f)``), approaching at a capped speed when out of contact.
-* **safety**: above the force ceiling the controller retracts at once, whatever
-  the target, and reports a violation.
+* **safety**: the pressing speed allowed falls to zero as the force nears the
+  ceiling, so no target can push through it; if a disturbance still lifts the
+  force above the ceiling, the controller retracts at once and reports a violation.
 
 The joint actuators are stiff position servos with gravity compensation, run by
 MuJoCo at the physics rate; this controller updates their targets at
@@ -52,6 +53,8 @@ class ControllerConfig:
     """Cap (m/s) on the normal speed in contact."""
     force_ceiling: float = 35.0
     """Hard limit (N): above it the controller retracts and flags a safety violation."""
+    ceiling_band: float = 10.0
+    """Force band (N) below the ceiling over which the allowed pressing speed falls to zero."""
     retract_gain: float = 0.02
     """Retraction speed (m/s) per newton above the ceiling (plus ``approach_speed``)."""
     max_linear_speed: float = 0.08
@@ -156,7 +159,9 @@ class HybridForcePositionController:
             normal_speed = -cfg.approach_speed
         else:
             normal_speed = -cfg.force_gain * (self.target_force - self.force)
-            normal_speed = min(max(normal_speed, -cfg.max_normal_speed), cfg.max_normal_speed)
+            # barrier: the allowed pressing speed shrinks to zero at the ceiling
+            press_limit = cfg.max_normal_speed * min(max((cfg.force_ceiling - self.force) / cfg.ceiling_band, 0.0), 1.0)
+            normal_speed = min(max(normal_speed, -press_limit), cfg.max_normal_speed)
         twist = self._twist
         twist[:2] = _saturate(cfg.position_gain * (self._target_position - phys.tip_position_view()[:2]),
                               cfg.max_linear_speed)

@@ -35,7 +35,7 @@ from rus_coach.envs.probe import imaging_frame
 Q_MAX = 5
 """Highest quality rating."""
 
-QUALITY_THRESHOLDS = (0.15, 0.35, 0.7, 0.9)
+QUALITY_THRESHOLDS = (0.15, 0.35, 0.7, 0.87)
 """Score thresholds for ratings 2, 3, 4, 5 (below the first, an image in contact rates 1)."""
 
 CENTRING_SIGMA = 0.15

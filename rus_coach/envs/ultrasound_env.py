@@ -1,15 +1,16 @@
-"""The batched TorchRL environment: owns the episode loop over the scanning cells.
+"""The batched TorchRL environment over the scanning cells.
 
 ``UltrasoundScanEnv`` steps ``batch_size`` independent cells in one process. Each
 step maps the action to a probe target (task), lets the hybrid controller track
 it for ``policy_dt`` seconds (physics), and scores the result with the
-ground-truth quality (task). Until the quality network exists, the observation
+ground-truth quality (task); the bookkeeping lives in ``episodes.py``, shared
+with the Gymnasium env. Until the quality network exists, the observation
 is proprioceptive and the reward is the paper's eq. (2) on the ground truth.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
@@ -17,11 +18,10 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from rus_coach.envs.controller import ControllerConfig
+from rus_coach.envs.episodes import ScanningEpisodes
 from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.envs.phantoms import PHANTOMS, get_phantom
-from rus_coach.envs.scanner import BatchedScanner
-from rus_coach.envs.task import ScanningTask, TaskConfig
+from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.envs.task import TaskConfig
 
 
 @dataclass(frozen=True)
@@ -94,19 +94,12 @@ class UltrasoundScanEnv(EnvBase):
 
     def __init__(self, config: EnvConfig | None = None) -> None:
         self.config = config or EnvConfig()
-        cfg = self.config
-        super().__init__(device="cpu", batch_size=torch.Size([cfg.batch_size]))
-        self.phantom = get_phantom(cfg.phantom)
-        self.task = ScanningTask(self.phantom, cfg.task)
-        controller = ControllerConfig(control_hz=cfg.control_hz, force_ceiling=cfg.force_ceiling)
-        self.scanner = BatchedScanner(self.phantom, cfg.batch_size, cfg.physics_timestep, controller,
-                                      cfg.settle_time)
-        self._targets = np.zeros((cfg.batch_size, 6))
-        self._steps = np.zeros(cfg.batch_size, dtype=np.int64)
-        self.rng = np.random.default_rng(cfg.seed)
+        super().__init__(device="cpu", batch_size=torch.Size([self.config.batch_size]))
+        self.episodes = ScanningEpisodes(self.config)
+        self.phantom = self.episodes.phantom
+        self.task = self.episodes.task
         self._make_specs()
 
-    # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         b = self.batch_size
         f32 = torch.float32
@@ -129,71 +122,34 @@ class UltrasoundScanEnv(EnvBase):
             shape=b,
         )
 
-    # ------------------------------------------------------------------ loop
-    def _observe(self) -> tuple[dict, np.ndarray]:
-        m = self.scanner.measure()
-        quality = self.task.quality(m.probe_pose, m.force)
-        obs = {
-            "observation": self.task.observation(m.probe_pose, m.force),
-            "probe_pose": m.probe_pose,
-            "force": m.force[:, None],
-            "joint_pos": m.joint_pos,
-            "target_pose": self._targets,
-            "quality_gt": quality[:, None],
-            "safety_violation": m.safety_violation[:, None],
-        }
+    def _to_tensordict(self, values: dict) -> TensorDict:
         out = {}
-        for key, value in obs.items():
-            dtype = self.observation_spec[key].dtype
-            out[key] = torch.as_tensor(np.asarray(value), dtype=dtype).clone()
-        return out, quality
+        for key, value in values.items():
+            value = np.asarray(value)
+            if value.ndim == 1:
+                value = value[:, None]
+            spec = self.full_observation_spec.get(key, None)
+            if spec is None:
+                spec = self.full_done_spec.get(key, None) if key != "reward" else self.reward_spec
+            out[key] = torch.as_tensor(value, dtype=spec.dtype).clone()
+        return TensorDict(out, batch_size=self.batch_size)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        rows = np.arange(self.config.batch_size)
+        rows = None
         if tensordict is not None and "_reset" in tensordict.keys():
-            rows = rows[tensordict.get("_reset").reshape(-1).cpu().numpy()]
-        if len(rows):
-            self._targets[rows] = self.task.sample_target(self.rng, len(rows))
-            self._steps[rows] = 0
-            self.scanner.place(rows, self._targets[rows])
-        obs, _ = self._observe()
-        flag = torch.zeros((*self.batch_size, 1), dtype=torch.bool)
-        return TensorDict({**obs, "done": flag.clone(), "terminated": flag.clone(), "truncated": flag.clone()},
-                          batch_size=self.batch_size)
+            rows = np.flatnonzero(tensordict.get("_reset").reshape(-1).cpu().numpy())
+        values = self.episodes.reset(rows)
+        flag = np.zeros(self.config.batch_size, bool)
+        return self._to_tensordict({**values, "done": flag, "terminated": flag, "truncated": flag})
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy().astype(float)
-        self._targets = self.task.next_target(self._targets, action)
-        self.scanner.step(self._targets, self.config.policy_dt)
-        self._steps += 1
-        obs, quality = self._observe()
-        terminated = self.task.terminated(quality)
-        truncated = self._steps >= self.config.task.max_episode_steps
-        reward = self.task.reward(quality)
-        return TensorDict(
-            {
-                **obs,
-                "reward": torch.as_tensor(reward, dtype=torch.float32)[:, None],
-                "terminated": torch.as_tensor(terminated)[:, None],
-                "truncated": torch.as_tensor(truncated & ~terminated)[:, None],
-                "done": torch.as_tensor(terminated | truncated)[:, None],
-            },
-            batch_size=self.batch_size,
-        )
+        values = self.episodes.step(action)
+        values["done"] = values["terminated"] | values["truncated"]
+        return self._to_tensordict(values)
 
     def _set_seed(self, seed: int | None) -> None:
-        self.rng = np.random.default_rng(seed)
-
-    # ------------------------------------------------------------------ helpers for later parts
-    def cell_state(self, row: int) -> dict:
-        """Snapshot of one cell (physics, controller, target, step count) for :meth:`restore_cell`."""
-        return {**self.scanner.get_state(row), "target": self._targets[row].copy(), "steps": int(self._steps[row])}
-
-    def restore_cell(self, row: int, state: dict) -> None:
-        """Put one cell back into a :meth:`cell_state` snapshot."""
-        self.scanner.set_state(row, state)
-        self._targets[row] = state["target"]
-        self._steps[row] = state["steps"]
+        self.episodes.seed(seed)
 
 
 def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, **overrides) -> UltrasoundScanEnv:
@@ -204,8 +160,3 @@ def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, **override
     unknown names raise ``ValueError`` listing the valid ones.
     """
     return UltrasoundScanEnv(make_config(phantom, batch_size, seed, **overrides))
-
-
-def config_dict(config: EnvConfig) -> dict:
-    """Plain-dict view of a config (for logging)."""
-    return asdict(config)
