@@ -39,7 +39,7 @@
 
   <worldbody>
     <light pos="0.3 -0.6 1.5" dir="-0.2 0.4 -1" diffuse="0.8 0.8 0.8"/>
-    <camera name="overview" pos="0.75 -0.85 0.55" xyaxes="0.75 0.66 0 -0.3 0.34 0.89"/>
+    <camera name="overview" pos="0.32 -0.42 0.22" mode="targetbody" target="phantom"/>
     <geom name="floor" type="plane" size="2 2 0.1" pos="0 0 -0.85" material="floor" contype="0" conaffinity="0"/>
     <geom name="table" class="scenery" type="box" size="0.35 0.3 0.02" pos="0 0 {table_top_minus_half}"/>
     <geom name="table_leg" class="scenery" type="box" size="0.05 0.05 0.35" pos="0 0 -0.48" contype="0" conaffinity="0"/>
