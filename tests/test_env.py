@@ -143,3 +143,11 @@ def test_gymnasium_env_matches_torchrl_env_for_the_same_seed():
     obs, _ = gym_env.reset(seed=11)
     torch_env = make_env("p0", batch_size=1, seed=11)
     assert np.allclose(obs, torch_env.reset()["observation"].numpy()[0], atol=1e-6)
+
+
+def test_set_seed_reproduces_the_start():
+    env = make_env("p0", batch_size=2, seed=0)
+    env.set_seed(42)
+    first = env.reset()["target_pose"]
+    env.set_seed(42)
+    assert torch.equal(env.reset()["target_pose"], first)
