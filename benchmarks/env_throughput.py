@@ -1,11 +1,11 @@
-"""Env throughput: steps/s of the batched scanning env (physics, control, ground-truth quality).
+"""Env throughput: steps/s of the batched scanning env (physics, control, imaging, ground-truth quality).
 
-    python benchmarks/env_throughput.py [--steps 200] [--batch-sizes 1 16] [--json out.json]
+    python benchmarks/env_throughput.py [--steps 200] [--batch-sizes 1 16] [--image-size 128] [--json out.json]
 
 A step is one cell advancing 0.1 s of simulated time (50 physics steps at 500 Hz,
-10 controller updates at 100 Hz, one ground-truth quality). Random actions in
-increment mode, episodes auto-reset (reset cost included). Target on a 2-core
-machine: >= 500 steps/s at batch 16.
+10 controller updates at 100 Hz, one B-mode image unless ``--image-size 0``, one
+ground-truth quality). Random actions in increment mode, episodes auto-reset
+(reset cost included). Target on a 2-core machine: >= 500 steps/s at batch 16.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ import torch
 from rus_coach.envs import PHANTOMS, make_env
 
 
-def measure(phantom: str, batch_size: int, steps: int, seed: int = 0) -> float:
+def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, seed: int = 0) -> float:
     """Env steps per second (summed over the batch) for ``steps`` batched steps."""
-    env = make_env(phantom, batch_size=batch_size, seed=seed)
+    env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size)
     torch.manual_seed(seed)
     env.rollout(5, break_when_any_done=False)  # warm-up
     start = time.perf_counter()
@@ -34,17 +34,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description="Env steps/s of the scanning env")
     parser.add_argument("--steps", type=int, default=200, help="batched steps per measurement")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
+    parser.add_argument("--image-size", type=int, default=128, help="B-mode image side; 0 leaves imaging out")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
-    torch.set_num_threads(1)
     results = []
     print(f"| phantom | batch | env steps/s |\n|---|---|---|")
     for phantom in sorted(PHANTOMS):
         for batch in args.batch_sizes:
-            rate = measure(phantom, batch, args.steps)
+            rate = measure(phantom, batch, args.steps, args.image_size)
             results.append({"phantom": phantom, "batch_size": batch, "steps_per_s": rate})
             print(f"| {phantom} | {batch} | {rate:.0f} |")
-    print(f"machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch thread(s)")
+    print(f"image size {args.image_size or 'none'}; machine: {platform.machine()}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": platform.platform(), "results": results}, f, indent=2)

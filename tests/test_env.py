@@ -151,3 +151,23 @@ def test_set_seed_reproduces_the_start():
     first = env.reset()["target_pose"]
     env.set_seed(42)
     assert torch.equal(env.reset()["target_pose"], first)
+
+
+def test_image_observation_matches_the_imaging_simulator():
+    from rus_coach.envs.imaging import BModeSimulator
+
+    env = make_env("p1", batch_size=2, seed=0, image_size=64)
+    td = env.reset()
+    assert td["image"].shape == (2, 1, 64, 64) and td["image"].dtype == torch.uint8
+    pose = td["probe_pose"].double().numpy()[:, [0, 1, 3, 4, 5]]
+    force = td["force"].double().numpy()[:, 0]
+    expected = BModeSimulator("p1", 64).render(pose, force)
+    # the env renders from the float64 measurements; float32 rounding may move a few pixels
+    assert np.mean(np.abs(td["image"][:, 0].numpy().astype(int) - expected.astype(int)) > 2) < 0.01
+
+
+def test_image_size_zero_leaves_images_out():
+    env = make_env("p0", batch_size=1, image_size=0)
+    assert "image" not in env.reset().keys()
+    with pytest.raises(ValueError, match="image_size"):
+        make_env("p0", image_size=8)

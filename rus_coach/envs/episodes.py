@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from rus_coach.envs.controller import ControllerConfig
+from rus_coach.envs.imaging import BModeSimulator
 from rus_coach.envs.phantoms import get_phantom
 from rus_coach.envs.scanner import BatchedScanner
 from rus_coach.envs.task import ScanningTask
@@ -27,6 +28,7 @@ class ScanningEpisodes:
         self.targets = np.zeros((config.batch_size, 6))
         self.steps = np.zeros(config.batch_size, dtype=np.int64)
         self.rng = np.random.default_rng(config.seed)
+        self.imager = BModeSimulator(self.phantom, config.image_size) if config.image_size else None
 
     def seed(self, seed: int | None) -> None:
         """Re-create the random generator (the only source of randomness)."""
@@ -55,9 +57,13 @@ class ScanningEpisodes:
         return out
 
     def observe(self) -> dict:
-        """Current measurements, proprioceptive observation and ground-truth quality, each [B, ...]."""
+        """Current measurements, B-mode images, proprioceptive observation and ground-truth quality [B, ...]."""
         m = self.scanner.measure()
+        images = {}
+        if self.imager is not None:
+            images["image"] = self.imager.render(m.probe_pose[:, [0, 1, 3, 4, 5]], m.force)
         return {
+            **images,
             "observation": self.task.observation(m.probe_pose, m.force),
             "probe_pose": m.probe_pose,
             "force": m.force,

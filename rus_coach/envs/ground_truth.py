@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rus_coach.envs.phantoms import Phantom, get_phantom
-from rus_coach.envs.probe import imaging_frame
+from rus_coach.envs.probe import coupled_arc, imaging_frame
 
 Q_MAX = 5
 """Highest quality rating."""
@@ -127,11 +127,7 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
     rng = np.hypot(lat, ax)
 
     # --- coupling: scanlines within the coupled arc, shifted by the in-plane tilt
-    down = np.array([0.0, 0.0, -1.0])
-    tilt = np.arctan2(frame.lateral @ down, frame.axial @ down)
-    half_coupled = phantom.coupled_half_angle(force)
-    lo = np.maximum(tilt - half_coupled, -half_fov)
-    hi = np.minimum(tilt + half_coupled, half_fov)
+    lo, hi = coupled_arc(phantom, frame, force)
     coupling = np.clip(hi - lo, 0.0, None) / (2.0 * half_fov)
 
     in_fan = (np.abs(angle) <= half_fov) & (rng >= probe.radius) & (rng <= probe.radius + probe.depth)

@@ -1,7 +1,7 @@
 """Gymnasium interface to the same scanning code (``RUSCoach-P0-v0``, ``RUSCoach-P1-v0``).
 
 For Stable-Baselines3 and other Gymnasium users: one cell, NumPy observations,
-the ground-truth quality and measurements in ``info``.
+the ground-truth quality, measurements and the B-mode image in ``info``.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ class UltrasoundScanGymEnv(gym.Env):
             "probe_pose": values["probe_pose"][0].copy(),
             "target_pose": values["target_pose"][0].copy(),
             "safety_violation": bool(values["safety_violation"][0]),
+            **({"image": values["image"][0]} if "image" in values else {}),
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

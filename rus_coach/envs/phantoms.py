@@ -1,7 +1,7 @@
 """Urinary-bladder phantoms P0 and P1: geometry, mechanics and acoustics in one place.
 
-A phantom is a tissue-mimicking block on a table with a fluid-filled bladder and
-a pubic-bone bar inside it. Its top is compliant: in the MuJoCo scene each layer
+A phantom is a tissue-mimicking block on a table with a fluid-filled bladder, a
+hyperechoic band at the bladder base and a pubic-bone bar inside it. Its top is compliant: in the MuJoCo scene each layer
 is a slab on a vertical spring of the layer's stiffness, so the probe's
 indentation under a normal force F is ``F * compliance`` exactly at steady state.
 
@@ -44,6 +44,7 @@ class Acoustics:
 TISSUE = Acoustics(attenuation_db_cm_mhz=0.5, impedance_mrayl=1.63, scatter_density=1.0, scatter_strength=1.0)
 URINE = Acoustics(attenuation_db_cm_mhz=0.002, impedance_mrayl=1.50, scatter_density=0.02, scatter_strength=0.05)
 BALLISTIC_GEL = Acoustics(attenuation_db_cm_mhz=0.25, impedance_mrayl=1.58, scatter_density=0.08, scatter_strength=0.3)
+BLADDER_BASE = Acoustics(attenuation_db_cm_mhz=0.7, impedance_mrayl=1.72, scatter_density=1.0, scatter_strength=3.0)
 BONE = Acoustics(attenuation_db_cm_mhz=10.0, impedance_mrayl=7.8, scatter_density=1.0, scatter_strength=2.5)
 
 
@@ -100,6 +101,9 @@ class Phantom:
     """Compliant slabs from the top down; the last one is the tissue block's skin."""
     bladder: Ellipsoid
     bone: Bar
+    landmark: Bar
+    """Hyperechoic band under the bladder along its long axis (bladder base): the sonographer's
+    cue for the standard longitudinal plane, seen whole only when the plane is aligned."""
     anatomy_displacement: float = 0.5
     """Fraction of the tissue layer's compression that moves the bladder down with the probe."""
     flattening_per_newton: float = 0.07
@@ -197,10 +201,15 @@ def _p0_layers() -> tuple[Layer, ...]:
 
 
 def _anatomy() -> dict:
+    bladder = Ellipsoid(centre=(0.010, -0.006, -0.048), radii=(0.032, 0.018, 0.020), yaw=0.12, roll=0.06)
+    axes = bladder.rotation
+    base = np.asarray(bladder.centre) - (bladder.radii[2] + 0.008) * axes[:, 2]
     return dict(
         block_size=(0.20, 0.15, 0.10),
-        bladder=Ellipsoid(centre=(0.010, -0.006, -0.048), radii=(0.032, 0.018, 0.020), yaw=0.12, roll=0.06),
+        bladder=bladder,
         bone=Bar(centre=(-0.075, 0.0, -0.035), direction=(0.0, 1.0, 0.0), radius=0.009, half_length=0.06),
+        landmark=Bar(centre=tuple(base), direction=tuple(axes[:, 0]), radius=0.004, half_length=0.025,
+                     acoustics=BLADDER_BASE),
     )
 
 

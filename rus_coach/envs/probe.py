@@ -79,3 +79,18 @@ def imaging_frame(phantom: "Phantom", pose, force) -> ImagingFrame:
     tip = np.stack([pose[:, 0], pose[:, 1], phantom.tip_height(force)], axis=-1)
     apex = tip - phantom.probe.radius * axial
     return ImagingFrame(tip=tip, apex=apex, lateral=lateral, axial=axial, normal=normal)
+
+
+def coupled_arc(phantom: "Phantom", frame: ImagingFrame, force) -> tuple[np.ndarray, np.ndarray]:
+    """Scanline angles [B] (low, high), relative to the central line, whose face is coupled.
+
+    The curved face is pressed into the surface: coupled are the arc points less
+    than indentation + gel gap above its lowest point (``Phantom.coupled_half_angle``
+    for an untilted probe). Tilting the probe in the imaging plane rotates that
+    window, lifting one side off; the result is clipped to the field of view.
+    """
+    half_fov = phantom.probe.half_fov
+    down = np.array([0.0, 0.0, -1.0])
+    tilt = np.arctan2(frame.lateral @ down, frame.axial @ down)
+    half = phantom.coupled_half_angle(force)
+    return np.maximum(tilt - half, -half_fov), np.minimum(tilt + half, half_fov)

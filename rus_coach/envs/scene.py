@@ -47,13 +47,14 @@ def phantom_mjcf(phantom: Phantom) -> str:
         f'  <geom name="bladder" type="ellipsoid" size="{_fmt(*bladder.radii)}" pos="{_fmt(*bladder.centre)}" '
         f'quat="{_fmt(*quat)}" contype="0" conaffinity="0" rgba="0.95 0.85 0.2 0.7"/>'
     )
-    bone = phantom.bone
-    b = [c - bone.half_length * d for c, d in zip(bone.centre, bone.direction)]
-    e = [c + bone.half_length * d for c, d in zip(bone.centre, bone.direction)]
-    parts.append(
-        f'  <geom name="pubic_bone" type="capsule" fromto="{_fmt(*b, *e)}" size="{bone.radius:.6g}" '
-        f'contype="0" conaffinity="0" rgba="0.95 0.95 0.9 0.8"/>'
-    )
+    for name, bar, rgba in (("pubic_bone", phantom.bone, "0.95 0.95 0.9 0.8"),
+                            ("bladder_base", phantom.landmark, "0.8 0.5 0.3 0.7")):
+        b = [c - bar.half_length * d for c, d in zip(bar.centre, bar.direction)]
+        e = [c + bar.half_length * d for c, d in zip(bar.centre, bar.direction)]
+        parts.append(
+            f'  <geom name="{name}" type="capsule" fromto="{_fmt(*b, *e)}" size="{bar.radius:.6g}" '
+            f'contype="0" conaffinity="0" rgba="{rgba}"/>'
+        )
     closing = []
     bottom = 0.0
     for index, layer in reversed(list(enumerate(phantom.layers))):

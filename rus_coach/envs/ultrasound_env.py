@@ -44,6 +44,8 @@ class EnvConfig:
     """Hard force limit (N); above it the controller retracts and the step reports a violation."""
     settle_time: float = 0.2
     """Control time (s) after placing the probe at a reset."""
+    image_size: int = 128
+    """Side (pixels) of the B-mode ``image`` observation; 0 leaves images out (faster)."""
     task: TaskConfig = field(default_factory=TaskConfig)
     """Action mode, increments, reward and episode settings."""
 
@@ -63,6 +65,8 @@ class EnvConfig:
             raise ValueError(f"policy_dt must be a positive multiple of 1/control_hz, got {self.policy_dt!r}")
         if not self.force_ceiling > 30.0:
             raise ValueError(f"force_ceiling must exceed the 30 N force limit, got {self.force_ceiling!r}")
+        if not (isinstance(self.image_size, int) and (self.image_size == 0 or self.image_size >= 16)):
+            raise ValueError(f"image_size must be 0 (no images) or an int >= 16, got {self.image_size!r}")
         if not self.settle_time >= 0:
             raise ValueError(f"settle_time must be >= 0, got {self.settle_time!r}")
 
@@ -84,9 +88,10 @@ def make_config(phantom: str = "p0", batch_size: int = 1, seed: int = 0, **overr
 class UltrasoundScanEnv(EnvBase):
     """Robotic ultrasound scanning of a bladder phantom, batched over ``config.batch_size`` cells.
 
-    Keys (per cell): ``observation`` [6], ``probe_pose`` [6] (x, y, z, roll, pitch, yaw),
-    ``force`` [1] (N), ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll,
-    pitch, yaw, fz), ``quality_gt`` [1] (0..5), ``safety_violation`` [1]; action [6] in
+    Keys (per cell): ``observation`` [6], ``image`` [1, H, W] uint8 B-mode (unless
+    ``image_size=0``), ``probe_pose`` [6] (x, y, z, roll, pitch, yaw), ``force`` [1] (N),
+    ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll, pitch, yaw, fz),
+    ``quality_gt`` [1] (0..5), ``safety_violation`` [1]; action [6] in
     [-1, 1]; ``reward`` [1]; ``done`` / ``terminated`` / ``truncated`` [1].
     """
 
@@ -113,6 +118,9 @@ class UltrasoundScanEnv(EnvBase):
             safety_violation=Binary(n=1, shape=(*b, 1), dtype=torch.bool),
             shape=b,
         )
+        if self.config.image_size:
+            size = self.config.image_size
+            self.observation_spec["image"] = Bounded(low=0, high=255, shape=(*b, 1, size, size), dtype=torch.uint8)
         self.action_spec = Bounded(low=-1.0, high=1.0, shape=(*b, 6), dtype=f32)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=f32)
         self.done_spec = Composite(
@@ -126,7 +134,7 @@ class UltrasoundScanEnv(EnvBase):
         out = {}
         for key, value in values.items():
             value = np.asarray(value)
-            if value.ndim == 1:
+            if value.ndim == 1 or key == "image":
                 value = value[:, None]
             spec = self.full_observation_spec.get(key, None)
             if spec is None:

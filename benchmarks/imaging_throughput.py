@@ -1,0 +1,59 @@
+"""B-mode imaging throughput: images/s of ``BModeSimulator.render`` at 128 x 128.
+
+    python benchmarks/imaging_throughput.py [--repeats 30] [--batch-sizes 1 16] [--json out.json]
+
+Random probe poses and forces over the paper's workspace (a fresh set per call),
+after one warm-up call that also compiles the Numba kernel. Target on a 2-core
+machine: >= 2,000 images/s at batch 16.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numba
+import numpy as np
+
+from rus_coach.envs import ACTION_LIMITS, PHANTOMS
+from rus_coach.envs.imaging import BModeSimulator
+
+
+def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, seed: int = 0) -> float:
+    """Images per second over ``repeats`` calls of ``render`` on ``batch_size`` random poses."""
+    sim = BModeSimulator(phantom, image_size)
+    rng = np.random.default_rng(seed)
+    batches = [rng.uniform(ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1], size=(batch_size, 6)) for _ in range(repeats)]
+    sim.render(batches[0][:, :5], batches[0][:, 5])  # warm-up (JIT compile or cache load)
+    start = time.perf_counter()
+    for poses in batches:
+        sim.render(poses[:, :5], poses[:, 5])
+    return batch_size * repeats / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="Images/s of the B-mode simulator")
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
+    parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--json", help="also write the results to this JSON file")
+    args = parser.parse_args()
+    results = []
+    print("| phantom | batch | images/s |\n|---|---|---|")
+    for phantom in sorted(PHANTOMS):
+        for batch in args.batch_sizes:
+            rate = measure(phantom, batch, args.repeats, args.image_size)
+            results.append({"phantom": phantom, "batch_size": batch, "images_per_s": rate})
+            print(f"| {phantom} | {batch} | {rate:.0f} |")
+    print(f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
+          f"{numba.get_num_threads()} numba thread(s)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"machine": platform.platform(), "image_size": args.image_size, "results": results}, f,
+                      indent=2)
+
+
+if __name__ == "__main__":
+    main()
