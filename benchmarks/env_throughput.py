@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import time
 
 import torch
@@ -20,14 +21,18 @@ import torch
 from rus_coach.envs import PHANTOMS, make_env
 
 
-def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, seed: int = 0) -> float:
-    """Env steps per second (summed over the batch) for ``steps`` batched steps."""
+def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, trials: int = 3,
+            seed: int = 0) -> tuple[float, float]:
+    """(best, median) env steps per second, summed over the batch, of ``trials`` runs of ``steps``."""
     env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size)
     torch.manual_seed(seed)
     env.rollout(5, break_when_any_done=False)  # warm-up
-    start = time.perf_counter()
-    env.rollout(steps, break_when_any_done=False)
-    return batch_size * steps / (time.perf_counter() - start)
+    rates = []
+    for _ in range(trials):
+        start = time.perf_counter()
+        env.rollout(steps, break_when_any_done=False)
+        rates.append(batch_size * steps / (time.perf_counter() - start))
+    return max(rates), statistics.median(rates)
 
 
 def main() -> None:
@@ -35,15 +40,16 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200, help="batched steps per measurement")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--image-size", type=int, default=128, help="B-mode image side; 0 leaves imaging out")
+    parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
     results = []
-    print(f"| phantom | batch | env steps/s |\n|---|---|---|")
+    print("| phantom | batch | env steps/s (best) | median |\n|---|---|---|---|")
     for phantom in sorted(PHANTOMS):
         for batch in args.batch_sizes:
-            rate = measure(phantom, batch, args.steps, args.image_size)
-            results.append({"phantom": phantom, "batch_size": batch, "steps_per_s": rate})
-            print(f"| {phantom} | {batch} | {rate:.0f} |")
+            best, median = measure(phantom, batch, args.steps, args.image_size, args.trials)
+            results.append({"phantom": phantom, "batch_size": batch, "steps_per_s": best, "median": median})
+            print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
     print(f"image size {args.image_size or 'none'}; machine: {platform.machine()}")
     if args.json:
         with open(args.json, "w") as f:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import time
 
 import numba
@@ -21,16 +22,20 @@ from rus_coach.envs import ACTION_LIMITS, PHANTOMS
 from rus_coach.envs.imaging import BModeSimulator
 
 
-def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, seed: int = 0) -> float:
-    """Images per second over ``repeats`` calls of ``render`` on ``batch_size`` random poses."""
+def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, trials: int = 3,
+            seed: int = 0) -> tuple[float, float]:
+    """(best, median) images per second of ``trials`` runs of ``repeats`` ``render`` calls."""
     sim = BModeSimulator(phantom, image_size)
     rng = np.random.default_rng(seed)
     batches = [rng.uniform(ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1], size=(batch_size, 6)) for _ in range(repeats)]
     sim.render(batches[0][:, :5], batches[0][:, 5])  # warm-up (JIT compile or cache load)
-    start = time.perf_counter()
-    for poses in batches:
-        sim.render(poses[:, :5], poses[:, 5])
-    return batch_size * repeats / (time.perf_counter() - start)
+    rates = []
+    for _ in range(trials):
+        start = time.perf_counter()
+        for poses in batches:
+            sim.render(poses[:, :5], poses[:, 5])
+        rates.append(batch_size * repeats / (time.perf_counter() - start))
+    return max(rates), statistics.median(rates)
 
 
 def main() -> None:
@@ -38,15 +43,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
     results = []
-    print("| phantom | batch | images/s |\n|---|---|---|")
+    print("| phantom | batch | images/s (best) | median |\n|---|---|---|---|")
     for phantom in sorted(PHANTOMS):
         for batch in args.batch_sizes:
-            rate = measure(phantom, batch, args.repeats, args.image_size)
-            results.append({"phantom": phantom, "batch_size": batch, "images_per_s": rate})
-            print(f"| {phantom} | {batch} | {rate:.0f} |")
+            best, median = measure(phantom, batch, args.repeats, args.image_size, args.trials)
+            results.append({"phantom": phantom, "batch_size": batch, "images_per_s": best, "median": median})
+            print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
     print(f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
           f"{numba.get_num_threads()} numba thread(s)")
     if args.json:

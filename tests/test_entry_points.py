@@ -29,12 +29,12 @@ def test_demo_rejects_bad_arguments():
 
 def test_env_throughput_benchmark_runs(tmp_path):
     out_json = tmp_path / "env.json"
-    out = _run("benchmarks/env_throughput.py", "--steps", "2", "--batch-sizes", "1", "--json", str(out_json)).stdout
+    out = _run("benchmarks/env_throughput.py", "--steps", "2", "--trials", "1", "--batch-sizes", "1", "--json", str(out_json)).stdout
     assert "| p0 | 1 |" in out and out_json.exists()
 
 
 def test_imaging_throughput_benchmark_runs():
-    out = _run("benchmarks/imaging_throughput.py", "--repeats", "1", "--batch-sizes", "2").stdout
+    out = _run("benchmarks/imaging_throughput.py", "--repeats", "1", "--trials", "1", "--batch-sizes", "2").stdout
     assert "| p1 | 2 |" in out
 
 
