@@ -1,11 +1,15 @@
-"""Env throughput: steps/s of the batched scanning env (physics, control, imaging, ground-truth quality).
+"""Env throughput: steps/s of the batched scanning env.
 
-    python benchmarks/env_throughput.py [--steps 200] [--batch-sizes 1 16] [--image-size 128] [--json out.json]
+    python benchmarks/env_throughput.py [--steps 200] [--batch-sizes 1 16] [--json out.json]
+    python benchmarks/env_throughput.py --state ground_truth --reward-source ground_truth --image-size 0
 
 A step is one cell advancing 0.1 s of simulated time (50 physics steps at 500 Hz,
-10 controller updates at 100 Hz, one B-mode image unless ``--image-size 0``, one
-ground-truth quality). Random actions in increment mode, episodes auto-reset
-(reset cost included). Target on a 2-core machine: >= 500 steps/s at batch 16.
+10 controller updates at 100 Hz, one ground-truth quality), plus by default one
+B-mode image and the quality network's features and rating (the paper's env);
+the second command measures the simulator alone (physics, control, ground
+truth). Random actions in increment mode, episodes auto-reset (reset cost
+included). Target on a 2-core machine for the simulator alone: >= 500 steps/s at
+batch 16.
 """
 
 from __future__ import annotations
@@ -19,12 +23,13 @@ import time
 import torch
 
 from rus_coach.envs import PHANTOMS, make_env
+from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
 def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, trials: int = 3,
-            seed: int = 0) -> tuple[float, float]:
+            seed: int = 0, **options) -> tuple[float, float]:
     """(best, median) env steps per second, summed over the batch, of ``trials`` runs of ``steps``."""
-    env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size)
+    env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size, **options)
     torch.manual_seed(seed)
     env.rollout(5, break_when_any_done=False)  # warm-up
     rates = []
@@ -41,16 +46,21 @@ def main() -> None:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--image-size", type=int, default=128, help="B-mode image side; 0 leaves imaging out")
     parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
+    parser.add_argument("--state", default="quality_features", choices=STATES,
+                        help="RL state; 'ground_truth' with --reward-source ground_truth skips the network")
+    parser.add_argument("--reward-source", default="predicted", choices=REWARD_SOURCES)
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
     results = []
     print("| phantom | batch | env steps/s (best) | median |\n|---|---|---|---|")
     for phantom in sorted(PHANTOMS):
         for batch in args.batch_sizes:
-            best, median = measure(phantom, batch, args.steps, args.image_size, args.trials)
+            best, median = measure(phantom, batch, args.steps, args.image_size, args.trials,
+                                   state=args.state, reward_source=args.reward_source)
             results.append({"phantom": phantom, "batch_size": batch, "steps_per_s": best, "median": median})
             print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
-    print(f"image size {args.image_size or 'none'}; machine: {platform.machine()}")
+    print(f"state {args.state}, reward {args.reward_source}, image size {args.image_size or 'none'}; "
+          f"machine: {platform.machine()}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": platform.platform(), "results": results}, f, indent=2)

@@ -60,7 +60,8 @@ def scanner_picture(out: Path) -> Path:
 
     frames = []
     for name in sorted(PHANTOMS):
-        env = make_env(name, batch_size=1, seed=0, action_mode="absolute", terminate_quality=None)
+        env = make_env(name, batch_size=1, seed=0, action_mode="absolute", terminate_quality=None,
+                       state="ground_truth", reward_source="ground_truth")
         env.reset()
         opt = env.phantom.optimal_pose
         action = 2 * (opt - ACTION_LIMITS[:, 0]) / (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) - 1

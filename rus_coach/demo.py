@@ -1,9 +1,10 @@
 """Scripted scanning episode on P0 and P1: what the simulator sees, step by step.
 
-``python -m rus_coach.demo [--steps 40] [--seed 0]`` starts each phantom's probe
+``python -m rus_coach.demo [--steps 30] [--seed 0]`` starts each phantom's probe
 at a random pose in contact and moves it with a scripted sonographer that knows
 the ground-truth optimum (bounded increments towards it, the same action space a
-policy uses), printing the measured pose, force and ground-truth quality.
+policy uses), printing the measured pose, force, the ground-truth quality, the
+quality network's rating and the paper's reward on it.
 """
 
 from __future__ import annotations
@@ -25,20 +26,23 @@ def scripted_action(target_pose: np.ndarray, optimum: np.ndarray, max_increment)
 def run_episode(phantom: str, steps: int, seed: int, out=print) -> dict:
     """Run one scripted episode; returns the per-step records."""
     env = make_env(phantom, batch_size=1, seed=seed, terminate_quality=None, max_episode_steps=steps)
+    # the paper's env: state = quality-network features, reward = eq. (2) on its predicted rating
     optimum = env.phantom.optimal_pose
     td = env.reset()
     out(f"\n=== phantom {phantom}: {env.phantom.description} ===")
     out("optimum    " + "  ".join(f"{n}={v:+.3f}" for n, v in zip(ACTION_NAMES, optimum)))
     out(f"{'step':>4} {'x (m)':>8} {'y (m)':>8} {'z (m)':>8} {'roll':>7} {'pitch':>7} {'yaw':>7} "
-        f"{'fz (N)':>7} {'q_gt':>4} {'reward':>7}")
+        f"{'fz (N)':>7} {'q_gt':>4} {'q_net':>5} {'reward':>7}")
     records = []
 
     def show(step, td, reward):
         pose = td["probe_pose"][0].numpy()
         force, quality = float(td["force"][0, 0]), int(td["quality_gt"][0, 0])
+        predicted = int(td["quality"][0, 0])
         out(f"{step:>4} {pose[0]:+8.4f} {pose[1]:+8.4f} {pose[2]:+8.4f} {pose[3]:+7.3f} {pose[4]:+7.3f} "
-            f"{pose[5]:+7.3f} {force:7.2f} {quality:>4} {reward:7.2f}")
-        records.append({"step": step, "pose": pose, "force": force, "quality": quality, "reward": reward})
+            f"{pose[5]:+7.3f} {force:7.2f} {quality:>4} {predicted:>5} {reward:7.2f}")
+        records.append({"step": step, "pose": pose, "force": force, "quality": quality, "predicted": predicted,
+                        "reward": reward})
 
     show(0, td, float("nan"))
     for step in range(1, steps + 1):
@@ -48,8 +52,9 @@ def run_episode(phantom: str, steps: int, seed: int, out=print) -> dict:
         if td["done"].item():
             break
     first_q5 = next((r["step"] for r in records if r["quality"] == 5), None)
-    out(f"first q = 5 at step {first_q5}; peak force {max(r['force'] for r in records):.2f} N "
-        f"(ceiling {env.config.force_ceiling:g} N)")
+    agree = np.mean([r["quality"] == r["predicted"] for r in records])
+    out(f"first q = 5 at step {first_q5}; network agrees with the ground truth on {agree:.0%} of steps; "
+        f"peak force {max(r['force'] for r in records):.2f} N (ceiling {env.config.force_ceiling:g} N)")
     return {"records": records, "first_q5": first_q5}
 
 

@@ -29,7 +29,8 @@ def test_demo_rejects_bad_arguments():
 
 def test_env_throughput_benchmark_runs(tmp_path):
     out_json = tmp_path / "env.json"
-    out = _run("benchmarks/env_throughput.py", "--steps", "2", "--trials", "1", "--batch-sizes", "1", "--json", str(out_json)).stdout
+    out = _run("benchmarks/env_throughput.py", "--steps", "2", "--trials", "1", "--batch-sizes", "1", "--state", "ground_truth",
+               "--reward-source", "ground_truth", "--image-size", "0", "--json", str(out_json)).stdout
     assert "| p0 | 1 |" in out and out_json.exists()
 
 

@@ -8,14 +8,19 @@ from torchrl.envs.utils import check_env_specs
 from rus_coach.envs import ACTION_LIMITS, GYM_IDS, PHANTOMS, get_phantom, make_env, paper_reward
 
 
+def gt_env(*args, **kwargs):
+    """The simulator alone: proprioceptive state and eq. (2) on the ground-truth quality."""
+    return make_env(*args, state="ground_truth", reward_source="ground_truth", **kwargs)
+
+
 @pytest.mark.parametrize("phantom", sorted(PHANTOMS))
 @pytest.mark.parametrize("action_mode", ["increment", "absolute"])
 def test_check_env_specs(phantom, action_mode):
-    check_env_specs(make_env(phantom, batch_size=3, seed=0, action_mode=action_mode))
+    check_env_specs(gt_env(phantom, batch_size=3, seed=0, action_mode=action_mode))
 
 
 def _rollout(seed, steps=20, phantom="p0"):
-    env = make_env(phantom, batch_size=2, seed=seed)
+    env = gt_env(phantom, batch_size=2, seed=seed)
     torch.manual_seed(123)  # the random policy's actions; the env has its own generator
     return env.rollout(steps, break_when_any_done=False)
 
@@ -27,12 +32,12 @@ def test_same_seed_gives_identical_rollouts():
 
 
 def test_different_seeds_give_different_starts():
-    starts = [make_env("p0", batch_size=2, seed=s).reset()["target_pose"] for s in (0, 1)]
+    starts = [gt_env("p0", batch_size=2, seed=s).reset()["target_pose"] for s in (0, 1)]
     assert not torch.allclose(starts[0], starts[1])
 
 
 def test_starts_are_random_poses_in_contact_within_limits():
-    env = make_env("p1", batch_size=8, seed=3)
+    env = gt_env("p1", batch_size=8, seed=3)
     td = env.reset()
     target = td["target_pose"].numpy()
     assert np.all(target >= ACTION_LIMITS[:, 0]) and np.all(target <= ACTION_LIMITS[:, 1])
@@ -42,7 +47,7 @@ def test_starts_are_random_poses_in_contact_within_limits():
 
 @pytest.mark.parametrize("phantom", sorted(PHANTOMS))
 def test_thousand_random_steps_no_nan_and_force_under_ceiling(phantom):
-    env = make_env(phantom, batch_size=4, seed=5, action_mode="absolute")
+    env = gt_env(phantom, batch_size=4, seed=5, action_mode="absolute")
     rollout = env.rollout(250, break_when_any_done=False)
     for key, value in rollout.items(include_nested=True, leaves_only=True):
         if value.is_floating_point():
@@ -58,7 +63,7 @@ def test_reward_is_eq2_on_ground_truth_quality():
 
 
 def test_absolute_action_maps_onto_the_limits():
-    env = make_env("p0", batch_size=2, seed=0, action_mode="absolute")
+    env = gt_env("p0", batch_size=2, seed=0, action_mode="absolute")
     env.reset()
     action = torch.tensor([[-1.0] * 6, [1.0] * 6])
     out = env.step(TensorDict({"action": action}, batch_size=[2]))
@@ -68,7 +73,7 @@ def test_absolute_action_maps_onto_the_limits():
 
 
 def test_increment_action_is_clipped_to_the_limits():
-    env = make_env("p0", batch_size=1, seed=0)
+    env = gt_env("p0", batch_size=1, seed=0)
     td = env.reset()
     for _ in range(30):
         td = env.step(td.set("action", torch.ones(1, 6)))["next"]
@@ -78,7 +83,7 @@ def test_increment_action_is_clipped_to_the_limits():
 def test_episode_terminates_at_max_quality():
     optimum = get_phantom("p0").optimal_pose
     action = 2 * (optimum - ACTION_LIMITS[:, 0]) / (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) - 1
-    env = make_env("p0", batch_size=1, seed=0, action_mode="absolute")
+    env = gt_env("p0", batch_size=1, seed=0, action_mode="absolute")
     td = env.reset()
     for _ in range(20):  # the probe travels to the optimum under the controller's speed limits
         td = env.step(td.set("action", torch.tensor(action, dtype=torch.float32)[None]))["next"]
@@ -90,14 +95,14 @@ def test_episode_terminates_at_max_quality():
 
 
 def test_episode_truncates_after_max_steps():
-    env = make_env("p0", batch_size=1, seed=0, max_episode_steps=5, terminate_quality=None)
+    env = gt_env("p0", batch_size=1, seed=0, max_episode_steps=5, terminate_quality=None)
     rollout = env.rollout(10)
     assert rollout.shape[-1] == 5
     assert rollout["next", "truncated"][0, -1].item() and not rollout["next", "terminated"].any()
 
 
 def test_partial_reset_only_resets_requested_rows():
-    env = make_env("p0", batch_size=3, seed=0)
+    env = gt_env("p0", batch_size=3, seed=0)
     td = env.reset()
     td = env.step(td.set("action", torch.zeros(3, 6)))["next"]
     before = td["target_pose"].clone()
@@ -109,7 +114,7 @@ def test_partial_reset_only_resets_requested_rows():
 
 
 def test_rollout_with_auto_reset_runs_past_episode_ends():
-    env = make_env("p0", batch_size=2, seed=0, max_episode_steps=4)
+    env = gt_env("p0", batch_size=2, seed=0, max_episode_steps=4)
     rollout = env.rollout(10, break_when_any_done=False)
     assert rollout.shape == (2, 10)
     assert rollout["next", "done"].sum() >= 4
@@ -117,20 +122,20 @@ def test_rollout_with_auto_reset_runs_past_episode_ends():
 
 def test_unknown_option_lists_valid_ones():
     with pytest.raises(ValueError, match="unknown env option.*valid"):
-        make_env("p0", action_scale=2)
+        gt_env("p0", action_scale=2)
     with pytest.raises(ValueError, match="phantom must be one of"):
-        make_env("p9")
+        gt_env("p9")
     with pytest.raises(ValueError, match="action_mode"):
-        make_env("p0", action_mode="relative")
+        gt_env("p0", action_mode="relative")
     with pytest.raises(ValueError, match="batch_size"):
-        make_env("p0", batch_size=0)
+        gt_env("p0", batch_size=0)
 
 
 @pytest.mark.parametrize("phantom", sorted(PHANTOMS))
 def test_gymnasium_env_is_registered_and_valid(phantom):
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make(GYM_IDS[phantom])
+    env = gym.make(GYM_IDS[phantom], state="ground_truth", reward_source="ground_truth")
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=4)
     assert obs.shape == (6,) and 0 <= info["quality_gt"] <= 5
@@ -139,14 +144,14 @@ def test_gymnasium_env_is_registered_and_valid(phantom):
 
 
 def test_gymnasium_env_matches_torchrl_env_for_the_same_seed():
-    gym_env = gym.make(GYM_IDS["p0"]).unwrapped
+    gym_env = gym.make(GYM_IDS["p0"], state="ground_truth", reward_source="ground_truth").unwrapped
     obs, _ = gym_env.reset(seed=11)
-    torch_env = make_env("p0", batch_size=1, seed=11)
+    torch_env = gt_env("p0", batch_size=1, seed=11)
     assert np.allclose(obs, torch_env.reset()["observation"].numpy()[0], atol=1e-6)
 
 
 def test_set_seed_reproduces_the_start():
-    env = make_env("p0", batch_size=2, seed=0)
+    env = gt_env("p0", batch_size=2, seed=0)
     env.set_seed(42)
     first = env.reset()["target_pose"]
     env.set_seed(42)
@@ -156,7 +161,7 @@ def test_set_seed_reproduces_the_start():
 def test_image_observation_matches_the_imaging_simulator():
     from rus_coach.envs.imaging import BModeSimulator
 
-    env = make_env("p1", batch_size=2, seed=0, image_size=64)
+    env = gt_env("p1", batch_size=2, seed=0, image_size=64)
     td = env.reset()
     assert td["image"].shape == (2, 1, 64, 64) and td["image"].dtype == torch.uint8
     pose = td["probe_pose"].double().numpy()[:, [0, 1, 3, 4, 5]]
@@ -167,7 +172,7 @@ def test_image_observation_matches_the_imaging_simulator():
 
 
 def test_image_size_zero_leaves_images_out():
-    env = make_env("p0", batch_size=1, image_size=0)
+    env = gt_env("p0", batch_size=1, image_size=0)
     assert "image" not in env.reset().keys()
     with pytest.raises(ValueError, match="image_size"):
-        make_env("p0", image_size=8)
+        gt_env("p0", image_size=8)

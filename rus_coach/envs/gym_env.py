@@ -1,13 +1,16 @@
 """Gymnasium interface to the same scanning code (``RUSCoach-P0-v0``, ``RUSCoach-P1-v0``).
 
 For Stable-Baselines3 and other Gymnasium users: one cell, NumPy observations,
-the ground-truth quality, measurements and the B-mode image in ``info``.
+the predicted and ground-truth quality, measurements and the B-mode image in ``info``.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
+import torch
 
 from rus_coach.envs.episodes import ScanningEpisodes
 from rus_coach.envs.ultrasound_env import make_config
@@ -16,19 +19,50 @@ GYM_IDS = {"p0": "RUSCoach-P0-v0", "p1": "RUSCoach-P1-v0"}
 
 
 class UltrasoundScanGymEnv(gym.Env):
-    """Single-cell scanning env; ``make_env``'s options (``action_mode``, ``eta``, ...) apply."""
+    """Single-cell scanning env with ``make_env``'s options (``state``, ``reward_source``, ``action_mode``, ...).
+
+    As in ``make_env``, the default is the paper's: quality-network features as the
+    observation, eq. (2) on the predicted rating as the reward, episodes ending at
+    predicted q = 5 or after 50 steps.
+    """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, phantom: str = "p0", seed: int = 0, **overrides) -> None:
-        self.config = make_config(phantom, batch_size=1, seed=seed, **overrides)
+    def __init__(self, phantom: str = "p0", seed: int = 0, state: str = "quality_features",
+                 reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides) -> None:
+        from rus_coach.quality.state import REWARD_SOURCES, STATES, QualityState, check_choice
+
+        check_choice("state", state, STATES)
+        check_choice("reward_source", reward_source, REWARD_SOURCES)
+        config = make_config(phantom, batch_size=1, seed=seed, **overrides)
+        self.reward_source = reward_source
+        self.terminate_quality = config.task.terminate_quality
+        self.scorer = None
+        if not (state == "ground_truth" and reward_source == "ground_truth"):
+            from rus_coach.quality.pretrained import load_pretrained, load_quality_net
+
+            net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
+            self.scorer = QualityState(net, state, config.task.eta)
+            if reward_source == "predicted":
+                config = replace(config, task=replace(config.task, terminate_quality=None))
+        self.config = config
         self.episodes = ScanningEpisodes(self.config)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        size = self.scorer.observation_dim(6) if self.scorer else 6
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
 
+    def _observe(self, values: dict) -> tuple[np.ndarray, int | None]:
+        """Observation and the predicted rating (None without a network)."""
+        if self.scorer is None:
+            return values["observation"][0].astype(np.float32), None
+        out = self.scorer(torch.as_tensor(values["image"]), torch.as_tensor(values["force"], dtype=torch.float32),
+                          torch.as_tensor(values["observation"], dtype=torch.float32))
+        return out.observation[0].numpy().astype(np.float32), int(out.quality[0, 0])
+
     @staticmethod
-    def _info(values: dict) -> dict:
+    def _info(values: dict, quality: int | None) -> dict:
         return {
+            **({"quality": quality} if quality is not None else {}),
             "quality_gt": int(values["quality_gt"][0]),
             "force": float(values["force"][0]),
             "probe_pose": values["probe_pose"][0].copy(),
@@ -42,12 +76,19 @@ class UltrasoundScanGymEnv(gym.Env):
         if seed is not None:
             self.episodes.seed(seed)
         values = self.episodes.reset()
-        return values["observation"][0].astype(np.float32), self._info(values)
+        observation, quality = self._observe(values)
+        return observation, self._info(values, quality)
 
     def step(self, action):
         values = self.episodes.step(np.asarray(action, float).reshape(1, 6))
-        return (values["observation"][0].astype(np.float32), float(values["reward"][0]),
-                bool(values["terminated"][0]), bool(values["truncated"][0]), self._info(values))
+        observation, quality = self._observe(values)
+        reward, terminated = float(values["reward"][0]), bool(values["terminated"][0])
+        truncated = bool(values["truncated"][0])
+        if self.reward_source == "predicted":
+            reward = float(self.scorer.reward(torch.tensor([[quality]]))[0, 0])
+            terminated = self.terminate_quality is not None and quality >= self.terminate_quality
+            truncated = truncated and not terminated
+        return observation, reward, terminated, truncated, self._info(values, quality)
 
 
 def register_gym_envs() -> None:

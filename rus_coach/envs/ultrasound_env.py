@@ -10,7 +10,7 @@ is proprioceptive and the reward is the paper's eq. (2) on the ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import torch
@@ -160,11 +160,47 @@ class UltrasoundScanEnv(EnvBase):
         self.episodes.seed(seed)
 
 
-def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, **overrides) -> UltrasoundScanEnv:
+def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
+             reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides):
     """A batched TorchRL scanning env on ``phantom`` ('p0' or 'p1').
 
-    ``overrides`` set any :class:`EnvConfig` or :class:`TaskConfig` field by name,
-    e.g. ``make_env("p1", 16, seed=3, action_mode="absolute", policy_dt=0.2)``;
-    unknown names raise ``ValueError`` listing the valid ones.
+    By default the paper's setting: the state is the quality network's feature
+    vector and the reward is eq. (2) on its predicted rating (a ``TransformedEnv``
+    around :class:`UltrasoundScanEnv` with a
+    :class:`~rus_coach.quality.transform.QualityTransform`).
+
+    Args:
+        state: 'quality_features' (paper), 'ground_truth' (measured pose and force,
+            scaled) or 'features_and_proprio' (both, concatenated).
+        reward_source: 'predicted' (paper: the network's rating) or 'ground_truth'.
+            With both set to 'ground_truth' the plain :class:`UltrasoundScanEnv` is returned.
+        quality_checkpoint: a checkpoint of ``python -m rus_coach.quality.train``
+            (default: the shipped P0 network).
+        overrides: any :class:`EnvConfig` or :class:`TaskConfig` field by name, e.g.
+            ``make_env("p1", 16, seed=3, action_mode="absolute", policy_dt=0.2)``; unknown
+            names raise ``ValueError`` listing the valid ones.
     """
-    return UltrasoundScanEnv(make_config(phantom, batch_size, seed, **overrides))
+    from rus_coach.quality.state import REWARD_SOURCES, STATES, check_choice
+
+    check_choice("state", state, STATES)
+    check_choice("reward_source", reward_source, REWARD_SOURCES)
+    config = make_config(phantom, batch_size, seed, **overrides)
+    if state == "ground_truth" and reward_source == "ground_truth":
+        return UltrasoundScanEnv(config)
+    from torchrl.envs import TransformedEnv
+
+    from rus_coach.quality.pretrained import load_pretrained, load_quality_net
+    from rus_coach.quality.state import QualityState
+    from rus_coach.quality.transform import QualityTransform
+
+    net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
+    if config.image_size != net.config.image_size:
+        raise ValueError(f"image_size must be {net.config.image_size} for this quality network "
+                         f"(trained on {net.config.image_size} x {net.config.image_size} images), "
+                         f"got {config.image_size}")
+    terminate_quality = config.task.terminate_quality
+    if reward_source == "predicted":
+        # the robot only knows the network's rating: the transform ends episodes on it
+        config = replace(config, task=replace(config.task, terminate_quality=None))
+    transform = QualityTransform(QualityState(net, state, config.task.eta), reward_source, terminate_quality)
+    return TransformedEnv(UltrasoundScanEnv(config), transform)

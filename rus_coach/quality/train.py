@@ -1,0 +1,209 @@
+"""Train the image-quality network on simulated images: ``python -m rus_coach.quality.train``.
+
+Hydra app over ``conf/quality/train.yaml`` (backed by ``QualityTrainConfig``):
+
+    python -m rus_coach.quality.train epochs=12 n_images=60000 out_dir=runs/quality
+    python -m rus_coach.quality.train dataset=data/p0_60k.pt model.preset=resnet50 device=cuda
+
+Generates (or loads) a stratified P0 dataset, splits it into train / validation
+/ test, trains with AdamW and a cosine schedule, keeps the best validation
+epoch, then reports exact and within-one accuracy and the confusion matrix on
+the held-out P0 test split and on a fresh P1 set (P1 is never trained on).
+Writes ``metrics.csv`` (per epoch), ``quality_net.pt`` (weights + config +
+metrics, loadable with ``weights_only=True``) and ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
+from torch import nn
+from tqdm import tqdm
+
+from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.quality.dataset import generate_dataset, load_dataset
+from rus_coach.quality.model import QualityNet, QualityNetConfig
+
+
+@dataclass
+class QualityTrainConfig:
+    """Training run of the quality network."""
+
+    phantom: str = "p0"
+    """Phantom to train on (the paper trains on P0)."""
+    n_images: int = 60000
+    """Images to generate when no ``dataset`` file is given."""
+    dataset: str | None = None
+    """Path of a file from ``python -m rus_coach.quality.dataset`` (None: generate in memory)."""
+    test_phantom: str | None = "p1"
+    """Unseen phantom to report accuracy on (None to skip)."""
+    n_test_images: int = 5000
+    """Images of the unseen phantom."""
+    val_fraction: float = 0.1
+    """Share of the data held out for model selection."""
+    test_fraction: float = 0.1
+    """Share of the data held out for the final report."""
+    epochs: int = 12
+    """Passes over the training split."""
+    batch_size: int = 128
+    """Images per gradient step."""
+    lr: float = 3e-3
+    """Peak AdamW learning rate (cosine decay to 1 % of it)."""
+    weight_decay: float = 1e-4
+    """AdamW weight decay."""
+    seed: int = 0
+    """Seed of data generation, split, initialisation and shuffling."""
+    device: str = "cpu"
+    """Torch device."""
+    out_dir: str = "."
+    """Where to write the checkpoint and metrics (default: Hydra's run directory)."""
+    model: QualityNetConfig = field(default_factory=QualityNetConfig)
+    """Architecture."""
+
+    def __post_init__(self) -> None:
+        if self.phantom not in PHANTOMS:
+            raise ValueError(f"phantom must be one of {sorted(PHANTOMS)}, got {self.phantom!r}")
+        if self.test_phantom is not None and self.test_phantom not in PHANTOMS:
+            raise ValueError(f"test_phantom must be None or one of {sorted(PHANTOMS)}, got {self.test_phantom!r}")
+        for name in ("n_images", "n_test_images", "epochs", "batch_size"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.n_images < 50:
+            raise ValueError(f"n_images must be >= 50, got {self.n_images}")
+        for name in ("val_fraction", "test_fraction"):
+            if not 0.0 < getattr(self, name) < 0.5:
+                raise ValueError(f"{name} must be in (0, 0.5), got {getattr(self, name)!r}")
+        if not (self.lr > 0 and self.weight_decay >= 0):
+            raise ValueError(f"lr must be > 0 and weight_decay >= 0, got {self.lr!r}, {self.weight_decay!r}")
+        if self.dataset is not None and not Path(self.dataset).is_file():
+            raise ValueError(f"dataset {self.dataset!r} is not a file")
+        if isinstance(self.model, dict):
+            self.model = QualityNetConfig(**self.model)
+
+
+ConfigStore.instance().store(name="quality_train_schema", node=QualityTrainConfig)
+
+
+def confusion_matrix(labels: torch.Tensor, predicted: torch.Tensor, classes: int = 5) -> np.ndarray:
+    """[classes, classes] counts, rows = ground-truth rating 1..5, columns = predicted."""
+    matrix = np.zeros((classes, classes), dtype=np.int64)
+    np.add.at(matrix, (labels.numpy() - 1, predicted.numpy() - 1), 1)
+    return matrix
+
+
+@torch.no_grad()
+def evaluate(net: QualityNet, images: torch.Tensor, labels: torch.Tensor, batch_size: int = 512,
+             device: str = "cpu") -> dict:
+    """Exact and within-one accuracy and confusion matrix of ``net`` on labelled images (ratings 1..5)."""
+    net.eval()
+    predicted = torch.cat([net(images[i:i + batch_size].to(device)).argmax(-1).cpu() + 1
+                           for i in range(0, len(images), batch_size)])
+    return {
+        "n": int(len(labels)),
+        "exact": float((predicted == labels).float().mean()),
+        "within_one": float(((predicted - labels).abs() <= 1).float().mean()),
+        "confusion": confusion_matrix(labels, predicted).tolist(),
+    }
+
+
+def _split(n: int, cfg: QualityTrainConfig, generator: torch.Generator):
+    order = torch.randperm(n, generator=generator)
+    n_val, n_test = int(round(n * cfg.val_fraction)), int(round(n * cfg.test_fraction))
+    return order[n_val + n_test:], order[:n_val], order[n_val:n_val + n_test]
+
+
+def train(cfg: QualityTrainConfig) -> dict:
+    """Run the training described by ``cfg``; returns the metrics written to ``metrics.json``."""
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    if cfg.dataset:
+        data = load_dataset(Path(cfg.dataset))
+    else:
+        data = generate_dataset(cfg.phantom, cfg.n_images, cfg.seed, progress=True)
+    images, labels = data["images"], data["labels"]
+    if not bool(((labels >= 1) & (labels <= 5)).all()):
+        raise ValueError("training labels must be ratings 1..5")
+    train_idx, val_idx, test_idx = _split(len(labels), cfg, generator)
+    net = QualityNet(cfg.model).to(cfg.device)
+    optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps_per_epoch = math.ceil(len(train_idx) / cfg.batch_size)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * steps_per_epoch,
+                                                   pct_start=0.15, final_div_factor=100.0)
+    loss_fn = nn.CrossEntropyLoss()
+    best, best_state, rows = -1.0, None, []
+    start = time.perf_counter()
+    for epoch in range(1, cfg.epochs + 1):
+        net.train()
+        order = train_idx[torch.randperm(len(train_idx), generator=generator)]
+        total, correct, seen = 0.0, 0, 0
+        bar = tqdm(range(0, len(order), cfg.batch_size), desc=f"epoch {epoch}/{cfg.epochs}", unit="batch",
+                   file=sys.stderr, mininterval=5.0)
+        for i in bar:
+            batch = order[i:i + cfg.batch_size]
+            x, y = images[batch].to(cfg.device), labels[batch].to(cfg.device) - 1
+            logits = net(x)
+            loss = loss_fn(logits, y)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            schedule.step()
+            total += loss.item() * len(batch)
+            correct += int((logits.argmax(-1) == y).sum())
+            seen += len(batch)
+            bar.set_postfix(loss=f"{total / seen:.3f}", acc=f"{correct / seen:.3f}")
+        val = evaluate(net, images[val_idx], labels[val_idx], device=cfg.device)
+        row = {"epoch": epoch, "train_loss": total / seen, "train_exact": correct / seen, "val_exact": val["exact"],
+               "val_within_one": val["within_one"], "lr": schedule.get_last_lr()[0],
+               "elapsed_s": time.perf_counter() - start}
+        rows.append(row)
+        print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
+        if val["exact"] > best:
+            best, best_state = val["exact"], {k: v.detach().clone() for k, v in net.state_dict().items()}
+        with open(out / "metrics.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            writer.writeheader()
+            writer.writerows(rows)
+    net.load_state_dict(best_state)
+    metrics = {"train_phantom": cfg.phantom, "val_exact": best,
+               "test": {cfg.phantom: evaluate(net, images[test_idx], labels[test_idx], device=cfg.device)},
+               "train_seconds": time.perf_counter() - start}
+    if cfg.test_phantom:
+        unseen = generate_dataset(cfg.test_phantom, cfg.n_test_images, cfg.seed + 1)
+        metrics["test"][cfg.test_phantom] = evaluate(net, unseen["images"], unseen["labels"], device=cfg.device)
+    command = "python -m rus_coach.quality.train " + " ".join(sys.argv[1:])
+    checkpoint = {"state_dict": net.cpu().state_dict(), "config": asdict(cfg.model), "metrics": metrics,
+                  "command": command.strip(), "train_config": OmegaConf.to_container(OmegaConf.structured(cfg))}
+    tmp = out / "quality_net.pt.tmp"
+    torch.save(checkpoint, tmp)
+    tmp.replace(out / "quality_net.pt")
+    (out / "metrics.json").write_text(json.dumps({"command": checkpoint["command"], **metrics}, indent=2))
+    for name, result in metrics["test"].items():
+        print(f"{name}: exact {result['exact']:.4f}, within +-1 {result['within_one']:.4f}, n={result['n']}")
+    return metrics
+
+
+@hydra.main(version_base=None, config_path="../../conf/quality", config_name="train")
+def main(raw) -> None:
+    try:
+        cfg = OmegaConf.to_object(raw)
+    except Exception as error:  # a bad value: one clear message, no work done
+        raise SystemExit(f"invalid quality-training config: {error}") from None
+    train(cfg)
+
+
+if __name__ == "__main__":
+    main()

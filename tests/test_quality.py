@@ -1,0 +1,180 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from rus_coach.envs import ground_truth_quality, make_env, paper_reward
+from rus_coach.quality import QualityNet, QualityNetConfig, generate_dataset
+from rus_coach.quality.model import matrix_sqrt_newton_schulz
+from rus_coach.quality.pretrained import load_pretrained, pretrained_path
+from rus_coach.quality.state import REWARD_SOURCES, STATES, QualityState
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def small_p0():
+    return generate_dataset("p0", 400, seed=123)
+
+
+def test_dataset_is_stratified_and_labelled_by_the_ground_truth(small_p0):
+    labels = small_p0["labels"]
+    assert small_p0["images"].shape == (400, 1, 128, 128) and small_p0["images"].dtype == torch.uint8
+    assert torch.bincount(labels, minlength=6).tolist() == [0, 80, 80, 80, 80, 80]
+    q = ground_truth_quality("p0", small_p0["poses"].double().numpy(), small_p0["forces"].double().numpy())
+    assert np.mean(q == labels.numpy()) > 0.99  # float32 storage may move a pose across a threshold
+
+
+def test_dataset_is_seeded():
+    a, b = generate_dataset("p1", 20, seed=5), generate_dataset("p1", 20, seed=5)
+    assert torch.equal(a["images"], b["images"]) and torch.equal(a["labels"], b["labels"])
+    assert not torch.equal(a["poses"], generate_dataset("p1", 20, seed=6)["poses"])
+
+
+def test_features_shapes_and_input_types():
+    net = QualityNet().eval()
+    images = torch.randint(0, 256, (3, 1, 128, 128), dtype=torch.uint8)
+    feats = net.features(images)
+    assert feats.shape == (3, 256)
+    assert torch.allclose(feats, net.features(images.float() / 255.0), atol=1e-6)
+    assert torch.allclose(feats, net.features(images[:, 0]), atol=1e-6)
+    assert torch.equal(net.features(images), feats)  # deterministic in eval mode
+    assert net(images).shape == (3, 5)
+    with pytest.raises(ValueError, match=r"\[B, 1, H, W\]"):
+        net.features(torch.zeros(2, 3, 128, 128))
+
+
+def test_rating_is_zero_below_contact_force():
+    net = QualityNet().eval()
+    images = torch.randint(0, 256, (4, 1, 128, 128), dtype=torch.uint8)
+    ratings = net.rate(images, torch.tensor([0.0, 1.9, 2.0, 20.0]))
+    assert ratings[:2].tolist() == [0, 0]
+    assert all(1 <= r <= 5 for r in ratings[2:].tolist())
+    assert torch.equal(ratings[2:], net(images[2:]).argmax(-1) + 1)
+
+
+def test_matrix_square_root_of_spd_matrices():
+    a = torch.randn(4, 6, 20, dtype=torch.float64)
+    spd = a @ a.transpose(1, 2) / 20 + 0.1 * torch.eye(6, dtype=torch.float64)
+    root = matrix_sqrt_newton_schulz(spd, iterations=30)
+    assert torch.allclose(root @ root, spd, atol=1e-8)
+
+
+def test_default_backbone_is_light_enough_for_cpus():
+    net = QualityNet().eval()
+    macs = []
+
+    def count(module, inputs, output):
+        if isinstance(module, torch.nn.Conv2d):
+            macs.append(output[0].numel() * module.in_channels // module.groups * module.kernel_size[0]
+                        * module.kernel_size[1])
+        elif isinstance(module, torch.nn.Linear):
+            macs.append(module.in_features * module.out_features)
+
+    hooks = [m.register_forward_hook(count) for m in net.modules() if isinstance(m, (torch.nn.Conv2d, torch.nn.Linear))]
+    net(torch.zeros(1, 1, 128, 128))
+    for h in hooks:
+        h.remove()
+    assert 2 * sum(macs) <= 20e6  # at most 20 MFLOP (2 per multiply-accumulate) per 128 x 128 image
+
+
+def test_paper_scale_preset_runs():
+    net = QualityNet(QualityNetConfig(preset="resnet50", feature_dim=2048)).eval()
+    assert net.features(torch.zeros(1, 1, 128, 128)).shape == (1, 2048)
+    with pytest.raises(ValueError, match="preset"):
+        QualityNetConfig(preset="vgg")
+
+
+def test_shipped_checkpoint_loads_and_scores_on_fresh_p0_images(small_p0):
+    assert pretrained_path().stat().st_size < 10 * 2**20
+    net = load_pretrained()
+    assert not net.training and not any(p.requires_grad for p in net.parameters())
+    predicted = net.rate(small_p0["images"], small_p0["forces"])
+    assert (predicted == small_p0["labels"]).float().mean() >= 0.85
+
+
+def test_reward_formula_on_hand_made_ratings():
+    scorer = QualityState(QualityNet(), eta=10.0)
+    rewards = scorer.reward(torch.tensor([[5], [4], [0], [1]]))
+    assert rewards[:, 0].tolist() == pytest.approx([11.0, 0.8, 0.0, 0.2])
+    assert paper_reward(5) == pytest.approx(11.0)
+
+
+@pytest.mark.parametrize("state", STATES)
+@pytest.mark.parametrize("reward_source", REWARD_SOURCES)
+def test_env_specs_for_every_state_and_reward(state, reward_source):
+    env = make_env("p0", batch_size=2, seed=0, state=state, reward_source=reward_source)
+    check_env_specs(env)
+    size = {"quality_features": 256, "ground_truth": 6, "features_and_proprio": 262}[state]
+    assert env.observation_spec["observation"].shape == (2, size)
+
+
+def test_paper_env_rewards_the_predicted_rating():
+    env = make_env("p0", batch_size=2, seed=0)
+    rollout = env.rollout(6, break_when_any_done=False)
+    quality = rollout["next", "quality"]
+    assert torch.allclose(rollout["next", "reward"], 10.0 * (quality == 5).float() + quality.float() / 5)
+    assert rollout["next", "observation"].shape[-1] == 256 and rollout["next", "proprio"].shape[-1] == 6
+    # the predicted rating tracks the ground truth it was trained on
+    agree = (rollout["next", "quality"] - rollout["next", "quality_gt"]).abs() <= 1
+    assert agree.float().mean() >= 0.8
+
+
+def test_bad_state_or_reward_source_is_rejected():
+    with pytest.raises(ValueError, match="state must be one of"):
+        make_env("p0", state="pixels")
+    with pytest.raises(ValueError, match="reward_source must be one of"):
+        make_env("p0", reward_source="coach")
+    with pytest.raises(ValueError, match="image_size must be 128"):
+        make_env("p0", image_size=64)
+
+
+def _run(*args, check=True):
+    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          check=check)
+
+
+def test_dataset_cli_writes_a_safe_file(tmp_path):
+    out = tmp_path / "d.pt"
+    _run("-m", "rus_coach.quality.dataset", "--phantom", "p1", "--n", "10", "--out", str(out))
+    data = torch.load(out, weights_only=True)
+    assert data["images"].shape == (10, 1, 128, 128) and data["meta"]["phantom"] == "p1"
+    bad = _run("-m", "rus_coach.quality.dataset", "--n", "3", "--out", str(out), check=False)
+    assert bad.returncode != 0 and "--n must be >= 5" in bad.stderr
+
+
+def test_training_smoke_run_writes_checkpoint_and_metrics(tmp_path):
+    run = tmp_path / "run"
+    _run("-m", "rus_coach.quality.train", "n_images=60", "epochs=1", "n_test_images=10", "batch_size=16",
+         f"out_dir={run}", f"hydra.run.dir={run}")
+    metrics = (run / "metrics.json").read_text()
+    assert '"p0"' in metrics and '"p1"' in metrics and "confusion" in metrics
+    from rus_coach.quality.pretrained import load_quality_net
+
+    net = load_quality_net(run / "quality_net.pt")
+    assert net.features(torch.zeros(1, 1, 128, 128, dtype=torch.uint8)).shape == (1, 256)
+
+
+@pytest.mark.parametrize("override, message", [("epochs=0", "epochs"), ("batch_size=-4", "batch_size"),
+                                               ("phantom=p7", "phantom"), ("model.preset=vgg", "preset")])
+def test_training_rejects_bad_config_before_any_work(tmp_path, override, message):
+    run = tmp_path / "run"
+    result = _run("-m", "rus_coach.quality.train", override, f"out_dir={run}", f"hydra.run.dir={run}", check=False)
+    assert result.returncode != 0
+    assert message in result.stderr and "invalid quality-training config" in result.stderr
+    assert not (run / "quality_net.pt").exists() and not (run / "metrics.csv").exists()
+
+
+def test_inference_copy_matches_the_network(small_p0):
+    net = load_pretrained()
+    fast = net.for_inference()
+    images = small_p0["images"][:64]
+    with torch.inference_mode():
+        assert torch.allclose(net.features(images), fast.features(images), atol=1e-4)
+        assert torch.equal(net(images).argmax(-1), fast(images).argmax(-1))
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
