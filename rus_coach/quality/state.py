@@ -56,7 +56,7 @@ class QualityState:
         return {"quality_features": self.feature_dim, "ground_truth": proprio_dim,
                 "features_and_proprio": self.feature_dim + proprio_dim}[self.state]
 
-    @torch.inference_mode()
+    @torch.no_grad()  # not inference_mode: the outputs are stored and later fed to autograd (SAC)
     def __call__(self, image: torch.Tensor, force: torch.Tensor, proprio: torch.Tensor) -> StateOutput:
         logits_features = self._inference.features(image)
         logits = self._inference.classifier(logits_features)

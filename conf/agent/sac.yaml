@@ -1,0 +1,6 @@
+# Soft Actor-Critic, standard values (Haarnoja et al. 2018).
+hidden_sizes: [256, 256]
+gamma: 0.99
+alpha_init: 1.0
+target_entropy: null   # -action_dim
+num_qvalue_nets: 2

@@ -1,0 +1,5 @@
+# Adam on actor, critics and temperature (standard SAC).
+lr: 0.0003
+utd_ratio: 1.0
+target_update_polyak: 0.995
+max_grad_norm: 10.0

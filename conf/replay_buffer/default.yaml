@@ -1,0 +1,3 @@
+# TensorDictReplayBuffer + LazyTensorStorage
+size: 200000
+batch_size: 256

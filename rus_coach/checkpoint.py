@@ -1,0 +1,59 @@
+"""Training checkpoints: everything needed to continue a run, written atomically.
+
+A checkpoint holds the config, the actor, the SAC loss module's state (actor,
+critics, target critics, temperature), the optimisers, the replay buffer, the random
+states (torch, and the env's NumPy generator), the counters and the logger's
+position. It is written to a temporary file and renamed, so a crash never
+leaves a broken ``checkpoint.pt``; it is read with ``weights_only=True``, so
+opening one never runs code from it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+
+CHECKPOINT_NAME = "checkpoint.pt"
+
+
+def save_checkpoint(run_dir: Path, payload: dict) -> Path:
+    """Write ``payload`` to ``run_dir/checkpoint.pt`` atomically (temporary file, fsync, rename)."""
+    path = Path(run_dir) / CHECKPOINT_NAME
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        torch.save(payload, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Read a checkpoint (a file, or a run directory holding ``checkpoint.pt``) without executing code."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / CHECKPOINT_NAME
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
+    payload = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(payload, dict) or not {"config", "actor", "loss"} <= set(payload):
+        raise ValueError(f"{path} is not a rus_coach training checkpoint")
+    return payload
+
+
+def load_policy(path: Path):
+    """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
+    from omegaconf import OmegaConf
+
+    from rus_coach.config import TrainConfig
+    from rus_coach.envs import make_env
+    from rus_coach.sac import make_sac_models
+
+    payload = load_checkpoint(path)
+    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    env = make_env(cfg.env.phantom, batch_size=1, state=cfg.env.state, reward_source=cfg.env.reward_source)
+    actor, _ = make_sac_models(env, cfg.agent)
+    actor.load_state_dict(payload["actor"])
+    return actor.eval(), payload["config"]

@@ -1,0 +1,216 @@
+"""Structured configs of ``python -m rus_coach.train`` (registered in Hydra's ConfigStore).
+
+Every field has a one-line doc and every section validates itself in
+``__post_init__``, which ``OmegaConf.to_object`` runs before any work starts: a
+bad value stops the run with one message naming the key, the value and what
+is allowed. Defaults follow the paper where it gives them (200k env steps,
+50-step episodes, random initial pose, eta = 10) and standard SAC values where
+it does not (Haarnoja et al. 2018; TorchRL's sota-implementations/sac).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hydra.core.config_store import ConfigStore
+
+from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.quality.state import REWARD_SOURCES, STATES
+
+
+class ConfigError(ValueError):
+    """A configuration value outside what is allowed."""
+
+
+def _require(condition: bool, key: str, value, allowed: str) -> None:
+    if not condition:
+        raise ConfigError(f"{key}={value!r} is not allowed: {allowed}")
+
+
+def _positive_int(key: str, value, minimum: int = 1) -> None:
+    _require(isinstance(value, int) and not isinstance(value, bool) and value >= minimum, key, value,
+             f"an integer >= {minimum}")
+
+
+@dataclass
+class EnvSection:
+    """The scanning env (``rus_coach.envs.make_env``)."""
+
+    phantom: str = "p0"
+    """Training phantom: 'p0' (the paper's) or 'p1'."""
+    num_envs: int = 8
+    """Cells stepped together in one batched env."""
+    state: str = "quality_features"
+    """RL state: 'quality_features' (paper), 'ground_truth' or 'features_and_proprio'."""
+    reward_source: str = "predicted"
+    """Rating for eq. (2): 'predicted' (paper) or 'ground_truth'."""
+    max_episode_steps: int = 50
+    """Episode length limit (paper: 50)."""
+    eta: float = 10.0
+    """Reward bonus at q_max in eq. (2) (paper: 10)."""
+
+    def __post_init__(self) -> None:
+        _require(self.phantom in PHANTOMS, "env.phantom", self.phantom, f"one of {sorted(PHANTOMS)}")
+        _positive_int("env.num_envs", self.num_envs)
+        _require(self.state in STATES, "env.state", self.state, f"one of {list(STATES)}")
+        _require(self.reward_source in REWARD_SOURCES, "env.reward_source", self.reward_source,
+                 f"one of {list(REWARD_SOURCES)}")
+        _positive_int("env.max_episode_steps", self.max_episode_steps)
+        _require(isinstance(self.eta, (int, float)) and self.eta >= 0, "env.eta", self.eta, "a number >= 0")
+
+
+@dataclass
+class AgentSection:
+    """SAC actor and critics."""
+
+    hidden_sizes: list[int] = field(default_factory=lambda: [256, 256])
+    """Hidden layer widths of the actor and of each Q network (standard SAC: 256, 256)."""
+    gamma: float = 0.99
+    """Discount factor (standard SAC)."""
+    alpha_init: float = 1.0
+    """Initial entropy temperature (TorchRL default)."""
+    target_entropy: float | None = None
+    """Entropy target; None means -action_dim (standard SAC)."""
+    num_qvalue_nets: int = 2
+    """Number of Q networks (clipped double Q)."""
+
+    def __post_init__(self) -> None:
+        sizes = list(self.hidden_sizes)
+        _require(len(sizes) >= 1 and all(isinstance(s, int) and s >= 1 for s in sizes), "agent.hidden_sizes",
+                 sizes, "a non-empty list of positive integers")
+        _require(0.0 < self.gamma < 1.0, "agent.gamma", self.gamma, "a number in (0, 1)")
+        _require(self.alpha_init > 0, "agent.alpha_init", self.alpha_init, "a number > 0")
+        _positive_int("agent.num_qvalue_nets", self.num_qvalue_nets)
+
+
+@dataclass
+class CollectorSection:
+    """``torchrl.collectors.Collector`` settings."""
+
+    frames_per_batch: int = 16
+    """Env steps per collection (all cells together); a multiple of env.num_envs, at least two steps per cell."""
+    init_random_frames: int = 2000
+    """Uniformly random actions for the first frames (standard SAC warm-up, scaled to 200k steps)."""
+
+    def __post_init__(self) -> None:
+        _positive_int("collector.frames_per_batch", self.frames_per_batch)
+        _positive_int("collector.init_random_frames", self.init_random_frames, minimum=0)
+
+
+@dataclass
+class ReplayBufferSection:
+    """Replay buffer (``TensorDictReplayBuffer`` on ``LazyTensorStorage``)."""
+
+    size: int = 200_000
+    """Capacity in transitions (the whole 200k-step run)."""
+    batch_size: int = 256
+    """Transitions per SAC update (standard SAC)."""
+
+    def __post_init__(self) -> None:
+        _positive_int("replay_buffer.size", self.size)
+        _positive_int("replay_buffer.batch_size", self.batch_size)
+
+
+@dataclass
+class OptimSection:
+    """Optimisation of the SAC losses."""
+
+    lr: float = 3e-4
+    """Adam learning rate of actor, critics and temperature (standard SAC)."""
+    utd_ratio: float = 1.0
+    """Gradient updates per collected env step (update-to-data ratio)."""
+    target_update_polyak: float = 0.995
+    """Polyak factor of the target Q networks (tau = 0.005, standard SAC)."""
+    max_grad_norm: float = 10.0
+    """Gradient-norm clip of each update."""
+
+    def __post_init__(self) -> None:
+        _require(self.lr > 0, "optim.lr", self.lr, "a number > 0")
+        _require(self.utd_ratio > 0, "optim.utd_ratio", self.utd_ratio, "a number > 0")
+        _require(0.0 < self.target_update_polyak < 1.0, "optim.target_update_polyak", self.target_update_polyak,
+                 "a number in (0, 1)")
+        _require(self.max_grad_norm > 0, "optim.max_grad_norm", self.max_grad_norm, "a number > 0")
+
+
+@dataclass
+class WandbSection:
+    """Weights & Biases logging."""
+
+    mode: str = "offline"
+    """'offline' (default: files only, no key or network), 'online' or 'disabled'."""
+    project: str = "rus_coach"
+    """Project name."""
+
+    def __post_init__(self) -> None:
+        _require(self.mode in ("offline", "online", "disabled"), "logger.wandb.mode", self.mode,
+                 "one of ['offline', 'online', 'disabled']")
+
+
+@dataclass
+class LoggerSection:
+    """Logging, evaluation and checkpoint cadence."""
+
+    log_every: int = 500
+    """Env steps between CSV rows."""
+    checkpoint_every: int = 5000
+    """Env steps between checkpoints (always one at the end)."""
+    tensorboard: bool = False
+    """Also write TensorBoard scalars (needs the tensorboard package)."""
+    video: bool = True
+    """Write an evaluation video at the end of the run."""
+    eval_trials: int = 10
+    """Trials of the final evaluation on each phantom (paper: 10)."""
+    wandb: WandbSection = field(default_factory=WandbSection)
+    """Weights & Biases settings."""
+
+    def __post_init__(self) -> None:
+        _positive_int("logger.log_every", self.log_every)
+        _positive_int("logger.checkpoint_every", self.checkpoint_every)
+        _positive_int("logger.eval_trials", self.eval_trials)
+        if isinstance(self.wandb, dict):
+            self.wandb = WandbSection(**self.wandb)
+
+
+@dataclass
+class TrainConfig:
+    """A training run of SAC (with coaching when a schedule is selected)."""
+
+    total_steps: int = 200_000
+    """Env steps to train for (paper: 200k)."""
+    seed: int = 0
+    """Seed of everything: env starts, network init, exploration, replay sampling."""
+    resume: str | None = None
+    """Run directory of a killed run to continue (its config is reused)."""
+    device: str = "cpu"
+    """Torch device of the networks."""
+    eval_seed: int = 2024
+    """Seed of the evaluation's initial poses: the same for every policy."""
+    env: EnvSection = field(default_factory=EnvSection)
+    agent: AgentSection = field(default_factory=AgentSection)
+    collector: CollectorSection = field(default_factory=CollectorSection)
+    replay_buffer: ReplayBufferSection = field(default_factory=ReplayBufferSection)
+    optim: OptimSection = field(default_factory=OptimSection)
+    logger: LoggerSection = field(default_factory=LoggerSection)
+
+    def __post_init__(self) -> None:
+        _positive_int("total_steps", self.total_steps)
+        _require(isinstance(self.seed, int) and not isinstance(self.seed, bool), "seed", self.seed, "an integer")
+        # torchrl 0.15's Collector dies with SIGFPE when each cell contributes a single step per batch
+        _require(self.collector.frames_per_batch % self.env.num_envs == 0
+                 and self.collector.frames_per_batch >= 2 * self.env.num_envs, "collector.frames_per_batch",
+                 self.collector.frames_per_batch,
+                 f"a multiple of env.num_envs={self.env.num_envs} and at least {2 * self.env.num_envs}")
+        _require(self.total_steps >= self.collector.frames_per_batch, "total_steps", self.total_steps,
+                 f">= collector.frames_per_batch={self.collector.frames_per_batch}")
+
+
+def register_configs() -> None:
+    """Register the schemas in Hydra's ConfigStore (the yaml files under conf/ build on them)."""
+    store = ConfigStore.instance()
+    store.store(name="train_schema", node=TrainConfig)
+    store.store(group="env", name="schema", node=EnvSection)
+    store.store(group="agent", name="schema", node=AgentSection)
+    store.store(group="collector", name="schema", node=CollectorSection)
+    store.store(group="replay_buffer", name="schema", node=ReplayBufferSection)
+    store.store(group="optim", name="schema", node=OptimSection)
+    store.store(group="logger", name="schema", node=LoggerSection)

@@ -1,0 +1,107 @@
+"""End-of-run outputs: learning-curve PNG, evaluation video and a markdown report."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from rus_coach.evaluate import METRICS
+
+
+def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
+    """Normalised average reward and HQI rate over env steps (the paper's learning-curve figure)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [r["env_steps"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
+    ax.plot(steps, [r["normalized_avg_reward"] for r in rows], label="normalised average reward")
+    ax.plot(steps, [r["hqi_rate"] for r in rows], label="HQI rate (predicted q >= 4)", alpha=0.7)
+    ax.set_xlabel("env steps")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 50) -> Path:
+    """MP4 of one deterministic evaluation trial: the ultrasound image beside a render of the robot.
+
+    The robot view needs an offscreen GL backend (OSMesa on CPU, EGL on GPU machines);
+    without one it is left out with a warning and the video shows the ultrasound alone.
+    """
+    from rus_coach.envs import make_env
+
+    env = make_env(phantom, batch_size=1, seed=cfg.eval_seed, state=cfg.env.state,
+                   reward_source=cfg.env.reward_source, eta=cfg.env.eta, terminate_quality=None,
+                   max_episode_steps=steps)
+    cell = env.base_env.episodes.scanner.cells[0]
+    renderer = None
+    try:
+        import mujoco
+
+        renderer = mujoco.Renderer(cell.model, 256, 320)
+    except Exception as error:  # no GL context on this machine
+        warnings.warn(f"no offscreen GL for the robot view ({error}); the video shows the ultrasound only")
+    frames = []
+    td = env.reset()
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for step in range(steps + 1):
+            image = cv2.resize(td["image"][0, 0].numpy(), (256, 256), interpolation=cv2.INTER_LINEAR)
+            panel = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+            q_pred = int(td["quality"][0, 0]) if "quality" in td.keys() else -1
+            text = f"{phantom.upper()} step {step}  q_net={q_pred} q_gt={int(td['quality_gt'][0, 0])}"
+            cv2.putText(panel, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 255, 255), 1, cv2.LINE_AA)
+            if renderer is not None:
+                renderer.update_scene(cell.data, camera="overview")
+                panel = np.hstack([cv2.cvtColor(renderer.render(), cv2.COLOR_RGB2BGR), panel])
+            frames.append(panel)
+            if step < steps:
+                td = env.step(policy(td))["next"]
+    if renderer is not None:
+        renderer.close()
+    height, width = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10, (width, height))
+    for frame in frames:
+        writer.write(frame)
+    writer.release()
+    return path
+
+
+def table_rows(evaluations: dict) -> list[str]:
+    lines = ["| phantom | " + " | ".join(METRICS) + " |", "|---" * (len(METRICS) + 1) + "|"]
+    for phantom, result in evaluations.items():
+        cells = [f"{result['mean'][m]:.3g} +- {result['std'][m]:.2g}" for m in METRICS]
+        lines.append(f"| {phantom} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_report(run_dir: Path, cfg, rows: list[dict], evaluations: dict, policy) -> Path:
+    """``report.md`` with the evaluation table, the learning curve and the video."""
+    run_dir = Path(run_dir)
+    figure = learning_curve(rows, run_dir / "learning_curve.png", f"SAC on {cfg.env.phantom}") if rows else None
+    video = evaluation_video(policy, cfg, run_dir / "evaluation.mp4") if cfg.logger.video else None
+    lines = [f"# Run report: {run_dir.name}", "",
+             f"{cfg.total_steps} env steps on {cfg.env.phantom}, seed {cfg.seed}, state `{cfg.env.state}`, "
+             f"reward `{cfg.env.reward_source}`.", "",
+             "Evaluation (paper's protocol: deterministic policy, "
+             f"{cfg.logger.eval_trials} trials x 50 steps, initial-pose seed {cfg.eval_seed}; "
+             "first HQI step 51 = none; errors at the best-reward step):", "", *table_rows(evaluations), ""]
+    if figure:
+        lines += ["![learning curve](learning_curve.png)", ""]
+    if video:
+        lines += [f"Evaluation video: [{video.name}]({video.name})", ""]
+    path = run_dir / "report.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,69 @@
+"""Soft Actor-Critic pieces from TorchRL: actor, critics, loss, target updater, optimisers.
+
+``make_*`` factories in the style of TorchRL's sota-implementations/sac: a
+tanh-Normal actor on the env's ``observation`` and clipped double Q critics on
+(observation, action), ``SACLoss`` with ``SoftUpdate`` targets, one Adam per
+loss term so that each term only moves its own parameters.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import NormalParamExtractor, TensorDictModule
+from torch import nn
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import SACLoss, SoftUpdate
+
+from rus_coach.config import AgentSection, OptimSection
+
+
+def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[ProbabilisticActor, ValueOperator]:
+    """Actor pi(a | s) (tanh-Normal within the action bounds) and one Q(s, a) template."""
+    action_spec = env.action_spec_unbatched if hasattr(env, "action_spec_unbatched") else env.action_spec
+    action_dim = action_spec.shape[-1]
+    hidden = list(agent.hidden_sizes)
+    actor_net = nn.Sequential(
+        MLP(num_cells=hidden, out_features=2 * action_dim, activation_class=nn.ReLU, device=device),
+        NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
+    )
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        spec=action_spec.to(device),
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": action_spec.space.low.to(device), "high": action_spec.space.high.to(device)},
+        return_log_prob=False,
+        default_interaction_type="random",
+    )
+    qvalue = ValueOperator(
+        MLP(num_cells=hidden, out_features=1, activation_class=nn.ReLU, device=device),
+        in_keys=["observation", "action"],
+    )
+    # materialise the lazy layers with one fake step
+    with torch.no_grad():
+        fake = env.fake_tensordict().to(device)
+        if fake.batch_dims:
+            fake = fake[(0,) * fake.batch_dims]
+        actor(fake)
+        qvalue(fake)
+    return actor, qvalue
+
+
+def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_class=SACLoss, **loss_kwargs):
+    """SAC loss (or a subclass, e.g. the coached loss) and its Polyak target updater."""
+    kwargs = dict(num_qvalue_nets=agent.num_qvalue_nets, loss_function="l2", alpha_init=agent.alpha_init,
+                  delay_actor=False, delay_qvalue=True)
+    if agent.target_entropy is not None:
+        kwargs["target_entropy"] = agent.target_entropy
+    loss = loss_class(actor, qvalue, **kwargs, **loss_kwargs)
+    loss.make_value_estimator(gamma=agent.gamma)
+    return loss, SoftUpdate(loss, eps=optim.target_update_polyak)
+
+
+def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimizer]:
+    """One Adam each for the actor, the critics and the temperature."""
+    return {
+        "actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=optim.lr),
+        "qvalue": torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=optim.lr),
+        "alpha": torch.optim.Adam([loss.log_alpha], lr=optim.lr),
+    }

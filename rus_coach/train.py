@@ -1,0 +1,226 @@
+"""SAC training on the scanning env: ``python -m rus_coach.train [+schedule=...] [key=value ...]``.
+
+Reads top to bottom like TorchRL's sota-implementations/sac: make the env, the
+SAC models, loss, optimisers, replay buffer, collector and logger, then collect
+and ``update()``. At the end: a checkpoint, the paper's evaluation on P0 and P1
+(``rus_coach.evaluate``), a learning-curve PNG, an evaluation video and a
+markdown report in the run directory (Hydra's ``hydra.run.dir``).
+
+    python -m rus_coach.train total_steps=20000 env=p0 seed=1
+    python -m rus_coach.train resume=runs/2026-12-13/17-40-00     # continue a killed run
+"""
+
+from __future__ import annotations
+
+import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from tqdm import tqdm
+
+from rus_coach.checkpoint import load_checkpoint, save_checkpoint
+from rus_coach.config import TrainConfig, register_configs
+from rus_coach.envs import make_env
+from rus_coach.evaluate import evaluate_policy
+from rus_coach.run_logger import RunLogger
+from rus_coach.sac import make_loss, make_optimizers, make_sac_models
+
+register_configs()
+
+# Per-step keys the SAC update never reads: kept out of the replay buffer (images alone would be 3 GB at 200k).
+_NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector")
+
+
+def make_train_env(cfg: TrainConfig):
+    """The batched training env: the paper's state and reward unless configured otherwise."""
+    return make_env(cfg.env.phantom, batch_size=cfg.env.num_envs, seed=cfg.seed, state=cfg.env.state,
+                    reward_source=cfg.env.reward_source, eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps)
+
+
+def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
+    """Uniform replay over the last ``replay_buffer.size`` transitions (sampling drawn from torch's seeded RNG)."""
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.replay_buffer.size),
+                                  batch_size=cfg.replay_buffer.batch_size)
+
+
+def make_collector(env, policy, cfg: TrainConfig, steps_done: int) -> Collector:
+    """Single-process collector over the batched env; random actions during the warm-up."""
+    return Collector(env, policy, frames_per_batch=cfg.collector.frames_per_batch,
+                     total_frames=cfg.total_steps - steps_done,
+                     init_random_frames=max(cfg.collector.init_random_frames - steps_done, 0))
+
+
+class EpisodeTracker:
+    """Returns and lengths of the episodes that finish in each collected batch."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.returns = torch.zeros(num_envs)
+        self.finished: list[float] = []
+
+    def update(self, batch: TensorDict) -> None:
+        rewards, dones = batch["next", "reward"][..., 0], batch["next", "done"][..., 0]
+        for t in range(rewards.shape[1]):
+            self.returns += rewards[:, t]
+            for i in torch.nonzero(dones[:, t]).flatten().tolist():
+                self.finished.append(float(self.returns[i]))
+                self.returns[i] = 0.0
+
+    def pop(self) -> list[float]:
+        finished, self.finished = self.finished, []
+        return finished
+
+
+def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -> dict:
+    """Train, evaluate and report; returns the summary written to ``status.json``."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    env = make_train_env(cfg)
+    actor, qvalue = make_sac_models(env, cfg.agent, cfg.device)
+    loss, target_updater = make_loss(actor, qvalue, cfg.agent, cfg.optim)
+    optimizers = make_optimizers(loss, cfg.optim)
+    buffer = make_replay_buffer(cfg)
+    counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0}
+    logger_rows = None
+    if resume_payload is not None:
+        loss.load_state_dict(resume_payload["loss"])
+        actor.load_state_dict(resume_payload["actor"])
+        for name, opt in optimizers.items():
+            opt.load_state_dict(resume_payload["optimizers"][name])
+        buffer.load_state_dict(resume_payload["replay_buffer"])
+        torch.set_rng_state(resume_payload["rng"]["torch"])
+        env.base_env.episodes.rng.bit_generator.state = resume_payload["rng"]["env"]
+        counters = dict(resume_payload["counters"])
+        logger_rows = int(resume_payload["logger_rows"])
+    run_config = OmegaConf.to_container(OmegaConf.structured(cfg))
+    logger = RunLogger(run_dir, cfg.logger, run_config, resume_rows=logger_rows)
+    collector = make_collector(env, actor, cfg, counters["env_steps"])
+    episodes = EpisodeTracker(cfg.env.num_envs)
+    max_reward = 1.0 + cfg.env.eta
+    window = {"rewards": [], "hqi": [], "hqi_gt": [], "losses": [], "start": time.perf_counter(),
+              "steps": counters["env_steps"]}
+    next_log = (counters["env_steps"] // cfg.logger.log_every + 1) * cfg.logger.log_every
+    next_checkpoint = (counters["env_steps"] // cfg.logger.checkpoint_every + 1) * cfg.logger.checkpoint_every
+
+    def update() -> dict[str, float]:
+        """One SAC gradient step on a replay batch: Q regression, actor and temperature losses."""
+        sample = buffer.sample().to(cfg.device)
+        loss_td = loss(sample)
+        total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
+        for opt in optimizers.values():
+            opt.zero_grad(set_to_none=True)
+        total.backward()
+        torch.nn.utils.clip_grad_norm_(loss.parameters(), cfg.optim.max_grad_norm)
+        for opt in optimizers.values():
+            opt.step()
+        target_updater.step()
+        return {k: float(v.detach()) for k, v in loss_td.items()}
+
+    def checkpoint(finished: bool = False) -> None:
+        save_checkpoint(run_dir, {
+            "config": run_config, "actor": actor.state_dict(), "loss": loss.state_dict(),
+            "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
+            "replay_buffer": buffer.state_dict(),
+            "rng": {"torch": torch.get_rng_state(), "env": env.base_env.episodes.rng.bit_generator.state},
+            "counters": counters, "logger_rows": len(logger.rows), "finished": finished,
+        })
+
+    progress = tqdm(total=cfg.total_steps, initial=counters["env_steps"], unit="step", file=sys.stderr,
+                    mininterval=2.0, desc="training")
+    started = time.perf_counter() - counters["wall_s"]
+    for batch in collector:
+        episodes.update(batch)
+        quality = batch["next", "quality"] if ("next", "quality") in batch.keys(True) else batch["next", "quality_gt"]
+        window["rewards"].append(batch["next", "reward"].mean().item())
+        window["hqi"].append((quality >= 4).float().mean().item())
+        window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
+        buffer.extend(batch.reshape(-1).exclude(*_NOT_STORED, *[("next", k) for k in _NOT_STORED]))
+        frames = batch.numel()
+        counters["env_steps"] += frames
+        if counters["env_steps"] > cfg.collector.init_random_frames:
+            for _ in range(max(1, round(cfg.optim.utd_ratio * frames))):
+                window["losses"].append(update())
+                counters["updates"] += 1
+        progress.update(frames)
+        if counters["env_steps"] >= next_log:
+            finished = episodes.pop()
+            counters["episodes"] += len(finished)
+            elapsed = time.perf_counter() - window["start"]
+            row = {"env_steps": counters["env_steps"], "updates": counters["updates"],
+                   "episodes": counters["episodes"],
+                   "episode_reward": float(np.mean(finished)) if finished else float("nan"),
+                   "normalized_avg_reward": float(np.mean(window["rewards"])) / max_reward,
+                   "hqi_rate": float(np.mean(window["hqi"])), "hqi_rate_gt": float(np.mean(window["hqi_gt"])),
+                   "fps": (counters["env_steps"] - window["steps"]) / max(elapsed, 1e-9)}
+            if window["losses"]:
+                for key in window["losses"][0]:
+                    row[key] = float(np.mean([entry[key] for entry in window["losses"]]))
+            logger.log(row)
+            progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
+                                 hqi=f"{row['hqi_rate']:.3f}")
+            window.update(rewards=[], hqi=[], hqi_gt=[], losses=[], start=time.perf_counter(),
+                          steps=counters["env_steps"])
+            next_log += cfg.logger.log_every
+        if counters["env_steps"] >= next_checkpoint:
+            counters["wall_s"] = time.perf_counter() - started
+            checkpoint()
+            next_checkpoint += cfg.logger.checkpoint_every
+    progress.close()
+    collector.shutdown()
+    counters["wall_s"] = time.perf_counter() - started
+    checkpoint(finished=True)
+
+    from rus_coach.report import write_report
+
+    evaluations = {}
+    for phantom in ("p0", "p1"):
+        result = evaluate_policy(actor, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
+                                 state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+        (run_dir / f"eval_{phantom}.json").write_text(json.dumps(result, indent=2))
+        evaluations[phantom] = result
+    report = write_report(run_dir, cfg, logger.rows, evaluations, actor)
+    logger.finish()
+    status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
+              "train_wall_s": counters["wall_s"], "report": str(report)}
+    (run_dir / "status.json").write_text(json.dumps(status, indent=2))
+    print(f"run finished: {run_dir} (report {report})")
+    return status
+
+
+def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
+    """Validated config, run directory and, when resuming, the checkpoint to continue from."""
+    cfg = OmegaConf.to_object(raw)
+    if cfg.resume is None:
+        return cfg, Path(HydraConfig.get().runtime.output_dir), None
+    run_dir = Path(cfg.resume)
+    payload = load_checkpoint(run_dir)
+    if payload.get("finished"):
+        raise SystemExit(f"run {run_dir} already finished; nothing to resume")
+    saved = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    return saved, run_dir, payload
+
+
+@hydra.main(version_base=None, config_path="../conf", config_name="train")
+def main(raw) -> None:
+    try:
+        cfg, run_dir, payload = resolve_run(raw)
+    except (ValueError, FileNotFoundError) as error:  # bad values: one message, nothing written
+        raise SystemExit(f"invalid training config: {error}") from None
+    except Exception as error:  # OmegaConf validation errors wrap the ValueError
+        raise SystemExit(f"invalid training config: {error}") from None
+    train(cfg, run_dir, payload)
+
+
+if __name__ == "__main__":
+    main()
