@@ -7,20 +7,35 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install demo test bench clean
+.PHONY: install demo scripted-demo test bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
 # torch==2.13.0 is pinned in pyproject.toml so pip never resolves a CUDA build.
+# OSMesa lets MuJoCo render the robot offscreen on CPU machines (videos, figures);
+# installed here when missing and possible (root with apt), otherwise a warning.
 $(STAMP): pyproject.toml | $(BIN)/python
+	@ldconfig -p 2>/dev/null | grep -q libOSMesa || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get install -y -q libosmesa6 >/dev/null 2>&1 || \
+	     (apt-get update -qq >/dev/null 2>&1 && apt-get install -y -q libosmesa6 >/dev/null 2>&1)) || \
+	    echo "warning: could not install libosmesa6; robot views in videos will be skipped"; \
+	  else echo "warning: libosmesa6 is missing (apt-get install libosmesa6); robot views will be skipped"; fi; }
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
+# The main job: a short SAC training on P0, then the paper's evaluation on P0 and P1,
+# with a report (table, learning curve, video) in the run folder it prints.
+DEMO_RUN := runs/demo/$(shell date +%Y-%m-%d_%H-%M-%S)
 demo: install
+	$(BIN)/python -m rus_coach.train total_steps=4000 collector.init_random_frames=1000 \
+	  hydra.run.dir=$(DEMO_RUN)
+
+scripted-demo: install
 	$(BIN)/python -m rus_coach.demo
 
 test: install

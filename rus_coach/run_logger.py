@@ -45,7 +45,7 @@ class RunLogger:
             return []
         with open(self.path, newline="") as f:
             rows = list(csv.DictReader(f))[:keep]
-        return [{k: float(v) for k, v in row.items()} for row in rows]
+        return [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in rows]
 
     def log(self, row: dict[str, float]) -> None:
         """Record one row (rewrites the CSV, whose columns may grow over a run)."""

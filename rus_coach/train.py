@@ -98,7 +98,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         actor.load_state_dict(resume_payload["actor"])
         for name, opt in optimizers.items():
             opt.load_state_dict(resume_payload["optimizers"][name])
-        buffer.load_state_dict(resume_payload["replay_buffer"])
+        stored = resume_payload["replay_buffer"]
+        if stored:
+            buffer.extend(TensorDict.from_dict(stored, batch_size=[len(stored["action"])]))
         torch.set_rng_state(resume_payload["rng"]["torch"])
         env.base_env.episodes.rng.bit_generator.state = resume_payload["rng"]["env"]
         counters = dict(resume_payload["counters"])
@@ -131,7 +133,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         save_checkpoint(run_dir, {
             "config": run_config, "actor": actor.state_dict(), "loss": loss.state_dict(),
             "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
-            "replay_buffer": buffer.state_dict(),
+            # only the filled part: the preallocated storage would make every checkpoint ~0.5 GB
+            "replay_buffer": buffer[:len(buffer)].to_dict() if len(buffer) else {},
             "rng": {"torch": torch.get_rng_state(), "env": env.base_env.episodes.rng.bit_generator.state},
             "counters": counters, "logger_rows": len(logger.rows), "finished": finished,
         })

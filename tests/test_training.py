@@ -1,0 +1,134 @@
+"""Training, evaluation and resume, run as a user would (subprocesses with tiny settings)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from rus_coach.checkpoint import load_checkpoint
+from rus_coach.envs import get_phantom
+from rus_coach.evaluate import orientation_error, trial_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["total_steps=96", "collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
+        "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
+        "logger.checkpoint_every=32", "logger.eval_trials=2", "logger.wandb.mode=disabled"]
+
+
+def _train(run_dir, *overrides, check=True, **kwargs):
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
+
+
+def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(tmp_path):
+    run = tmp_path / "run"
+    _train(run, "logger.video=false")
+    status = json.loads((run / "status.json").read_text())
+    assert status["finished"] and status["env_steps"] == 96
+    rows = (run / "metrics.csv").read_text().splitlines()
+    assert rows[0].startswith("env_steps,") and len(rows) == 1 + 96 // 16
+    for phantom in ("p0", "p1"):
+        result = json.loads((run / f"eval_{phantom}.json").read_text())
+        assert len(result["trials"]["n_hqi_gt"]) == 2 and 0 <= result["mean"]["n_hqi_gt"] <= 50
+        assert 1 <= result["mean"]["first_hqi_step_gt"] <= 51
+    assert (run / "learning_curve.png").stat().st_size > 1000
+    assert "| p1 |" in (run / "report.md").read_text()
+    payload = load_checkpoint(run)
+    assert payload["finished"] and payload["counters"]["updates"] > 0
+    assert len(payload["replay_buffer"]["action"]) == 96
+
+
+def test_same_seed_gives_the_same_training_on_cpu(tmp_path):
+    losses = []
+    for name in ("a", "b"):
+        _train(tmp_path / name, "logger.video=false", "seed=3")
+        losses.append((tmp_path / name / "metrics.csv").read_text())
+    # identical apart from the wall-clock fps column
+    strip = [[",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in text.splitlines()]
+             for text in losses]
+    assert strip[0] == strip[1] and "loss_qvalue" in losses[0]
+
+
+@pytest.mark.parametrize("override, message", [
+    ("replay_buffer.batch_size=-1", "replay_buffer.batch_size"),
+    ("env=p7", "env"),
+    ("env.phantom=p7", "env.phantom"),
+    ("total_steps=0", "total_steps"),
+    ("total_steps=1.5", "total_steps"),
+    ("collector.frames_per_batch=6", "collector.frames_per_batch"),
+    ("logger.wandb.mode=cloud", "logger.wandb.mode"),
+])
+def test_bad_config_stops_before_any_work(tmp_path, override, message):
+    run = tmp_path / "run"
+    result = _train(run, override, check=False)
+    assert result.returncode != 0
+    assert message in result.stderr
+    for produced in ("checkpoint.pt", "metrics.csv", "status.json", "eval_p0.json"):
+        assert not (run / produced).exists()
+
+
+def test_killed_run_resumes_to_completion(tmp_path):
+    run = tmp_path / "run"
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, "total_steps=400", "logger.checkpoint_every=64",
+            "logger.video=false", f"hydra.run.dir={run}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline:  # wait for a checkpoint, then kill without warning
+        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["counters"]["env_steps"] >= 128:
+            break
+        time.sleep(0.2)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    killed_at = load_checkpoint(run)["counters"]["env_steps"]
+    assert 128 <= killed_at < 400 and not (run / "status.json").exists()
+    result = subprocess.run([sys.executable, "-m", "rus_coach.train", f"resume={run}",
+                             f"hydra.run.dir={tmp_path / 'resume_record'}"], cwd=ROOT, capture_output=True,
+                            text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    status = json.loads((run / "status.json").read_text())
+    assert status["finished"] and status["env_steps"] == 400
+    steps = [float(line.split(",")[0]) for line in (run / "metrics.csv").read_text().splitlines()[1:]]
+    assert steps == sorted(steps) and steps[-1] == 400  # no duplicated or lost rows around the kill
+
+
+def test_trial_metrics_on_a_hand_made_trajectory():
+    optimum = get_phantom("p0").optimal_pose
+    steps = 5
+    quality_gt = np.array([[1, 2, 4, 5, 3], [1, 1, 1, 1, 1]])
+    quality_pred = np.array([[1, 4, 4, 4, 3], [2, 2, 2, 2, 2]])
+    reward = np.array([[0.2, 0.4, 0.8, 11.0, 0.6], [0.2, 0.2, 0.2, 0.2, 0.2]])
+    pose = np.zeros((2, steps, 6))
+    pose[..., [0, 1, 3, 4, 5]] = optimum[:5]
+    pose[0, 3, 0] += 0.003
+    pose[0, 3, 1] -= 0.004          # 5 mm off at the best step
+    pose[1, 0, 5] += 0.1            # 0.1 rad of yaw off at the first (tied-best) step
+    force = np.full((2, steps), optimum[5])
+    force[0, 3] += 2.0
+    m = trial_metrics(quality_gt, quality_pred, reward, pose, force, optimum)
+    assert m["n_hqi_gt"].tolist() == [2, 0] and m["n_hqi_pred"].tolist() == [3, 0]
+    assert m["first_hqi_step_gt"].tolist() == [3, steps + 1]
+    assert m["first_hqi_step_pred"].tolist() == [2, steps + 1]
+    assert m["err_p"] == pytest.approx([0.005, 0.0], abs=1e-9)
+    assert m["err_o"] == pytest.approx([0.0, 0.1], abs=1e-6)
+    assert m["err_f"] == pytest.approx([2.0, 0.0])
+    assert orientation_error(np.array([0.0, 0.2, 0.0]), np.zeros(3)) == pytest.approx(0.2)
+
+
+def test_evaluate_cli_on_a_trained_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    _train(run, "logger.video=false")
+    out = tmp_path / "eval.json"
+    subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run}", "env=p1", "trials=3",
+                    f"out={out}"], cwd=ROOT, check=True, capture_output=True, text=True, timeout=600)
+    result = json.loads(out.read_text())
+    assert result["phantom"] == "p1" and len(result["trials"]["err_f"]) == 3
+    bad = subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={tmp_path / 'none'}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert bad.returncode != 0 and "checkpoint" in bad.stderr
