@@ -12,10 +12,9 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 
 import torch
+from timing import rate
 
 from rus_coach.quality.pretrained import load_pretrained
 from rus_coach.quality.state import QualityState
@@ -28,13 +27,12 @@ def measure(batch_size: int, repeats: int, trials: int = 3) -> tuple[float, floa
     forces = torch.full((batch_size, 1), 15.0)
     proprio = torch.zeros(batch_size, 6)
     scorer(images, forces, proprio)  # warm-up
-    rates = []
-    for _ in range(trials):
-        start = time.perf_counter()
+
+    def run() -> None:
         for _ in range(repeats):
             scorer(images, forces, proprio)
-        rates.append(batch_size * repeats / (time.perf_counter() - start))
-    return max(rates), statistics.median(rates)
+
+    return rate(run, batch_size * repeats, trials)
 
 
 def main() -> None:

@@ -17,10 +17,10 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 
 import torch
+
+from timing import rate
 
 from rus_coach.envs import PHANTOMS, make_env
 from rus_coach.quality.state import REWARD_SOURCES, STATES
@@ -32,12 +32,7 @@ def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, tr
     env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size, **options)
     torch.manual_seed(seed)
     env.rollout(5, break_when_any_done=False)  # warm-up
-    rates = []
-    for _ in range(trials):
-        start = time.perf_counter()
-        env.rollout(steps, break_when_any_done=False)
-        rates.append(batch_size * steps / (time.perf_counter() - start))
-    return max(rates), statistics.median(rates)
+    return rate(lambda: env.rollout(steps, break_when_any_done=False), batch_size * steps, trials)
 
 
 def main() -> None:

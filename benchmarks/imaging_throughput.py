@@ -12,11 +12,10 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 
 import numba
 import numpy as np
+from timing import rate
 
 from rus_coach.envs import ACTION_LIMITS, PHANTOMS
 from rus_coach.envs.imaging import BModeSimulator
@@ -29,13 +28,12 @@ def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, 
     rng = np.random.default_rng(seed)
     batches = [rng.uniform(ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1], size=(batch_size, 6)) for _ in range(repeats)]
     sim.render(batches[0][:, :5], batches[0][:, 5])  # warm-up (JIT compile or cache load)
-    rates = []
-    for _ in range(trials):
-        start = time.perf_counter()
+
+    def run() -> None:
         for poses in batches:
             sim.render(poses[:, :5], poses[:, 5])
-        rates.append(batch_size * repeats / (time.perf_counter() - start))
-    return max(rates), statistics.median(rates)
+
+    return rate(run, batch_size * repeats, trials)
 
 
 def main() -> None:
