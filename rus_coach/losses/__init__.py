@@ -1,1 +1,5 @@
-"""TorchRL loss modules of rus_coach (the coached SAC objective arrives with the coaching work)."""
+"""TorchRL loss modules of rus_coach."""
+
+from rus_coach.losses.coached_sac import CoachedSACLoss, normal_kl
+
+__all__ = ["CoachedSACLoss", "normal_kl"]

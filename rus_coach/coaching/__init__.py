@@ -1,0 +1,1 @@
+"""Coaching with sparse expert feedback (the paper's contribution): trajectory correction so far."""

@@ -1,0 +1,98 @@
+import copy
+import doctest
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+import rus_coach.losses.coached_sac as coached_sac
+from rus_coach.losses import CoachedSACLoss, normal_kl
+from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+
+OBS, ACT = 5, 3
+
+
+def _batch(n=16, coach_rows=6):
+    torch.manual_seed(0)
+    return TensorDict({
+        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
+        "is_coach": (torch.arange(n) < coach_rows).unsqueeze(-1),
+        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.randn(n, 1),
+        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
+
+
+def _loss(kl_coef=1.0, same=False):
+    torch.manual_seed(1)
+    actor = tiny_actor(OBS, ACT)
+    coach = copy.deepcopy(actor) if same else tiny_actor(OBS, ACT)
+    return CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, kl_coef=kl_coef)
+
+
+def test_doctest_example_runs():
+    assert doctest.testmod(coached_sac).failed == 0
+
+
+def test_kl_matches_a_monte_carlo_estimate():
+    loss = _loss()
+    batch = _batch()
+    closed = loss.coach_kl(batch)
+    with loss.actor_network_params.to_module(loss.actor_network):
+        p = loss.actor_network.get_dist(batch)
+    q = loss.coach_policy.get_dist(batch)
+    samples = p.sample((20000,))
+    monte_carlo = (p.log_prob(samples) - q.log_prob(samples)).mean(0)  # in action (post-tanh) space
+    assert torch.allclose(closed, monte_carlo, rtol=0.05, atol=0.02)
+
+
+def test_kl_is_zero_when_the_policies_coincide():
+    loss = _loss(same=True)
+    assert torch.allclose(loss.coach_kl(_batch()), torch.zeros(16), atol=1e-6)
+    assert float(loss(_batch())["loss_coach_kl"]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_closed_form_normal_kl():
+    kl = normal_kl(torch.tensor([[0.0]]), torch.tensor([[1.0]]), torch.tensor([[1.0]]), torch.tensor([[2.0]]))
+    assert float(kl) == pytest.approx(torch.log(torch.tensor(2.0)).item() + (1 + 1) / 8 - 0.5)
+
+
+def test_kl_gradient_reaches_only_the_actor():
+    loss = _loss()
+    out = loss(_batch())
+    out["loss_coach_kl"].backward()
+    actor_grads = [p.grad for p in loss.actor_network_params.values(True, True)]
+    assert any(g is not None and g.abs().sum() > 0 for g in actor_grads)
+    for p in loss.qvalue_network_params.values(True, True):
+        assert p.grad is None or p.grad.abs().sum() == 0
+    assert loss.log_alpha.grad is None or loss.log_alpha.grad.abs().sum() == 0
+    assert all(p.grad is None for p in loss.coach_policy.parameters())
+
+
+def test_kl_averages_over_coach_rows_only_and_is_zero_without_them():
+    loss = _loss(kl_coef=2.0)
+    batch = _batch()
+    out = loss(batch)
+    kl = loss.coach_kl(batch)
+    assert float(out["coach_kl"]) == pytest.approx(float(kl[:6].mean()), rel=1e-5)
+    assert float(out["loss_coach_kl"]) == pytest.approx(2.0 * float(kl[:6].mean()), rel=1e-5)
+    assert float(out["coach_fraction"]) == pytest.approx(6 / 16)
+    none = loss(_batch(coach_rows=0))
+    assert float(none["loss_coach_kl"]) == 0.0
+    missing = loss(_batch().exclude("is_coach"))
+    assert float(missing["loss_coach_kl"]) == 0.0
+
+
+def test_coach_key_is_renamable():
+    loss = _loss()
+    loss.set_keys(is_coach="from_coach")
+    batch = _batch().rename_key_("is_coach", "from_coach")
+    assert float(loss(batch)["coach_fraction"]) == pytest.approx(6 / 16)
+
+
+def test_constructor_validates_its_arguments():
+    actor, qvalue = tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT)
+    with pytest.raises(ValueError, match="kl_coef"):
+        CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT), kl_coef=-1.0)
+    with pytest.raises(TypeError, match="coach_policy"):
+        CoachedSACLoss(actor, qvalue, coach_policy=torch.nn.Linear(2, 2))
+    assert "loss_coach_kl" in CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT)).out_keys
