@@ -1,0 +1,41 @@
+"""The approximate expert policy pi(a | s, theta_hat*), fitted by maximum likelihood on coach data.
+
+It has the actor's parameterisation (a tanh-Normal policy on the RL state) and is
+refitted after each coaching session on all (s, a^c) pairs of the coach replay
+buffer, warm-started from its previous parameters (from the actor's, the first time).
+"""
+
+from __future__ import annotations
+
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+_EDGE = 0.999  # actions at +-1 have infinite tanh-Normal density: keep them just inside
+
+
+def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int = 200,
+                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0) -> float:
+    """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL."""
+    if len(observations) != len(actions) or len(actions) == 0:
+        raise ValueError("fit_expert_policy needs as many observations as actions, at least one")
+    from tensordict import TensorDict
+
+    params = [p for p in policy.parameters()]
+    for p in params:
+        p.requires_grad_(True)
+    optimiser = torch.optim.Adam(params, lr=lr)
+    generator = torch.Generator().manual_seed(seed)
+    target = actions.float().clamp(-_EDGE, _EDGE)
+    nll = torch.tensor(float("nan"))
+    for _ in range(steps):
+        index = torch.randint(len(target), (min(batch_size, len(target)),), generator=generator)
+        batch = TensorDict({"observation": observations[index].float()}, batch_size=[len(index)])
+        with set_exploration_type(ExplorationType.RANDOM):
+            dist = policy.get_dist(batch)
+        nll = -dist.log_prob(target[index]).mean()
+        optimiser.zero_grad()
+        nll.backward()
+        optimiser.step()
+    for p in params:
+        p.requires_grad_(False)
+    return float(nll.detach())

@@ -1,0 +1,66 @@
+import copy
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from rus_coach.coaching.expert_policy import fit_expert_policy
+from rus_coach.coaching.reward import CoachReward, smoothness_reward
+from rus_coach.losses.testing import tiny_actor
+
+
+def test_coach_reward_is_high_near_coach_states_and_low_far_away():
+    reward = CoachReward()
+    coach_states = torch.randn(50, 8)
+    reward.add_coach_states(coach_states)
+    near = reward.coach_reward(coach_states[:5] + 0.01)
+    far = reward.coach_reward(coach_states[:5] + 100.0)
+    assert torch.all(near > 0.9) and torch.all(far < 1e-3)
+    assert torch.all((reward.coach_reward(torch.randn(20, 8)) >= 0) & (reward.coach_reward(torch.randn(20, 8)) <= 1))
+
+
+def test_smoothness_penalises_large_changes():
+    assert float(smoothness_reward(torch.zeros(1, 6))) == 0.0
+    assert float(smoothness_reward(torch.ones(1, 6))) == -1.0
+
+
+def test_weight_learning_prefers_what_separates_coach_trajectories():
+    """Coach trajectories beat the robot's by the coach term only: its weight must grow."""
+    reward = CoachReward()
+    torch.manual_seed(0)
+    for _ in range(10):
+        robot = torch.stack([torch.rand(50), torch.zeros(50), -torch.rand(50)], -1)
+        coach = robot.clone()
+        coach[:, 1] = 0.8  # on the coach-preferred states
+        reward.add_preference(coach, robot)
+    before = reward.weights.clone()
+    likelihood = reward.fit_weights()
+    after = reward.weights
+    assert after[1] > before[1] and after[1] == after.max()
+    assert torch.all(after > 0) and float(after.mean()) == pytest.approx(1.0)
+    assert likelihood > -0.1
+    state = reward.state_dict()
+    restored = CoachReward()
+    restored.load_state_dict(state)
+    assert torch.equal(restored.weights, after) and len(restored.pairs) == 10
+
+
+def test_combined_reward_is_the_weighted_sum_of_the_terms():
+    reward = CoachReward()
+    reward.logits = torch.tensor([0.5, 0.0, -0.5])
+    terms = reward.terms(torch.tensor([1.0, 11.0]), torch.randn(2, 4), torch.zeros(2, 6))
+    assert torch.allclose(reward.combined(terms)[:, 0], terms @ reward.weights)
+
+
+def test_expert_policy_fit_raises_the_likelihood_of_the_coach_actions():
+    torch.manual_seed(0)
+    policy = tiny_actor(4, 2)
+    observations = torch.randn(400, 4)
+    actions = torch.tanh(observations[:, :2] * 1.5)  # a deterministic expert
+    batch = TensorDict({"observation": observations}, [400])
+    before = -policy.get_dist(batch).log_prob(actions.clamp(-0.999, 0.999)).mean()
+    nll = fit_expert_policy(policy, observations, actions, steps=300)
+    assert nll < float(before) - 0.5
+    assert all(not p.requires_grad for p in policy.parameters())
+    warm = copy.deepcopy(policy)
+    assert fit_expert_policy(warm, observations, actions, steps=1) < float(before)  # warm start keeps the fit
