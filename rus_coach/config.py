@@ -172,6 +172,49 @@ class LoggerSection:
 
 
 @dataclass
+class ScheduleSection:
+    """Coaching (selected with ``+schedule=none|every_5k|every_10k|every_20k``)."""
+
+    every: int = 0
+    """Env steps between coaching sessions; 0 means no coaching (eq. 2 only)."""
+    max_corrections: int = 8
+    """Corrections per session at most (the coach stops earlier once q >= 4 is reached)."""
+    mu: float = 1.0
+    """Deformation scale mu of Pi^c = Pi^r + mu Pi^o(a^c)."""
+    kl_coef: float = 1.0
+    """Weight lambda of the KL term towards the approximate expert policy."""
+    coach_updates: int = 2
+    """Coaching gradient steps on the coach buffer per collection, once it holds data."""
+    coach_batch_size: int = 128
+    """Transitions per coaching gradient step."""
+    coach_buffer_size: int = 20000
+    """Capacity of the coach replay buffer R^c."""
+    expert_fit_steps: int = 200
+    """Maximum-likelihood steps of the approximate expert policy after each session."""
+    noise: float = 0.1
+    """Synthetic coach: relative noise of its corrections."""
+    bias: float = 0.0
+    """Synthetic coach: constant bias (fraction of each component's half-range)."""
+    max_magnitude: float = 1.0
+    """Synthetic coach: largest correction per component (fraction of its half-range)."""
+    reaction_delay: int = 1
+    """Synthetic coach: steps between noticing and correcting."""
+
+    def __post_init__(self) -> None:
+        _positive_int("schedule.every", self.every, minimum=0)
+        _positive_int("schedule.max_corrections", self.max_corrections)
+        _require(self.mu > 0, "schedule.mu", self.mu, "a number > 0")
+        _require(self.kl_coef >= 0, "schedule.kl_coef", self.kl_coef, "a number >= 0")
+        _positive_int("schedule.coach_updates", self.coach_updates, minimum=0)
+        _positive_int("schedule.coach_batch_size", self.coach_batch_size)
+        _positive_int("schedule.coach_buffer_size", self.coach_buffer_size)
+        _positive_int("schedule.expert_fit_steps", self.expert_fit_steps)
+        _require(self.noise >= 0 and self.max_magnitude > 0, "schedule.noise/max_magnitude",
+                 (self.noise, self.max_magnitude), "noise >= 0 and max_magnitude > 0")
+        _positive_int("schedule.reaction_delay", self.reaction_delay, minimum=0)
+
+
+@dataclass
 class TrainConfig:
     """A training run of SAC (with coaching when a schedule is selected)."""
 
@@ -191,6 +234,8 @@ class TrainConfig:
     replay_buffer: ReplayBufferSection = field(default_factory=ReplayBufferSection)
     optim: OptimSection = field(default_factory=OptimSection)
     logger: LoggerSection = field(default_factory=LoggerSection)
+    schedule: ScheduleSection | None = None
+    """Coaching schedule; None (no ``+schedule=...``) means no coaching."""
 
     def __post_init__(self) -> None:
         _positive_int("total_steps", self.total_steps)
@@ -214,3 +259,4 @@ def register_configs() -> None:
     store.store(group="replay_buffer", name="schema", node=ReplayBufferSection)
     store.store(group="optim", name="schema", node=OptimSection)
     store.store(group="logger", name="schema", node=LoggerSection)
+    store.store(group="schedule", name="schema", node=ScheduleSection)

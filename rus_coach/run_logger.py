@@ -1,4 +1,8 @@
-"""Training metrics: a CSV always, Weights & Biases (offline by default), TensorBoard on request."""
+"""Training metrics: CSV tables always, Weights & Biases (offline by default), TensorBoard on request.
+
+``metrics.csv`` holds the training curve; ``coaching.csv`` the coaching sessions
+(their cost reported separately, as the coaching issue asks).
+"""
 
 from __future__ import annotations
 
@@ -11,19 +15,44 @@ from rus_coach.config import LoggerSection
 METRICS_FILE = "metrics.csv"
 
 
+class CsvTable:
+    """Rows of scalars in a CSV file whose columns may grow; on resume, rows past the checkpoint are dropped."""
+
+    def __init__(self, path: Path, keep: int | None = None) -> None:
+        self.path = Path(path)
+        self.rows: list[dict] = []
+        if keep is not None and self.path.exists():
+            with open(self.path, newline="") as f:
+                rows = list(csv.DictReader(f))[:keep]
+            self.rows = [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in rows]
+
+    def append(self, row: dict[str, float]) -> None:
+        self.rows.append(dict(row))
+        columns = list(dict.fromkeys(k for r in self.rows for k in r))
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(self.rows)
+        tmp.replace(self.path)
+
+
 class RunLogger:
-    """Appends rows of scalar metrics to ``run_dir/metrics.csv`` and mirrors them to wandb / TensorBoard.
+    """Writes ``metrics.csv`` and ``coaching.csv`` in ``run_dir`` and mirrors rows to wandb / TensorBoard.
 
     Args:
         run_dir: the run's directory.
         config: logger settings.
         run_config: the full run config (recorded by wandb).
-        resume_rows: rows already in the CSV from before a resume (older rows are kept, later ones dropped).
+        resume_rows: rows per table to keep from before a resume ({"metrics": n, "coaching": m}).
     """
 
-    def __init__(self, run_dir: Path, config: LoggerSection, run_config: dict, resume_rows: int | None = None) -> None:
-        self.path = Path(run_dir) / METRICS_FILE
-        self.rows = self._read(resume_rows)
+    def __init__(self, run_dir: Path, config: LoggerSection, run_config: dict,
+                 resume_rows: dict[str, int] | None = None) -> None:
+        keep = resume_rows or {}
+        resuming = resume_rows is not None
+        self.tables = {name: CsvTable(Path(run_dir) / f"{name}.csv", keep.get(name, 0) if resuming else None)
+                       for name in ("metrics", "coaching")}
         self._wandb = None
         if config.wandb.mode != "disabled":
             import wandb
@@ -40,29 +69,25 @@ class RunLogger:
             except ImportError:
                 warnings.warn("logger.tensorboard=true but the tensorboard package is not installed; skipping it")
 
-    def _read(self, keep: int | None) -> list[dict]:
-        if keep is None or not self.path.exists():
-            return []
-        with open(self.path, newline="") as f:
-            rows = list(csv.DictReader(f))[:keep]
-        return [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in rows]
+    @property
+    def rows(self) -> list[dict]:
+        """The training-curve rows (``metrics.csv``)."""
+        return self.tables["metrics"].rows
 
-    def log(self, row: dict[str, float]) -> None:
-        """Record one row (rewrites the CSV, whose columns may grow over a run)."""
-        self.rows.append(dict(row))
-        columns = list(dict.fromkeys(k for r in self.rows for k in r))
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(self.rows)
-        tmp.replace(self.path)
-        step = int(row.get("env_steps", len(self.rows)))
+    def positions(self) -> dict[str, int]:
+        """Rows written per table (saved in checkpoints)."""
+        return {name: len(table.rows) for name, table in self.tables.items()}
+
+    def log(self, row: dict[str, float], table: str = "metrics") -> None:
+        """Record one row in ``table`` ('metrics' or 'coaching')."""
+        self.tables[table].append(row)
+        step = int(row.get("env_steps", len(self.tables[table].rows)))
+        prefix = "" if table == "metrics" else f"{table}/"
         if self._wandb is not None:
-            self._wandb.log(row, step=step)
+            self._wandb.log({prefix + k: v for k, v in row.items()}, step=step)
         if self._tensorboard is not None:
             for key, value in row.items():
-                self._tensorboard.add_scalar(key, value, step)
+                self._tensorboard.add_scalar(prefix + key, value, step)
 
     def finish(self) -> None:
         if self._wandb is not None:

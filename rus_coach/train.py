@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
+import copy
 import json
 import sys
 import time
@@ -30,22 +31,32 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
 from rus_coach.checkpoint import load_checkpoint, save_checkpoint
+from rus_coach.coaching.program import CoachingProgram, storable
 from rus_coach.config import TrainConfig, register_configs
 from rus_coach.envs import make_env
 from rus_coach.evaluate import evaluate_policy
+from rus_coach.losses import CoachedSACLoss
 from rus_coach.run_logger import RunLogger
 from rus_coach.sac import make_loss, make_optimizers, make_sac_models
 
 register_configs()
-
-# Per-step keys the SAC update never reads: kept out of the replay buffer (images alone would be 3 GB at 200k).
-_NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector")
 
 
 def make_train_env(cfg: TrainConfig):
     """The batched training env: the paper's state and reward unless configured otherwise."""
     return make_env(cfg.env.phantom, batch_size=cfg.env.num_envs, seed=cfg.seed, state=cfg.env.state,
                     reward_source=cfg.env.reward_source, eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps)
+
+
+def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | None:
+    """The coaching program of a ``+schedule=...`` run (None without coaching: eq. 2 only)."""
+    if cfg.schedule is None or cfg.schedule.every == 0:
+        return None
+    expert = copy.deepcopy(actor).requires_grad_(False)  # pi(a | s, theta_hat*): the actor's parameterisation
+    return CoachingProgram(cfg.schedule, lambda: make_env(
+        cfg.env.phantom, batch_size=1, seed=cfg.seed + 1, state=cfg.env.state, reward_source=cfg.env.reward_source,
+        eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps, terminate_quality=None),
+        expert, run_dir, cfg.seed)
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
@@ -88,7 +99,12 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     np.random.seed(cfg.seed)
     env = make_train_env(cfg)
     actor, qvalue = make_sac_models(env, cfg.agent, cfg.device)
-    loss, target_updater = make_loss(actor, qvalue, cfg.agent, cfg.optim)
+    coaching = make_coaching(cfg, actor, run_dir)
+    if coaching is None:
+        loss, target_updater = make_loss(actor, qvalue, cfg.agent, cfg.optim)
+    else:  # SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)
+        loss, target_updater = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
+                                         coach_policy=coaching.expert, kl_coef=cfg.schedule.kl_coef)
     optimizers = make_optimizers(loss, cfg.optim)
     buffer = make_replay_buffer(cfg)
     counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0}
@@ -104,21 +120,24 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         torch.set_rng_state(resume_payload["rng"]["torch"])
         env.base_env.episodes.rng.bit_generator.state = resume_payload["rng"]["env"]
         counters = dict(resume_payload["counters"])
-        logger_rows = int(resume_payload["logger_rows"])
+        logger_rows = dict(resume_payload["logger_rows"])
+        if coaching is not None:
+            coaching.load_state_dict(resume_payload["coaching"])
     run_config = OmegaConf.to_container(OmegaConf.structured(cfg))
     logger = RunLogger(run_dir, cfg.logger, run_config, resume_rows=logger_rows)
     collector = make_collector(env, actor, cfg, counters["env_steps"])
     episodes = EpisodeTracker(cfg.env.num_envs)
     max_reward = 1.0 + cfg.env.eta
-    window = {"rewards": [], "hqi": [], "hqi_gt": [], "losses": [], "start": time.perf_counter(),
+    window = {"rewards": [], "hqi": [], "hqi_gt": [], "losses": [], "coach_losses": [], "start": time.perf_counter(),
               "steps": counters["env_steps"]}
     next_log = (counters["env_steps"] // cfg.logger.log_every + 1) * cfg.logger.log_every
     next_checkpoint = (counters["env_steps"] // cfg.logger.checkpoint_every + 1) * cfg.logger.checkpoint_every
 
-    def update() -> dict[str, float]:
-        """One SAC gradient step on a replay batch: Q regression, actor and temperature losses."""
-        sample = buffer.sample().to(cfg.device)
-        loss_td = loss(sample)
+    def update(sample: TensorDict) -> dict[str, float]:
+        """One SAC gradient step: Q regression, actor and temperature losses (+ the KL on coach rows)."""
+        if coaching is not None:
+            sample = coaching.relabel(sample)  # eq. (6) once coaching has started
+        loss_td = loss(sample.to(cfg.device))
         total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
         for opt in optimizers.values():
             opt.zero_grad(set_to_none=True)
@@ -136,7 +155,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             # only the filled part: the preallocated storage would make every checkpoint ~0.5 GB
             "replay_buffer": buffer[:len(buffer)].to_dict() if len(buffer) else {},
             "rng": {"torch": torch.get_rng_state(), "env": env.base_env.episodes.rng.bit_generator.state},
-            "counters": counters, "logger_rows": len(logger.rows), "finished": finished,
+            "counters": counters, "logger_rows": logger.positions(), "finished": finished,
+            "coaching": coaching.state_dict() if coaching is not None else {},
         })
 
     progress = tqdm(total=cfg.total_steps, initial=counters["env_steps"], unit="step", file=sys.stderr,
@@ -148,13 +168,20 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         window["rewards"].append(batch["next", "reward"].mean().item())
         window["hqi"].append((quality >= 4).float().mean().item())
         window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
-        buffer.extend(batch.reshape(-1).exclude(*_NOT_STORED, *[("next", k) for k in _NOT_STORED]))
+        buffer.extend(storable(batch, is_coach=False))
         frames = batch.numel()
         counters["env_steps"] += frames
         if counters["env_steps"] > cfg.collector.init_random_frames:
             for _ in range(max(1, round(cfg.optim.utd_ratio * frames))):
-                window["losses"].append(update())
+                window["losses"].append(update(buffer.sample()))
                 counters["updates"] += 1
+            if coaching is not None and coaching.started:
+                for _ in range(cfg.schedule.coach_updates):  # coaching gradient steps on R^c (Algorithm 1)
+                    window["coach_losses"].append(update(coaching.coach_batch()))
+                    counters["updates"] += 1
+        if coaching is not None and coaching.due(counters["env_steps"]):
+            logger.log({"env_steps": counters["env_steps"], **coaching.session(actor, counters["env_steps"])},
+                       table="coaching")
         progress.update(frames)
         if counters["env_steps"] >= next_log:
             finished = episodes.pop()
@@ -169,10 +196,13 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             if window["losses"]:
                 for key in window["losses"][0]:
                     row[key] = float(np.mean([entry[key] for entry in window["losses"]]))
+            if window["coach_losses"]:  # the coaching gradient steps, on R^c batches
+                for key in ("loss_coach_kl", "coach_kl", "loss_actor", "loss_qvalue"):
+                    row[f"coach_step_{key}"] = float(np.mean([entry[key] for entry in window["coach_losses"]]))
             logger.log(row)
             progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
                                  hqi=f"{row['hqi_rate']:.3f}")
-            window.update(rewards=[], hqi=[], hqi_gt=[], losses=[], start=time.perf_counter(),
+            window.update(rewards=[], hqi=[], hqi_gt=[], losses=[], coach_losses=[], start=time.perf_counter(),
                           steps=counters["env_steps"])
             next_log += cfg.logger.log_every
         if counters["env_steps"] >= next_checkpoint:
@@ -195,7 +225,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     report = write_report(run_dir, cfg, logger.rows, evaluations, actor)
     logger.finish()
     status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
-              "train_wall_s": counters["wall_s"], "report": str(report)}
+              "train_wall_s": counters["wall_s"], "report": str(report),
+              "coaching_sessions": coaching.sessions if coaching is not None else 0,
+              "coaching_wall_s": coaching.wall_s if coaching is not None else 0.0}
     (run_dir / "status.json").write_text(json.dumps(status, indent=2))
     print(f"run finished: {run_dir} (report {report})")
     return status

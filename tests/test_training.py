@@ -132,3 +132,45 @@ def test_evaluate_cli_on_a_trained_checkpoint(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={tmp_path / 'none'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert bad.returncode != 0 and "checkpoint" in bad.stderr
+
+
+COACHED = ["+schedule=every_10k", "schedule.every=48", "schedule.expert_fit_steps=10", "schedule.max_corrections=3"]
+
+
+def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(tmp_path):
+    run = tmp_path / "run"
+    _train(run, *COACHED, "logger.video=false")
+    status = json.loads((run / "status.json").read_text())
+    assert status["coaching_sessions"] == 2 and status["coaching_wall_s"] > 0
+    sessions = (run / "coaching.csv").read_text().splitlines()
+    assert sessions[0].startswith("env_steps,coach_sessions") and len(sessions) == 3
+    assert "w_c" in sessions[0] and "expert_nll" in sessions[0]
+    corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
+    assert corrections and {"t_c", "a_c", "window", "mu", "quality_before", "quality_after"} <= set(corrections[0])
+    assert "coach_step_loss_coach_kl" in (run / "metrics.csv").read_text().splitlines()[0]
+    payload = load_checkpoint(run)
+    stored = payload["coaching"]["buffer"]
+    assert len(stored["action"]) == 100 and bool(stored["is_coach"].all())
+
+
+def test_coach_buffer_survives_kill_and_resume(tmp_path):
+    run = tmp_path / "run"
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "total_steps=400", "logger.checkpoint_every=64",
+            "logger.video=false", f"hydra.run.dir={run}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["coaching"].get("sessions", 0) >= 2:
+            break
+        time.sleep(0.2)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    before = load_checkpoint(run)["coaching"]
+    assert before["sessions"] >= 2
+    subprocess.run([sys.executable, "-m", "rus_coach.train", f"resume={run}",
+                    f"hydra.run.dir={tmp_path / 'resume_record'}"], cwd=ROOT, check=True, capture_output=True,
+                   text=True, timeout=600)
+    after = load_checkpoint(run)["coaching"]
+    assert after["sessions"] == 400 // 48
+    assert torch.equal(after["buffer"]["action"][:len(before["buffer"]["action"])], before["buffer"]["action"])
+    assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]

@@ -1,0 +1,78 @@
+"""Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
+
+    python benchmarks/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
+
+Each (schedule, seed) is one ``python -m rus_coach.train`` run in
+``benchmarks/results/coaching_effect/<schedule>/seed<k>/``; finished runs
+(``status.json``) are skipped, so the command resumes. The report gives, per
+schedule, the evaluation's number of high-quality images (ground truth) and
+first HQI step on P0 (mean +- std over seeds of the per-seed means over 10
+trials), written to ``summary.json`` and ``summary.md`` beside the runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
+
+
+def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str]) -> Path:
+    run_dir = out / schedule / f"seed{seed}"
+    if (run_dir / "status.json").exists():
+        return run_dir
+    overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
+                 "logger.wandb.mode=disabled", f"hydra.run.dir={run_dir}", *extra]
+    if (run_dir / "checkpoint.pt").exists():  # a killed run: continue it
+        overrides = [f"resume={run_dir}", f"hydra.run.dir={run_dir / 'resume'}"]
+    subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True)
+    return run_dir
+
+
+def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
+    summary = {}
+    for schedule in schedules:
+        per_seed = [json.loads((out / schedule / f"seed{s}" / "eval_p0.json").read_text())["mean"] for s in seeds]
+        summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
+                                 "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--schedules", nargs="+", default=["none", "every_2k", "every_1k", "every_500"])
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect")
+    parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
+    args = parser.parse_args()
+    if args.steps < 1 or not args.seeds:
+        parser.error("--steps must be >= 1 and --seeds non-empty")
+    for schedule in args.schedules:
+        if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
+            parser.error(f"unknown schedule {schedule!r}; valid: "
+                         f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
+    for schedule in args.schedules:
+        for seed in args.seeds:
+            run_one(schedule, seed, args.steps, args.out, args.overrides)
+    summary = summarise(args.out, args.schedules, args.seeds)
+    (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},
+                                                      indent=2))
+    lines = [f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)", "",
+             "| schedule | " + " | ".join(METRICS) + " |", "|---" * (len(METRICS) + 1) + "|"]
+    for schedule, values in summary.items():
+        lines.append(f"| {schedule} | " + " | ".join(f"{values[m]['mean']:.3g} +- {values[m]['std']:.2g}"
+                                                     for m in METRICS) + " |")
+    (args.out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""Coaching inside training (Algorithm 1): sessions, the coach buffer R^c, eq. 6 and the expert policy.
+
+``CoachingProgram`` owns everything coaching adds to a SAC run: a batch-1
+coaching env (same phantom, its own seed), the synthetic coach, the coach
+replay buffer, the reward model (coach-state bank and learned weights) and the
+approximate expert policy that ``CoachedSACLoss`` pulls the actor towards.
+The training loop asks it when a session is due, lets it run one, relabels
+sampled batches with the combined reward once coaching has started, and
+draws coach batches for the coaching gradient steps.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from rus_coach.coaching.coach import SyntheticCoach
+from rus_coach.coaching.expert_policy import fit_expert_policy
+from rus_coach.coaching.reward import TERMS, CoachReward
+from rus_coach.coaching.session import run_session
+from rus_coach.config import ScheduleSection
+
+NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector", "loc", "scale")
+"""Per-step keys the updates never read, kept out of the replay buffers."""
+
+
+def storable(batch: TensorDict, is_coach: bool) -> TensorDict:
+    """Flattened transitions for a replay buffer: no images, ``reward_u`` kept beside the reward, ``is_coach`` set."""
+    flat = batch.reshape(-1).exclude(*NOT_STORED, *[("next", k) for k in NOT_STORED])
+    flat.set(("next", "reward_u"), flat.get(("next", "reward")).clone())
+    flat.set("is_coach", torch.full((flat.shape[0], 1), is_coach, dtype=torch.bool))
+    return flat
+
+
+class CoachingProgram:
+    """Coaching state and steps of one training run.
+
+    Args:
+        schedule: the coaching schedule (``every > 0``).
+        make_coaching_env: builds the batch-1 env used for coaching sessions.
+        expert_policy: the approximate expert policy (a frozen copy of the actor's architecture).
+        run_dir: where ``corrections.jsonl`` is written.
+        seed: seed of the coach and of the reward model.
+    """
+
+    def __init__(self, schedule: ScheduleSection, make_coaching_env, expert_policy, run_dir: Path, seed: int) -> None:
+        self.schedule = schedule
+        self.env = make_coaching_env()
+        self.coach = SyntheticCoach(self.env.base_env.phantom, noise=schedule.noise, bias=schedule.bias,
+                                    max_magnitude=schedule.max_magnitude, reaction_delay=schedule.reaction_delay,
+                                    seed=seed)
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(schedule.coach_buffer_size),
+                                             batch_size=schedule.coach_batch_size)
+        self.reward = CoachReward(seed=seed)
+        self.expert = expert_policy
+        self.corrections_path = Path(run_dir) / "corrections.jsonl"
+        self.next_session = schedule.every
+        self.sessions = 0
+        self.wall_s = 0.0
+        self.seed = seed
+
+    @property
+    def started(self) -> bool:
+        """Whether a session has happened (from then on the combined reward applies)."""
+        return self.sessions > 0
+
+    def due(self, env_steps: int) -> bool:
+        return env_steps >= self.next_session
+
+    def session(self, policy, env_steps: int) -> dict[str, float]:
+        """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
+        start = time.perf_counter()
+        result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.schedule.mu,
+                             max_corrections=self.schedule.max_corrections,
+                             steps=self.env.base_env.config.task.max_episode_steps)
+        coach_data = storable(result.coach_transitions, is_coach=True)
+        self.buffer.extend(coach_data)
+        self.reward.add_coach_states(coach_data.get(("next", "observation")))
+        robot_data = storable(result.robot_transitions, is_coach=False)
+        self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
+        likelihood = self.reward.fit_weights()
+        stored = self.buffer[: len(self.buffer)]
+        nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
+                                steps=self.schedule.expert_fit_steps, seed=self.seed + self.sessions)
+        with open(self.corrections_path, "a") as f:
+            for correction in result.corrections:
+                f.write(json.dumps(asdict(correction)) + "\n")
+        self.sessions += 1
+        self.next_session += self.schedule.every
+        elapsed = time.perf_counter() - start
+        self.wall_s += elapsed
+        weights = self.reward.weights
+        return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
+                "coach_quality_before": result.corrections[0].quality_before,
+                "coach_quality_after": result.corrections[-1].quality_after,
+                "coach_preference_loglik": likelihood, "expert_nll": nll, "coach_session_s": elapsed,
+                **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
+
+    def _terms(self, data: TensorDict) -> torch.Tensor:
+        return self.reward.terms(data.get(("next", "reward_u")), data.get(("next", "observation")),
+                                 data.get("action"))
+
+    def relabel(self, sample: TensorDict) -> TensorDict:
+        """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before)."""
+        if self.started:
+            sample.set(("next", "reward"), self.reward.combined(self._terms(sample)))
+        return sample
+
+    def coach_batch(self) -> TensorDict | None:
+        """A batch from R^c for a coaching gradient step (None while it is empty)."""
+        return self.buffer.sample() if len(self.buffer) else None
+
+    def state_dict(self) -> dict:
+        return {"buffer": self.buffer[: len(self.buffer)].to_dict() if len(self.buffer) else {},
+                "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
+                "wall_s": self.wall_s, "coach_rng": self.coach.rng.bit_generator.state,
+                "env_rng": self.env.base_env.episodes.rng.bit_generator.state,
+                "expert": self.expert.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["buffer"]:
+            stored = state["buffer"]
+            self.buffer.extend(TensorDict.from_dict(stored, batch_size=[len(stored["action"])]))
+        self.reward.load_state_dict(state["reward"])
+        self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
+        self.wall_s = float(state["wall_s"])
+        self.coach.rng.bit_generator.state = state["coach_rng"]
+        self.env.base_env.episodes.rng.bit_generator.state = state["env_rng"]
+        self.expert.load_state_dict(state["expert"])
