@@ -3,9 +3,12 @@
 Implements, in simulation, Raina, Balakuntala et al., "Coaching a Robotic
 Sonographer: Learning Robotic Ultrasound with Sparse Expert's Feedback".
 
-Subpackages:
-    rus_coach.envs    MuJoCo scanning simulator (physics, control, task, TorchRL env)
-    rus_coach.losses  TorchRL loss modules (the coached SAC objective)
+Subpackages and entry points:
+    rus_coach.envs       MuJoCo scanning simulator (physics, control, imaging, task, TorchRL env)
+    rus_coach.quality    image-quality network: the RL state and reward
+    rus_coach.coaching   synthetic coach, trajectory correction, reward model, expert policy
+    rus_coach.losses     TorchRL loss modules (CoachedSACLoss)
+    python -m rus_coach.train / rus_coach.evaluate / rus_coach.demo
 """
 
 __version__ = "0.1.0"

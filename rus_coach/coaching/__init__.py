@@ -1,1 +1,1 @@
-"""Coaching with sparse expert feedback (the paper's contribution): trajectory correction so far."""
+"""Coaching with sparse expert feedback: coach, trajectory correction, reward model, expert policy, program."""
