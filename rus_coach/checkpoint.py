@@ -43,6 +43,22 @@ def load_checkpoint(path: Path) -> dict:
     return payload
 
 
+def buffer_contents(buffer) -> dict:
+    """The filled part of a replay buffer as a dict of tensors (a preallocated storage would be ~0.5 GB)."""
+    return buffer[: len(buffer)].to_dict() if len(buffer) else {}
+
+
+def restore_buffer(buffer, contents: dict) -> None:
+    """Refill a replay buffer from :func:`buffer_contents`."""
+    if contents:
+        from tensordict import TensorDict
+
+        first = next(iter(contents.values()))
+        while isinstance(first, dict):
+            first = next(iter(first.values()))
+        buffer.extend(TensorDict.from_dict(contents, batch_size=[len(first)]))
+
+
 def load_policy(path: Path):
     """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
     from omegaconf import OmegaConf

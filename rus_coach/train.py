@@ -30,7 +30,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
-from rus_coach.checkpoint import load_checkpoint, save_checkpoint
+from rus_coach.checkpoint import buffer_contents, load_checkpoint, restore_buffer, save_checkpoint
 from rus_coach.coaching.program import CoachingProgram, storable
 from rus_coach.config import TrainConfig, register_configs
 from rus_coach.envs import make_env
@@ -114,9 +114,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         actor.load_state_dict(resume_payload["actor"])
         for name, opt in optimizers.items():
             opt.load_state_dict(resume_payload["optimizers"][name])
-        stored = resume_payload["replay_buffer"]
-        if stored:
-            buffer.extend(TensorDict.from_dict(stored, batch_size=[len(stored["action"])]))
+        restore_buffer(buffer, resume_payload["replay_buffer"])
         torch.set_rng_state(resume_payload["rng"]["torch"])
         env.base_env.episodes.rng.bit_generator.state = resume_payload["rng"]["env"]
         counters = dict(resume_payload["counters"])
@@ -152,8 +150,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         save_checkpoint(run_dir, {
             "config": run_config, "actor": actor.state_dict(), "loss": loss.state_dict(),
             "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
-            # only the filled part: the preallocated storage would make every checkpoint ~0.5 GB
-            "replay_buffer": buffer[:len(buffer)].to_dict() if len(buffer) else {},
+            "replay_buffer": buffer_contents(buffer),
             "rng": {"torch": torch.get_rng_state(), "env": env.base_env.episodes.rng.bit_generator.state},
             "counters": counters, "logger_rows": logger.positions(), "finished": finished,
             "coaching": coaching.state_dict() if coaching is not None else {},

@@ -20,6 +20,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.expert_policy import fit_expert_policy
 from rus_coach.coaching.reward import TERMS, CoachReward
@@ -117,16 +118,14 @@ class CoachingProgram:
         return self.buffer.sample() if len(self.buffer) else None
 
     def state_dict(self) -> dict:
-        return {"buffer": self.buffer[: len(self.buffer)].to_dict() if len(self.buffer) else {},
+        return {"buffer": buffer_contents(self.buffer),
                 "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
                 "wall_s": self.wall_s, "coach_rng": self.coach.rng.bit_generator.state,
                 "env_rng": self.env.base_env.episodes.rng.bit_generator.state,
                 "expert": self.expert.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
-        if state["buffer"]:
-            stored = state["buffer"]
-            self.buffer.extend(TensorDict.from_dict(stored, batch_size=[len(stored["action"])]))
+        restore_buffer(self.buffer, state["buffer"])
         self.reward.load_state_dict(state["reward"])
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
         self.wall_s = float(state["wall_s"])
