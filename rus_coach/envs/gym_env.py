@@ -6,8 +6,6 @@ the predicted and ground-truth quality, measurements and the B-mode image in ``i
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import gymnasium as gym
 import numpy as np
 import torch
@@ -30,21 +28,11 @@ class UltrasoundScanGymEnv(gym.Env):
 
     def __init__(self, phantom: str = "p0", seed: int = 0, state: str = "quality_features",
                  reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides) -> None:
-        from rus_coach.quality.state import REWARD_SOURCES, STATES, QualityState, check_choice
+        from rus_coach.quality.state import quality_setup
 
-        check_choice("state", state, STATES)
-        check_choice("reward_source", reward_source, REWARD_SOURCES)
-        config = make_config(phantom, batch_size=1, seed=seed, **overrides)
+        config, self.scorer, self.terminate_quality = quality_setup(
+            make_config(phantom, batch_size=1, seed=seed, **overrides), state, reward_source, quality_checkpoint)
         self.reward_source = reward_source
-        self.terminate_quality = config.task.terminate_quality
-        self.scorer = None
-        if not (state == "ground_truth" and reward_source == "ground_truth"):
-            from rus_coach.quality.pretrained import load_pretrained, load_quality_net
-
-            net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
-            self.scorer = QualityState(net, state, config.task.eta)
-            if reward_source == "predicted":
-                config = replace(config, task=replace(config.task, terminate_quality=None))
         self.config = config
         self.episodes = ScanningEpisodes(self.config)
         size = self.scorer.observation_dim(6) if self.scorer else 6
@@ -85,9 +73,11 @@ class UltrasoundScanGymEnv(gym.Env):
         reward, terminated = float(values["reward"][0]), bool(values["terminated"][0])
         truncated = bool(values["truncated"][0])
         if self.reward_source == "predicted":
-            reward = float(self.scorer.reward(torch.tensor([[quality]]))[0, 0])
-            terminated = self.terminate_quality is not None and quality >= self.terminate_quality
-            truncated = truncated and not terminated
+            from rus_coach.quality.state import predicted_outcome
+
+            r, term, trunc = predicted_outcome(self.scorer, torch.tensor([[quality]]), torch.tensor([[truncated]]),
+                                               self.terminate_quality)
+            reward, terminated, truncated = float(r[0, 0]), bool(term[0, 0]), bool(trunc[0, 0])
         return observation, reward, terminated, truncated, self._info(values, quality)
 
 

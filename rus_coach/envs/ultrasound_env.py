@@ -10,7 +10,7 @@ is proprioceptive and the reward is the paper's eq. (2) on the ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
@@ -180,27 +180,14 @@ def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, *, state: 
             ``make_env("p1", 16, seed=3, action_mode="absolute", policy_dt=0.2)``; unknown
             names raise ``ValueError`` listing the valid ones.
     """
-    from rus_coach.quality.state import REWARD_SOURCES, STATES, check_choice
+    from rus_coach.quality.state import quality_setup
 
-    check_choice("state", state, STATES)
-    check_choice("reward_source", reward_source, REWARD_SOURCES)
-    config = make_config(phantom, batch_size, seed, **overrides)
-    if state == "ground_truth" and reward_source == "ground_truth":
+    config, scorer, terminate_quality = quality_setup(make_config(phantom, batch_size, seed, **overrides), state,
+                                                      reward_source, quality_checkpoint)
+    if scorer is None:
         return UltrasoundScanEnv(config)
     from torchrl.envs import TransformedEnv
 
-    from rus_coach.quality.pretrained import load_pretrained, load_quality_net
-    from rus_coach.quality.state import QualityState
     from rus_coach.quality.transform import QualityTransform
 
-    net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
-    if config.image_size != net.config.image_size:
-        raise ValueError(f"image_size must be {net.config.image_size} for this quality network "
-                         f"(trained on {net.config.image_size} x {net.config.image_size} images), "
-                         f"got {config.image_size}")
-    terminate_quality = config.task.terminate_quality
-    if reward_source == "predicted":
-        # the robot only knows the network's rating: the transform ends episodes on it
-        config = replace(config, task=replace(config.task, terminate_quality=None))
-    transform = QualityTransform(QualityState(net, state, config.task.eta), reward_source, terminate_quality)
-    return TransformedEnv(UltrasoundScanEnv(config), transform)
+    return TransformedEnv(UltrasoundScanEnv(config), QualityTransform(scorer, reward_source, terminate_quality))

@@ -73,3 +73,37 @@ class QualityState:
         """Eq. (2) on ratings [B, 1]: eta [q == q_max] + q / q_max, float32."""
         quality = quality.float()
         return self.eta * (quality == Q_MAX).float() + quality / Q_MAX
+
+
+def quality_setup(config, state: str, reward_source: str, quality_checkpoint: str | None = None):
+    """Shared by ``make_env`` and the Gymnasium env: the scorer and the base-env config for a state/reward choice.
+
+    Returns ``(config, scorer, terminate_quality)``: ``scorer`` is None when both choices are
+    'ground_truth' (the simulator alone); with predicted rewards the base env's own
+    ground-truth termination is switched off and ``terminate_quality`` is what the
+    predicted rating must reach (the robot only knows what the network says).
+    """
+    from dataclasses import replace
+
+    check_choice("state", state, STATES)
+    check_choice("reward_source", reward_source, REWARD_SOURCES)
+    terminate_quality = config.task.terminate_quality
+    if state == "ground_truth" and reward_source == "ground_truth":
+        return config, None, terminate_quality
+    from rus_coach.quality.pretrained import load_pretrained, load_quality_net
+
+    net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
+    if config.image_size != net.config.image_size:
+        raise ValueError(f"image_size must be {net.config.image_size} for this quality network "
+                         f"(trained on {net.config.image_size} x {net.config.image_size} images), "
+                         f"got {config.image_size}")
+    if reward_source == "predicted":
+        config = replace(config, task=replace(config.task, terminate_quality=None))
+    return config, QualityState(net, state, config.task.eta), terminate_quality
+
+
+def predicted_outcome(scorer: QualityState, quality: torch.Tensor, truncated: torch.Tensor,
+                      terminate_quality: int | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Eq. (2) reward, terminated and truncated [B, 1] on the predicted rating ``quality`` [B, 1]."""
+    terminated = torch.zeros_like(truncated) if terminate_quality is None else quality >= terminate_quality
+    return scorer.reward(quality), terminated, truncated & ~terminated

@@ -16,7 +16,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
 from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.quality.state import REWARD_SOURCES, QualityState, check_choice
+from rus_coach.quality.state import REWARD_SOURCES, QualityState, check_choice, predicted_outcome
 
 
 class QualityTransform(Transform):
@@ -51,14 +51,12 @@ class QualityTransform(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict = self._call(next_tensordict)
         if self.reward_source == "predicted":
-            quality = next_tensordict.get("quality")
-            next_tensordict.set("reward", self.scorer.reward(quality))
-            if self.terminate_quality is not None:
-                terminated = quality >= self.terminate_quality
-                truncated = next_tensordict.get("truncated") & ~terminated
-                next_tensordict.set("terminated", terminated)
-                next_tensordict.set("truncated", truncated)
-                next_tensordict.set("done", terminated | truncated)
+            reward, terminated, truncated = predicted_outcome(self.scorer, next_tensordict.get("quality"),
+                                                              next_tensordict.get("truncated"), self.terminate_quality)
+            next_tensordict.set("reward", reward)
+            next_tensordict.set("terminated", terminated)
+            next_tensordict.set("truncated", truncated)
+            next_tensordict.set("done", terminated | truncated)
         return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
