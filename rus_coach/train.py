@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
-import copy
 import json
 import sys
 import time
@@ -31,6 +30,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
 from rus_coach.checkpoint import buffer_contents, load_checkpoint, restore_buffer, save_checkpoint
+from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, storable
 from rus_coach.config import TrainConfig, register_configs
 from rus_coach.envs import make_env
@@ -52,7 +52,7 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     """The coaching program of a ``+schedule=...`` run (None without coaching: eq. 2 only)."""
     if cfg.schedule is None or cfg.schedule.every == 0:
         return None
-    expert = copy.deepcopy(actor).requires_grad_(False)  # pi(a | s, theta_hat*): the actor's parameterisation
+    expert = make_expert_policy(actor, cfg.schedule.expert_min_scale)  # pi(a | s, theta_hat*), actor's form
     return CoachingProgram(cfg.schedule, lambda: make_env(
         cfg.env.phantom, batch_size=1, seed=cfg.seed + 1, state=cfg.env.state, reward_source=cfg.env.reward_source,
         eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps, terminate_quality=None),

@@ -4,7 +4,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from rus_coach.coaching.expert_policy import fit_expert_policy
+from rus_coach.coaching.expert_policy import fit_expert_policy, make_expert_policy
 from rus_coach.coaching.reward import CoachReward, smoothness_reward
 from rus_coach.losses.testing import tiny_actor
 
@@ -64,3 +64,24 @@ def test_expert_policy_fit_raises_the_likelihood_of_the_coach_actions():
     assert all(not p.requires_grad for p in policy.parameters())
     warm = copy.deepcopy(policy)
     assert fit_expert_policy(warm, observations, actions, steps=1) < float(before)  # warm start keeps the fit
+
+
+def test_expert_scale_floor_keeps_the_fit_and_the_kl_finite_on_a_few_saturated_actions():
+    torch.manual_seed(0)
+    actor = tiny_actor(4, 2)
+    observations = torch.randn(6, 4)
+    actions = torch.ones(6, 2)  # a handful of full-increment corrections, as in the first sessions
+    free, floored = make_expert_policy(actor, min_scale=1e-4), make_expert_policy(actor, min_scale=0.3)
+    batch = TensorDict({"observation": observations}, [6])
+
+    def scale(policy):
+        return policy(batch.clone())["scale"]
+
+    nll_free = fit_expert_policy(free, observations, actions, steps=400, lr=1e-2)
+    nll_floored = fit_expert_policy(floored, observations, actions, steps=400, lr=1e-2)
+    assert nll_free < nll_floored - 3  # without the floor the MLE scale collapses
+    assert scale(floored).min() >= 0.3 - 1e-6
+    # the actor itself is left as it was
+    assert actor.module[0].module[1].scale_lb < 0.3 and all(p.requires_grad for p in actor.parameters())
+    with pytest.raises(ValueError, match="min_scale"):
+        make_expert_policy(actor, min_scale=0.0)

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from rus_coach.coaching.coach import SyntheticCoach
-from rus_coach.coaching.session import actions_along, run_session
+from rus_coach.coaching.session import actions_along, preferred_segment, run_session
 from rus_coach.config import AgentSection
 from rus_coach.envs import ACTION_LIMITS, get_phantom, ground_truth_quality, make_env
 from rus_coach.sac import make_sac_models
@@ -59,3 +59,33 @@ def test_session_restores_the_same_start_for_robot_and_coach():
     assert torch.equal(result.robot_transitions["target_pose"][0], result.coach_transitions["target_pose"][0])
     assert torch.equal(result.robot_transitions["observation"][0], result.coach_transitions["observation"][0])
     assert result.corrections[0].training_step == 7
+
+
+def test_preferred_segment_runs_from_the_window_start_to_the_best_image_within_the_window():
+    quality = np.array([1, 1, 2, 3, 4, 3, 2, 5, 1, 1])
+    never = np.zeros(10, bool)
+    assert preferred_segment(quality, t_c=4, span=2, terminal=never) == (2, 5)  # best in [2, 6] is step 4
+    assert preferred_segment(quality, t_c=5, span=2, terminal=never) == (3, 8)  # step 7 (q = 5) is in [3, 7]
+    terminal = np.zeros(10, bool)
+    terminal[3] = True  # the training task would have ended the episode there
+    assert preferred_segment(quality, t_c=4, span=2, terminal=terminal) == (2, 4)
+
+
+def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_training_would_terminate():
+    torch.manual_seed(0)
+    env = make_env("p0", batch_size=1, seed=5, terminate_quality=None)
+    actor, _ = make_sac_models(env, AgentSection(hidden_sizes=[32]))
+    coach = SyntheticCoach(env.base_env.phantom, seed=0)
+    for _ in range(3):
+        result = run_session(env, actor, coach, training_step=0, terminate_quality=4)
+        start, stop = result.segment
+        last = result.corrections[-1]
+        assert start == last.t_c - last.window and start < stop <= last.t_c + last.window + 1
+        segment = result.preferred_segment()
+        assert len(segment) == stop - start == len(result.robot_segment())
+        quality = segment["next", "quality"][:, 0]
+        terminated = segment["next", "terminated"][:, 0]
+        # terminal exactly where the rating reaches 4, and nothing after the first terminal step
+        assert torch.equal(terminated, quality >= 4) and not terminated[:-1].any()
+        window = result.coach_transitions["next", "quality_gt"][start: last.t_c + last.window + 1, 0]
+        assert segment["next", "quality_gt"][-1, 0] == window.max() or bool(terminated[-1])

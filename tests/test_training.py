@@ -150,7 +150,10 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(tmp_path):
     assert "coach_step_loss_coach_kl" in (run / "metrics.csv").read_text().splitlines()[0]
     payload = load_checkpoint(run)
     stored = payload["coaching"]["buffer"]
-    assert len(stored["action"]) == 100 and bool(stored["is_coach"].all())
+    rows = [dict(zip(sessions[0].split(","), line.split(","))) for line in sessions[1:]]
+    # R^c holds exactly the preferred segments of the two sessions
+    assert len(stored["action"]) == sum(int(row["coach_segment_steps"]) for row in rows) > 0
+    assert bool(stored["is_coach"].all())
 
 
 def test_coach_buffer_survives_kill_and_resume(tmp_path):

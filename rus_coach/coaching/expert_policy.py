@@ -7,10 +7,32 @@ buffer, warm-started from its previous parameters (from the actor's, the first t
 
 from __future__ import annotations
 
+import copy
+
 import torch
+from tensordict.nn import NormalParamExtractor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 _EDGE = 0.999  # actions at +-1 have infinite tanh-Normal density: keep them just inside
+
+
+def make_expert_policy(actor, min_scale: float = 0.3):
+    """A frozen copy of ``actor`` (same parameterisation) whose pre-tanh scale is floored at ``min_scale``.
+
+    Fitted by maximum likelihood on the handful of steps of the first sessions, a free
+    scale collapses towards zero (the NLL runs to -20), and KL(pi_theta || pi_coach)
+    then grows like 1 / scale^2 and swamps the SAC loss on coach batches. The floor
+    keeps the expert's preferences firm but finite.
+    """
+    if not min_scale > 0:
+        raise ValueError(f"min_scale must be > 0, got {min_scale!r}")
+    expert = copy.deepcopy(actor).requires_grad_(False)
+    extractors = [m for m in expert.modules() if isinstance(m, NormalParamExtractor)]
+    if not extractors:
+        raise ValueError("make_expert_policy needs an actor with a NormalParamExtractor (loc, scale) head")
+    for extractor in extractors:
+        extractor.scale_lb = float(min_scale)
+    return expert
 
 
 def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int = 200,

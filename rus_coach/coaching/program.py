@@ -26,6 +26,7 @@ from rus_coach.coaching.expert_policy import fit_expert_policy
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
 from rus_coach.config import ScheduleSection
+from rus_coach.envs.task import Q_MAX
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers."""
@@ -48,9 +49,12 @@ class CoachingProgram:
         expert_policy: the approximate expert policy (a frozen copy of the actor's architecture).
         run_dir: where ``corrections.jsonl`` is written.
         seed: seed of the coach and of the reward model.
+        terminate_quality: the training task's termination rating, applied to the coach data
+            (the coaching env itself never terminates, so the corrected trajectory runs its course).
     """
 
-    def __init__(self, schedule: ScheduleSection, make_coaching_env, expert_policy, run_dir: Path, seed: int) -> None:
+    def __init__(self, schedule: ScheduleSection, make_coaching_env, expert_policy, run_dir: Path, seed: int,
+                 terminate_quality: int | None = Q_MAX) -> None:
         self.schedule = schedule
         self.env = make_coaching_env()
         self.coach = SyntheticCoach(self.env.base_env.phantom, noise=schedule.noise, bias=schedule.bias,
@@ -65,6 +69,7 @@ class CoachingProgram:
         self.sessions = 0
         self.wall_s = 0.0
         self.seed = seed
+        self.terminate_quality = terminate_quality
 
     @property
     def started(self) -> bool:
@@ -79,11 +84,12 @@ class CoachingProgram:
         start = time.perf_counter()
         result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.schedule.mu,
                              max_corrections=self.schedule.max_corrections,
-                             steps=self.env.base_env.config.task.max_episode_steps)
-        coach_data = storable(result.coach_transitions, is_coach=True)
+                             steps=self.env.base_env.config.task.max_episode_steps,
+                             terminate_quality=self.terminate_quality)
+        coach_data = storable(result.preferred_segment(), is_coach=True)
         self.buffer.extend(coach_data)
         self.reward.add_coach_states(coach_data.get(("next", "observation")))
-        robot_data = storable(result.robot_transitions, is_coach=False)
+        robot_data = storable(result.robot_segment(), is_coach=False)
         self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
         likelihood = self.reward.fit_weights()
         stored = self.buffer[: len(self.buffer)]
@@ -100,6 +106,7 @@ class CoachingProgram:
         return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
                 "coach_quality_before": result.corrections[0].quality_before,
                 "coach_quality_after": result.corrections[-1].quality_after,
+                "coach_segment_steps": len(coach_data),
                 "coach_preference_loglik": likelihood, "expert_nll": nll, "coach_session_s": elapsed,
                 **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
 

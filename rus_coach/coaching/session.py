@@ -7,9 +7,19 @@ state (MuJoCo state, controller, targets) and the hybrid controller tracks
 Pi^c, so the robot "discovers the states observed while moving on the
 expert-preferred trajectory". Corrections repeat on the executed trajectory
 until it reaches a high-quality image (q >= 4) or the limit is reached, as the
-paper's experts did. The transitions of the last executed corrected trajectory,
-with a^c_t the normalised action that moves along Pi^c, are the session's
-coach data; the robot's own rollout is kept for the reward-weight preference.
+paper's experts did.
+
+The session's coach data are the *preferred segment* of the last executed
+corrected trajectory (the paper stores "segments of preferred trajectories"):
+from the start of the deformation window up to the best image the correction
+produced within the window, with a^c_t the normalised action that moves along
+Pi^c. After that point the bump of Pi^o returns to the robot's own trajectory,
+i.e. moves away from the coach's target: storing it would teach the approximate
+expert both directions. The segment ends earlier where the training task would
+have ended the episode (``terminate_quality``), and those transitions are marked
+terminated, so that TD targets on coach data mean what they mean on R. The
+robot's own rollout over the same steps is the other side of the reward-weight
+preference.
 """
 
 from __future__ import annotations
@@ -36,6 +46,16 @@ class SessionResult:
     robot_transitions: TensorDict
     """[T] transitions of the robot's own rollout from the same start."""
     corrections: list[Correction] = field(default_factory=list)
+    segment: tuple[int, int] = (0, 0)
+    """[start, stop) steps of the preferred segment (see the module docstring)."""
+
+    def preferred_segment(self) -> TensorDict:
+        """The coach data: the preferred segment of the executed corrected trajectory."""
+        return self.coach_transitions[self.segment[0]: self.segment[1]]
+
+    def robot_segment(self) -> TensorDict:
+        """The robot's own transitions over the same steps (the preference's other side)."""
+        return self.robot_transitions[self.segment[0]: self.segment[1]]
 
 
 def _rollout(env, start: TensorDict, actions=None, policy=None, steps: int = 50) -> TensorDict:
@@ -60,9 +80,21 @@ def actions_along(trajectory: np.ndarray, start_target: np.ndarray, increments: 
     return np.clip((trajectory - previous) / increments, -1.0, 1.0)
 
 
+def preferred_segment(quality_gt: np.ndarray, t_c: int, span: int, terminal: np.ndarray) -> tuple[int, int]:
+    """[start, stop) of the approach to the best image within the window around ``t_c`` (cut at a terminal step)."""
+    start, end = t_c - span, min(t_c + span, len(quality_gt) - 1)
+    stop = start + int(np.argmax(quality_gt[start: end + 1])) + 1  # first best step, inclusive
+    ends = np.flatnonzero(terminal[start:stop])
+    return start, (start + int(ends[0]) + 1) if len(ends) else stop
+
+
 def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.0, max_corrections: int = 8,
-                steps: int = 50) -> SessionResult:
-    """Coach the robot once on the batch-1 ``env`` (increment actions); see the module docstring."""
+                steps: int = 50, terminate_quality: int | None = None) -> SessionResult:
+    """Coach the robot once on the batch-1 ``env`` (increment actions); see the module docstring.
+
+    ``terminate_quality``: the training task's termination rating (None: episodes are never
+    terminated); it is applied to the reward source's rating (``quality``, else ``quality_gt``).
+    """
     episodes = env.base_env.episodes
     increments = np.asarray(env.base_env.config.task.max_increment, float)
     start = env.reset()
@@ -90,5 +122,13 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.
                                       quality_after=int(after.max())))
         if after.max() >= HQI:
             break
-    return SessionResult(coach_transitions=executed.squeeze(1), robot_transitions=robot.squeeze(1),
-                         corrections=corrections)
+    executed, robot = executed.squeeze(1), robot.squeeze(1)
+    terminal = np.zeros(steps, bool)
+    if terminate_quality is not None:
+        key = ("next", "quality") if ("next", "quality") in executed.keys(True) else ("next", "quality_gt")
+        terminal = executed[key][:, 0].numpy() >= terminate_quality
+        for name in ("terminated", "done"):
+            executed["next", name] = executed["next", name] | torch.as_tensor(terminal)[:, None]
+    segment = preferred_segment(executed["next", "quality_gt"][:, 0].numpy(), focus, corrections[-1].window, terminal)
+    return SessionResult(coach_transitions=executed, robot_transitions=robot, corrections=corrections,
+                         segment=segment)
