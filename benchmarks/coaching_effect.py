@@ -42,6 +42,10 @@ def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
         per_seed = [json.loads((out / schedule / f"seed{s}" / "eval_p0.json").read_text())["mean"] for s in seeds]
         summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
                                  "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
+        status = [json.loads((out / schedule / f"seed{s}" / "status.json").read_text()) for s in seeds]
+        summary[schedule]["per_seed_n_hqi_gt"] = [r["n_hqi_gt"] for r in per_seed]
+        summary[schedule]["train_wall_s"] = float(np.mean([s["train_wall_s"] for s in status]))
+        summary[schedule]["coaching_wall_s"] = float(np.mean([s["coaching_wall_s"] for s in status]))
     return summary
 
 
@@ -66,10 +70,13 @@ def main() -> None:
     (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},
                                                       indent=2))
     lines = [f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)", "",
-             "| schedule | " + " | ".join(METRICS) + " |", "|---" * (len(METRICS) + 1) + "|"]
+             "| schedule | " + " | ".join(METRICS) + " | n_hqi_gt per seed | train s (coaching s) |",
+             "|---" * (len(METRICS) + 3) + "|"]
     for schedule, values in summary.items():
         lines.append(f"| {schedule} | " + " | ".join(f"{values[m]['mean']:.3g} +- {values[m]['std']:.2g}"
-                                                     for m in METRICS) + " |")
+                                                     for m in METRICS)
+                     + f" | {', '.join(f'{n:.1f}' for n in values['per_seed_n_hqi_gt'])}"
+                     + f" | {values['train_wall_s']:.0f} ({values['coaching_wall_s']:.0f}) |")
     (args.out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
