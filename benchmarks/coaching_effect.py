@@ -3,11 +3,13 @@
     python benchmarks/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
 
 Each (schedule, seed) is one ``python -m rus_coach.train`` run in
-``benchmarks/results/coaching_effect/<schedule>/seed<k>/``; finished runs
-(``status.json``) are skipped, so the command resumes. The report gives, per
+``benchmarks/results/quick/runs/<schedule>/seed<k>/``, the folders of the
+quick-scale Table I reproduction (``benchmarks/reproduce.py --scale quick``
+trains exactly these runs, so the two reports share them); finished runs
+(``status.json``) are skipped and killed ones continued. The report gives, per
 schedule, the evaluation's number of high-quality images (ground truth) and
 first HQI step on P0 (mean +- std over seeds of the per-seed means over 10
-trials), written to ``summary.json`` and ``summary.md`` beside the runs.
+trials), written to ``benchmarks/results/coaching_effect/summary.{json,md}``.
 """
 
 from __future__ import annotations
@@ -26,12 +28,9 @@ METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err
 
 def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str]) -> Path:
     run_dir = out / schedule / f"seed{seed}"
-    if (run_dir / "status.json").exists():
-        return run_dir
+    # resume=auto: a finished run is skipped, a killed one continued from its checkpoint
     overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
-                 "logger.wandb.mode=disabled", f"hydra.run.dir={run_dir}", *extra]
-    if (run_dir / "checkpoint.pt").exists():  # a killed run: continue it
-        overrides = [f"resume={run_dir}", f"hydra.run.dir={run_dir / 'resume'}"]
+                 "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={run_dir}", *extra]
     subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True)
     return run_dir
 
@@ -54,7 +53,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--schedules", nargs="+", default=["none", "every_2k", "every_1k", "every_500"])
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect")
+    parser.add_argument("--runs", type=Path, default=ROOT / "benchmarks" / "results" / "quick" / "runs",
+                        help="where the run folders are (and go)")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect",
+                        help="where the summary goes")
     parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
     args = parser.parse_args()
     if args.steps < 1 or not args.seeds:
@@ -65,8 +67,9 @@ def main() -> None:
                          f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
     for schedule in args.schedules:
         for seed in args.seeds:
-            run_one(schedule, seed, args.steps, args.out, args.overrides)
-    summary = summarise(args.out, args.schedules, args.seeds)
+            run_one(schedule, seed, args.steps, args.runs, args.overrides)
+    summary = summarise(args.runs, args.schedules, args.seeds)
+    args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},
                                                       indent=2))
     lines = [f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)", "",

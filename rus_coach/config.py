@@ -227,9 +227,12 @@ class TrainConfig:
     seed: int = 0
     """Seed of everything: env starts, network init, exploration, replay sampling."""
     resume: str | None = None
-    """Run directory of a killed run to continue (its config is reused)."""
+    """Run directory of a killed run to continue (its config is reused), or 'auto': continue
+    this run's own directory if it holds a checkpoint, skip it if it finished (sweeps rerun safely)."""
     device: str = "cpu"
     """Torch device of the networks."""
+    num_threads: int | None = None
+    """CPU threads of torch and numba for this run (None: the libraries' defaults; 1 for parallel sweep jobs)."""
     eval_seed: int = 2024
     """Seed of the evaluation's initial poses: the same for every policy."""
     env: EnvSection = field(default_factory=EnvSection)
@@ -238,12 +241,15 @@ class TrainConfig:
     replay_buffer: ReplayBufferSection = field(default_factory=ReplayBufferSection)
     optim: OptimSection = field(default_factory=OptimSection)
     logger: LoggerSection = field(default_factory=LoggerSection)
-    schedule: ScheduleSection | None = None
-    """Coaching schedule; None (no ``+schedule=...``) means no coaching."""
+    schedule: ScheduleSection | None = field(default_factory=ScheduleSection)
+    """Coaching schedule (``+schedule=...``); ``every=0`` (the default) or None means no coaching. A default
+    section rather than None, so that ``schedule.*`` overrides also apply when a multirun sweeps ``+schedule``."""
 
     def __post_init__(self) -> None:
         _positive_int("total_steps", self.total_steps)
         _require(isinstance(self.seed, int) and not isinstance(self.seed, bool), "seed", self.seed, "an integer")
+        if self.num_threads is not None:
+            _positive_int("num_threads", self.num_threads)
         # torchrl 0.15's Collector dies with SIGFPE when each cell contributes a single step per batch
         _require(self.collector.frames_per_batch % self.env.num_envs == 0
                  and self.collector.frames_per_batch >= 2 * self.env.num_envs, "collector.frames_per_batch",

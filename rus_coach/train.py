@@ -8,6 +8,7 @@ markdown report in the run directory (Hydra's ``hydra.run.dir``).
 
     python -m rus_coach.train total_steps=20000 env=p0 seed=1
     python -m rus_coach.train resume=runs/2026-12-13/17-40-00     # continue a killed run
+    python -m rus_coach.train -m seed=0,1 resume=auto hydra.sweep.dir=sweep  # rerun: skips/continues each job
 """
 
 from __future__ import annotations
@@ -95,6 +96,11 @@ class EpisodeTracker:
 def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -> dict:
     """Train, evaluate and report; returns the summary written to ``status.json``."""
     run_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.num_threads is not None:  # parallel sweep jobs on a few cores must not oversubscribe them
+        import numba
+
+        torch.set_num_threads(cfg.num_threads)
+        numba.set_num_threads(min(cfg.num_threads, numba.config.NUMBA_NUM_THREADS))
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     env = make_train_env(cfg)
@@ -159,7 +165,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     progress = tqdm(total=cfg.total_steps, initial=counters["env_steps"], unit="step", file=sys.stderr,
                     mininterval=2.0, desc="training")
     started = time.perf_counter() - counters["wall_s"]
-    for batch in collector:
+    # a run killed after training but before its report has nothing left to collect
+    for batch in (collector if counters["env_steps"] < cfg.total_steps else ()):
         episodes.update(batch)
         quality = batch["next", "quality"] if ("next", "quality") in batch.keys(True) else batch["next", "quality_gt"]
         window["rewards"].append(batch["next", "reward"].mean().item())
@@ -230,21 +237,38 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     return status
 
 
+def run_finished(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete run (trained, evaluated, reported)."""
+    status = Path(run_dir) / "status.json"
+    return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
+
+
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     """Validated config, run directory and, when resuming, the checkpoint to continue from."""
     cfg = OmegaConf.to_object(raw)
     if cfg.resume is None:
         return cfg, Path(HydraConfig.get().runtime.output_dir), None
-    run_dir = Path(cfg.resume)
-    payload = load_checkpoint(run_dir)
-    if payload.get("finished"):
-        raise SystemExit(f"run {run_dir} already finished; nothing to resume")
+    if cfg.resume == "auto":
+        run_dir = Path(HydraConfig.get().runtime.output_dir)
+        if not (run_dir / "checkpoint.pt").is_file():
+            return cfg, run_dir, None
+        payload = load_checkpoint(run_dir)  # trained but not reported: evaluation and report only
+    else:
+        run_dir = Path(cfg.resume)
+        payload = load_checkpoint(run_dir)
+        if payload.get("finished"):
+            raise SystemExit(f"run {run_dir} already finished; nothing to resume")
     saved = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    if cfg.num_threads is not None:  # where it runs now, not a property of the run
+        saved.num_threads = cfg.num_threads
     return saved, run_dir, payload
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="train")
 def main(raw) -> None:
+    if raw.resume == "auto" and run_finished(Path(HydraConfig.get().runtime.output_dir)):
+        print(f"run {HydraConfig.get().runtime.output_dir} already finished; skipped")
+        return
     try:
         cfg, run_dir, payload = resolve_run(raw)
     except (ValueError, FileNotFoundError) as error:  # bad values: one message, nothing written

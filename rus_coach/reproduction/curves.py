@@ -1,0 +1,106 @@
+"""The paper's learning-curve figure (normalised average reward over training steps) and convergence steps.
+
+A run's curve is the ``normalized_avg_reward`` column of its ``metrics.csv``: the
+mean eq.-(2) reward of the env steps of each logging window divided by its
+maximum 1 + eta (for coached runs too, so that policies are compared on the same
+scale). Seeds are aligned on their common logging steps; the figure shows the
+mean with a band of one standard deviation.
+
+Convergence step (the paper gives no definition; this is ours): smooth the
+seed-mean curve with a moving average over ``window`` logs; its plateau is the
+mean of the smoothed curve over the last ``tail`` fraction of training. The
+policy has converged if the plateau lies at least ``min_rise`` above the
+smoothed curve's start, and its convergence step is the first step from which the
+smoothed curve stays at or above start + ``fraction`` x (plateau - start) until
+the end. Otherwise it has not converged within the run.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from rus_coach.reproduction.table import LABELS, POLICIES
+
+PAPER_CONVERGENCE = {"none": None, "every_20k": 150_000, "every_10k": 120_000, "every_5k": 100_000}
+"""The paper's convergence steps (its Fig. 4 and text; 'none' did not converge within 200k)."""
+
+
+def read_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(env steps, normalised average reward) of one run."""
+    path = Path(run_dir) / "metrics.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: not a training-run folder")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or "normalized_avg_reward" not in rows[0]:
+        raise ValueError(f"{path} has no normalized_avg_reward rows")
+    return (np.array([int(r["env_steps"]) for r in rows]),
+            np.array([float(r["normalized_avg_reward"]) for r in rows]))
+
+
+def seed_band(run_dirs: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(steps, mean, std) over seeds, on the logging steps all runs share."""
+    curves = [read_curve(d) for d in run_dirs]
+    common = curves[0][0]
+    for steps, _ in curves[1:]:
+        common = np.intersect1d(common, steps)
+    if len(common) == 0:
+        raise ValueError("the runs share no logging step")
+    values = np.stack([v[np.searchsorted(s, common)] for s, v in curves])
+    return common, values.mean(0), values.std(0)
+
+
+def convergence_step(steps: np.ndarray, values: np.ndarray, *, window: int = 5, tail: float = 0.1,
+                     fraction: float = 0.9, min_rise: float = 0.05) -> int | None:
+    """The convergence step by the module's definition; None if the curve has not converged."""
+    if len(steps) != len(values) or len(steps) == 0:
+        raise ValueError("convergence_step needs as many steps as values, at least one")
+    window = max(1, min(window, len(values)))
+    smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+    smooth_steps = steps[window - 1:]
+    start = smooth[0]
+    plateau = smooth[-max(1, int(round(tail * len(smooth)))):].mean()
+    if plateau - start < min_rise:
+        return None
+    level = start + fraction * (plateau - start)
+    below = np.flatnonzero(smooth < level)
+    first = 0 if len(below) == 0 else below[-1] + 1
+    return int(smooth_steps[first]) if first < len(smooth) else None
+
+
+def plot_learning_curves(runs: dict[str, list[Path]], path: Path, *, title: str = "",
+                         step_scale: float = 1.0) -> dict[str, int | None]:
+    """The figure at ``path``; returns each policy's convergence step.
+
+    ``step_scale`` maps the paper's convergence steps onto this scale (quick: 0.1) for the
+    dashed markers of the paper's values.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
+    converged = {}
+    for i, policy in enumerate(p for p in POLICIES if p in runs):
+        steps, mean, std = seed_band(runs[policy])
+        color = f"C{i}"
+        ax.plot(steps, mean, color=color, label=f"{LABELS[policy]} ({len(runs[policy])} seeds)")
+        ax.fill_between(steps, mean - std, mean + std, color=color, alpha=0.2)
+        converged[policy] = convergence_step(steps, mean)
+        if converged[policy] is not None:
+            ax.axvline(converged[policy], color=color, lw=1)
+        if PAPER_CONVERGENCE.get(policy) is not None:
+            ax.axvline(PAPER_CONVERGENCE[policy] * step_scale, color=color, lw=1, ls="--")
+    ax.set_xlabel("training env steps")
+    ax.set_ylabel("normalised average reward")
+    ax.set_title(title or "Learning curves (solid: our convergence step; dashed: the paper's, scaled)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return converged
