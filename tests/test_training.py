@@ -88,14 +88,17 @@ def test_killed_run_resumes_to_completion(tmp_path):
     process.wait()
     killed_at = load_checkpoint(run)["counters"]["env_steps"]
     assert 128 <= killed_at < 400 and not (run / "status.json").exists()
-    result = subprocess.run([sys.executable, "-m", "rus_coach.train", f"resume={run}",
-                             f"hydra.run.dir={tmp_path / 'resume_record'}"], cwd=ROOT, capture_output=True,
-                            text=True, timeout=600)
+    # the same command as the first, with resume=auto: what a rerun sweep does
+    result = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     status = json.loads((run / "status.json").read_text())
     assert status["finished"] and status["env_steps"] == 400
-    steps = [float(line.split(",")[0]) for line in (run / "metrics.csv").read_text().splitlines()[1:]]
+    metrics = (run / "metrics.csv").read_text()
+    steps = [float(line.split(",")[0]) for line in metrics.splitlines()[1:]]
     assert steps == sorted(steps) and steps[-1] == 400  # no duplicated or lost rows around the kill
+    again = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "already finished; skipped" in again.stdout
+    assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
 
 
 def test_trial_metrics_on_a_hand_made_trajectory():
