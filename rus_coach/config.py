@@ -191,6 +191,9 @@ class ScheduleSection:
     """Capacity of the coach replay buffer R^c."""
     expert_fit_steps: int = 200
     """Maximum-likelihood steps of the approximate expert policy after each session."""
+    kl_states: str = "coach"
+    """Where the KL pull applies: 'coach' (rows from R^c, in the coaching gradient steps) or 'all' (every row of
+    every SAC update once coaching has started, R included)."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
     noise: float = 0.1
@@ -211,6 +214,7 @@ class ScheduleSection:
         _positive_int("schedule.coach_batch_size", self.coach_batch_size)
         _positive_int("schedule.coach_buffer_size", self.coach_buffer_size)
         _positive_int("schedule.expert_fit_steps", self.expert_fit_steps)
+        _require(self.kl_states in ("coach", "all"), "schedule.kl_states", self.kl_states, "'coach' or 'all'")
         _require(isinstance(self.expert_min_scale, (int, float)) and self.expert_min_scale > 0,
                  "schedule.expert_min_scale", self.expert_min_scale, "a number > 0")
         _require(self.noise >= 0 and self.max_magnitude > 0, "schedule.noise/max_magnitude",

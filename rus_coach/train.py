@@ -111,6 +111,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     else:  # SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)
         loss, target_updater = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
                                          coach_policy=coaching.expert, kl_coef=cfg.schedule.kl_coef)
+        if cfg.schedule.kl_states == "all":  # the KL mask is then "coaching has started", on every row
+            loss.set_keys(is_coach="kl_rows")
     optimizers = make_optimizers(loss, cfg.optim)
     buffer = make_replay_buffer(cfg)
     counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0}
@@ -141,6 +143,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         """One SAC gradient step: Q regression, actor and temperature losses (+ the KL on coach rows)."""
         if coaching is not None:
             sample = coaching.relabel(sample)  # eq. (6) once coaching has started
+            if cfg.schedule.kl_states == "all":
+                sample.set("kl_rows", torch.full((sample.shape[0], 1), coaching.started, dtype=torch.bool))
         loss_td = loss(sample.to(cfg.device))
         total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
         for opt in optimizers.values():

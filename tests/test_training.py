@@ -64,6 +64,8 @@ def test_same_seed_gives_the_same_training_on_cpu(tmp_path):
     ("total_steps=1.5", "total_steps"),
     ("collector.frames_per_batch=6", "collector.frames_per_batch"),
     ("logger.wandb.mode=cloud", "logger.wandb.mode"),
+    ("schedule.kl_states=some", "schedule.kl_states"),
+    ("num_threads=0", "num_threads"),
 ])
 def test_bad_config_stops_before_any_work(tmp_path, override, message):
     run = tmp_path / "run"
@@ -180,3 +182,17 @@ def test_coach_buffer_survives_kill_and_resume(tmp_path):
     assert after["sessions"] == 400 // 48
     assert torch.equal(after["buffer"]["action"][:len(before["buffer"]["action"])], before["buffer"]["action"])
     assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]
+
+
+def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_path):
+    run = tmp_path / "run"
+    _train(run, *COACHED, "schedule.kl_states=all", "logger.video=false")
+    header, *rows = (run / "metrics.csv").read_text().splitlines()
+    columns = header.split(",")
+    records = [dict(zip(columns, row.split(","))) for row in rows]
+    sessions = [int(line.split(",")[0]) for line in (run / "coaching.csv").read_text().splitlines()[1:]]
+    after = [r for r in records if int(r["env_steps"]) > sessions[0] + 16]
+    before = [r for r in records if int(r["env_steps"]) <= sessions[0] and r.get("coach_fraction", "") != ""]
+    # regular SAC updates (on R) carry the KL after the first session, and not before it
+    assert after and all(float(r["coach_fraction"]) == 1.0 and float(r["loss_coach_kl"]) > 0 for r in after)
+    assert all(float(r["coach_fraction"]) == 0.0 for r in before)
