@@ -35,6 +35,39 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str]) -
     return run_dir
 
 
+def evaluate_expert(run_dir: Path) -> dict | None:
+    """The run's final approximate expert policy under the same protocol on P0 (None without coaching).
+
+    A diagnostic: if the expert scans better than the actor, the coach's knowledge reached
+    pi(a | s, theta_hat*) but not the policy it is meant to pull.
+    """
+    path = run_dir / "eval_expert_p0.json"
+    if path.is_file():
+        return json.loads(path.read_text())
+    from omegaconf import OmegaConf
+
+    import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
+    from rus_coach.checkpoint import load_checkpoint
+    from rus_coach.coaching.expert_policy import make_expert_policy
+    from rus_coach.config import TrainConfig
+    from rus_coach.envs import make_env
+    from rus_coach.evaluate import evaluate_policy
+    from rus_coach.sac import make_sac_models
+
+    payload = load_checkpoint(run_dir)
+    if not payload.get("coaching"):
+        return None
+    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    actor, _ = make_sac_models(make_env(cfg.env.phantom, batch_size=1, seed=cfg.seed), cfg.agent)
+    actor.load_state_dict(payload["actor"])
+    expert = make_expert_policy(actor, cfg.schedule.expert_min_scale)
+    expert.load_state_dict(payload["coaching"]["expert"])
+    result = evaluate_policy(expert, "p0", trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
+                             state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+    path.write_text(json.dumps(result, indent=2))
+    return result
+
+
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
     summary = {}
     for schedule in schedules:
@@ -43,6 +76,10 @@ def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
                                  "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
         status = [json.loads((out / schedule / f"seed{s}" / "status.json").read_text()) for s in seeds]
         summary[schedule]["per_seed_n_hqi_gt"] = [r["n_hqi_gt"] for r in per_seed]
+        experts = [evaluate_expert(out / schedule / f"seed{s}") for s in seeds]
+        if all(e is not None for e in experts):
+            summary[schedule]["expert"] = {m: float(np.mean([e["mean"][m] for e in experts]))
+                                           for m in ("n_hqi_gt", "first_hqi_step_gt")}
         summary[schedule]["train_wall_s"] = float(np.mean([s["train_wall_s"] for s in status]))
         summary[schedule]["coaching_wall_s"] = float(np.mean([s["coaching_wall_s"] for s in status]))
     return summary
@@ -80,6 +117,12 @@ def main() -> None:
                                                      for m in METRICS)
                      + f" | {', '.join(f'{n:.1f}' for n in values['per_seed_n_hqi_gt'])}"
                      + f" | {values['train_wall_s']:.0f} ({values['coaching_wall_s']:.0f}) |")
+    lines += ["", "The approximate expert policy pi(a | s, theta_hat*) of each coached run, same protocol on P0 "
+              "(mean over seeds):", "", "| schedule | expert n_hqi_gt | expert first_hqi_step_gt |", "|---|---|---|"]
+    for schedule, values in summary.items():
+        if "expert" in values:
+            lines.append(f"| {schedule} | {values['expert']['n_hqi_gt']:.3g} | "
+                         f"{values['expert']['first_hqi_step_gt']:.3g} |")
     (args.out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
