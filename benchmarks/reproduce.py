@@ -121,6 +121,7 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
         + ", ".join(f"{k} {v}" for k, v in info["versions"].items()) + ".", "",
         f"Wall time: {run_hours:.2f} h of training summed over runs (plus evaluation); "
         f"this invocation {sweep_s / 60:.1f} min.", "",
+        *full_scale_lines(scale, statuses, steps),
         "## Table I (ours, with the paper's beneath)", "", (out / "table1.md").read_text(),
         "## The paper's derived claims, recomputed", "", claims_markdown(rows, paper),
         "## Learning curves", "", "![learning curves](learning_curves.png)", "",
@@ -134,6 +135,24 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
         lines += ["## Discussion", "", notes.read_text()]
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
+
+
+def full_scale_lines(scale: str, statuses: dict[str, list[dict]], steps: int) -> list[str]:
+    """The expected wall time of a full-scale run, from the measured per-run times of this one."""
+    per_run = {p: sum(s["train_wall_s"] for s in group) / len(group) for p, group in statuses.items()}
+    factor = SCALES["full"]["total_steps"] / steps
+    total = sum(s["train_wall_s"] for group in statuses.values() for s in group)
+    n_runs = sum(len(group) for group in statuses.values())
+    longest = max(s["train_wall_s"] for group in statuses.values() for s in group)
+    if scale == "full":
+        return []
+    lines = [f"Expected full scale ({SCALES['full']['total_steps']:,} steps per run), from these runs' measured "
+             f"training time x {factor:g} on the same machine and thread setting: "
+             + ", ".join(f"{LABELS[p]} {factor * t / 3600:.1f} h" for p, t in per_run.items())
+             + f" per run; all {n_runs} runs on 2 cores (2 jobs at a time): {factor * max(total / 2, longest) / 3600:.0f} h. Coaching sessions are as many as here "
+             "(the schedules scale with the steps). On a GPU (`device=cuda`) only the SAC update moves off the "
+             "CPU; the env, imaging and quality network stay on it: not measured yet.", ""]
+    return lines
 
 
 def ordering_lines(rows: list[dict], policies: list[str]) -> list[str]:
