@@ -44,8 +44,12 @@ def load_checkpoint(path: Path) -> dict:
 
 
 def buffer_contents(buffer) -> dict:
-    """The filled part of a replay buffer as a dict of tensors (a preallocated storage would be ~0.5 GB)."""
-    return buffer[: len(buffer)].to_dict() if len(buffer) else {}
+    """The filled part of a replay buffer as a dict of tensors (a preallocated storage would be ~0.5 GB).
+
+    Copied: a slice of the storage is a view, and ``torch.save`` of a view writes the whole
+    underlying preallocated storage.
+    """
+    return buffer[: len(buffer)].clone().to_dict() if len(buffer) else {}
 
 
 def restore_buffer(buffer, contents: dict) -> None:

@@ -32,6 +32,8 @@ def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(tmp_path):
     _train(run, "logger.video=false")
     status = json.loads((run / "status.json").read_text())
     assert status["finished"] and status["env_steps"] == 96
+    # the checkpoint holds the 96 stored transitions, not the preallocated 200k-row storage (~430 MB)
+    assert (run / "checkpoint.pt").stat().st_size < 5e6
     rows = (run / "metrics.csv").read_text().splitlines()
     assert rows[0].startswith("env_steps,") and len(rows) == 1 + 96 // 16
     for phantom in ("p0", "p1"):
