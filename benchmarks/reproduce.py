@@ -204,7 +204,8 @@ def main(argv: list[str] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(args.seeds))
     policies = [p for p in POLICIES if p in args.policies]
-    command = "python benchmarks/reproduce.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    given = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--report-only"]
+    command = "python benchmarks/reproduce.py " + " ".join(given)  # what trains these runs (and reports)
     started = time.perf_counter()
     if not args.report_only:
         pending = [(p, s) for p in policies for s in seeds if not finished(run_dir(out, args.scale, p, s))]
