@@ -134,6 +134,15 @@ def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_o
     assert (tmp_path / "runs" / "none" / "seed0" / "metrics.csv").read_text() == before
 
 
+def test_reproduce_runs_through_the_submitit_local_launcher(tmp_path):
+    command = [sys.executable, "benchmarks/reproduce.py", "--scale", "quick", "--seeds", "1", "--policies", "none",
+               "--steps", "96", "--launcher", "submitit_local", "--out", str(tmp_path), *TINY]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert json.loads((tmp_path / "runs" / "none" / "seed0" / "status.json").read_text())["finished"]
+    assert (tmp_path / "runs" / ".submitit").is_dir() and (tmp_path / "table1.csv").is_file()
+
+
 @pytest.mark.parametrize("args, message", [
     (["--scale", "quick", "--seeds", "0"], "--seeds must be >= 1"),
     (["--scale", "quick", "--policies", "every_2k"], "--policies must be distinct names"),
