@@ -44,23 +44,16 @@ def evaluate_expert(run_dir: Path) -> dict | None:
     path = run_dir / "eval_expert_p0.json"
     if path.is_file():
         return json.loads(path.read_text())
-    from omegaconf import OmegaConf
-
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
-    from rus_coach.checkpoint import load_checkpoint
+    from rus_coach.checkpoint import load_checkpoint, policy_from_checkpoint, saved_config
     from rus_coach.coaching.expert_policy import make_expert_policy
-    from rus_coach.config import TrainConfig
-    from rus_coach.envs import make_env
     from rus_coach.evaluate import evaluate_policy
-    from rus_coach.sac import make_sac_models
 
     payload = load_checkpoint(run_dir)
     if not payload.get("coaching"):
         return None
-    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
-    actor, _ = make_sac_models(make_env(cfg.env.phantom, batch_size=1, seed=cfg.seed), cfg.agent)
-    actor.load_state_dict(payload["actor"])
-    expert = make_expert_policy(actor, cfg.schedule.expert_min_scale)
+    cfg = saved_config(payload)
+    expert = make_expert_policy(policy_from_checkpoint(payload), cfg.schedule.expert_min_scale)
     expert.load_state_dict(payload["coaching"]["expert"])
     result = evaluate_policy(expert, "p0", trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
                              state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)

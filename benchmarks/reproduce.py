@@ -33,6 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from rus_coach.checkpoint import run_finished  # noqa: E402
 from rus_coach.reproduction.curves import PAPER_CONVERGENCE, plot_learning_curves  # noqa: E402
 from rus_coach.reproduction.table import (  # noqa: E402
     LABELS, PHANTOMS, POLICIES, claims_markdown, collect, latex, markdown, read_csv, write_csv)
@@ -53,11 +54,6 @@ VERSIONS = ("torch", "torchrl", "tensordict", "mujoco", "numpy", "numba", "hydra
 
 def run_dir(out: Path, scale: str, policy: str, seed: int) -> Path:
     return out / "runs" / SCALES[scale]["schedules"][policy] / f"seed{seed}"
-
-
-def finished(folder: Path) -> bool:
-    status = folder / "status.json"
-    return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
 
 
 def sweep(scale: str, policies: list[str], seeds: list[int], launcher: str, out: Path, steps: int,
@@ -208,12 +204,12 @@ def main(argv: list[str] | None = None) -> None:
     command = "python benchmarks/reproduce.py " + " ".join(given)  # what trains these runs (and reports)
     started = time.perf_counter()
     if not args.report_only:
-        pending = [(p, s) for p in policies for s in seeds if not finished(run_dir(out, args.scale, p, s))]
+        pending = [(p, s) for p in policies for s in seeds if not run_finished(run_dir(out, args.scale, p, s))]
         print(f"{len(policies) * len(seeds) - len(pending)} runs finished, {len(pending)} to run", flush=True)
         if pending:
             sweep(args.scale, policies, seeds, args.launcher, out, steps, args.overrides)
     missing = [str(run_dir(out, args.scale, p, s)) for p in policies for s in seeds
-               if not finished(run_dir(out, args.scale, p, s))]
+               if not run_finished(run_dir(out, args.scale, p, s))]
     if missing:
         raise SystemExit(f"these runs did not finish (rerun to continue them): {missing}")
     readme = report(args.scale, policies, seeds, out, command, time.perf_counter() - started, steps)

@@ -63,17 +63,36 @@ def restore_buffer(buffer, contents: dict) -> None:
         buffer.extend(TensorDict.from_dict(contents, batch_size=[len(first)]))
 
 
-def load_policy(path: Path):
-    """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
+def run_finished(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a complete training run (trained, evaluated, reported: ``status.json``)."""
+    import json
+
+    status = Path(run_dir) / "status.json"
+    return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
+
+
+def saved_config(payload: dict):
+    """The validated :class:`~rus_coach.config.TrainConfig` a checkpoint was trained with."""
     from omegaconf import OmegaConf
 
     from rus_coach.config import TrainConfig
+
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+
+
+def policy_from_checkpoint(payload: dict):
+    """The trained actor of a loaded checkpoint, rebuilt from its config."""
     from rus_coach.envs import make_env
     from rus_coach.sac import make_sac_models
 
-    payload = load_checkpoint(path)
-    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    cfg = saved_config(payload)
     env = make_env(cfg.env.phantom, batch_size=1, state=cfg.env.state, reward_source=cfg.env.reward_source)
     actor, _ = make_sac_models(env, cfg.agent)
     actor.load_state_dict(payload["actor"])
-    return actor.eval(), payload["config"]
+    return actor.eval()
+
+
+def load_policy(path: Path):
+    """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
+    payload = load_checkpoint(path)
+    return policy_from_checkpoint(payload), payload["config"]

@@ -30,13 +30,15 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm import tqdm
 
-from rus_coach.checkpoint import buffer_contents, load_checkpoint, restore_buffer, save_checkpoint
+from rus_coach.checkpoint import (buffer_contents, load_checkpoint, restore_buffer, run_finished, save_checkpoint,
+                                  saved_config)
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, storable
 from rus_coach.config import TrainConfig, register_configs
 from rus_coach.envs import make_env
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.losses import CoachedSACLoss
+from rus_coach.quality.state import reward_rating
 from rus_coach.run_logger import RunLogger
 from rus_coach.sac import make_loss, make_optimizers, make_sac_models
 
@@ -172,7 +174,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     # a run killed after training but before its report has nothing left to collect
     for batch in (collector if counters["env_steps"] < cfg.total_steps else ()):
         episodes.update(batch)
-        quality = batch["next", "quality"] if ("next", "quality") in batch.keys(True) else batch["next", "quality_gt"]
+        quality = reward_rating(batch)
         window["rewards"].append(batch["next", "reward"].mean().item())
         window["hqi"].append((quality >= 4).float().mean().item())
         window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
@@ -241,12 +243,6 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     return status
 
 
-def run_finished(run_dir: Path) -> bool:
-    """Whether ``run_dir`` holds a complete run (trained, evaluated, reported)."""
-    status = Path(run_dir) / "status.json"
-    return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
-
-
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     """Validated config, run directory and, when resuming, the checkpoint to continue from."""
     cfg = OmegaConf.to_object(raw)
@@ -262,7 +258,7 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
         payload = load_checkpoint(run_dir)
         if payload.get("finished"):
             raise SystemExit(f"run {run_dir} already finished; nothing to resume")
-    saved = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    saved = saved_config(payload)
     if cfg.num_threads is not None:  # where it runs now, not a property of the run
         saved.num_threads = cfg.num_threads
     return saved, run_dir, payload

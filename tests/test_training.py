@@ -197,4 +197,4 @@ def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_p
     before = [r for r in records if int(r["env_steps"]) <= sessions[0] and r.get("coach_fraction", "") != ""]
     # regular SAC updates (on R) carry the KL after the first session, and not before it
     assert after and all(float(r["coach_fraction"]) == 1.0 and float(r["loss_coach_kl"]) > 0 for r in after)
-    assert all(float(r["coach_fraction"]) == 0.0 for r in before)
+    assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)

@@ -33,6 +33,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from rus_coach.coaching.coach import Coach, Correction
 from rus_coach.coaching.trajectory import correction_span, deform
+from rus_coach.quality.state import reward_rating
 
 HQI = 4
 
@@ -125,8 +126,7 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.
     executed, robot = executed.squeeze(1), robot.squeeze(1)
     terminal = np.zeros(steps, bool)
     if terminate_quality is not None:
-        key = ("next", "quality") if ("next", "quality") in executed.keys(True) else ("next", "quality_gt")
-        terminal = executed[key][:, 0].numpy() >= terminate_quality
+        terminal = reward_rating(executed)[:, 0].numpy() >= terminate_quality
         for name in ("terminated", "done"):
             executed["next", name] = executed["next", name] | torch.as_tensor(terminal)[:, None]
     segment = preferred_segment(executed["next", "quality_gt"][:, 0].numpy(), focus, corrections[-1].window, terminal)

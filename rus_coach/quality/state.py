@@ -107,3 +107,10 @@ def predicted_outcome(scorer: QualityState, quality: torch.Tensor, truncated: to
     """Eq. (2) reward, terminated and truncated [B, 1] on the predicted rating ``quality`` [B, 1]."""
     terminated = torch.zeros_like(truncated) if terminate_quality is None else quality >= terminate_quality
     return scorer.reward(quality), terminated, truncated & ~terminated
+
+
+def reward_rating(transitions) -> torch.Tensor:
+    """The rating [..., 1] that the reward (and termination) of ``transitions`` was computed on: the quality
+    network's ``("next", "quality")`` where it rates the images, else the ground truth's ``quality_gt``."""
+    key = ("next", "quality") if ("next", "quality") in transitions.keys(True) else ("next", "quality_gt")
+    return transitions[key]

@@ -82,10 +82,12 @@ def _index(rows: list[dict]) -> dict[tuple[str, str], dict]:
     return {(r["phantom"], r["policy"]): r for r in rows}
 
 
-def _cell(row: dict | None, column: str, scale: float = 1.0, digits: int = 1) -> str:
+def _cell(row: dict | None, column: str, scale: float = 1.0, digits: int = 1, *,
+          form: str = "{mean} +- {std}", empty: str = "-") -> str:
     if row is None or math.isnan(row[f"{column}_mean"]):
-        return "-"
-    return f"{row[f'{column}_mean'] * scale:.{digits}f} +- {row[f'{column}_std'] * scale:.{digits}f}"
+        return empty
+    return form.format(mean=f"{row[f'{column}_mean'] * scale:.{digits}f}",
+                       std=f"{row[f'{column}_std'] * scale:.{digits}f}")
 
 
 _FORMAT = (("n_hqi", 1.0, 1), ("first_hqi", 1.0, 1), ("err_p", 10.0, 2), ("err_o", 1.0, 2), ("err_f", 1.0, 1))
@@ -113,9 +115,7 @@ def latex(ours: list[dict], paper: list[dict]) -> str:
     ours_by, paper_by = _index(ours), _index(paper)
 
     def cell(row, column, scale, digits):
-        if row is None or math.isnan(row[f"{column}_mean"]):
-            return "--"
-        return f"${row[f'{column}_mean'] * scale:.{digits}f}\\pm{row[f'{column}_std'] * scale:.{digits}f}$"
+        return _cell(row, column, scale, digits, form="${mean}\\pm{std}$", empty="--")
 
     body = []
     for phantom in PHANTOMS:
