@@ -73,6 +73,9 @@ class AgentSection:
     """Entropy target; None means -action_dim (standard SAC)."""
     num_qvalue_nets: int = 2
     """Number of Q networks (clipped double Q)."""
+    fused_loss: bool = True
+    """SAC terms with the critics batched into single matrix products (``FusedSACLoss``, same values as TorchRL's
+    ``SACLoss``); false runs TorchRL's own ``SACLoss`` code."""
 
     def __post_init__(self) -> None:
         sizes = list(self.hidden_sizes)
@@ -81,6 +84,7 @@ class AgentSection:
         _require(0.0 < self.gamma < 1.0, "agent.gamma", self.gamma, "a number in (0, 1)")
         _require(self.alpha_init > 0, "agent.alpha_init", self.alpha_init, "a number > 0")
         _positive_int("agent.num_qvalue_nets", self.num_qvalue_nets)
+        _require(isinstance(self.fused_loss, bool), "agent.fused_loss", self.fused_loss, "true or false")
 
 
 @dataclass
@@ -123,6 +127,8 @@ class OptimSection:
     """Polyak factor of the target Q networks (tau = 0.005, standard SAC)."""
     max_grad_norm: float = 10.0
     """Gradient-norm clip of each update."""
+    fused_adam: bool = True
+    """torch's single-kernel Adam (``fused=True``; equal to the default Adam to float rounding); false: foreach Adam."""
 
     def __post_init__(self) -> None:
         _require(self.lr > 0, "optim.lr", self.lr, "a number > 0")
@@ -130,6 +136,7 @@ class OptimSection:
         _require(0.0 < self.target_update_polyak < 1.0, "optim.target_update_polyak", self.target_update_polyak,
                  "a number in (0, 1)")
         _require(self.max_grad_norm > 0, "optim.max_grad_norm", self.max_grad_norm, "a number > 0")
+        _require(isinstance(self.fused_adam, bool), "optim.fused_adam", self.fused_adam, "true or false")
 
 
 @dataclass

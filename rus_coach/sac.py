@@ -2,8 +2,9 @@
 
 ``make_*`` factories in the style of TorchRL's sota-implementations/sac: a
 tanh-Normal actor on the env's ``observation`` and clipped double Q critics on
-(observation, action), ``SACLoss`` with ``SoftUpdate`` targets, one Adam per
-loss term so that each term only moves its own parameters.
+(observation, action), ``SACLoss`` (as ``FusedSACLoss``, its batched-critic form
+with the same values) with ``SoftUpdate`` targets, one Adam per loss term so
+that each term only moves its own parameters.
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
-from torchrl.objectives import SACLoss, SoftUpdate
+from torchrl.objectives import SoftUpdate
 
 from rus_coach.config import AgentSection, OptimSection
+from rus_coach.losses.fused_sac import FusedSACLoss
 
 
 def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[ProbabilisticActor, ValueOperator]:
@@ -49,10 +51,10 @@ def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[Prob
     return actor, qvalue
 
 
-def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_class=SACLoss, **loss_kwargs):
-    """SAC loss (or a subclass, e.g. the coached loss) and its Polyak target updater."""
+def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_class=FusedSACLoss, **loss_kwargs):
+    """SAC loss (``FusedSACLoss`` or a subclass, e.g. the coached loss) and its Polyak target updater."""
     kwargs = dict(num_qvalue_nets=agent.num_qvalue_nets, loss_function="l2", alpha_init=agent.alpha_init,
-                  delay_actor=False, delay_qvalue=True)
+                  delay_actor=False, delay_qvalue=True, fused=agent.fused_loss)
     if agent.target_entropy is not None:
         kwargs["target_entropy"] = agent.target_entropy
     loss = loss_class(actor, qvalue, **kwargs, **loss_kwargs)
@@ -62,8 +64,11 @@ def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_clas
 
 def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimizer]:
     """One Adam each for the actor, the critics and the temperature."""
+    def adam(params):
+        return torch.optim.Adam(params, lr=optim.lr, fused=optim.fused_adam or None)
+
     return {
-        "actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=optim.lr),
-        "qvalue": torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=optim.lr),
-        "alpha": torch.optim.Adam([loss.log_alpha], lr=optim.lr),
+        "actor": adam(loss.actor_network_params.flatten_keys().values()),
+        "qvalue": adam(loss.qvalue_network_params.flatten_keys().values()),
+        "alpha": adam([loss.log_alpha]),
     }

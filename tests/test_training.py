@@ -58,6 +58,20 @@ def test_same_seed_gives_the_same_training_on_cpu(tmp_path):
     assert strip[0] == strip[1] and "loss_qvalue" in losses[0]
 
 
+def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
+    """A coached run (SAC, coach steps, KL) logs the same losses with FusedSACLoss as with TorchRL's code."""
+    runs = {}
+    for fused in ("true", "false"):
+        _train(tmp_path / fused, *COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false",
+               f"agent.fused_loss={fused}")
+        runs[fused] = (tmp_path / fused / "metrics.csv").read_text().splitlines()
+    header = runs["true"][0].split(",")
+    keep = [i for i, name in enumerate(header) if name != "fps"]
+    rows = {k: [[float(line.split(",")[i] or "nan") for i in keep] for line in v[1:]] for k, v in runs.items()}
+    assert "coach_step_loss_coach_kl" in header and len(rows["true"]) == len(rows["false"]) > 2
+    np.testing.assert_allclose(rows["true"], rows["false"], rtol=1e-4, equal_nan=True)
+
+
 @pytest.mark.parametrize("override, message", [
     ("replay_buffer.batch_size=-1", "replay_buffer.batch_size"),
     ("env=p7", "env"),

@@ -3,3 +3,4 @@ lr: 0.0003
 utd_ratio: 1.0
 target_update_polyak: 0.995
 max_grad_norm: 10.0
+fused_adam: true       # single-kernel Adam (same update to float rounding)

@@ -23,6 +23,8 @@ from tensordict.utils import NestedKey
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SACLoss
 
+from rus_coach.losses.fused_sac import FusedSACLoss
+
 
 def normal_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor, scale_q: torch.Tensor) -> torch.Tensor:
     """KL(N(loc_p, scale_p) || N(loc_q, scale_q)) of diagonal Normals, summed over the last dimension."""
@@ -30,7 +32,7 @@ def normal_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor, s
     return 0.5 * (var_ratio + ((loc_p - loc_q) / scale_q) ** 2 - 1.0 - torch.log(var_ratio)).sum(-1)
 
 
-class CoachedSACLoss(SACLoss):
+class CoachedSACLoss(FusedSACLoss):
     """SAC loss with a KL pull towards a coach policy on coach-buffer samples.
 
     Args:
@@ -39,7 +41,8 @@ class CoachedSACLoss(SACLoss):
         coach_policy: the approximate expert policy: a probabilistic actor with the
             actor's in and out keys and distribution; held frozen here.
         kl_coef: weight lambda of the KL term (>= 0).
-        **sac_kwargs: any other ``SACLoss`` argument.
+        **sac_kwargs: any other ``FusedSACLoss`` / ``SACLoss`` argument (``fused=False``
+            runs TorchRL's SAC code for the SAC terms).
 
     Out keys: those of ``SACLoss`` plus ``loss_coach_kl`` (differentiable, reaches the
     actor only), ``coach_kl`` (the unweighted mean KL over coach rows, a diagnostic)
@@ -102,9 +105,12 @@ class CoachedSACLoss(SACLoss):
 
     def coach_kl(self, tensordict: TensorDictBase) -> torch.Tensor:
         """KL(pi_theta || pi_coach) per row [B], differentiable w.r.t. the actor's parameters only."""
-        with set_exploration_type(ExplorationType.RANDOM), \
-                self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
-            actor_dist = self.actor_network.get_dist(tensordict)
+        if self.fused:
+            actor_dist = self.policy_distribution(tensordict.get(self._actor_key))
+        else:
+            with set_exploration_type(ExplorationType.RANDOM), \
+                    self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
+                actor_dist = self.actor_network.get_dist(tensordict)
         with torch.no_grad():
             coach_dist = self.coach_policy.get_dist(tensordict)
         p, q = actor_dist.root_dist, coach_dist.root_dist

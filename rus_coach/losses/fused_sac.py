@@ -1,0 +1,179 @@
+"""``FusedSACLoss``: TorchRL's SAC loss with its critic ensemble run as batched matrix products.
+
+``SACLoss`` evaluates the actor and the N critics through TensorDict modules,
+``to_module`` parameter swaps and ``torch.vmap``. At this project's sizes
+(256-unit MLPs, batch 256, a 2-core CPU) that machinery costs as much as the
+arithmetic: about 7 ms of a 13-17 ms update, of which the matrix products are
+about 4 ms (``benchmarks/throughput.py``). This subclass overrides only the two
+terms that use the networks, ``qvalue_v2_loss`` and ``actor_loss``, and
+computes them from the same parameters with plain tensor operations:
+
+- the actor's MLP runs layer by layer on the loss's ``actor_network_params``, its
+  ``NormalParamExtractor`` and distribution are the actor's own;
+- the N critics (and their targets) run together, one ``baddbmm`` per layer on
+  the stacked ``[N, out, in]`` weights the loss already holds;
+- the TD(0) target is SAC v2's ``r + gamma (1 - terminated) (min_i Q'_i - alpha log pi)``.
+
+Same random draws in the same order, same reductions, same ``out_keys`` and
+state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
+gradients agree with TorchRL's code to float rounding
+(``tests/test_fused_sac_loss.py``). ``fused=False`` runs TorchRL's own code.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import NormalParamExtractor, TensorDictModule
+from torch import nn
+from torchrl.modules import MLP
+from torchrl.objectives import SACLoss
+from torchrl.objectives.utils import distance_loss
+from torchrl.objectives.value import TD0Estimator
+
+
+def _mlp_plan(root: nn.Module, mlp: MLP, what: str) -> list:
+    """The MLP as a list of ("linear", weight key, bias key) and ("act", module) steps, keys into the loss params."""
+    path = next(name for name, module in root.named_modules() if module is mlp)
+    prefix = tuple(path.split(".")) if path else ()
+    plan = []
+    for index, layer in mlp.named_children():
+        if isinstance(layer, nn.Linear):
+            if layer.bias is None:
+                raise ValueError(f"fused=True needs biased Linear layers in the {what}; pass fused=False")
+            plan.append(("linear", prefix + (index, "weight"), prefix + (index, "bias")))
+        elif not any(True for _ in layer.parameters()) and not isinstance(layer, (nn.Dropout, nn.modules.batchnorm._BatchNorm)):
+            plan.append(("act", layer))
+        else:
+            raise ValueError(f"fused=True supports MLPs of Linear layers and parameter-free activations; the {what} "
+                             f"has {type(layer).__name__}: pass fused=False")
+    return plan
+
+
+def _run_plan(x: torch.Tensor, plan: list, params: TensorDictBase, stacked: bool) -> torch.Tensor:
+    """Apply an MLP plan; ``stacked``: params are [N, ...] and ``x`` is [N, B, in] (one product per layer)."""
+    for step in plan:
+        if step[0] == "act":
+            x = step[1](x)
+        elif stacked:
+            x = torch.baddbmm(params.get(step[2]).unsqueeze(-2), x, params.get(step[1]).transpose(-1, -2))
+        else:
+            x = torch.nn.functional.linear(x, params.get(step[1]), params.get(step[2]))
+    return x
+
+
+class FusedSACLoss(SACLoss):
+    """``SACLoss`` (v2, no value network) with the actor and critic terms computed by direct tensor operations.
+
+    Args:
+        actor_network: a TorchRL ``ProbabilisticActor`` whose first module is a
+            ``TensorDictModule`` over one key wrapping ``nn.Sequential(MLP, NormalParamExtractor)``
+            (the actor of ``rus_coach.sac.make_sac_models``).
+        qvalue_network: a ``ValueOperator`` wrapping an ``MLP`` over (state keys..., action).
+        fused: True (default) for the direct computation, False for TorchRL's ``SACLoss`` code.
+        **sac_kwargs: any other ``SACLoss`` argument.
+
+    Out keys: those of ``SACLoss`` (``loss_actor``, ``loss_qvalue``, ``loss_alpha``, and the
+    diagnostics ``alpha`` and ``entropy``).
+
+    Raises:
+        ValueError: with ``fused=True``, for networks of another form (it names the part), a
+            value network (SAC v1) or ``skip_done_states``; the TD(0) estimator is checked at
+            the first call (``make_value_estimator`` may come after construction).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from rus_coach.losses.fused_sac import FusedSACLoss
+        >>> from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+        >>> loss = FusedSACLoss(tiny_actor(4, 2), tiny_qvalue(4, 2))
+        >>> batch = TensorDict({
+        ...     "observation": torch.randn(8, 4), "action": torch.rand(8, 2) * 2 - 1,
+        ...     ("next", "observation"): torch.randn(8, 4), ("next", "reward"): torch.randn(8, 1),
+        ...     ("next", "done"): torch.zeros(8, 1, dtype=torch.bool),
+        ...     ("next", "terminated"): torch.zeros(8, 1, dtype=torch.bool)}, [8])
+        >>> sorted(k for k in loss(batch).keys() if k.startswith("loss_"))
+        ['loss_actor', 'loss_alpha', 'loss_qvalue']
+    """
+
+    def __init__(self, actor_network, qvalue_network, *, fused: bool = True, **sac_kwargs) -> None:
+        if not isinstance(fused, bool):
+            raise ValueError(f"fused must be True or False, got {fused!r}")
+        super().__init__(actor_network, qvalue_network, **sac_kwargs)
+        self.fused = fused
+        if fused:
+            self._check_and_plan()
+
+    def _check_and_plan(self) -> None:
+        """Validate the networks' form and record how to run them from the loss's parameters."""
+        if self._version != 2:
+            raise ValueError("fused=True implements SAC v2 (no value network); pass fused=False")
+        if self.skip_done_states:
+            raise ValueError("fused=True does not implement skip_done_states; pass fused=False")
+        actor = self.actor_network
+        head = actor.module[0] if hasattr(actor, "module") and isinstance(actor.module, nn.ModuleList) else None
+        body = head.module if isinstance(head, TensorDictModule) else None
+        if not (isinstance(body, nn.Sequential) and len(body) == 2 and isinstance(body[0], MLP)
+                and isinstance(body[1], NormalParamExtractor) and len(head.in_keys) == 1):
+            raise ValueError("fused=True needs an actor ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
+                             "NormalParamExtractor), one in_key)) as made by rus_coach.sac.make_sac_models; "
+                             "pass fused=False for other actors")
+        self._actor_key = head.in_keys[0]
+        self._actor_plan = _mlp_plan(actor, body[0], "actor")
+        self._actor_extractor = body[1]
+        self._actor_head = actor.module[-1]  # the SafeProbabilisticModule: distribution class and kwargs
+        qvalue = self.qvalue_network
+        if not isinstance(getattr(qvalue, "module", None), MLP):
+            raise ValueError("fused=True needs a ValueOperator(MLP) critic; pass fused=False for other critics")
+        self._q_keys = list(qvalue.in_keys)
+        if self.tensor_keys.action not in self._q_keys:
+            raise ValueError(f"the critic's in_keys {self._q_keys} must include the action {self.tensor_keys.action!r}")
+        self._q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
+
+    def policy_distribution(self, observation: torch.Tensor):
+        """pi_theta(. | s) with the loss's live actor parameters (differentiable)."""
+        loc, scale = self._actor_extractor(_run_plan(observation, self._actor_plan, self.actor_network_params, False))
+        return self._actor_head.distribution_class(loc=loc, scale=scale, **self._actor_head.distribution_kwargs)
+
+    def qvalues(self, tensordict: TensorDictBase, action: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
+        """Q_i(s, a) of the N critics with ``params`` (stacked [N, ...]): a [N, B] tensor."""
+        inputs = [action if key == self.tensor_keys.action else tensordict.get(key) for key in self._q_keys]
+        x = torch.cat(inputs, -1)
+        x = x.expand(self.num_qvalue_nets, *x.shape)
+        return _run_plan(x, self._q_plan, params, True).squeeze(-1)
+
+    def _target_value(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """SAC v2's TD(0) target r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a' | s')), [B]."""
+        if not isinstance(self.value_estimator, TD0Estimator):
+            raise ValueError(f"fused=True implements the TD(0) target; the loss has {type(self.value_estimator).__name__}"
+                             ": pass fused=False")
+        keys = self.value_estimator.tensor_keys
+        with torch.no_grad():
+            next_td = tensordict.get("next")
+            next_action, next_log_prob = self.policy_distribution(next_td.get(self._actor_key)).rsample_and_log_prob()
+            next_q = self.qvalues(next_td, next_action, self.target_qvalue_network_params)
+            next_value = (next_q - self._alpha * next_log_prob).min(0)[0]
+            reward = next_td.get(keys.reward).squeeze(-1)
+            terminated = next_td.get(keys.terminated, None)
+            terminated = next_td.get(keys.done) if terminated is None else terminated
+            return reward + self.value_estimator.gamma * (~terminated.squeeze(-1)).int() * next_value
+
+    def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        if not self.fused:
+            return super().qvalue_v2_loss(tensordict)
+        weights = self._maybe_get_priority_weight(tensordict)
+        target_value = self._target_value(tensordict)  # drawn first, as in SACLoss.forward
+        pred_val = self.qvalues(tensordict, tensordict.get(self.tensor_keys.action), self.qvalue_network_params)
+        loss_qval = distance_loss(pred_val, target_value.expand_as(pred_val), loss_function=self.loss_function).sum(0)
+        loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
+        return loss_qval, {"td_error": (pred_val - target_value).abs().detach().max(0)[0]}
+
+    def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        if not self.fused:
+            return super().actor_loss(tensordict)
+        weights = self._maybe_get_priority_weight(tensordict)
+        action, log_prob = self.policy_distribution(tensordict.get(self._actor_key)).rsample_and_log_prob()
+        # critics' parameters detached: the actor term moves the actor only
+        min_q = self.qvalues(tensordict, action, self._cached_detached_qvalue_params).min(0)[0]
+        loss_actor = self._reduce_loss(self._alpha * log_prob - min_q, tensordict=tensordict, weights=weights)
+        return loss_actor, {"log_prob": log_prob.detach()}

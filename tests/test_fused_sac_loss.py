@@ -1,0 +1,126 @@
+"""FusedSACLoss computes what TorchRL's SACLoss computes, from the same parameters and random draws."""
+
+import doctest
+
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import NormalParamExtractor, TensorDictModule
+from torch import nn
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
+from torchrl.objectives import SACLoss
+
+import rus_coach.losses.fused_sac as fused_sac
+from rus_coach.config import AgentSection, OptimSection
+from rus_coach.losses import CoachedSACLoss, FusedSACLoss
+from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+from rus_coach.sac import make_loss, make_optimizers
+
+OBS, ACT = 5, 3
+
+
+def _batch(n=32):
+    torch.manual_seed(0)
+    terminated = (torch.arange(n) % 5 == 0).unsqueeze(-1)  # some terminal rows: no bootstrap there
+    return TensorDict({
+        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
+        "is_coach": (torch.arange(n) < 12).unsqueeze(-1),
+        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.randn(n, 1),
+        ("next", "done"): terminated.clone(), ("next", "terminated"): terminated}, [n])
+
+
+def _losses(loss_class=FusedSACLoss, **kwargs):
+    """The same loss twice, fused and TorchRL's code, with identical parameters."""
+    pair = []
+    for fused in (True, False):
+        torch.manual_seed(1)  # SACLoss draws the critic ensemble's initial weights from torch's RNG
+        actor, qvalue = tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT)
+        if loss_class is CoachedSACLoss:
+            kwargs["coach_policy"] = tiny_actor(OBS, ACT)
+        loss = loss_class(actor, qvalue, fused=fused, alpha_init=0.7, **kwargs)
+        loss.make_value_estimator(gamma=0.9)
+        pair.append(loss)
+    return pair
+
+
+def _values_and_grads(loss, batch):
+    torch.manual_seed(2)  # the actions drawn for s' and s
+    out = loss(batch.clone())
+    sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+    return ({k: v.detach() for k, v in out.items()},
+            {name: p.grad for name, p in loss.named_parameters() if p.grad is not None})
+
+
+@pytest.mark.parametrize("loss_class", [FusedSACLoss, CoachedSACLoss])
+def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class):
+    fused, reference = _losses(loss_class)
+    (values, grads), (ref_values, ref_grads) = (_values_and_grads(fused, _batch()),
+                                                _values_and_grads(reference, _batch()))
+    assert values.keys() == ref_values.keys() and grads.keys() == ref_grads.keys()
+    for key in ref_values:
+        torch.testing.assert_close(values[key], ref_values[key], rtol=1e-6, atol=1e-6, msg=key)
+    for name in ref_grads:
+        torch.testing.assert_close(grads[name], ref_grads[name], rtol=1e-5, atol=1e-6, msg=name)
+    assert float(ref_values["loss_qvalue"]) > 0 and any(float(g.abs().max()) > 0 for g in grads.values())
+
+
+def test_fused_loss_reads_terminated_rows_as_the_end_of_the_return():
+    fused, _ = _losses()
+    batch = _batch()
+    torch.manual_seed(3)
+    target = fused._target_value(batch)
+    ended = batch["next", "terminated"].squeeze(-1)
+    torch.testing.assert_close(target[ended], batch["next", "reward"].squeeze(-1)[ended])
+
+
+def test_fused_and_torchrl_losses_load_each_others_state():
+    fused, reference = _losses()
+    assert fused.state_dict().keys() == reference.state_dict().keys()
+    reference.load_state_dict(fused.state_dict())
+
+
+def test_fused_loss_rejects_networks_it_cannot_batch_and_names_the_way_out():
+    net = nn.Sequential(nn.Linear(OBS, 2 * ACT), NormalParamExtractor())  # not a torchrl MLP
+    actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+                               in_keys=["loc", "scale"], distribution_class=TanhNormal)
+    with pytest.raises(ValueError, match="fused=False"):
+        FusedSACLoss(actor, tiny_qvalue(OBS, ACT))
+    dropout_q = tiny_qvalue(OBS, ACT)
+    dropout_q.module = MLP(in_features=OBS + ACT, out_features=1, num_cells=[8], dropout=0.1)
+    with pytest.raises(ValueError, match="critic.*fused=False"):
+        FusedSACLoss(tiny_actor(OBS, ACT), dropout_q)
+    with pytest.raises(ValueError, match="fused must be"):
+        FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), fused="yes")
+    FusedSACLoss(actor, tiny_qvalue(OBS, ACT), fused=False)  # TorchRL's code takes any networks
+    loss = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT))
+    loss.make_value_estimator(value_type="td1")
+    with pytest.raises(ValueError, match="TD\\(0\\)"):
+        loss(_batch())
+
+
+def test_fused_adam_takes_the_default_adam_steps():
+    params = {}
+    for fused in (True, False):
+        torch.manual_seed(4)
+        loss, _ = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
+        optimizers = make_optimizers(loss, OptimSection(fused_adam=fused))
+        for step in range(20):
+            torch.manual_seed(100 + step)
+            out = loss(_batch())
+            for opt in optimizers.values():
+                opt.zero_grad()
+            sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+            for opt in optimizers.values():
+                opt.step()
+        params[fused] = {k: v.detach().clone() for k, v in loss.named_parameters()}
+    for name, value in params[False].items():
+        torch.testing.assert_close(params[True][name], value, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def test_doctest_example_runs():
+    assert doctest.testmod(fused_sac).failed == 0
+
+
+def test_a_plain_sac_loss_is_what_fused_false_runs():
+    _, reference = _losses()
+    assert isinstance(reference, SACLoss) and not reference.fused
