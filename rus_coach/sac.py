@@ -72,3 +72,18 @@ def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimize
         "qvalue": adam(loss.qvalue_network_params.flatten_keys().values()),
         "alpha": adam([loss.log_alpha]),
     }
+
+
+def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
+                  max_grad_norm: float) -> dict[str, float]:
+    """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets."""
+    loss_td = loss(batch)
+    total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
+    for opt in optimizers.values():
+        opt.zero_grad(set_to_none=True)
+    total.backward()
+    torch.nn.utils.clip_grad_norm_(loss.parameters(), max_grad_norm)
+    for opt in optimizers.values():
+        opt.step()
+    target_updater.step()
+    return {k: float(v.detach()) for k, v in loss_td.items()}

@@ -38,9 +38,10 @@ from rus_coach.config import TrainConfig, register_configs
 from rus_coach.envs import make_env
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.losses import CoachedSACLoss
+from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
 from rus_coach.run_logger import RunLogger
-from rus_coach.sac import make_loss, make_optimizers, make_sac_models
+from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
 
 register_configs()
 
@@ -117,7 +118,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             loss.set_keys(is_coach="kl_rows")
     optimizers = make_optimizers(loss, cfg.optim)
     buffer = make_replay_buffer(cfg)
-    counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0}
+    counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0, "phase_s": {}}
     logger_rows = None
     if resume_payload is not None:
         loss.load_state_dict(resume_payload["loss"])
@@ -135,6 +136,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     logger = RunLogger(run_dir, cfg.logger, run_config, resume_rows=logger_rows)
     collector = make_collector(env, actor, cfg, counters["env_steps"])
     episodes = EpisodeTracker(cfg.env.num_envs)
+    timer = PhaseTimer(counters.get("phase_s"))  # where the wall time goes (status.json, benchmarks/throughput.py)
     max_reward = 1.0 + cfg.env.eta
     window = {"rewards": [], "hqi": [], "hqi_gt": [], "losses": [], "coach_losses": [], "start": time.perf_counter(),
               "steps": counters["env_steps"]}
@@ -147,16 +149,30 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             sample = coaching.relabel(sample)  # eq. (6) once coaching has started
             if cfg.schedule.kl_states == "all":
                 sample.set("kl_rows", torch.full((sample.shape[0], 1), coaching.started, dtype=torch.bool))
-        loss_td = loss(sample.to(cfg.device))
-        total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
-        for opt in optimizers.values():
-            opt.zero_grad(set_to_none=True)
-        total.backward()
-        torch.nn.utils.clip_grad_norm_(loss.parameters(), cfg.optim.max_grad_norm)
-        for opt in optimizers.values():
-            opt.step()
-        target_updater.step()
-        return {k: float(v.detach()) for k, v in loss_td.items()}
+        return gradient_step(loss, optimizers, target_updater, sample.to(cfg.device), cfg.optim.max_grad_norm)
+
+    def log_window() -> None:
+        """One metrics.csv row: the window's rewards, HQI rates, losses and env-steps/s."""
+        finished = episodes.pop()
+        counters["episodes"] += len(finished)
+        elapsed = time.perf_counter() - window["start"]
+        row = {"env_steps": counters["env_steps"], "updates": counters["updates"],
+               "episodes": counters["episodes"],
+               "episode_reward": float(np.mean(finished)) if finished else float("nan"),
+               "normalized_avg_reward": float(np.mean(window["rewards"])) / max_reward,
+               "hqi_rate": float(np.mean(window["hqi"])), "hqi_rate_gt": float(np.mean(window["hqi_gt"])),
+               "fps": (counters["env_steps"] - window["steps"]) / max(elapsed, 1e-9)}
+        if window["losses"]:
+            for key in window["losses"][0]:
+                row[key] = float(np.mean([entry[key] for entry in window["losses"]]))
+        if window["coach_losses"]:  # the coaching gradient steps, on R^c batches
+            for key in ("loss_coach_kl", "coach_kl", "loss_actor", "loss_qvalue"):
+                row[f"coach_step_{key}"] = float(np.mean([entry[key] for entry in window["coach_losses"]]))
+        logger.log(row)
+        progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
+                             hqi=f"{row['hqi_rate']:.3f}")
+        window.update(rewards=[], hqi=[], hqi_gt=[], losses=[], coach_losses=[], start=time.perf_counter(),
+                      steps=counters["env_steps"])
 
     def checkpoint(finished: bool = False) -> None:
         save_checkpoint(run_dir, {
@@ -172,56 +188,45 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
                     mininterval=2.0, desc="training")
     started = time.perf_counter() - counters["wall_s"]
     # a run killed after training but before its report has nothing left to collect
-    for batch in (collector if counters["env_steps"] < cfg.total_steps else ()):
-        episodes.update(batch)
-        quality = reward_rating(batch)
-        window["rewards"].append(batch["next", "reward"].mean().item())
-        window["hqi"].append((quality >= 4).float().mean().item())
-        window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
-        buffer.extend(storable(batch, is_coach=False))
+    for batch in timer.iterate(collector if counters["env_steps"] < cfg.total_steps else (), "collect"):
+        with timer("store"):
+            episodes.update(batch)
+            quality = reward_rating(batch)
+            window["rewards"].append(batch["next", "reward"].mean().item())
+            window["hqi"].append((quality >= 4).float().mean().item())
+            window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
+            buffer.extend(storable(batch, is_coach=False))
         frames = batch.numel()
         counters["env_steps"] += frames
         if counters["env_steps"] > cfg.collector.init_random_frames:
-            for _ in range(max(1, round(cfg.optim.utd_ratio * frames))):
-                window["losses"].append(update(buffer.sample()))
-                counters["updates"] += 1
-            if coaching is not None and coaching.started:
-                for _ in range(cfg.schedule.coach_updates):  # coaching gradient steps on R^c (Algorithm 1)
-                    window["coach_losses"].append(update(coaching.coach_batch()))
+            with timer("update"):
+                for _ in range(max(1, round(cfg.optim.utd_ratio * frames))):
+                    window["losses"].append(update(buffer.sample()))
                     counters["updates"] += 1
+            if coaching is not None and coaching.started:
+                with timer("coach_update"):
+                    for _ in range(cfg.schedule.coach_updates):  # coaching gradient steps on R^c (Algorithm 1)
+                        window["coach_losses"].append(update(coaching.coach_batch()))
+                        counters["updates"] += 1
         if coaching is not None and coaching.due(counters["env_steps"]):
-            logger.log({"env_steps": counters["env_steps"], **coaching.session(actor, counters["env_steps"])},
-                       table="coaching")
+            with timer("coaching"):
+                logger.log({"env_steps": counters["env_steps"], **coaching.session(actor, counters["env_steps"])},
+                           table="coaching")
         progress.update(frames)
         if counters["env_steps"] >= next_log:
-            finished = episodes.pop()
-            counters["episodes"] += len(finished)
-            elapsed = time.perf_counter() - window["start"]
-            row = {"env_steps": counters["env_steps"], "updates": counters["updates"],
-                   "episodes": counters["episodes"],
-                   "episode_reward": float(np.mean(finished)) if finished else float("nan"),
-                   "normalized_avg_reward": float(np.mean(window["rewards"])) / max_reward,
-                   "hqi_rate": float(np.mean(window["hqi"])), "hqi_rate_gt": float(np.mean(window["hqi_gt"])),
-                   "fps": (counters["env_steps"] - window["steps"]) / max(elapsed, 1e-9)}
-            if window["losses"]:
-                for key in window["losses"][0]:
-                    row[key] = float(np.mean([entry[key] for entry in window["losses"]]))
-            if window["coach_losses"]:  # the coaching gradient steps, on R^c batches
-                for key in ("loss_coach_kl", "coach_kl", "loss_actor", "loss_qvalue"):
-                    row[f"coach_step_{key}"] = float(np.mean([entry[key] for entry in window["coach_losses"]]))
-            logger.log(row)
-            progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
-                                 hqi=f"{row['hqi_rate']:.3f}")
-            window.update(rewards=[], hqi=[], hqi_gt=[], losses=[], coach_losses=[], start=time.perf_counter(),
-                          steps=counters["env_steps"])
+            with timer("logging"):
+                log_window()
             next_log += cfg.logger.log_every
         if counters["env_steps"] >= next_checkpoint:
-            counters["wall_s"] = time.perf_counter() - started
-            checkpoint()
+            with timer("checkpoint"):
+                counters["wall_s"] = time.perf_counter() - started
+                counters["phase_s"] = dict(timer.totals)
+                checkpoint()
             next_checkpoint += cfg.logger.checkpoint_every
     progress.close()
     collector.shutdown()
     counters["wall_s"] = time.perf_counter() - started
+    counters["phase_s"] = dict(timer.totals)
     checkpoint(finished=True)
 
     from rus_coach.report import write_report
@@ -237,7 +242,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
               "train_wall_s": counters["wall_s"], "report": str(report),
               "coaching_sessions": coaching.sessions if coaching is not None else 0,
-              "coaching_wall_s": coaching.wall_s if coaching is not None else 0.0}
+              "coaching_wall_s": coaching.wall_s if coaching is not None else 0.0,
+              "phase_s": timer.totals, "phase_shares": timer.shares()}
     (run_dir / "status.json").write_text(json.dumps(status, indent=2))
     print(f"run finished: {run_dir} (report {report})")
     return status

@@ -73,8 +73,9 @@ def test_fused_loss_reads_terminated_rows_as_the_end_of_the_return():
     torch.testing.assert_close(target[ended], batch["next", "reward"].squeeze(-1)[ended])
 
 
-def test_fused_and_torchrl_losses_load_each_others_state():
-    fused, reference = _losses()
+@pytest.mark.parametrize("loss_class", [FusedSACLoss, CoachedSACLoss])
+def test_fused_and_torchrl_losses_load_each_others_state(loss_class):
+    fused, reference = _losses(loss_class)
     assert fused.state_dict().keys() == reference.state_dict().keys()
     reference.load_state_dict(fused.state_dict())
 

@@ -23,7 +23,7 @@ from tensordict.utils import NestedKey
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SACLoss
 
-from rus_coach.losses.fused_sac import FusedSACLoss
+from rus_coach.losses.fused_sac import FusedSACLoss, policy_plan
 
 
 def normal_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor, scale_q: torch.Tensor) -> torch.Tensor:
@@ -92,6 +92,11 @@ class CoachedSACLoss(FusedSACLoss):
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
         self.kl_coef = float(kl_coef)
         self.coach_policy = coach_policy.requires_grad_(False)
+        self._policy = None  # pi_theta(. | s) of the current batch, shared by the actor term and the KL
+        if self.fused:
+            self._coach = policy_plan(coach_policy, "coach policy")
+            # the coach's own parameter tensors (refitted in place), read without its TensorDict modules
+            self._coach_params = TensorDict.from_module(coach_policy)
 
     @property
     def out_keys(self):
@@ -103,28 +108,41 @@ class CoachedSACLoss(FusedSACLoss):
     def out_keys(self, values):
         self._out_keys = values
 
-    def coach_kl(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """KL(pi_theta || pi_coach) per row [B], differentiable w.r.t. the actor's parameters only."""
-        if self.fused:
+    def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        if not self.fused:
+            return super().actor_loss(tensordict)
+        self._policy = self.policy_distribution(tensordict.get(self._actor_key))  # the KL reuses it (same rows)
+        return self._actor_loss_with(tensordict, self._policy)
+
+    def coach_kl(self, tensordict: TensorDictBase, actor_dist=None) -> torch.Tensor:
+        """KL(pi_theta || pi_coach) per row [B], differentiable w.r.t. the actor's parameters only.
+
+        ``actor_dist``: pi_theta(. | s) of these rows if already computed (it is recomputed otherwise).
+        """
+        if actor_dist is None and self.fused:
             actor_dist = self.policy_distribution(tensordict.get(self._actor_key))
-        else:
+        elif actor_dist is None:
             with set_exploration_type(ExplorationType.RANDOM), \
                     self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
                 actor_dist = self.actor_network.get_dist(tensordict)
         with torch.no_grad():
-            coach_dist = self.coach_policy.get_dist(tensordict)
+            if self.fused:
+                coach_dist = self._coach.distribution(tensordict.get(self._coach.key), self._coach_params)
+            else:
+                coach_dist = self.coach_policy.get_dist(tensordict)
         p, q = actor_dist.root_dist, coach_dist.root_dist
         return normal_kl(p.loc, p.scale, q.loc, q.scale)
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         out = super().forward(tensordict)
+        policy, self._policy = self._policy, None
         batch = tensordict.batch_size
         is_coach = tensordict.get(self.tensor_keys.is_coach, None)
         mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
         n_coach = mask.sum()
         if n_coach > 0:
-            kl = self.coach_kl(tensordict)
+            kl = self.coach_kl(tensordict, policy)
             mean_kl = (kl * mask).sum() / n_coach
         else:
             mean_kl = torch.zeros((), device=out["loss_actor"].device)

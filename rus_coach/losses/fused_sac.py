@@ -22,9 +22,12 @@ gradients agree with TorchRL's code to float rounding
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule
+from tensordict.utils import NestedKey
 from torch import nn
 from torchrl.modules import MLP
 from torchrl.objectives import SACLoss
@@ -60,6 +63,36 @@ def _run_plan(x: torch.Tensor, plan: list, params: TensorDictBase, stacked: bool
         else:
             x = torch.nn.functional.linear(x, params.get(step[1]), params.get(step[2]))
     return x
+
+
+@dataclass(frozen=True)
+class PolicyPlan:
+    """How to evaluate a tanh-Normal MLP policy from a parameter TensorDict, without its TensorDict modules."""
+
+    key: NestedKey
+    """The policy's one input key."""
+    plan: list
+    """The MLP's steps (``_mlp_plan``)."""
+    extractor: nn.Module
+    """The ``NormalParamExtractor`` turning the MLP output into (loc, scale)."""
+    head: nn.Module
+    """The ``SafeProbabilisticModule`` holding the distribution class and its kwargs."""
+
+    def distribution(self, observation: torch.Tensor, params: TensorDictBase):
+        loc, scale = self.extractor(_run_plan(observation, self.plan, params, False))
+        return self.head.distribution_class(loc=loc, scale=scale, **self.head.distribution_kwargs)
+
+
+def policy_plan(policy, what: str) -> PolicyPlan:
+    """The plan of a ``ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, NormalParamExtractor)))``."""
+    head = policy.module[0] if isinstance(getattr(policy, "module", None), nn.ModuleList) else None
+    body = head.module if isinstance(head, TensorDictModule) else None
+    if not (isinstance(body, nn.Sequential) and len(body) == 2 and isinstance(body[0], MLP)
+            and isinstance(body[1], NormalParamExtractor) and len(head.in_keys) == 1):
+        raise ValueError(f"fused=True needs the {what} to be ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
+                         "NormalParamExtractor), one in_key)) as made by rus_coach.sac.make_sac_models; "
+                         "pass fused=False for other policies")
+    return PolicyPlan(head.in_keys[0], _mlp_plan(policy, body[0], what), body[1], policy.module[-1])
 
 
 class FusedSACLoss(SACLoss):
@@ -110,18 +143,8 @@ class FusedSACLoss(SACLoss):
             raise ValueError("fused=True implements SAC v2 (no value network); pass fused=False")
         if self.skip_done_states:
             raise ValueError("fused=True does not implement skip_done_states; pass fused=False")
-        actor = self.actor_network
-        head = actor.module[0] if hasattr(actor, "module") and isinstance(actor.module, nn.ModuleList) else None
-        body = head.module if isinstance(head, TensorDictModule) else None
-        if not (isinstance(body, nn.Sequential) and len(body) == 2 and isinstance(body[0], MLP)
-                and isinstance(body[1], NormalParamExtractor) and len(head.in_keys) == 1):
-            raise ValueError("fused=True needs an actor ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
-                             "NormalParamExtractor), one in_key)) as made by rus_coach.sac.make_sac_models; "
-                             "pass fused=False for other actors")
-        self._actor_key = head.in_keys[0]
-        self._actor_plan = _mlp_plan(actor, body[0], "actor")
-        self._actor_extractor = body[1]
-        self._actor_head = actor.module[-1]  # the SafeProbabilisticModule: distribution class and kwargs
+        self._actor = policy_plan(self.actor_network, "actor")
+        self._actor_key = self._actor.key
         qvalue = self.qvalue_network
         if not isinstance(getattr(qvalue, "module", None), MLP):
             raise ValueError("fused=True needs a ValueOperator(MLP) critic; pass fused=False for other critics")
@@ -132,8 +155,7 @@ class FusedSACLoss(SACLoss):
 
     def policy_distribution(self, observation: torch.Tensor):
         """pi_theta(. | s) with the loss's live actor parameters (differentiable)."""
-        loc, scale = self._actor_extractor(_run_plan(observation, self._actor_plan, self.actor_network_params, False))
-        return self._actor_head.distribution_class(loc=loc, scale=scale, **self._actor_head.distribution_kwargs)
+        return self._actor.distribution(observation, self.actor_network_params)
 
     def qvalues(self, tensordict: TensorDictBase, action: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
         """Q_i(s, a) of the N critics with ``params`` (stacked [N, ...]): a [N, B] tensor."""
@@ -171,8 +193,12 @@ class FusedSACLoss(SACLoss):
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if not self.fused:
             return super().actor_loss(tensordict)
+        return self._actor_loss_with(tensordict, self.policy_distribution(tensordict.get(self._actor_key)))
+
+    def _actor_loss_with(self, tensordict: TensorDictBase, policy) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """SAC's actor term alpha log pi(a~ | s) - min_i Q_i(s, a~), a~ drawn from ``policy`` = pi_theta(. | s)."""
         weights = self._maybe_get_priority_weight(tensordict)
-        action, log_prob = self.policy_distribution(tensordict.get(self._actor_key)).rsample_and_log_prob()
+        action, log_prob = policy.rsample_and_log_prob()
         # critics' parameters detached: the actor term moves the actor only
         min_q = self.qvalues(tensordict, action, self._cached_detached_qvalue_params).min(0)[0]
         loss_actor = self._reduce_loss(self._alpha * log_prob - min_q, tensordict=tensordict, weights=weights)
