@@ -125,3 +125,18 @@ def test_doctest_example_runs():
 def test_a_plain_sac_loss_is_what_fused_false_runs():
     _, reference = _losses()
     assert isinstance(reference, SACLoss) and not reference.fused
+
+
+@pytest.mark.parametrize("tanh_loc", [False, True])
+def test_policy_draw_replays_torchrl_tanh_normal(tanh_loc):
+    actor = tiny_actor(OBS, ACT)
+    actor.module[-1].distribution_kwargs["tanh_loc"] = tanh_loc  # True: not the plain form, built as a distribution
+    plan = fused_sac.policy_plan(actor, "actor")
+    assert plan.plain_tanh_normal is not tanh_loc
+    loc, scale = torch.randn(64, ACT) * 3, torch.rand(64, ACT) + 0.05
+    torch.manual_seed(9)
+    action, log_prob = plan.rsample_and_log_prob(loc, scale)
+    torch.manual_seed(9)
+    reference = TanhNormal(loc, scale, low=-torch.ones(ACT), high=torch.ones(ACT), tanh_loc=tanh_loc)
+    ref_action, ref_log_prob = reference.rsample_and_log_prob()
+    assert torch.equal(action, ref_action) and torch.equal(log_prob, ref_log_prob)

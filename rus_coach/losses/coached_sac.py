@@ -111,25 +111,28 @@ class CoachedSACLoss(FusedSACLoss):
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if not self.fused:
             return super().actor_loss(tensordict)
-        self._policy = self.policy_distribution(tensordict.get(self._actor_key))  # the KL reuses it (same rows)
+        self._policy = self.policy_loc_scale(tensordict.get(self._actor_key))  # the KL reuses it (same rows)
         return self._actor_loss_with(tensordict, self._policy)
 
-    def coach_kl(self, tensordict: TensorDictBase, actor_dist=None) -> torch.Tensor:
+    def coach_kl(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor] | None = None
+                 ) -> torch.Tensor:
         """KL(pi_theta || pi_coach) per row [B], differentiable w.r.t. the actor's parameters only.
 
-        ``actor_dist``: pi_theta(. | s) of these rows if already computed (it is recomputed otherwise).
+        ``policy``: (loc, scale) of pi_theta(. | s) on these rows if already computed.
         """
-        if actor_dist is None and self.fused:
+        if self.fused and self._actor.plain_tanh_normal and self._coach.plain_tanh_normal:
+            loc, scale = self.policy_loc_scale(tensordict.get(self._actor_key)) if policy is None else policy
+            with torch.no_grad():
+                coach_loc, coach_scale = self._coach.loc_scale(tensordict.get(self._coach.key), self._coach_params)
+            return normal_kl(loc, scale, coach_loc, coach_scale)
+        if self.fused:
             actor_dist = self.policy_distribution(tensordict.get(self._actor_key))
-        elif actor_dist is None:
+        else:
             with set_exploration_type(ExplorationType.RANDOM), \
                     self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
                 actor_dist = self.actor_network.get_dist(tensordict)
         with torch.no_grad():
-            if self.fused:
-                coach_dist = self._coach.distribution(tensordict.get(self._coach.key), self._coach_params)
-            else:
-                coach_dist = self.coach_policy.get_dist(tensordict)
+            coach_dist = self.coach_policy.get_dist(tensordict)
         p, q = actor_dist.root_dist, coach_dist.root_dist
         return normal_kl(p.loc, p.scale, q.loc, q.scale)
 

@@ -22,6 +22,7 @@ gradients agree with TorchRL's code to float rounding
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -29,7 +30,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from tensordict.utils import NestedKey
 from torch import nn
-from torchrl.modules import MLP
+from torchrl.modules import MLP, TanhNormal
+from torchrl.modules.distributions.utils import safetanh_noeps
 from torchrl.objectives import SACLoss
 from torchrl.objectives.utils import distance_loss
 from torchrl.objectives.value import TD0Estimator
@@ -77,10 +79,42 @@ class PolicyPlan:
     """The ``NormalParamExtractor`` turning the MLP output into (loc, scale)."""
     head: nn.Module
     """The ``SafeProbabilisticModule`` holding the distribution class and its kwargs."""
+    plain_tanh_normal: bool
+    """Whether the distribution is TorchRL's ``TanhNormal`` on [-1, 1] without loc squashing: its pre-tanh
+    Normal is then N(loc, scale) and its draw is replayed op for op by ``rsample_and_log_prob``."""
 
-    def distribution(self, observation: torch.Tensor, params: TensorDictBase):
-        loc, scale = self.extractor(_run_plan(observation, self.plan, params, False))
+    def loc_scale(self, observation: torch.Tensor, params: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """The pre-tanh Normal's (loc, scale) when ``plain_tanh_normal``, else the extractor's outputs."""
+        return self.extractor(_run_plan(observation, self.plan, params, False))
+
+    def distribution(self, loc: torch.Tensor, scale: torch.Tensor):
+        """The TorchRL distribution of the policy."""
         return self.head.distribution_class(loc=loc, scale=scale, **self.head.distribution_kwargs)
+
+    def rsample_and_log_prob(self, loc: torch.Tensor, scale: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action and its log-probability, as ``TanhNormal.rsample_and_log_prob`` computes them.
+
+        For the plain tanh-Normal the same operations in the same order (one standard-normal
+        draw, ``loc + eps * scale``, the safe tanh, Normal log-density minus the tanh
+        log-Jacobian 2 (log 2 - x - softplus(-2x))), without building the distribution
+        objects, whose construction and checks cost about 0.2 ms each at these sizes.
+        """
+        if not self.plain_tanh_normal:
+            return self.distribution(loc, scale).rsample_and_log_prob()
+        eps = torch.empty(loc.shape, dtype=loc.dtype, device=loc.device).normal_()
+        preimage = loc + eps * scale
+        action = safetanh_noeps(preimage)
+        normal = -((preimage - loc) ** 2) / (2 * scale**2) - scale.log() - math.log(math.sqrt(2 * math.pi))
+        log_det = 2.0 * (math.log(2.0) - preimage - torch.nn.functional.softplus(-2.0 * preimage))
+        return action, normal.sum(-1) - log_det.sum(-1)
+
+
+def _is_plain_tanh_normal(head: nn.Module) -> bool:
+    kwargs = dict(head.distribution_kwargs)
+    low, high = torch.as_tensor(kwargs.pop("low", -1.0)), torch.as_tensor(kwargs.pop("high", 1.0))
+    return (head.distribution_class is TanhNormal and bool((low == -1).all()) and bool((high == 1).all())
+            and not kwargs.pop("tanh_loc", False) and kwargs.pop("safe_tanh", True) and not kwargs.pop("event_dims", None)
+            and not set(kwargs) - {"upscale"})
 
 
 def policy_plan(policy, what: str) -> PolicyPlan:
@@ -92,7 +126,8 @@ def policy_plan(policy, what: str) -> PolicyPlan:
         raise ValueError(f"fused=True needs the {what} to be ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
                          "NormalParamExtractor), one in_key)) as made by rus_coach.sac.make_sac_models; "
                          "pass fused=False for other policies")
-    return PolicyPlan(head.in_keys[0], _mlp_plan(policy, body[0], what), body[1], policy.module[-1])
+    return PolicyPlan(head.in_keys[0], _mlp_plan(policy, body[0], what), body[1], policy.module[-1],
+                      _is_plain_tanh_normal(policy.module[-1]))
 
 
 class FusedSACLoss(SACLoss):
@@ -154,8 +189,12 @@ class FusedSACLoss(SACLoss):
         self._q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
 
     def policy_distribution(self, observation: torch.Tensor):
-        """pi_theta(. | s) with the loss's live actor parameters (differentiable)."""
-        return self._actor.distribution(observation, self.actor_network_params)
+        """pi_theta(. | s) with the loss's live actor parameters (differentiable), as a TorchRL distribution."""
+        return self._actor.distribution(*self.policy_loc_scale(observation))
+
+    def policy_loc_scale(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(loc, scale) of pi_theta(. | s) with the loss's live actor parameters (differentiable)."""
+        return self._actor.loc_scale(observation, self.actor_network_params)
 
     def qvalues(self, tensordict: TensorDictBase, action: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
         """Q_i(s, a) of the N critics with ``params`` (stacked [N, ...]): a [N, B] tensor."""
@@ -172,7 +211,8 @@ class FusedSACLoss(SACLoss):
         keys = self.value_estimator.tensor_keys
         with torch.no_grad():
             next_td = tensordict.get("next")
-            next_action, next_log_prob = self.policy_distribution(next_td.get(self._actor_key)).rsample_and_log_prob()
+            next_action, next_log_prob = self._actor.rsample_and_log_prob(
+                *self.policy_loc_scale(next_td.get(self._actor_key)))
             next_q = self.qvalues(next_td, next_action, self.target_qvalue_network_params)
             next_value = (next_q - self._alpha * next_log_prob).min(0)[0]
             reward = next_td.get(keys.reward).squeeze(-1)
@@ -193,12 +233,13 @@ class FusedSACLoss(SACLoss):
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if not self.fused:
             return super().actor_loss(tensordict)
-        return self._actor_loss_with(tensordict, self.policy_distribution(tensordict.get(self._actor_key)))
+        return self._actor_loss_with(tensordict, self.policy_loc_scale(tensordict.get(self._actor_key)))
 
-    def _actor_loss_with(self, tensordict: TensorDictBase, policy) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """SAC's actor term alpha log pi(a~ | s) - min_i Q_i(s, a~), a~ drawn from ``policy`` = pi_theta(. | s)."""
+    def _actor_loss_with(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor]
+                         ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """SAC's actor term alpha log pi(a~ | s) - min_i Q_i(s, a~), a~ drawn from ``policy`` = (loc, scale) of s."""
         weights = self._maybe_get_priority_weight(tensordict)
-        action, log_prob = policy.rsample_and_log_prob()
+        action, log_prob = self._actor.rsample_and_log_prob(*policy)
         # critics' parameters detached: the actor term moves the actor only
         min_q = self.qvalues(tensordict, action, self._cached_detached_qvalue_params).min(0)[0]
         loss_actor = self._reduce_loss(self._alpha * log_prob - min_q, tensordict=tensordict, weights=weights)
