@@ -1,31 +1,34 @@
 """Training throughput, side by side with Stable-Baselines3 and with this machine's matrix-multiply rate.
 
-    python benchmarks/throughput.py                      # ~6 min on a 2-core CPU
-    python benchmarks/throughput.py --steps 1536 --repeats 1 --out /tmp/tp   # a quick look
+    python benchmarks/throughput.py                                   # ~8 min on a 2-core CPU
+    python benchmarks/throughput.py --steps 1024 --rounds 1 --update-rounds 5 --out /tmp/tp   # a quick look
 
-Everything runs in one process, one measurement after another and, where a
-comparison is made, interleaved over ``--repeats`` rounds (the median is kept),
+Everything runs in one process, one measurement after another, and comparisons
+are interleaved (rounds of each variant in turn, medians of per-round ratios),
 so that the ratios hold on a noisy machine:
 
 1. env steps/s of the paper's env (physics, B-mode imaging, quality encoder) at batch 1 and 16;
 2. SAC updates/s of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
-   coach batch of 128), TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
-   optim.fused_adam=false``, "before") and the defaults ("after"); the update's FLOPs
-   (``torch.utils.flop_counter``) over the dense matmul rate measured here at the update's
-   own layer shape (256 x 256 x 256), i.e. the fraction of this CPU's matmul speed it reaches;
-3. end-to-end ``rus_coach.train`` env-steps/s at UTD 1 (defaults: 8 cells, 16 updates per 16
-   env steps, batch 256) without coaching and with coaching from the first update on (a
-   session every ``--warmup`` steps), with the time shares of env (+ encoder), updates,
-   coaching and logging from the run's phase timer, and the projection of the measured
-   per-step and per-session costs to the paper's fastest schedule (every 5k of 200k steps);
+   coach batch of 128): TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
+   optim.fused_adam=false``, "before") and the defaults ("after"); the update's FLOPs over the
+   dense matmul rate measured here at the update's own layer shape (256 x 256 x 256): the
+   fraction of this CPU's matmul speed the update reaches;
+3. end-to-end ``rus_coach.train`` at UTD 1 (defaults: 8 cells, 16 updates per 16 env steps,
+   batch 256) without coaching and with coaching from the first update on (a session every
+   ``--warmup`` steps), with the time shares of env (+ encoder), updates, coaching and
+   logging from the run's phase timer;
 4. Stable-Baselines3 SAC on the project's Gymnasium env (``RUSCoach-P0-v0``, quality-network
-   features as the state) with the same networks (256-256 ReLU actor and 2 critics), batch
-   256, buffer 200k, UTD 1, warm-up and learning rate; 8 envs with 16 gradient steps every 2
-   env steps per env (our schedule) and, for reference, SB3's usual 1 env / 1 step.
+   features as the state) with the same networks (256-256 ReLU actor, 2 critics), batch 256,
+   buffer 200k, UTD 1, warm-up, learning rate and entropy target; 8 envs with 16 gradient
+   steps every 2 steps of each (our schedule) and, for reference, SB3's usual 1 env / 1 step.
 
-Writes ``<out>/throughput.json`` (``ratio_vs_sb3``, ``coached_over_uncoached``, ``env_share``,
-``update_matmul_fraction``, the raw figures and the machine) and ``<out>/throughput.md``.
-SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
+The targets are judged on a 200k-step run projected from the measured per-step, per-update
+and per-session costs (``full_run``), since the benchmark's short runs overweight the
+warm-up and coach 10x more often than the paper's fastest schedule; the measured ratios of
+the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
+``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, the raw figures and the
+machine), ``<out>/throughput.md`` and ``<out>/throughput_profile.txt`` (torch.profiler of the
+update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
 """
 
 from __future__ import annotations
@@ -108,8 +111,11 @@ class CountFlops(TorchDispatchMode):
         return out
 
 
-def update_benchmark(repeats: int, updates: int = 60) -> dict:
-    """ms per ``CoachedSACLoss`` update, TorchRL's code vs the defaults, regular and coach batches; FLOPs."""
+def update_benchmark(rounds: int, chunk: int = 10) -> dict:
+    """ms per ``CoachedSACLoss`` update, TorchRL's code vs the defaults, regular and coach batches; FLOPs.
+
+    ``rounds`` rounds of ``chunk`` updates of each variant in turn; medians over the rounds.
+    """
     cfg = TrainConfig()
     torch.manual_seed(0)
     env = train_module.make_train_env(cfg)
@@ -125,22 +131,22 @@ def update_benchmark(repeats: int, updates: int = 60) -> dict:
                                   loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, 0.3), kl_coef=1.0)
         setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam)), updater)
     generator = torch.Generator().manual_seed(2)
-    batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(updates)],
-               "coach": [coach_rows] * updates}
+    batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
+               "coach": [coach_rows] * chunk}
 
     def run(name: str, kind: str) -> float:
         loss, optimizers, updater = setups[name]
         start = time.perf_counter()
         for batch in batches[kind]:
             gradient_step(loss, optimizers, updater, batch, 10.0)
-        return (time.perf_counter() - start) / updates
+        return (time.perf_counter() - start) / chunk
 
     for name in setups:  # warm-up
         run(name, "regular"), run(name, "coach")
     times = {(name, kind): [] for name in setups for kind in batches}
-    for _ in range(repeats):
-        for name in setups:
-            for kind in batches:
+    for _ in range(rounds):
+        for kind in batches:
+            for name in setups:
                 times[name, kind].append(run(name, kind))
     loss, optimizers, updater = setups["fused"]
     with CountFlops() as counter:
@@ -148,12 +154,42 @@ def update_benchmark(repeats: int, updates: int = 60) -> dict:
     flops = counter.flops
     rate = matmul_rate()
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
+    result["fused_over_torchrl"] = statistics.median(
+        f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
     result.update(flops_per_update=flops, matmul_flops_per_s=rate, matmul_shape=[256, 256, 256],
                   matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
-                  updates_per_s=1e3 / result["fused_regular_ms"])
+                  updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
     result["update_matmul_fraction"] = flops / rate / (result["fused_regular_ms"] / 1e3)
     result["torchrl_update_matmul_fraction"] = flops / rate / (result["torchrl_regular_ms"] / 1e3)
+    result["profile"] = update_profile(*setups["fused"], batches["regular"])
     return result
+
+
+def update_profile(loss, optimizers, updater, batches) -> str:
+    """torch.profiler's table (top ops by self CPU time) for the default update."""
+    import torch.profiler as profiler
+
+    with profiler.profile(activities=[profiler.ProfilerActivity.CPU]) as prof:
+        for batch in batches:
+            gradient_step(loss, optimizers, updater, batch, 10.0)
+    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=15)
+
+
+def env_profile(steps: int = 50) -> str:
+    """cProfile of the batch-8 training env (physics, imaging, encoder), top functions by own time."""
+    import cProfile
+    import io
+    import pstats
+
+    env = train_module.make_train_env(TrainConfig())
+    env.rollout(3, break_when_any_done=False)
+    profile = cProfile.Profile()
+    profile.enable()
+    env.rollout(steps, break_when_any_done=False)
+    profile.disable()
+    text = io.StringIO()
+    pstats.Stats(profile, stream=text).sort_stats("tottime").print_stats(15)
+    return text.getvalue()
 
 
 # ---------------------------------------------------------------- 3. our end-to-end training
@@ -257,31 +293,38 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
 
 # ---------------------------------------------------------------- the full-run projection
 
-def project_full_run(uncoached: dict, coached: dict, steps: int, warmup: int) -> dict:
-    """Wall time of a 200k-step run without coaching and with a session every 5k, from the measured costs.
+def full_run(run: dict, steps: int, warmup: int) -> dict:
+    """Per-step costs of a measured run and the wall time of a 200k-step run (2k warm-up) they imply.
 
-    Per env step: collection (env, encoder, policy) and bookkeeping, the same in both runs; per
-    env step with updates: the regular updates (with eq. 6's relabelling once coaching has
-    started) and the coaching gradient steps; per session: the measured mean session cost.
+    A run's wall time is (per env step) collection, env and bookkeeping for every step plus (per
+    env step with updates) the updates after the warm-up; for coached runs also the coaching
+    gradient steps, eq. 6's relabelling (inside ``update``) and the sessions. The benchmark's
+    runs are short and start updating early, so their warm-up weighs more than in a real run;
+    the projection weighs each cost as a 200k-step run does.
     """
-    def per(phases: dict, key: str, n: int) -> float:
-        return phases.get(key, 0.0) / n
-
     trained = steps - warmup
-    shared = sum(per(uncoached["phase_s"], k, steps) for k in ("collect", "store", "logging", "checkpoint"))
-    update = per(uncoached["phase_s"], "update", trained)
-    coached_update = per(coached["phase_s"], "update", trained)  # coaching starts with the first update here
-    coach_update = per(coached["phase_s"], "coach_update", trained)
-    session = coached["phase_s"].get("coaching", 0.0) / max(coached["sessions"], 1)
-    t_uncoached = shared * PAPER_STEPS + update * (PAPER_STEPS - PAPER_WARMUP)
-    coached_steps = PAPER_STEPS - PAPER_FASTEST_EVERY
-    t_coached = (shared * PAPER_STEPS + update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
-                 + (coached_update + coach_update) * coached_steps
-                 + session * PAPER_STEPS / PAPER_FASTEST_EVERY)
-    return {"uncoached_h": t_uncoached / 3600, "coached_every_5k_h": t_coached / 3600,
-            "coached_over_uncoached": t_coached / t_uncoached, "session_s": session,
-            "per_step_ms": {"collect_and_bookkeeping": 1e3 * shared, "update": 1e3 * update,
-                            "update_with_relabel": 1e3 * coached_update, "coach_update": 1e3 * coach_update}}
+    if "phase_s" not in run:  # SB3: the env and its gradient steps, everything else per env step
+        per_update = run["train_s"] / trained
+        per_step = (run["wall_s"] - run["train_s"]) / steps
+        hours = (per_step * PAPER_STEPS + per_update * (PAPER_STEPS - PAPER_WARMUP)) / 3600
+        return {"per_step_ms": 1e3 * per_step, "update_ms": 1e3 * per_update, "hours": hours,
+                "env_steps_per_s": PAPER_STEPS / (3600 * hours), "env_share": run["env_s"] / steps * PAPER_STEPS
+                / (3600 * hours)}
+    phases = run["phase_s"]
+    per_step = sum(phases.get(k, 0.0) for k in ("collect", "store", "logging", "checkpoint")) / steps
+    update = phases.get("update", 0.0) / trained
+    coach_update = phases.get("coach_update", 0.0) / trained
+    session = phases.get("coaching", 0.0) / max(run["sessions"], 1)
+    if run["sessions"]:  # a session every 5k steps; coaching steps and relabelling from the first one on
+        uncoached_update = run["uncoached_update_ms"] / 1e3
+        seconds = (per_step * PAPER_STEPS + uncoached_update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
+                   + (update + coach_update) * (PAPER_STEPS - PAPER_FASTEST_EVERY)
+                   + session * PAPER_STEPS / PAPER_FASTEST_EVERY)
+    else:
+        seconds = per_step * PAPER_STEPS + update * (PAPER_STEPS - PAPER_WARMUP)
+    return {"per_step_ms": 1e3 * per_step, "update_ms": 1e3 * update, "coach_update_ms": 1e3 * coach_update,
+            "session_s": session, "hours": seconds / 3600, "env_steps_per_s": PAPER_STEPS / seconds,
+            "env_share": run["env_s"] / steps * PAPER_STEPS / seconds}
 
 
 def judge(value: float, target: tuple[str, float]) -> bool:
@@ -290,31 +333,43 @@ def judge(value: float, target: tuple[str, float]) -> bool:
 
 
 def markdown(result: dict, command: str) -> str:
-    m, u, e = result["machine"], result["update"], result["end_to_end"]
+    m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
         "# Training throughput", "",
         f"Command: `{command}`  ", f"Machine: {m['processor']}, {m['cpus']} CPUs, torch {m['torch']} "
         f"({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
-        f"Measured {result['date']} (UTC); medians of {result['repeats']} interleaved rounds; "
-        f"end-to-end runs of {result['steps']} env steps, {result['warmup']} of them random warm-up.", "",
-        "## Targets", "", "| metric | measured | target | met |", "|---|---|---|---|"]
+        f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
+        f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "
+        f"{result['steps']} env steps each, the first {result['warmup']} random; ratios are medians of the "
+        "per-round ratios.", "",
+        "## Targets", "",
+        "Judged on a 200k-step run (2k warm-up, coaching every 5k: the paper's fastest schedule), projected from "
+        "the per-step, per-update and per-session costs measured in the runs below (`full_run` in the JSON); "
+        "the runs' own figures are in the last column.", "",
+        "| metric | 200k-step run | target | met | benchmark runs |", "|---|---|---|---|---|"]
+    measured = {"ratio_vs_sb3": result["ratio_vs_sb3_measured"],
+                "coached_over_uncoached": result["coached_over_uncoached_measured"],
+                "env_share": result["env_share_measured"], "update_matmul_fraction": result["update_matmul_fraction"]}
     for key, target in TARGETS.items():
         value = result[key]
-        lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} |")
+        lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
+                     f"| {measured[key]:.3f} |")
     lines += ["", "## 1. Env steps/s (physics, imaging, quality encoder)", "", "| batch | steps/s |", "|---|---|"]
     lines += [f"| {b} | {r:.0f} |" for b, r in result["env"].items()]
-    lines += ["", "## 2. One SAC update (`CoachedSACLoss`, defaults)", "",
+    lines += ["", "## 2. One SAC update (`CoachedSACLoss`, default sizes)", "",
               "| implementation | regular batch 256 (ms) | coach batch 128 (ms) | fraction of matmul rate |",
               "|---|---|---|---|",
               f"| TorchRL `SACLoss` code, foreach Adam (before) | {u['torchrl_regular_ms']:.2f} | "
               f"{u['torchrl_coach_ms']:.2f} | {u['torchrl_update_matmul_fraction']:.2f} |",
               f"| `FusedSACLoss`, fused Adam (defaults, after) | {u['fused_regular_ms']:.2f} | "
               f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |", "",
-              f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update; matmul rate "
-              f"{u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256 "
+              f"Fused / TorchRL time per regular update: {u['fused_over_torchrl']:.2f} (median of per-round ratios). "
+              f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
+              f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape "
               f"({u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3).", "",
-              "## 3-4. End-to-end training env-steps/s", "",
-              "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other |", "|---|---|---|---|---|---|---|"]
+              "## 3-4. End-to-end training (the median round)", "",
+              "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
+              "|---|---|---|---|---|---|---|---|"]
     for name, run in e.items():
         wall = run["wall_s"]
         if name.startswith("sb3"):
@@ -324,37 +379,34 @@ def markdown(result: dict, command: str) -> str:
             shares = (run["env_s"] / wall, (p.get("update", 0) + p.get("coach_update", 0)) / wall,
                       p.get("coaching", 0) / wall)
         lines.append(f"| {name} | {run['env_steps_per_s']:.1f} | {wall:.1f} | {shares[0]:.1%} | {shares[1]:.1%} | "
-                     f"{shares[2]:.1%} | {1 - sum(shares):.1%} |")
-    p = result["projection"]
-    lines += ["", "## Coaching cost over a full run (projection from the measured costs)", "",
-              f"Mean session: {p['session_s']:.2f} s; per env step (ms): "
-              + ", ".join(f"{k} {v:.2f}" for k, v in p["per_step_ms"].items()) + ".", "",
-              f"A 200k-step run: {p['uncoached_h']:.2f} h without coaching, {p['coached_every_5k_h']:.2f} h with a "
-              f"session every 5k steps: **{p['coached_over_uncoached']:.3f}x**. The measured runs above coach every "
-              f"{result['warmup']} steps ({PAPER_FASTEST_EVERY // result['warmup']}x the paper's fastest rate): "
-              f"{result['coached_over_uncoached_measured']:.3f}x.", ""]
+                     f"{shares[2]:.1%} | {1 - sum(shares):.1%} | {f[name]['hours']:.2f} |")
+    c = f["ours_coached"]
+    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session, {c['coach_update_ms']:.2f} ms of coaching "
+              f"gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env step "
+              f"(uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every {result['warmup']} steps "
+              f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate).", "",
+              "Profiles: `throughput_profile.txt` beside this file.", ""]
     return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description="Training throughput vs SB3 and the machine's matmul rate")
-    parser.add_argument("--steps", type=int, default=3072, help="env steps per end-to-end run (>= 2 x --warmup)")
+    parser.add_argument("--steps", type=int, default=2048, help="env steps per end-to-end run (>= 2 x --warmup)")
     parser.add_argument("--warmup", type=int, default=512, help="random warm-up steps (>= 256, the batch size)")
-    parser.add_argument("--repeats", type=int, default=2, help="interleaved rounds; medians are reported")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of the four end-to-end runs")
+    parser.add_argument("--update-rounds", type=int, default=20, help="interleaved rounds of the update timing")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON and md")
-    parser.add_argument("--skip-sb3", action="store_true", help="leave Stable-Baselines3 out")
     args = parser.parse_args()
     if args.warmup < 256 or args.steps < 2 * args.warmup or args.steps % 16 or args.warmup % 16:
         parser.error(f"need --warmup >= 256, --steps >= 2 x --warmup, both multiples of 16 (the collection size); "
                      f"got --steps {args.steps} --warmup {args.warmup}")
-    if args.repeats < 1:
-        parser.error(f"--repeats must be >= 1, got {args.repeats}")
-    if not args.skip_sb3:
-        try:
-            import stable_baselines3  # noqa: F401
-        except ImportError:
-            parser.error("Stable-Baselines3 is missing: pip install -e '.[bench]' (or pass --skip-sb3)")
+    if args.rounds < 1 or args.update_rounds < 1:
+        parser.error(f"--rounds and --update-rounds must be >= 1, got {args.rounds} and {args.update_rounds}")
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        parser.error("Stable-Baselines3 is missing: pip install -e '.[bench]'")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(args.seed)
@@ -364,42 +416,58 @@ def main() -> None:
     for batch in (1, 16):
         env[batch] = env_rate("p0", batch, steps=100 if batch == 1 else 40, trials=3)[0]
         print(f"env batch {batch}: {env[batch]:.0f} steps/s", flush=True)
-    update = update_benchmark(args.repeats)
+    update = update_benchmark(args.update_rounds)
     print(f"update: {update['torchrl_regular_ms']:.2f} ms (TorchRL code) -> {update['fused_regular_ms']:.2f} ms; "
           f"matmul fraction {update['update_matmul_fraction']:.2f}", flush=True)
 
-    runs = {"ours": [], "ours_coached": [], "sb3_8_envs": [], "sb3_1_env": []}
+    runs = {"ours": [], "sb3_8_envs": [], "ours_coached": [], "sb3_1_env": []}
     with tempfile.TemporaryDirectory() as workdir:
-        for round_ in range(args.repeats):
+        for round_ in range(args.rounds):
             runs["ours"].append(ours(args.steps, args.warmup, False, args.seed, Path(workdir)))
+            runs["sb3_8_envs"].append(sb3(args.steps, args.warmup, 8, args.seed))
             runs["ours_coached"].append(ours(args.steps, args.warmup, True, args.seed, Path(workdir)))
-            if not args.skip_sb3:
-                runs["sb3_8_envs"].append(sb3(args.steps, args.warmup, 8, args.seed))
-                runs["sb3_1_env"].append(sb3(args.steps, args.warmup, 1, args.seed))
+            runs["sb3_1_env"].append(sb3(args.steps, args.warmup, 1, args.seed))
             for name, values in runs.items():
-                if values:
-                    print(f"round {round_}: {name} {values[-1]['env_steps_per_s']:.1f} env-steps/s", flush=True)
-    # the median round of each (by wall time), so that its shares belong to one run
-    end_to_end = {name: sorted(values, key=lambda r: r["wall_s"])[(len(values) - 1) // 2]
-                  for name, values in runs.items() if values}
-    ours_run, coached_run = end_to_end["ours"], end_to_end["ours_coached"]
-    projection = project_full_run(ours_run, coached_run, args.steps, args.warmup)
+                print(f"round {round_}: {name} {values[-1]['env_steps_per_s']:.1f} env-steps/s", flush=True)
+    trained = args.steps - args.warmup
+    full = {name: [] for name in runs}
+    for r in range(args.rounds):
+        runs["ours_coached"][r]["uncoached_update_ms"] = 1e3 * runs["ours"][r]["phase_s"]["update"] / trained
+        for name in runs:
+            full[name].append(full_run(runs[name][r], args.steps, args.warmup))
+
+    def median_ratio(numerator, denominator) -> float:
+        return statistics.median(numerator(r) / denominator(r) for r in range(args.rounds))
+
+    median_round = sorted(range(args.rounds), key=lambda r: runs["ours"][r]["wall_s"])[(args.rounds - 1) // 2]
     result = {
         "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime()), "machine": machine(), "steps": args.steps,
-        "warmup": args.warmup, "repeats": args.repeats,
-        "ratio_vs_sb3": (ours_run["env_steps_per_s"] / end_to_end["sb3_8_envs"]["env_steps_per_s"]
-                         if "sb3_8_envs" in end_to_end else float("nan")),
-        "ratio_vs_sb3_1_env": (ours_run["env_steps_per_s"] / end_to_end["sb3_1_env"]["env_steps_per_s"]
-                               if "sb3_1_env" in end_to_end else float("nan")),
-        "coached_over_uncoached": projection["coached_over_uncoached"],
-        "coached_over_uncoached_measured": coached_run["wall_s"] / ours_run["wall_s"],
-        "env_share": ours_run["env_s"] / ours_run["wall_s"],
+        "warmup": args.warmup, "rounds": args.rounds,
+        "ratio_vs_sb3": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
+                                     lambda r: full["sb3_8_envs"][r]["env_steps_per_s"]),
+        "ratio_vs_sb3_measured": median_ratio(lambda r: runs["ours"][r]["env_steps_per_s"],
+                                              lambda r: runs["sb3_8_envs"][r]["env_steps_per_s"]),
+        "ratio_vs_sb3_1_env": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
+                                           lambda r: full["sb3_1_env"][r]["env_steps_per_s"]),
+        "coached_over_uncoached": median_ratio(lambda r: full["ours_coached"][r]["hours"],
+                                               lambda r: full["ours"][r]["hours"]),
+        "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
+                                                        lambda r: runs["ours"][r]["wall_s"]),
+        "env_share": statistics.median(full["ours"][r]["env_share"] for r in range(args.rounds)),
+        "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
+                                                for r in range(args.rounds)),
         "update_matmul_fraction": update["update_matmul_fraction"],
-        "env": env, "update": update, "end_to_end": end_to_end, "all_rounds": runs, "projection": projection,
+        "env": env, "update": {k: v for k, v in update.items() if k != "profile"},
+        "end_to_end": {name: runs[name][median_round] for name in runs},
+        "full_run": {name: full[name][median_round] for name in runs},
+        "all_rounds": runs, "all_full_runs": full,
     }
     command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
+    (out / "throughput_profile.txt").write_text(
+        "# Default SAC update (FusedSACLoss, fused Adam), torch.profiler\n\n" + update["profile"]
+        + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
     print((out / "throughput.md").read_text())
 
 

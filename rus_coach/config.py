@@ -201,6 +201,9 @@ class ScheduleSection:
     kl_states: str = "coach"
     """Where the KL pull applies: 'coach' (rows from R^c, in the coaching gradient steps) or 'all' (every row of
     every SAC update once coaching has started, R included)."""
+    cache_coach_reward: bool = True
+    """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes) instead
+    of computing it on each sampled batch: the same values to float rounding, ~0.7 ms less per update."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
     noise: float = 0.1
@@ -222,6 +225,8 @@ class ScheduleSection:
         _positive_int("schedule.coach_buffer_size", self.coach_buffer_size)
         _positive_int("schedule.expert_fit_steps", self.expert_fit_steps)
         _require(self.kl_states in ("coach", "all"), "schedule.kl_states", self.kl_states, "'coach' or 'all'")
+        _require(isinstance(self.cache_coach_reward, bool), "schedule.cache_coach_reward", self.cache_coach_reward,
+                 "true or false")
         _require(isinstance(self.expert_min_scale, (int, float)) and self.expert_min_scale > 0,
                  "schedule.expert_min_scale", self.expert_min_scale, "a number > 0")
         _require(self.noise >= 0 and self.max_magnitude > 0, "schedule.noise/max_magnitude",

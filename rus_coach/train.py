@@ -118,6 +118,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             loss.set_keys(is_coach="kl_rows")
     optimizers = make_optimizers(loss, cfg.optim)
     buffer = make_replay_buffer(cfg)
+    if coaching is not None:
+        coaching.attach_replay(buffer)  # r_c of R's rows kept per row (schedule.cache_coach_reward)
     counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0, "phase_s": {}}
     logger_rows = None
     if resume_payload is not None:
@@ -195,7 +197,10 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             window["rewards"].append(batch["next", "reward"].mean().item())
             window["hqi"].append((quality >= 4).float().mean().item())
             window["hqi_gt"].append((batch["next", "quality_gt"] >= 4).float().mean().item())
-            buffer.extend(storable(batch, is_coach=False))
+            transitions = storable(batch, is_coach=False)
+            indices = buffer.extend(transitions)
+            if coaching is not None:
+                coaching.stored(indices, transitions)
         frames = batch.numel()
         counters["env_steps"] += frames
         if counters["env_steps"] > cfg.collector.init_random_frames:

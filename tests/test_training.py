@@ -32,6 +32,10 @@ def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(tmp_path):
     _train(run, "logger.video=false")
     status = json.loads((run / "status.json").read_text())
     assert status["finished"] and status["env_steps"] == 96
+    # the phase timer accounts for the training loop's wall time: collection, storing, updates, logging
+    assert {"collect", "store", "update", "logging"} <= set(status["phase_s"])
+    assert 0.7 * status["train_wall_s"] <= sum(status["phase_s"].values()) <= status["train_wall_s"]
+    assert sum(status["phase_shares"].values()) == pytest.approx(1.0)
     # the checkpoint holds the 96 stored transitions, not the preallocated 200k-row storage (~430 MB)
     assert (run / "checkpoint.pt").stat().st_size < 5e6
     rows = (run / "metrics.csv").read_text().splitlines()

@@ -6,7 +6,11 @@ replay buffer, the reward model (coach-state bank and learned weights) and the
 approximate expert policy that ``CoachedSACLoss`` pulls the actor towards.
 The training loop asks it when a session is due, lets it run one, relabels
 sampled batches with the combined reward once coaching has started, and
-draws coach batches for the coaching gradient steps.
+draws coach batches for the coaching gradient steps. With
+``schedule.cache_coach_reward`` it keeps r_c of every transition of the
+training buffer R (``attach_replay``, ``stored``): r_c changes only when a
+session changes the coach-state bank, so it is recomputed for all of R then,
+not for each of the ~200k sampled batches.
 """
 
 from __future__ import annotations
@@ -70,6 +74,8 @@ class CoachingProgram:
         self.wall_s = 0.0
         self.seed = seed
         self.terminate_quality = terminate_quality
+        self.replay = None
+        self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
 
     @property
     def started(self) -> bool:
@@ -100,6 +106,7 @@ class CoachingProgram:
                 f.write(json.dumps(asdict(correction)) + "\n")
         self.sessions += 1
         self.next_session += self.schedule.every
+        self._refresh_replay_coach_reward()
         elapsed = time.perf_counter() - start
         self.wall_s += elapsed
         weights = self.reward.weights
@@ -110,15 +117,45 @@ class CoachingProgram:
                 "coach_preference_loglik": likelihood, "expert_nll": nll, "coach_session_s": elapsed,
                 **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
 
-    def _terms(self, data: TensorDict) -> torch.Tensor:
+    def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
         return self.reward.terms(data.get(("next", "reward_u")), data.get(("next", "observation")),
-                                 data.get("action"))
+                                 data.get("action"), coach_reward)
 
     def relabel(self, sample: TensorDict) -> TensorDict:
-        """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before)."""
+        """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before).
+
+        A batch of R's rows (``index`` into R, no coach rows) reads r_c from the per-row cache
+        when there is one; other batches (R^c's) compute it.
+        """
         if self.started:
-            sample.set(("next", "reward"), self.reward.combined(self._terms(sample)))
+            cached = None
+            if self._caching and "index" in sample.keys() and not bool(sample.get("is_coach").any()):
+                cached = self.replay_coach_reward[sample.get("index")]
+            sample.set(("next", "reward"), self.reward.combined(self._terms(sample, cached)))
         return sample
+
+    @property
+    def _caching(self) -> bool:
+        return self.replay is not None and self.schedule.cache_coach_reward
+
+    def attach_replay(self, replay: TensorDictReplayBuffer) -> None:
+        """The training buffer R whose rows' r_c is cached (with ``schedule.cache_coach_reward``)."""
+        self.replay = replay
+        self.replay_coach_reward = torch.zeros(replay.storage.max_size)
+
+    def stored(self, indices: torch.Tensor, transitions: TensorDict) -> None:
+        """r_c of transitions just written to R at ``indices`` (nothing to do before the first session)."""
+        if self._caching and self.started:
+            self.replay_coach_reward[indices] = self.reward.coach_reward(transitions.get(("next", "observation")))
+
+    def _refresh_replay_coach_reward(self, chunk: int = 8192) -> None:
+        """Recompute r_c of every row of R (after the bank changed)."""
+        if not self._caching or not len(self.replay):
+            return
+        features = self.replay[: len(self.replay)].get(("next", "observation"))  # a view, no copy
+        for start in range(0, len(features), chunk):
+            part = features[start: start + chunk]
+            self.replay_coach_reward[start: start + len(part)] = self.reward.coach_reward(part)
 
     def coach_batch(self) -> TensorDict | None:
         """A batch from R^c for a coaching gradient step (None while it is empty)."""
@@ -129,7 +166,10 @@ class CoachingProgram:
                 "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
                 "wall_s": self.wall_s, "coach_rng": self.coach.rng.bit_generator.state,
                 "env_rng": self.env.base_env.episodes.rng.bit_generator.state,
-                "expert": self.expert.state_dict()}
+                "expert": self.expert.state_dict(),
+                # the cache is saved, not recomputed on resume, so that a resumed run is the same run
+                "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone() if self._caching
+                else torch.zeros(0)}
 
     def load_state_dict(self, state: dict) -> None:
         restore_buffer(self.buffer, state["buffer"])
@@ -139,3 +179,9 @@ class CoachingProgram:
         self.coach.rng.bit_generator.state = state["coach_rng"]
         self.env.base_env.episodes.rng.bit_generator.state = state["env_rng"]
         self.expert.load_state_dict(state["expert"])
+        if self._caching and self.started:
+            cached = state.get("replay_coach_reward")
+            if cached is not None and len(cached) == len(self.replay):
+                self.replay_coach_reward[: len(cached)] = cached
+            else:  # a checkpoint from before the cache (or saved without it)
+                self._refresh_replay_coach_reward()

@@ -69,10 +69,11 @@ class CoachReward:
         nearest = torch.cdist(features, self.bank).min(dim=1).values
         return torch.exp(-0.5 * (nearest / self.sigma) ** 2)
 
-    def terms(self, reward_u: torch.Tensor, next_features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """[B, 3] (r_u, r_c, r_Pi) of transitions."""
-        return torch.stack([reward_u.reshape(-1).float(), self.coach_reward(next_features),
-                            smoothness_reward(action.float())], dim=-1)
+    def terms(self, reward_u: torch.Tensor, next_features: torch.Tensor, action: torch.Tensor,
+              coach_reward: torch.Tensor | None = None) -> torch.Tensor:
+        """[B, 3] (r_u, r_c, r_Pi) of transitions; ``coach_reward``: their r_c if already known (e.g. cached)."""
+        r_c = self.coach_reward(next_features) if coach_reward is None else coach_reward
+        return torch.stack([reward_u.reshape(-1).float(), r_c, smoothness_reward(action.float())], dim=-1)
 
     def combined(self, terms: torch.Tensor) -> torch.Tensor:
         """Eq. (6): [B, 1] weighted sum of the terms."""

@@ -1,0 +1,83 @@
+"""CoachingProgram's per-row r_c cache for the training buffer R: same rewards as computing them per batch."""
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from rus_coach.coaching.expert_policy import make_expert_policy
+from rus_coach.coaching.program import CoachingProgram
+from rus_coach.config import AgentSection, ScheduleSection
+from rus_coach.envs import make_env
+from rus_coach.sac import make_sac_models
+
+DIM = 256
+
+
+def _transitions(n, generator, is_coach=False):
+    return TensorDict({
+        "action": torch.rand(n, 6, generator=generator) * 2 - 1,
+        "is_coach": torch.full((n, 1), is_coach),
+        ("next", "observation"): torch.randn(n, DIM, generator=generator),
+        ("next", "reward_u"): torch.rand(n, 1, generator=generator) * 11,
+        ("next", "reward"): torch.zeros(n, 1)}, [n])
+
+
+def _program(tmp_path, cache: bool):
+    env = make_env("p0", batch_size=1, seed=0)
+    actor, _ = make_sac_models(env, AgentSection(hidden_sizes=[16]))
+    program = CoachingProgram(ScheduleSection(every=100, cache_coach_reward=cache), lambda: env,
+                              make_expert_policy(actor), tmp_path, seed=0)
+    replay = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64)
+    program.attach_replay(replay)
+    return program, replay
+
+
+def _coach_once(program, generator):
+    """What a session does to the reward model and the cache, without running one."""
+    program.reward.add_coach_states(torch.randn(40, DIM, generator=generator))
+    program.reward.logits = torch.tensor([0.2, 0.5, -0.3])
+    program.sessions += 1
+    program._refresh_replay_coach_reward()
+
+
+def test_cached_coach_reward_gives_the_per_batch_reward_on_rows_stored_before_and_after_a_session(tmp_path):
+    generator = torch.Generator().manual_seed(0)
+    (cached, replay), (direct, direct_replay) = _program(tmp_path / "a", True), _program(tmp_path / "b", False)
+    before = _transitions(300, generator)
+    for program, buffer in ((cached, replay), (direct, direct_replay)):
+        program.stored(buffer.extend(before.clone()), before)
+    state = generator.get_state()
+    for program in (cached, direct):
+        generator.set_state(state)
+        _coach_once(program, generator)
+    after = _transitions(200, generator)  # stored after the session: cached as they arrive
+    for program, buffer in ((cached, replay), (direct, direct_replay)):
+        program.stored(buffer.extend(after.clone()), after)
+    assert int((cached.replay_coach_reward[:500] > 0).sum()) == 500
+    sample = replay.sample()
+    with_cache = cached.relabel(sample.clone())[("next", "reward")]
+    per_batch = direct.relabel(sample.clone())[("next", "reward")]
+    torch.testing.assert_close(with_cache, per_batch, rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(with_cache, sample[("next", "reward")])  # relabelled (eq. 6), not left as it was
+
+
+def test_coach_batches_compute_their_coach_reward(tmp_path):
+    generator = torch.Generator().manual_seed(1)
+    program, replay = _program(tmp_path, True)
+    _coach_once(program, generator)
+    coach_rows = _transitions(32, generator, is_coach=True).set("index", torch.zeros(32, dtype=torch.long))
+    expected = program.reward.combined(program._terms(coach_rows))
+    torch.testing.assert_close(program.relabel(coach_rows.clone())[("next", "reward")], expected)
+
+
+def test_cache_is_restored_from_the_checkpoint_as_it_was(tmp_path):
+    generator = torch.Generator().manual_seed(2)
+    program, replay = _program(tmp_path / "a", True)
+    rows = _transitions(100, generator)
+    program.stored(replay.extend(rows), rows)
+    _coach_once(program, generator)
+    state = program.state_dict()
+    resumed, resumed_replay = _program(tmp_path / "b", True)
+    resumed_replay.extend(replay[: len(replay)].clone())
+    resumed.load_state_dict(state)
+    assert torch.equal(resumed.replay_coach_reward[:100], program.replay_coach_reward[:100])
