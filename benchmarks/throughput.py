@@ -134,19 +134,31 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
                "coach": [coach_rows] * chunk}
 
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from rus_coach.envs.gym_env import UltrasoundScanGymEnv
+
+    sb3_model = make_sb3(DummyVecEnv([lambda: UltrasoundScanGymEnv("p0", seed=0)]), warmup=400, seed=0)
+    sb3_model.learn(total_timesteps=400)  # fills its buffer; no gradient step before learning_starts
+
     def run(name: str, kind: str) -> float:
-        loss, optimizers, updater = setups[name]
         start = time.perf_counter()
-        for batch in batches[kind]:
-            gradient_step(loss, optimizers, updater, batch, 10.0)
+        if name == "sb3":
+            sb3_model.train(gradient_steps=chunk, batch_size=256)
+        else:
+            loss, optimizers, updater = setups[name]
+            for batch in batches[kind]:
+                gradient_step(loss, optimizers, updater, batch, 10.0)
         return (time.perf_counter() - start) / chunk
 
-    for name in setups:  # warm-up
-        run(name, "regular"), run(name, "coach")
-    times = {(name, kind): [] for name in setups for kind in batches}
+    names = {"regular": [*setups, "sb3"], "coach": list(setups)}
+    for kind, kind_names in names.items():  # warm-up
+        for name in kind_names:
+            run(name, kind)
+    times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
     for _ in range(rounds):
-        for kind in batches:
-            for name in setups:
+        for kind, kind_names in names.items():
+            for name in kind_names:
                 times[name, kind].append(run(name, kind))
     loss, optimizers, updater = setups["fused"]
     with CountFlops() as counter:
@@ -156,11 +168,14 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
     result["fused_over_torchrl"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
+    result["fused_over_sb3"] = statistics.median(
+        f / t for f, t in zip(times["fused", "regular"], times["sb3", "regular"]))
     result.update(flops_per_update=flops, matmul_flops_per_s=rate, matmul_shape=[256, 256, 256],
                   matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
                   updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
     result["update_matmul_fraction"] = flops / rate / (result["fused_regular_ms"] / 1e3)
     result["torchrl_update_matmul_fraction"] = flops / rate / (result["torchrl_regular_ms"] / 1e3)
+    result["sb3_update_matmul_fraction"] = flops / rate / (result["sb3_regular_ms"] / 1e3)
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
     return result
 
@@ -241,10 +256,22 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
 
 # ---------------------------------------------------------------- 4. Stable-Baselines3
 
+def make_sb3(vec_env, warmup: int, seed: int):
+    """SB3 SAC with our networks, batch, buffer, learning rate, Polyak rate, entropy tuning and UTD 1."""
+    from stable_baselines3 import SAC
+
+    # our schedule with 8 cells: per collection 2 steps of each, then 16 updates (UTD 1)
+    train_freq, gradient_steps = (2, 16) if vec_env.num_envs == 8 else (1, vec_env.num_envs)
+    return SAC("MlpPolicy", vec_env, learning_rate=OptimSection().lr, buffer_size=ReplayBufferSection().size,
+               learning_starts=warmup, batch_size=ReplayBufferSection().batch_size, tau=0.005, gamma=0.99,
+               train_freq=train_freq, gradient_steps=gradient_steps, ent_coef="auto",
+               policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
+               seed=seed, device="cpu", verbose=0)
+
+
 def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
     """SB3 SAC on ``n_envs`` Gymnasium scanning envs; env-steps/s and its env and gradient time."""
     import gymnasium as gym
-    from stable_baselines3 import SAC
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from rus_coach.envs.gym_env import UltrasoundScanGymEnv
@@ -267,13 +294,8 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
                 totals["env_s"] += time.perf_counter() - start
 
     vec = DummyVecEnv([lambda i=i: Timed(UltrasoundScanGymEnv("p0", seed=seed + i)) for i in range(n_envs)])
-    # our schedule: per collection 2 steps of each of 8 cells, then 16 updates (UTD 1)
-    train_freq, gradient_steps = (2, 16) if n_envs == 8 else (1, n_envs)
-    model = SAC("MlpPolicy", vec, learning_rate=OptimSection().lr, buffer_size=ReplayBufferSection().size,
-                learning_starts=warmup, batch_size=ReplayBufferSection().batch_size, tau=0.005, gamma=0.99,
-                train_freq=train_freq, gradient_steps=gradient_steps, ent_coef="auto",
-                policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
-                seed=seed, device="cpu", verbose=0)
+    model = make_sb3(vec, warmup, seed)
+    train_freq, gradient_steps = model.train_freq.frequency, model.gradient_steps
     inner_train = model.train
 
     def timed_train(*args, **kwargs):
@@ -362,8 +384,11 @@ def markdown(result: dict, command: str) -> str:
               f"| TorchRL `SACLoss` code, foreach Adam (before) | {u['torchrl_regular_ms']:.2f} | "
               f"{u['torchrl_coach_ms']:.2f} | {u['torchrl_update_matmul_fraction']:.2f} |",
               f"| `FusedSACLoss`, fused Adam (defaults, after) | {u['fused_regular_ms']:.2f} | "
-              f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |", "",
-              f"Fused / TorchRL time per regular update: {u['fused_over_torchrl']:.2f} (median of per-round ratios). "
+              f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |",
+              f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
+              f"{u['sb3_update_matmul_fraction']:.2f} |", "",
+              f"Time per regular update, medians of per-round ratios: fused / TorchRL {u['fused_over_torchrl']:.2f}, "
+              f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape "
               f"({u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3).", "",
