@@ -2,22 +2,24 @@
 
 ``SACLoss`` evaluates the actor and the N critics through TensorDict modules,
 ``to_module`` parameter swaps and ``torch.vmap``. At this project's sizes
-(256-unit MLPs, batch 256, a 2-core CPU) that machinery costs as much as the
-arithmetic: about 7 ms of a 13-17 ms update, of which the matrix products are
-about 4 ms (``benchmarks/throughput.py``). This subclass overrides only the two
-terms that use the networks, ``qvalue_v2_loss`` and ``actor_loss``, and
-computes them from the same parameters with plain tensor operations:
+(256-unit MLPs, batch 256, a 2-core CPU) that machinery costs more than the
+arithmetic: the forward pass took ~7 ms of a ~14 ms update whose matrix
+products need ~3.5 ms (``benchmarks/throughput.py``, ``docs/performance.md``).
+This subclass overrides only the two terms that use the networks,
+``qvalue_v2_loss`` and ``actor_loss``, and computes them from the same
+parameters with plain tensor operations (a whole update: 0.7x the time):
 
 - the actor's MLP runs layer by layer on the loss's ``actor_network_params``, its
-  ``NormalParamExtractor`` and distribution are the actor's own;
+  ``NormalParamExtractor`` is the actor's own, and tanh-Normal actions are drawn
+  by the same operations as TorchRL's ``TanhNormal.rsample_and_log_prob``;
 - the N critics (and their targets) run together, one ``baddbmm`` per layer on
   the stacked ``[N, out, in]`` weights the loss already holds;
 - the TD(0) target is SAC v2's ``r + gamma (1 - terminated) (min_i Q'_i - alpha log pi)``.
 
 Same random draws in the same order, same reductions, same ``out_keys`` and
 state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
-gradients agree with TorchRL's code to float rounding
-(``tests/test_fused_sac_loss.py``). ``fused=False`` runs TorchRL's own code.
+gradients agree with TorchRL's code (``tests/test_fused_sac_loss.py``, where
+they come out identical). ``fused=False`` runs TorchRL's own code.
 """
 
 from __future__ import annotations
