@@ -315,14 +315,15 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
 
 # ---------------------------------------------------------------- the full-run projection
 
-def full_run(run: dict, steps: int, warmup: int) -> dict:
+def full_run(run: dict, steps: int, warmup: int, uncoached_update_ms: float | None = None) -> dict:
     """Per-step costs of a measured run and the wall time of a 200k-step run (2k warm-up) they imply.
 
     A run's wall time is (per env step) collection, env and bookkeeping for every step plus (per
     env step with updates) the updates after the warm-up; for coached runs also the coaching
     gradient steps, eq. 6's relabelling (inside ``update``) and the sessions. The benchmark's
     runs are short and start updating early, so their warm-up weighs more than in a real run;
-    the projection weighs each cost as a 200k-step run does.
+    the projection weighs each cost as a 200k-step run does. ``uncoached_update_ms``: a coached
+    run's update cost before its first session, taken from the uncoached run of the same round.
     """
     trained = steps - warmup
     if "phase_s" not in run:  # SB3: the env and its gradient steps, everything else per env step
@@ -338,7 +339,7 @@ def full_run(run: dict, steps: int, warmup: int) -> dict:
     coach_update = phases.get("coach_update", 0.0) / trained
     session = phases.get("coaching", 0.0) / max(run["sessions"], 1)
     if run["sessions"]:  # a session every 5k steps; coaching steps and relabelling from the first one on
-        uncoached_update = run["uncoached_update_ms"] / 1e3
+        uncoached_update = uncoached_update_ms / 1e3
         seconds = (per_step * PAPER_STEPS + uncoached_update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
                    + (update + coach_update) * (PAPER_STEPS - PAPER_FASTEST_EVERY)
                    + session * PAPER_STEPS / PAPER_FASTEST_EVERY)
@@ -457,9 +458,9 @@ def main() -> None:
     trained = args.steps - args.warmup
     full = {name: [] for name in runs}
     for r in range(args.rounds):
-        runs["ours_coached"][r]["uncoached_update_ms"] = 1e3 * runs["ours"][r]["phase_s"]["update"] / trained
+        uncoached_update_ms = 1e3 * runs["ours"][r]["phase_s"]["update"] / trained
         for name in runs:
-            full[name].append(full_run(runs[name][r], args.steps, args.warmup))
+            full[name].append(full_run(runs[name][r], args.steps, args.warmup, uncoached_update_ms))
 
     def median_ratio(numerator, denominator) -> float:
         return statistics.median(numerator(r) / denominator(r) for r in range(args.rounds))

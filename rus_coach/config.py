@@ -203,7 +203,7 @@ class ScheduleSection:
     every SAC update once coaching has started, R included)."""
     cache_coach_reward: bool = True
     """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes) instead
-    of computing it on each sampled batch: the same values to float rounding, ~0.7 ms less per update."""
+    of computing it on each sampled batch: the same values to float rounding, 0.67-0.89 ms less per update."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
     noise: float = 0.1

@@ -139,6 +139,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     collector = make_collector(env, actor, cfg, counters["env_steps"])
     episodes = EpisodeTracker(cfg.env.num_envs)
     timer = PhaseTimer(counters.get("phase_s"))  # where the wall time goes (status.json, benchmarks/throughput.py)
+    counters["phase_s"] = timer.totals  # the same dict: checkpointed with the counters
     max_reward = 1.0 + cfg.env.eta
     window = {"rewards": [], "hqi": [], "hqi_gt": [], "losses": [], "coach_losses": [], "start": time.perf_counter(),
               "steps": counters["env_steps"]}
@@ -225,13 +226,11 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         if counters["env_steps"] >= next_checkpoint:
             with timer("checkpoint"):
                 counters["wall_s"] = time.perf_counter() - started
-                counters["phase_s"] = dict(timer.totals)
                 checkpoint()
             next_checkpoint += cfg.logger.checkpoint_every
     progress.close()
     collector.shutdown()
     counters["wall_s"] = time.perf_counter() - started
-    counters["phase_s"] = dict(timer.totals)
     checkpoint(finished=True)
 
     from rus_coach.report import write_report

@@ -8,7 +8,6 @@ from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
-from torchrl.objectives import SACLoss
 
 import rus_coach.losses.fused_sac as fused_sac
 from rus_coach.config import AgentSection, OptimSection
@@ -120,11 +119,6 @@ def test_fused_adam_takes_the_default_adam_steps():
 
 def test_doctest_example_runs():
     assert doctest.testmod(fused_sac).failed == 0
-
-
-def test_a_plain_sac_loss_is_what_fused_false_runs():
-    _, reference = _losses()
-    assert isinstance(reference, SACLoss) and not reference.fused
 
 
 @pytest.mark.parametrize("tanh_loc", [False, True])

@@ -21,10 +21,10 @@ def test_full_run_projection_weighs_each_cost_as_a_200k_step_run():
     assert plain["hours"] * 3600 == pytest.approx(0.001 * 200_000 + 0.010 * 198_000)
     assert plain["env_share"] == pytest.approx(0.0005 * 200_000 / (plain["hours"] * 3600))
     # coached: 12 ms updates (relabelled), 2 ms of coach steps per env step, 3 s per session, 4 sessions
-    coached = {"wall_s": 23.6, "env_s": 0.5, "sessions": 4, "uncoached_update_ms": 10.0,
+    coached = {"wall_s": 23.6, "env_s": 0.5, "sessions": 4,
                "phase_s": {"collect": 0.8, "store": 0.1, "logging": 0.1, "update": 9.6, "coach_update": 1.6,
                            "coaching": 12.0}}
-    full = throughput.full_run(coached, steps=1000, warmup=200)
+    full = throughput.full_run(coached, steps=1000, warmup=200, uncoached_update_ms=10.0)
     expected = 0.001 * 200_000 + 0.010 * 3_000 + (0.012 + 0.002) * 195_000 + 3.0 * 40
     assert full["hours"] * 3600 == pytest.approx(expected) and full["session_s"] == pytest.approx(3.0)
     sb3 = throughput.full_run({"wall_s": 10.0, "train_s": 8.0, "env_s": 1.5}, steps=1000, warmup=200)

@@ -126,7 +126,8 @@ class CoachedSACLoss(FusedSACLoss):
                 coach_loc, coach_scale = self._coach.loc_scale(tensordict.get(self._coach.key), self._coach_params)
             return normal_kl(loc, scale, coach_loc, coach_scale)
         if self.fused:
-            actor_dist = self.policy_distribution(tensordict.get(self._actor_key))
+            actor_dist = self._actor.distribution(
+                *(self.policy_loc_scale(tensordict.get(self._actor_key)) if policy is None else policy))
         else:
             with set_exploration_type(ExplorationType.RANDOM), \
                     self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
