@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
 
+from rus_coach.coaching.reward import BANK_STATES, WEIGHTINGS
 from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
@@ -204,6 +205,16 @@ class ScheduleSection:
     cache_coach_reward: bool = True
     """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes) instead
     of computing it on each sampled batch: the same values to float rounding, 0.67-0.89 ms less per update."""
+    coach_states: str = "desired"
+    """Coach states r_c rewards nearness to: 'desired' (the best images of each preferred segment, kernel width in
+    coached steps) or 'preferred' (every state of the segments, width = their spread; the first version)."""
+    coach_reward_width: float = 1.0
+    """Kernel width of r_c in units of its reference distance (one coached step for 'desired')."""
+    reward_weights: str = "anchored"
+    """Eq. (6) weights: 'anchored' (w_u = 1, w_c and w_Pi learnt in (0, max_aux_weight)) or 'mean_one' (all three
+    learnt, mean 1; the first version)."""
+    max_aux_weight: float = 0.2
+    """Upper bound of w_c and w_Pi under 'anchored' (0.2 = one rating step of eq. 2, a "small" reward)."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
     noise: float = 0.1
@@ -227,6 +238,14 @@ class ScheduleSection:
         _require(self.kl_states in ("coach", "all"), "schedule.kl_states", self.kl_states, "'coach' or 'all'")
         _require(isinstance(self.cache_coach_reward, bool), "schedule.cache_coach_reward", self.cache_coach_reward,
                  "true or false")
+        _require(self.coach_states in BANK_STATES, "schedule.coach_states", self.coach_states,
+                 f"one of {list(BANK_STATES)}")
+        _require(isinstance(self.coach_reward_width, (int, float)) and self.coach_reward_width > 0,
+                 "schedule.coach_reward_width", self.coach_reward_width, "a number > 0")
+        _require(self.reward_weights in WEIGHTINGS, "schedule.reward_weights", self.reward_weights,
+                 f"one of {list(WEIGHTINGS)}")
+        _require(isinstance(self.max_aux_weight, (int, float)) and self.max_aux_weight > 0,
+                 "schedule.max_aux_weight", self.max_aux_weight, "a number > 0")
         _require(isinstance(self.expert_min_scale, (int, float)) and self.expert_min_scale > 0,
                  "schedule.expert_min_scale", self.expert_min_scale, "a number > 0")
         _require(self.noise >= 0 and self.max_magnitude > 0, "schedule.noise/max_magnitude",

@@ -66,7 +66,8 @@ class CoachingProgram:
                                     seed=seed)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(schedule.coach_buffer_size),
                                              batch_size=schedule.coach_batch_size)
-        self.reward = CoachReward(seed=seed)
+        self.reward = CoachReward(seed=seed, bank_states=schedule.coach_states, width=schedule.coach_reward_width,
+                                  weighting=schedule.reward_weights, max_aux_weight=schedule.max_aux_weight)
         self.expert = expert_policy
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
         self.next_session = schedule.every
@@ -94,7 +95,8 @@ class CoachingProgram:
                              terminate_quality=self.terminate_quality)
         coach_data = storable(result.preferred_segment(), is_coach=True)
         self.buffer.extend(coach_data)
-        self.reward.add_coach_states(coach_data.get(("next", "observation")))
+        # the coach judges by the image: ground-truth ratings pick the states it led the robot to
+        self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
         robot_data = storable(result.robot_segment(), is_coach=False)
         self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
         likelihood = self.reward.fit_weights()
@@ -114,7 +116,8 @@ class CoachingProgram:
                 "coach_quality_before": result.corrections[0].quality_before,
                 "coach_quality_after": result.corrections[-1].quality_after,
                 "coach_segment_steps": len(coach_data),
-                "coach_preference_loglik": likelihood, "expert_nll": nll, "coach_session_s": elapsed,
+                "coach_preference_loglik": likelihood, "coach_bank_states": len(self.reward.bank),
+                "coach_reward_sigma": self.reward.sigma, "expert_nll": nll, "coach_session_s": elapsed,
                 **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
