@@ -34,7 +34,7 @@ def _program(tmp_path, cache: bool):
 
 def _coach_once(program, generator):
     """What a session does to the reward model and the cache, without running one."""
-    program.reward.add_coach_states(torch.randn(40, DIM, generator=generator))
+    program.reward.add_segment(torch.randn(40, DIM, generator=generator), torch.full((40,), 4))
     program.reward.logits = torch.tensor([0.2, 0.5, -0.3])
     program.sessions += 1
     program._refresh_replay_coach_reward()

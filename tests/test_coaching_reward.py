@@ -9,14 +9,50 @@ from rus_coach.coaching.reward import CoachReward, smoothness_reward
 from rus_coach.losses.testing import tiny_actor
 
 
-def test_coach_reward_is_high_near_coach_states_and_low_far_away():
-    reward = CoachReward()
+@pytest.mark.parametrize("bank_states", ["desired", "preferred"])
+def test_coach_reward_is_high_near_coach_states_and_low_far_away(bank_states):
+    reward = CoachReward(bank_states=bank_states)
     coach_states = torch.randn(50, 8)
-    reward.add_coach_states(coach_states)
+    reward.add_segment(coach_states, torch.full((50,), 4))
     near = reward.coach_reward(coach_states[:5] + 0.01)
     far = reward.coach_reward(coach_states[:5] + 100.0)
     assert torch.all(near > 0.9) and torch.all(far < 1e-3)
     assert torch.all((reward.coach_reward(torch.randn(20, 8)) >= 0) & (reward.coach_reward(torch.randn(20, 8)) <= 1))
+
+
+def _approach(steps=11):
+    """A preferred segment on a line in feature space: x = 0, 1, ..., 10, the image improving on the way."""
+    features = torch.zeros(steps, 4)
+    features[:, 0] = torch.arange(steps, dtype=torch.float32)
+    return features, torch.tensor([1, 1, 1, 2, 2, 2, 3, 3, 3, 4, 5])[:steps]
+
+
+def test_desired_coach_reward_grades_states_by_their_distance_to_where_coaching_led():
+    reward = CoachReward(bank_states="desired", width=1.0)
+    features, quality = _approach()
+    reward.add_segment(features, quality)
+    assert torch.equal(reward.bank, features[-1:])  # only the best image (q = 5) is kept
+    assert reward.sigma == pytest.approx(1.0)  # one coached step
+    r_c = reward.coach_reward(features)
+    assert r_c[-1] == pytest.approx(1.0) and r_c[-2] == pytest.approx(float(torch.exp(torch.tensor(-0.5))))
+    assert torch.all(r_c[1:] > r_c[:-1]) and r_c[0] < 1e-10  # the start of the approach earns nothing
+
+
+def test_preferred_coach_reward_is_a_constant_bonus_along_the_approach():
+    """The first version's bank (every state, width = their spread) rewards the bad start like the goal."""
+    reward = CoachReward(bank_states="preferred")
+    features, quality = _approach()
+    reward.add_segment(features, quality)
+    assert torch.all(reward.coach_reward(features) == 1.0)
+
+
+def test_add_segment_rejects_mismatched_ratings():
+    with pytest.raises(ValueError, match="one rating per state"):
+        CoachReward().add_segment(torch.zeros(3, 4), torch.zeros(2))
+    with pytest.raises(ValueError, match="bank_states"):
+        CoachReward(bank_states="all")
+    with pytest.raises(ValueError, match="weighting"):
+        CoachReward(weighting="free")
 
 
 def test_smoothness_penalises_large_changes():
@@ -24,15 +60,19 @@ def test_smoothness_penalises_large_changes():
     assert float(smoothness_reward(torch.ones(1, 6))) == -1.0
 
 
-def test_weight_learning_prefers_what_separates_coach_trajectories():
-    """Coach trajectories beat the robot's by the coach term only: its weight must grow."""
-    reward = CoachReward()
+def _preferences(reward):
+    """Coach trajectories beat the robot's by the coach term only."""
     torch.manual_seed(0)
     for _ in range(10):
         robot = torch.stack([torch.rand(50), torch.zeros(50), -torch.rand(50)], -1)
         coach = robot.clone()
         coach[:, 1] = 0.8  # on the coach-preferred states
         reward.add_preference(coach, robot)
+
+
+def test_mean_one_weight_learning_prefers_what_separates_coach_trajectories():
+    reward = CoachReward(weighting="mean_one")
+    _preferences(reward)
     before = reward.weights.clone()
     likelihood = reward.fit_weights()
     after = reward.weights
@@ -40,9 +80,19 @@ def test_weight_learning_prefers_what_separates_coach_trajectories():
     assert torch.all(after > 0) and float(after.mean()) == pytest.approx(1.0)
     assert likelihood > -0.1
     state = reward.state_dict()
-    restored = CoachReward()
+    restored = CoachReward(weighting="mean_one")
     restored.load_state_dict(state)
     assert torch.equal(restored.weights, after) and len(restored.pairs) == 10
+
+
+def test_anchored_weight_learning_keeps_w_u_and_raises_the_coach_weight_within_its_bound():
+    reward = CoachReward(weighting="anchored", max_aux_weight=0.2)
+    _preferences(reward)
+    before = reward.weights.clone()
+    reward.fit_weights()
+    after = reward.weights
+    assert after[0] == 1.0 and before[0] == 1.0
+    assert before[1] < after[1] < 0.2 and after[1] > after[2] > 0
 
 
 def test_combined_reward_is_the_weighted_sum_of_the_terms():

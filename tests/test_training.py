@@ -85,6 +85,8 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("collector.frames_per_batch=6", "collector.frames_per_batch"),
     ("logger.wandb.mode=cloud", "logger.wandb.mode"),
     ("schedule.kl_states=some", "schedule.kl_states"),
+    ("schedule.coach_states=all", "schedule.coach_states"),
+    ("schedule.reward_weights=free", "schedule.reward_weights"),
     ("num_threads=0", "num_threads"),
 ])
 def test_bad_config_stops_before_any_work(tmp_path, override, message):
