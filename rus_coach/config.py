@@ -19,6 +19,9 @@ from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
+COACH_STEPS = ("sac", "actor_only")
+
+
 class ConfigError(ValueError):
     """A configuration value outside what is allowed."""
 
@@ -193,6 +196,10 @@ class ScheduleSection:
     """Weight lambda of the KL term towards the approximate expert policy."""
     coach_updates: int = 2
     """Coaching gradient steps on the coach buffer per collection, once it holds data."""
+    coach_step: str = "sac"
+    """What a coaching gradient step on an R^c batch trains: 'sac' (critics, actor, temperature and the KL) or
+    'actor_only' (the actor's SAC term and the KL; the coached transitions also go into R, where the critics
+    learn them with the rest)."""
     coach_batch_size: int = 128
     """Transitions per coaching gradient step."""
     coach_buffer_size: int = 20000
@@ -238,6 +245,7 @@ class ScheduleSection:
         _require(self.kl_states in ("coach", "all"), "schedule.kl_states", self.kl_states, "'coach' or 'all'")
         _require(isinstance(self.cache_coach_reward, bool), "schedule.cache_coach_reward", self.cache_coach_reward,
                  "true or false")
+        _require(self.coach_step in COACH_STEPS, "schedule.coach_step", self.coach_step, f"one of {list(COACH_STEPS)}")
         _require(self.coach_states in BANK_STATES, "schedule.coach_states", self.coach_states,
                  f"one of {list(BANK_STATES)}")
         _require(isinstance(self.coach_reward_width, (int, float)) and self.coach_reward_width > 0,

@@ -75,15 +75,20 @@ def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimize
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
-                  max_grad_norm: float) -> dict[str, float]:
-    """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets."""
+                  max_grad_norm: float, terms: tuple[str, ...] | None = None) -> dict[str, float]:
+    """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
+
+    ``terms``: only these ``loss_*`` terms (e.g. the actor's); parameters they do not reach keep their
+    values (Adam skips parameters without a gradient) and the targets are left as they are.
+    """
     loss_td = loss(batch)
-    total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
+    total = sum(v for k, v in loss_td.items() if k.startswith("loss_") and (terms is None or k in terms))
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
     total.backward()
     torch.nn.utils.clip_grad_norm_(loss.parameters(), max_grad_norm)
     for opt in optimizers.values():
         opt.step()
-    target_updater.step()
+    if terms is None:
+        target_updater.step()
     return {k: float(v.detach()) for k, v in loss_td.items()}

@@ -146,13 +146,20 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     next_log = (counters["env_steps"] // cfg.logger.log_every + 1) * cfg.logger.log_every
     next_checkpoint = (counters["env_steps"] // cfg.logger.checkpoint_every + 1) * cfg.logger.checkpoint_every
 
-    def update(sample: TensorDict) -> dict[str, float]:
-        """One SAC gradient step: Q regression, actor and temperature losses (+ the KL on coach rows)."""
+    def update(sample: TensorDict, coaching_step: bool = False) -> dict[str, float]:
+        """One SAC gradient step: Q regression, actor and temperature losses (+ the KL on coach rows).
+
+        A coaching step (a batch from R^c) with ``schedule.coach_step=actor_only`` moves the actor only.
+        """
+        terms = None
         if coaching is not None:
-            sample = coaching.relabel(sample)  # eq. (6) once coaching has started
+            sample = coaching.relabel(sample, from_replay=not coaching_step)  # eq. (6) once coaching has started
             if cfg.schedule.kl_states == "all":
                 sample.set("kl_rows", torch.full((sample.shape[0], 1), coaching.started, dtype=torch.bool))
-        return gradient_step(loss, optimizers, target_updater, sample.to(cfg.device), cfg.optim.max_grad_norm)
+            if coaching_step and cfg.schedule.coach_step == "actor_only":
+                terms = ("loss_actor", "loss_coach_kl")
+        return gradient_step(loss, optimizers, target_updater, sample.to(cfg.device), cfg.optim.max_grad_norm,
+                             terms)
 
     def log_window() -> None:
         """One metrics.csv row: the window's rewards, HQI rates, losses and env-steps/s."""
@@ -212,7 +219,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             if coaching is not None and coaching.started:
                 with timer("coach_update"):
                     for _ in range(cfg.schedule.coach_updates):  # coaching gradient steps on R^c (Algorithm 1)
-                        window["coach_losses"].append(update(coaching.coach_batch()))
+                        window["coach_losses"].append(update(coaching.coach_batch(), coaching_step=True))
                         counters["updates"] += 1
         if coaching is not None and coaching.due(counters["env_steps"]):
             with timer("coaching"):

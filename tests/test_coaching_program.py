@@ -55,8 +55,8 @@ def test_cached_coach_reward_gives_the_per_batch_reward_on_rows_stored_before_an
         program.stored(buffer.extend(after.clone()), after)
     assert int((cached.replay_coach_reward[:500] > 0).sum()) == 500
     sample = replay.sample()
-    with_cache = cached.relabel(sample.clone())[("next", "reward")]
-    per_batch = direct.relabel(sample.clone())[("next", "reward")]
+    with_cache = cached.relabel(sample.clone(), from_replay=True)[("next", "reward")]
+    per_batch = direct.relabel(sample.clone(), from_replay=True)[("next", "reward")]
     torch.testing.assert_close(with_cache, per_batch, rtol=1e-5, atol=1e-6)
     assert not torch.allclose(with_cache, sample[("next", "reward")])  # relabelled (eq. 6), not left as it was
 

@@ -95,6 +95,9 @@ class CoachingProgram:
                              terminate_quality=self.terminate_quality)
         coach_data = storable(result.preferred_segment(), is_coach=True)
         self.buffer.extend(coach_data)
+        if self.schedule.coach_step == "actor_only" and self.replay is not None:
+            # the critics learn the coached transitions at R's own replay rate, not from R^c-only batches
+            self.replay.extend(coach_data.clone())
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
         self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
         robot_data = storable(result.robot_segment(), is_coach=False)
@@ -124,15 +127,15 @@ class CoachingProgram:
         return self.reward.terms(data.get(("next", "reward_u")), data.get(("next", "observation")),
                                  data.get("action"), coach_reward)
 
-    def relabel(self, sample: TensorDict) -> TensorDict:
+    def relabel(self, sample: TensorDict, from_replay: bool = False) -> TensorDict:
         """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before).
 
-        A batch of R's rows (``index`` into R, no coach rows) reads r_c from the per-row cache
-        when there is one; other batches (R^c's) compute it.
+        A batch drawn from R (``from_replay``, its ``index`` into R) reads r_c from the per-row
+        cache when there is one; other batches (R^c's) compute it.
         """
         if self.started:
             cached = None
-            if self._caching and "index" in sample.keys() and not bool(sample.get("is_coach").any()):
+            if self._caching and from_replay:
                 cached = self.replay_coach_reward[sample.get("index")]
             sample.set(("next", "reward"), self.reward.combined(self._terms(sample, cached)))
         return sample
