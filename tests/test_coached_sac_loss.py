@@ -96,3 +96,27 @@ def test_constructor_validates_its_arguments():
     with pytest.raises(TypeError, match="coach_policy"):
         CoachedSACLoss(actor, qvalue, coach_policy=torch.nn.Linear(2, 2))
     assert "loss_coach_kl" in CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT)).out_keys
+
+
+def test_actor_only_coaching_step_moves_the_actor_and_nothing_else():
+    """schedule.coach_step=actor_only: critics, their targets and the temperature keep their values."""
+    from torchrl.objectives import SoftUpdate
+
+    from rus_coach.config import OptimSection
+    from rus_coach.sac import gradient_step, make_optimizers
+
+    loss = _loss()
+    loss.make_value_estimator(gamma=0.99)
+    updater = SoftUpdate(loss, eps=0.995)
+    optimizers = make_optimizers(loss, OptimSection())
+    before = {name: p.detach().clone() for name, p in loss.named_parameters()}
+    before.update({name: b.detach().clone() for name, b in loss.named_buffers()})
+    gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0, terms=("loss_actor", "loss_coach_kl"))
+    after = dict(loss.named_parameters()) | dict(loss.named_buffers())
+    changed = {name for name, value in before.items() if not torch.equal(value, after[name])}
+    assert changed and all(name.startswith("actor_network_params") for name in changed)
+    gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0)  # a full step moves the rest too
+    after = dict(loss.named_parameters()) | dict(loss.named_buffers())
+    moved = {name for name, value in before.items() if not torch.equal(value, after[name])}
+    assert any(n.startswith("qvalue_network_params") for n in moved) and "log_alpha" in moved
+    assert any(n.startswith("target_qvalue_network_params") for n in moved)
