@@ -52,6 +52,8 @@ class EnvSection:
     """Episode length limit (paper: 50)."""
     eta: float = 10.0
     """Reward bonus at q_max in eq. (2) (paper: 10)."""
+    terminate_quality: int | None = 5
+    """Rating that ends a training episode (paper: q_max = 5); null: episodes always run max_episode_steps."""
 
     def __post_init__(self) -> None:
         _require(self.phantom in PHANTOMS, "env.phantom", self.phantom, f"one of {sorted(PHANTOMS)}")
@@ -61,6 +63,9 @@ class EnvSection:
                  f"one of {list(REWARD_SOURCES)}")
         _positive_int("env.max_episode_steps", self.max_episode_steps)
         _require(isinstance(self.eta, (int, float)) and self.eta >= 0, "env.eta", self.eta, "a number >= 0")
+        _require(self.terminate_quality is None or (isinstance(self.terminate_quality, int)
+                                                    and 1 <= self.terminate_quality <= 5),
+                 "env.terminate_quality", self.terminate_quality, "null or an integer rating in 1..5")
 
 
 @dataclass

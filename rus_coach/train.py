@@ -49,7 +49,8 @@ register_configs()
 def make_train_env(cfg: TrainConfig):
     """The batched training env: the paper's state and reward unless configured otherwise."""
     return make_env(cfg.env.phantom, batch_size=cfg.env.num_envs, seed=cfg.seed, state=cfg.env.state,
-                    reward_source=cfg.env.reward_source, eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps)
+                    reward_source=cfg.env.reward_source, eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps,
+                    terminate_quality=cfg.env.terminate_quality)
 
 
 def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | None:
@@ -60,7 +61,7 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     return CoachingProgram(cfg.schedule, lambda: make_env(
         cfg.env.phantom, batch_size=1, seed=cfg.seed + 1, state=cfg.env.state, reward_source=cfg.env.reward_source,
         eta=cfg.env.eta, max_episode_steps=cfg.env.max_episode_steps, terminate_quality=None),
-        expert, run_dir, cfg.seed)
+        expert, run_dir, cfg.seed, terminate_quality=cfg.env.terminate_quality)
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
