@@ -1,0 +1,179 @@
+"""What the critics and the coach reward make of a run's states, from its checkpoint.
+
+    python benchmarks/coaching_diagnostics.py RUN_DIR [RUN_DIR ...] [--rows-per-rating 400] [--seed 0]
+
+For each run (a ``python -m rus_coach.train`` directory with ``checkpoint.pt``),
+transitions of the training buffer R are grouped by the ground-truth rating of
+their next image, and for each group it reports: how many R holds, the coach
+reward r_c (coached runs), the reward the updates use (eq. 2, or eq. 6 once
+coaching has started), Q(s, a) (the smaller of the two critics), the soft value
+of the next state V(s') = min Q_target(s', a') - alpha log pi(a' | s') with
+a' ~ pi(. | s') (0 where the transition is terminal), and the mean absolute TD
+error. Coached runs get the same for the coach buffer R^c. Printed as a table
+and written to ``RUN_DIR/coaching_diagnostics.json``.
+
+Used to find out why coaching did not help (issue 6): whether r_c tells good
+images from bad ones, and whether the critics value the states coaching leads
+to above the others (docs/coaching.md, "What the pilots showed").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import rus_coach.rendering  # noqa: E402,F401  (GL backend before mujoco)
+from tensordict import TensorDict  # noqa: E402
+from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E402
+
+from rus_coach.checkpoint import load_checkpoint, restore_buffer, saved_config  # noqa: E402
+from rus_coach.envs.ground_truth import Q_MAX  # noqa: E402
+
+
+def rebuild(run_dir: Path, scratch: Path):
+    """The run's loss (critics, targets, temperature), actor, buffer R and coaching program (or None)."""
+    from rus_coach.losses import CoachedSACLoss
+    from rus_coach.sac import make_loss, make_sac_models
+    from rus_coach.train import make_coaching, make_replay_buffer, make_train_env
+
+    payload = load_checkpoint(run_dir)
+    cfg = saved_config(payload)
+    env = make_train_env(cfg)
+    actor, qvalue = make_sac_models(env, cfg.agent)
+    coaching = make_coaching(cfg, actor, scratch)
+    if coaching is None:
+        loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim)
+    else:
+        loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
+                            coach_policy=coaching.expert, kl_coef=cfg.schedule.kl_coef)
+    loss.load_state_dict(payload["loss"])
+    actor.load_state_dict(payload["actor"])
+    replay = make_replay_buffer(cfg)
+    restore_buffer(replay, payload["replay_buffer"])
+    if coaching is not None:
+        coaching.attach_replay(replay)
+        coaching.load_state_dict(payload["coaching"])
+    return cfg, loss, actor, replay, coaching
+
+
+def min_q(loss, observation, action, target: bool = False) -> torch.Tensor:
+    """[N] smaller of the critics' (or their targets') Q(s, a)."""
+    params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
+    values = []
+    for i in range(params.shape[0]):
+        with params[i].to_module(loss.qvalue_network):
+            out = loss.qvalue_network(TensorDict({"observation": observation, "action": action}, [len(action)]))
+        values.append(out["state_action_value"].reshape(-1))
+    return torch.stack(values).min(0).values
+
+
+def value_table(loss, actor, rows: TensorDict, gamma: float, generator: torch.Generator) -> dict[str, torch.Tensor]:
+    """Per-row reward, Q(s, a), V(s') and |TD error| of (relabelled) transitions."""
+    with torch.no_grad():
+        q_sa = min_q(loss, rows["observation"], rows["action"])
+        with set_exploration_type(ExplorationType.RANDOM):
+            dist = actor.get_dist(TensorDict({"observation": rows["next", "observation"]}, [len(rows)]))
+            torch.manual_seed(int(torch.randint(0, 2**31 - 1, (1,), generator=generator)))
+            next_action = dist.rsample()
+            log_prob = dist.log_prob(next_action).reshape(-1)
+        alpha = float(loss.log_alpha.detach().exp())
+        terminal = rows["next", "terminated"].reshape(-1)
+        soft_value = (min_q(loss, rows["next", "observation"], next_action, target=True) - alpha * log_prob)
+        soft_value = torch.where(terminal, torch.zeros_like(soft_value), soft_value)
+        reward = rows["next", "reward"].reshape(-1).float()
+        td = (q_sa - (reward + gamma * soft_value)).abs()
+    return {"reward": reward, "q_sa": q_sa, "v_next": soft_value, "td_abs": td, "terminal": terminal.float()}
+
+
+def summarise(table: dict[str, torch.Tensor], rating: torch.Tensor, counts: dict[int, int],
+              coach_reward: torch.Tensor | None) -> list[dict]:
+    out = []
+    for k in range(Q_MAX + 1):
+        mask = rating == k
+        if not mask.any():
+            continue
+        row = {"rating": k, "in_buffer": counts.get(k, int(mask.sum())), "rows": int(mask.sum())}
+        if coach_reward is not None:
+            row["r_c"] = float(coach_reward[mask].mean())
+        row.update({name: float(values[mask].mean()) for name, values in table.items()})
+        out.append(row)
+    return out
+
+
+def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
+    scratch = run_dir / "diagnostics_scratch"
+    scratch.mkdir(exist_ok=True)
+    try:
+        cfg, loss, actor, replay, coaching = rebuild(run_dir, scratch)
+    finally:
+        for leftover in scratch.glob("*"):
+            leftover.unlink()
+        scratch.rmdir()
+    generator = torch.Generator().manual_seed(seed)
+    everything = replay[: len(replay)]
+    rating = everything["next", "quality_gt"].reshape(-1)
+    counts = {k: int((rating == k).sum()) for k in range(Q_MAX + 1)}
+    picked = torch.cat([torch.nonzero(rating == k).flatten()[
+        torch.randperm(counts[k], generator=generator)[:rows_per_rating]] for k in range(Q_MAX + 1)])
+    rows = everything[picked].clone()
+    coach_reward = None
+    if coaching is not None and coaching.started:
+        coach_reward = coaching.reward.coach_reward(rows["next", "observation"])
+        rows = coaching.relabel(rows, from_replay=False)
+    report = {"run": str(run_dir), "env_steps": len(replay), "alpha": float(loss.log_alpha.detach().exp()),
+              "replay": summarise(value_table(loss, actor, rows, cfg.agent.gamma, generator),
+                                  rows["next", "quality_gt"].reshape(-1), counts, coach_reward)}
+    if coaching is not None and len(coaching.buffer):
+        coach_rows = coaching.relabel(coaching.buffer[: len(coaching.buffer)].clone())
+        coach_rating = coach_rows["next", "quality_gt"].reshape(-1)
+        report["coach_buffer"] = summarise(
+            value_table(loss, actor, coach_rows, cfg.agent.gamma, generator), coach_rating,
+            {k: int((coach_rating == k).sum()) for k in range(Q_MAX + 1)},
+            coaching.reward.coach_reward(coach_rows["next", "observation"]))
+        report["weights"] = dict(zip(("w_u", "w_c", "w_pi"), coaching.reward.weights.tolist()))
+        report["coach_reward_sigma"] = coaching.reward.sigma
+        report["coach_bank_states"] = len(coaching.reward.bank)
+    return report
+
+
+def print_report(report: dict) -> None:
+    print(f"\n{report['run']}: {report['env_steps']} transitions in R, alpha {report['alpha']:.4g}"
+          + (f", weights {report['weights']}, r_c width {report['coach_reward_sigma']:.3g}"
+             if "weights" in report else ""))
+    for part in ("replay", "coach_buffer"):
+        if part not in report:
+            continue
+        print(f"  {part} (by the next image's ground-truth rating)")
+        keys = [k for k in report[part][0] if k not in ("rating",)]
+        print("    rating " + " ".join(f"{k:>10}" for k in keys))
+        for row in report[part]:
+            print(f"    {row['rating']:>6} " + " ".join(f"{row[k]:>10.3f}" if isinstance(row[k], float)
+                                                  else f"{row[k]:>10}" for k in keys))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run directories holding checkpoint.pt")
+    parser.add_argument("--rows-per-rating", type=int, default=400, help="R transitions sampled per rating")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the row sampling and of a' ~ pi")
+    args = parser.parse_args(argv)
+    if args.rows_per_rating < 1:
+        parser.error(f"--rows-per-rating must be >= 1, got {args.rows_per_rating}")
+    missing = [str(run) for run in args.runs if not (run / "checkpoint.pt").is_file()]
+    if missing:
+        parser.error(f"no checkpoint.pt in: {', '.join(missing)}")
+    for run in args.runs:
+        report = diagnose(run, args.rows_per_rating, args.seed)
+        (run / "coaching_diagnostics.json").write_text(json.dumps(report, indent=2))
+        print_report(report)
+
+
+if __name__ == "__main__":
+    main()
