@@ -87,6 +87,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("schedule.kl_states=some", "schedule.kl_states"),
     ("schedule.coach_states=all", "schedule.coach_states"),
     ("env.terminate_quality=7", "env.terminate_quality"),
+    ("schedule.coach_step=critic", "schedule.coach_step"),
     ("schedule.reward_weights=free", "schedule.reward_weights"),
     ("num_threads=0", "num_threads"),
 ])
