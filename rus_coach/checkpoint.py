@@ -71,13 +71,25 @@ def run_finished(run_dir: Path) -> bool:
     return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
 
 
+FIRST_VERSION_SCHEDULE = {"coach_states": "preferred", "reward_weights": "mean_one"}
+"""Schedule fields added after the first coaching version, with the values such checkpoints were trained with."""
+
+
 def saved_config(payload: dict):
-    """The validated :class:`~rus_coach.config.TrainConfig` a checkpoint was trained with."""
+    """The validated :class:`~rus_coach.config.TrainConfig` a checkpoint was trained with.
+
+    A checkpoint from before a schedule field existed gets the value it was trained with, not
+    today's default, so that resuming it continues the same run.
+    """
     from omegaconf import OmegaConf
 
     from rus_coach.config import TrainConfig
 
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), payload["config"]))
+    config = dict(payload["config"])
+    schedule = config.get("schedule")
+    if isinstance(schedule, dict) and schedule.get("every"):
+        config["schedule"] = {**FIRST_VERSION_SCHEDULE, **schedule}
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), config))
 
 
 def policy_from_checkpoint(payload: dict):

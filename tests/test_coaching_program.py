@@ -81,3 +81,19 @@ def test_cache_is_restored_from_the_checkpoint_as_it_was(tmp_path):
     resumed_replay.extend(replay[: len(replay)].clone())
     resumed.load_state_dict(state)
     assert torch.equal(resumed.replay_coach_reward[:100], program.replay_coach_reward[:100])
+
+
+def test_a_checkpoint_from_before_the_new_coach_reward_resumes_with_the_form_it_was_trained_with():
+    from omegaconf import OmegaConf
+
+    from rus_coach.checkpoint import saved_config
+    from rus_coach.config import TrainConfig
+
+    config = OmegaConf.to_container(OmegaConf.structured(TrainConfig(schedule=ScheduleSection(every=1000))))
+    for field in ("coach_states", "reward_weights"):
+        del config["schedule"][field]
+    old = saved_config({"config": config}).schedule
+    assert (old.coach_states, old.reward_weights) == ("preferred", "mean_one")
+    new = saved_config({"config": OmegaConf.to_container(OmegaConf.structured(
+        TrainConfig(schedule=ScheduleSection(every=1000))))}).schedule
+    assert (new.coach_states, new.reward_weights) == ("desired", "anchored")
