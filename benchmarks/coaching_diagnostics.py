@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import torch
@@ -31,20 +32,23 @@ sys.path.insert(0, str(ROOT))
 
 import rus_coach.rendering  # noqa: E402,F401  (GL backend before mujoco)
 from tensordict import TensorDict  # noqa: E402
-from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E402
 
 from rus_coach.checkpoint import load_checkpoint, restore_buffer, saved_config  # noqa: E402
 from rus_coach.envs.ground_truth import Q_MAX  # noqa: E402
 
 
 def rebuild(run_dir: Path, scratch: Path):
-    """The run's loss (critics, targets, temperature), actor, buffer R and coaching program (or None)."""
+    """The run's loss (actor, critics, targets, temperature), buffer R and coaching program (or None).
+
+    The loss is always the fused form (same values as TorchRL's, tested), whose TD target the table reads.
+    """
     from rus_coach.losses import CoachedSACLoss
     from rus_coach.sac import make_loss, make_sac_models
     from rus_coach.train import make_coaching, make_replay_buffer, make_train_env
 
     payload = load_checkpoint(run_dir)
     cfg = saved_config(payload)
+    cfg.agent.fused_loss = True
     env = make_train_env(cfg)
     actor, qvalue = make_sac_models(env, cfg.agent)
     coaching = make_coaching(cfg, actor, scratch)
@@ -60,36 +64,19 @@ def rebuild(run_dir: Path, scratch: Path):
     if coaching is not None:
         coaching.attach_replay(replay)
         coaching.load_state_dict(payload["coaching"])
-    return cfg, loss, actor, replay, coaching
+    return loss, replay, coaching
 
 
-def min_q(loss, observation, action, target: bool = False) -> torch.Tensor:
-    """[N] smaller of the critics' (or their targets') Q(s, a)."""
-    params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
-    values = []
-    for i in range(params.shape[0]):
-        with params[i].to_module(loss.qvalue_network):
-            out = loss.qvalue_network(TensorDict({"observation": observation, "action": action}, [len(action)]))
-        values.append(out["state_action_value"].reshape(-1))
-    return torch.stack(values).min(0).values
-
-
-def value_table(loss, actor, rows: TensorDict, gamma: float, generator: torch.Generator) -> dict[str, torch.Tensor]:
-    """Per-row reward, Q(s, a), V(s') and |TD error| of (relabelled) transitions."""
+def value_table(loss, rows: TensorDict) -> dict[str, torch.Tensor]:
+    """Per-row reward, Q(s, a), V(s') and |TD error| of (relabelled) transitions, by the loss's own TD(0) target."""
     with torch.no_grad():
-        q_sa = min_q(loss, rows["observation"], rows["action"])
-        with set_exploration_type(ExplorationType.RANDOM):
-            dist = actor.get_dist(TensorDict({"observation": rows["next", "observation"]}, [len(rows)]))
-            torch.manual_seed(int(torch.randint(0, 2**31 - 1, (1,), generator=generator)))
-            next_action = dist.rsample()
-            log_prob = dist.log_prob(next_action).reshape(-1)
-        alpha = float(loss.log_alpha.detach().exp())
-        terminal = rows["next", "terminated"].reshape(-1)
-        soft_value = (min_q(loss, rows["next", "observation"], next_action, target=True) - alpha * log_prob)
-        soft_value = torch.where(terminal, torch.zeros_like(soft_value), soft_value)
+        q_sa = loss.qvalues(rows, rows["action"], loss.qvalue_network_params).min(0).values
+        target = loss._target_value(rows)  # r + gamma (1 - terminated) V(s'), a' ~ pi(. | s') as in training
         reward = rows["next", "reward"].reshape(-1).float()
-        td = (q_sa - (reward + gamma * soft_value)).abs()
-    return {"reward": reward, "q_sa": q_sa, "v_next": soft_value, "td_abs": td, "terminal": terminal.float()}
+        terminal = rows["next", "terminated"].reshape(-1)
+        soft_value = (target - reward) / loss.value_estimator.gamma  # V(s'), 0 where terminal
+    return {"reward": reward, "q_sa": q_sa, "v_next": soft_value, "td_abs": (q_sa - target).abs(),
+            "terminal": terminal.float()}
 
 
 def summarise(table: dict[str, torch.Tensor], rating: torch.Tensor, counts: dict[int, int],
@@ -108,14 +95,9 @@ def summarise(table: dict[str, torch.Tensor], rating: torch.Tensor, counts: dict
 
 
 def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
-    scratch = run_dir / "diagnostics_scratch"
-    scratch.mkdir(exist_ok=True)
-    try:
-        cfg, loss, actor, replay, coaching = rebuild(run_dir, scratch)
-    finally:
-        for leftover in scratch.glob("*"):
-            leftover.unlink()
-        scratch.rmdir()
+    with tempfile.TemporaryDirectory() as scratch:  # the coaching program's log folder: nothing is written
+        loss, replay, coaching = rebuild(run_dir, Path(scratch))
+    torch.manual_seed(seed)  # the a' ~ pi(. | s') of the TD targets
     generator = torch.Generator().manual_seed(seed)
     everything = replay[: len(replay)]
     rating = everything["next", "quality_gt"].reshape(-1)
@@ -128,13 +110,13 @@ def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
         coach_reward = coaching.reward.coach_reward(rows["next", "observation"])
         rows = coaching.relabel(rows, from_replay=False)
     report = {"run": str(run_dir), "env_steps": len(replay), "alpha": float(loss.log_alpha.detach().exp()),
-              "replay": summarise(value_table(loss, actor, rows, cfg.agent.gamma, generator),
+              "replay": summarise(value_table(loss, rows),
                                   rows["next", "quality_gt"].reshape(-1), counts, coach_reward)}
     if coaching is not None and len(coaching.buffer):
         coach_rows = coaching.relabel(coaching.buffer[: len(coaching.buffer)].clone())
         coach_rating = coach_rows["next", "quality_gt"].reshape(-1)
         report["coach_buffer"] = summarise(
-            value_table(loss, actor, coach_rows, cfg.agent.gamma, generator), coach_rating,
+            value_table(loss, coach_rows), coach_rating,
             {k: int((coach_rating == k).sum()) for k in range(Q_MAX + 1)},
             coaching.reward.coach_reward(coach_rows["next", "observation"]))
         report["weights"] = dict(zip(("w_u", "w_c", "w_pi"), coaching.reward.weights.tolist()))

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 
 from rus_coach.coaching.reward import BANK_STATES, WEIGHTINGS
+from rus_coach.envs.ground_truth import Q_MAX
 from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
@@ -52,7 +53,7 @@ class EnvSection:
     """Episode length limit (paper: 50)."""
     eta: float = 10.0
     """Reward bonus at q_max in eq. (2) (paper: 10)."""
-    terminate_quality: int | None = 5
+    terminate_quality: int | None = Q_MAX
     """Rating that ends a training episode (paper: q_max = 5); null: episodes always run max_episode_steps."""
 
     def __post_init__(self) -> None:
@@ -64,8 +65,8 @@ class EnvSection:
         _positive_int("env.max_episode_steps", self.max_episode_steps)
         _require(isinstance(self.eta, (int, float)) and self.eta >= 0, "env.eta", self.eta, "a number >= 0")
         _require(self.terminate_quality is None or (isinstance(self.terminate_quality, int)
-                                                    and 1 <= self.terminate_quality <= 5),
-                 "env.terminate_quality", self.terminate_quality, "null or an integer rating in 1..5")
+                                                    and 1 <= self.terminate_quality <= Q_MAX),
+                 "env.terminate_quality", self.terminate_quality, f"null or an integer rating in 1..{Q_MAX}")
 
 
 @dataclass

@@ -40,10 +40,17 @@ def test_desired_coach_reward_grades_states_by_their_distance_to_where_coaching_
 
 def test_preferred_coach_reward_is_a_constant_bonus_along_the_approach():
     """The first version's bank (every state, width = their spread) rewards the bad start like the goal."""
-    reward = CoachReward(bank_states="preferred")
     features, quality = _approach()
-    reward.add_segment(features, quality)
-    assert torch.all(reward.coach_reward(features) == 1.0)
+    off_the_path = torch.zeros(2, 4)
+    off_the_path[:, 0] = torch.tensor([0.0, 10.0])  # beside the start (q = 1) and beside the goal (q = 5)
+    off_the_path[:, 1] = 1.0
+    preferred, desired = CoachReward(bank_states="preferred"), CoachReward(bank_states="desired")
+    for reward in (preferred, desired):
+        reward.add_segment(features, quality)
+    near_start, near_goal = preferred.coach_reward(off_the_path)
+    assert near_start == near_goal and near_start > 0.95
+    near_start, near_goal = desired.coach_reward(off_the_path)
+    assert near_start < 1e-10 < 0.5 < near_goal
 
 
 def test_add_segment_rejects_mismatched_ratings():
