@@ -20,7 +20,7 @@ from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
-COACH_STEPS = ("sac", "actor_only")
+COACH_STEPS = ("sac", "actor_only", "mixed")
 
 
 class ConfigError(ValueError):
@@ -205,7 +205,11 @@ class ScheduleSection:
     coach_step: str = "sac"
     """What a coaching gradient step on an R^c batch trains: 'sac' (critics, actor, temperature and the KL) or
     'actor_only' (the actor's SAC term and the KL; the coached transitions also go into R, where the critics
-    learn them with the rest)."""
+    learn them with the rest) or 'mixed' (no separate coaching steps: ``coach_rows`` rows of R^c join every
+    regular SAC batch, the KL on those rows; ``coach_updates`` and ``coach_batch_size`` are then unused)."""
+    coach_rows: int = 16
+    """R^c rows appended to each SAC batch under ``coach_step=mixed`` (16 per 256 of R: the share of coach rows
+    in what the default 'sac' form updates on, 2 x 128 per 16 x 256)."""
     coach_batch_size: int = 128
     """Transitions per coaching gradient step."""
     coach_buffer_size: int = 20000
@@ -252,6 +256,7 @@ class ScheduleSection:
         _require(isinstance(self.cache_coach_reward, bool), "schedule.cache_coach_reward", self.cache_coach_reward,
                  "true or false")
         _require(self.coach_step in COACH_STEPS, "schedule.coach_step", self.coach_step, f"one of {list(COACH_STEPS)}")
+        _positive_int("schedule.coach_rows", self.coach_rows)
         _require(self.coach_states in BANK_STATES, "schedule.coach_states", self.coach_states,
                  f"one of {list(BANK_STATES)}")
         _require(isinstance(self.coach_reward_width, (int, float)) and self.coach_reward_width > 0,

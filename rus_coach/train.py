@@ -147,14 +147,24 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     next_log = (counters["env_steps"] // cfg.logger.log_every + 1) * cfg.logger.log_every
     next_checkpoint = (counters["env_steps"] // cfg.logger.checkpoint_every + 1) * cfg.logger.checkpoint_every
 
-    def update(sample: TensorDict, coaching_step: bool = False) -> dict[str, float]:
+    def regular_batch() -> tuple[TensorDict, TensorDict | None]:
+        """A batch from R, and under ``coach_step=mixed`` (once coaching has started) the R^c rows that join it."""
+        if coaching is not None and coaching.mixes and coaching.started:
+            return buffer.sample(), coaching.coach_batch()
+        return buffer.sample(), None
+
+    def update(sample: TensorDict, coach_rows: TensorDict | None = None,
+               coaching_step: bool = False) -> dict[str, float]:
         """One SAC gradient step: Q regression, actor and temperature losses (+ the KL on coach rows).
 
-        A coaching step (a batch from R^c) with ``schedule.coach_step=actor_only`` moves the actor only.
+        ``coach_rows`` (R^c rows, ``coach_step=mixed``) are appended to the batch from R. A coaching step (a
+        batch from R^c) with ``schedule.coach_step=actor_only`` moves the actor only.
         """
         terms = None
         if coaching is not None:
             sample = coaching.relabel(sample, from_replay=not coaching_step)  # eq. (6) once coaching has started
+            if coach_rows is not None:  # r_c of R^c rows is computed, R's is read from its cache
+                sample = torch.cat([sample, coaching.relabel(coach_rows)])
             if cfg.schedule.kl_states == "all":
                 sample.set("kl_rows", torch.full((sample.shape[0], 1), coaching.started, dtype=torch.bool))
             if coaching_step and cfg.schedule.coach_step == "actor_only":
@@ -215,9 +225,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
         if counters["env_steps"] > cfg.collector.init_random_frames:
             with timer("update"):
                 for _ in range(max(1, round(cfg.optim.utd_ratio * frames))):
-                    window["losses"].append(update(buffer.sample()))
+                    window["losses"].append(update(*regular_batch()))
                     counters["updates"] += 1
-            if coaching is not None and coaching.started:
+            if coaching is not None and coaching.started and not coaching.mixes:
                 with timer("coach_update"):
                     for _ in range(cfg.schedule.coach_updates):  # coaching gradient steps on R^c (Algorithm 1)
                         window["coach_losses"].append(update(coaching.coach_batch(), coaching_step=True))

@@ -88,6 +88,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("schedule.coach_states=all", "schedule.coach_states"),
     ("env.terminate_quality=7", "env.terminate_quality"),
     ("schedule.coach_step=critic", "schedule.coach_step"),
+    ("schedule.coach_rows=0", "schedule.coach_rows"),
     ("schedule.reward_weights=free", "schedule.reward_weights"),
     ("num_threads=0", "num_threads"),
 ])
@@ -220,3 +221,22 @@ def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_p
     # regular SAC updates (on R) carry the KL after the first session, and not before it
     assert after and all(float(r["coach_fraction"]) == 1.0 and float(r["loss_coach_kl"]) > 0 for r in after)
     assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)
+
+
+def test_mixed_coach_rows_join_every_sac_batch_instead_of_coaching_steps(tmp_path):
+    """schedule.coach_step=mixed: after the first session each update's batch holds coach_rows rows of R^c."""
+    run = tmp_path / "run"
+    _train(run, *COACHED, "schedule.coach_step=mixed", "schedule.coach_rows=4", "logger.video=false")
+    header, *rows = (run / "metrics.csv").read_text().splitlines()
+    columns = header.split(",")
+    records = [dict(zip(columns, row.split(","))) for row in rows]
+    sessions = [int(line.split(",")[0]) for line in (run / "coaching.csv").read_text().splitlines()[1:]]
+    after = [r for r in records if int(r["env_steps"]) > sessions[0] + 16]
+    before = [r for r in records if int(r["env_steps"]) <= sessions[0] and r.get("coach_fraction", "") != ""]
+    # 4 R^c rows beside the 16 of R (TINY's batch size), the KL on them; no separate coaching steps
+    assert after and all(float(r["coach_fraction"]) == pytest.approx(4 / 20) and float(r["loss_coach_kl"]) > 0
+                         for r in after)
+    assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)
+    assert not any(name.startswith("coach_step_") for name in columns)
+    status = json.loads((run / "status.json").read_text())
+    assert status["updates"] == load_checkpoint(run)["counters"]["updates"] == 96 - 32

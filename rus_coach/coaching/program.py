@@ -65,7 +65,8 @@ class CoachingProgram:
                                     max_magnitude=schedule.max_magnitude, reaction_delay=schedule.reaction_delay,
                                     seed=seed)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(schedule.coach_buffer_size),
-                                             batch_size=schedule.coach_batch_size)
+                                             batch_size=schedule.coach_rows if self.mixes else
+                                             schedule.coach_batch_size)
         self.reward = CoachReward(seed=seed, bank_states=schedule.coach_states, width=schedule.coach_reward_width,
                                   weighting=schedule.reward_weights, max_aux_weight=schedule.max_aux_weight)
         self.expert = expert_policy
@@ -77,6 +78,11 @@ class CoachingProgram:
         self.terminate_quality = terminate_quality
         self.replay = None
         self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
+
+    @property
+    def mixes(self) -> bool:
+        """Whether R^c rows join the regular SAC batches (``coach_step=mixed``) instead of coaching steps."""
+        return self.schedule.coach_step == "mixed"
 
     @property
     def started(self) -> bool:
@@ -164,7 +170,8 @@ class CoachingProgram:
             self.replay_coach_reward[start: start + len(part)] = self.reward.coach_reward(part)
 
     def coach_batch(self) -> TensorDict | None:
-        """A batch from R^c for a coaching gradient step (None while it is empty)."""
+        """A batch from R^c (None while it is empty): ``schedule.coach_batch_size`` rows for a coaching
+        gradient step, or ``schedule.coach_rows`` to join an R batch under ``coach_step=mixed``."""
         return self.buffer.sample() if len(self.buffer) else None
 
     def state_dict(self) -> dict:
