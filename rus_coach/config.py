@@ -232,6 +232,9 @@ class ScheduleSection:
     learnt, mean 1; the first version)."""
     max_aux_weight: float = 0.2
     """Upper bound of w_c and w_Pi under 'anchored' (0.2 = one rating step of eq. 2, a "small" reward)."""
+    expert_action_edge: float = 0.999
+    """Coach actions are clamped to +-edge before the expert's maximum-likelihood fit (0.999: just inside the
+    bounds, where a tanh-Normal's density is finite; smaller keeps the expert's means off the bounds)."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
     noise: float = 0.1
@@ -265,6 +268,8 @@ class ScheduleSection:
                  f"one of {list(WEIGHTINGS)}")
         _require(isinstance(self.max_aux_weight, (int, float)) and self.max_aux_weight > 0,
                  "schedule.max_aux_weight", self.max_aux_weight, "a number > 0")
+        _require(isinstance(self.expert_action_edge, (int, float)) and 0 < self.expert_action_edge < 1,
+                 "schedule.expert_action_edge", self.expert_action_edge, "a number in (0, 1)")
         _require(isinstance(self.expert_min_scale, (int, float)) and self.expert_min_scale > 0,
                  "schedule.expert_min_scale", self.expert_min_scale, "a number > 0")
         _require(self.noise >= 0 and self.max_magnitude > 0, "schedule.noise/max_magnitude",

@@ -1,4 +1,5 @@
 import copy
+import math
 
 import pytest
 import torch
@@ -142,3 +143,21 @@ def test_expert_scale_floor_keeps_the_fit_and_the_kl_finite_on_a_few_saturated_a
     assert actor.module[0].module[1].scale_lb < 0.3 and all(p.requires_grad for p in actor.parameters())
     with pytest.raises(ValueError, match="min_scale"):
         make_expert_policy(actor, min_scale=0.0)
+
+
+def test_expert_action_edge_keeps_the_fitted_means_off_the_action_bounds():
+    torch.manual_seed(0)
+    actor = tiny_actor(4, 2)
+    observations = torch.randn(64, 4)
+    actions = torch.ones(64, 2)  # every correction a full increment
+    batch = TensorDict({"observation": observations}, [64])
+    means = {}
+    for edge in (0.999, 0.9):
+        expert = make_expert_policy(actor, min_scale=0.3)
+        fit_expert_policy(expert, observations, actions, steps=600, lr=1e-2, action_edge=edge)
+        means[edge] = expert(batch.clone())["loc"]
+    # the pre-tanh mean follows the clamped target: near atanh(0.9) = 1.47, not atanh(0.999) = 3.8
+    assert (means[0.9] - math.atanh(0.9)).abs().max() < 0.3
+    assert means[0.999].min() > 2.5
+    with pytest.raises(ValueError, match="action_edge"):
+        fit_expert_policy(expert, observations, actions, steps=1, action_edge=1.0)

@@ -89,6 +89,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("env.terminate_quality=7", "env.terminate_quality"),
     ("schedule.coach_step=critic", "schedule.coach_step"),
     ("schedule.coach_rows=0", "schedule.coach_rows"),
+    ("schedule.expert_action_edge=1.0", "schedule.expert_action_edge"),
     ("schedule.reward_weights=free", "schedule.reward_weights"),
     ("num_threads=0", "num_threads"),
 ])

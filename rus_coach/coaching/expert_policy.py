@@ -36,10 +36,19 @@ def make_expert_policy(actor, min_scale: float = 0.3):
 
 
 def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int = 200,
-                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0) -> float:
-    """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL."""
+                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0, action_edge: float = _EDGE) -> float:
+    """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL.
+
+    ``action_edge``: actions are clamped to [-edge, edge] first. At the default 0.999 a coach action at
+    a bound (the controller's largest increment: 15-42 % of coach actions per dimension in the 50k
+    pilots) puts the expert's pre-tanh mean near atanh(0.999) = 3.8, where a policy that matches it
+    has a tanh-space log-density of ~+6.5 per dimension; a smaller edge keeps the expert's means
+    where the actor can follow them without saturating.
+    """
     if len(observations) != len(actions) or len(actions) == 0:
         raise ValueError("fit_expert_policy needs as many observations as actions, at least one")
+    if not 0 < action_edge < 1:
+        raise ValueError(f"action_edge must be in (0, 1), got {action_edge!r}")
     from tensordict import TensorDict
 
     params = [p for p in policy.parameters()]
@@ -47,7 +56,7 @@ def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor,
         p.requires_grad_(True)
     optimiser = torch.optim.Adam(params, lr=lr)
     generator = torch.Generator().manual_seed(seed)
-    target = actions.float().clamp(-_EDGE, _EDGE)
+    target = actions.float().clamp(-action_edge, action_edge)
     nll = torch.tensor(float("nan"))
     for _ in range(steps):
         index = torch.randint(len(target), (min(batch_size, len(target)),), generator=generator)

@@ -111,7 +111,8 @@ class CoachingProgram:
         likelihood = self.reward.fit_weights()
         stored = self.buffer[: len(self.buffer)]
         nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
-                                steps=self.schedule.expert_fit_steps, seed=self.seed + self.sessions)
+                                steps=self.schedule.expert_fit_steps, seed=self.seed + self.sessions,
+                                action_edge=self.schedule.expert_action_edge)
         with open(self.corrections_path, "a") as f:
             for correction in result.corrections:
                 f.write(json.dumps(asdict(correction)) + "\n")
