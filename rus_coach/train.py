@@ -149,9 +149,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
 
     def regular_batch() -> tuple[TensorDict, TensorDict | None]:
         """A batch from R, and under ``coach_step=mixed`` (once coaching has started) the R^c rows that join it."""
-        if coaching is not None and coaching.mixes and coaching.started:
-            return buffer.sample(), coaching.coach_batch()
-        return buffer.sample(), None
+        mixing = coaching is not None and coaching.mixes and coaching.started
+        return buffer.sample(), coaching.coach_batch() if mixing else None
 
     def update(sample: TensorDict, coach_rows: TensorDict | None = None,
                coaching_step: bool = False) -> dict[str, float]:

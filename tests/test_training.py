@@ -210,15 +210,21 @@ def test_coach_buffer_survives_kill_and_resume(tmp_path):
     assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]
 
 
-def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_path):
-    run = tmp_path / "run"
-    _train(run, *COACHED, "schedule.kl_states=all", "logger.video=false")
+def _updates_around_first_session(run):
+    """metrics.csv's columns, and its update rows before the first session and one log window after it."""
     header, *rows = (run / "metrics.csv").read_text().splitlines()
     columns = header.split(",")
     records = [dict(zip(columns, row.split(","))) for row in rows]
     sessions = [int(line.split(",")[0]) for line in (run / "coaching.csv").read_text().splitlines()[1:]]
     after = [r for r in records if int(r["env_steps"]) > sessions[0] + 16]
     before = [r for r in records if int(r["env_steps"]) <= sessions[0] and r.get("coach_fraction", "") != ""]
+    return columns, before, after
+
+
+def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_path):
+    run = tmp_path / "run"
+    _train(run, *COACHED, "schedule.kl_states=all", "logger.video=false")
+    _, before, after = _updates_around_first_session(run)
     # regular SAC updates (on R) carry the KL after the first session, and not before it
     assert after and all(float(r["coach_fraction"]) == 1.0 and float(r["loss_coach_kl"]) > 0 for r in after)
     assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)
@@ -228,12 +234,7 @@ def test_mixed_coach_rows_join_every_sac_batch_instead_of_coaching_steps(tmp_pat
     """schedule.coach_step=mixed: after the first session each update's batch holds coach_rows rows of R^c."""
     run = tmp_path / "run"
     _train(run, *COACHED, "schedule.coach_step=mixed", "schedule.coach_rows=4", "logger.video=false")
-    header, *rows = (run / "metrics.csv").read_text().splitlines()
-    columns = header.split(",")
-    records = [dict(zip(columns, row.split(","))) for row in rows]
-    sessions = [int(line.split(",")[0]) for line in (run / "coaching.csv").read_text().splitlines()[1:]]
-    after = [r for r in records if int(r["env_steps"]) > sessions[0] + 16]
-    before = [r for r in records if int(r["env_steps"]) <= sessions[0] and r.get("coach_fraction", "") != ""]
+    columns, before, after = _updates_around_first_session(run)
     # 4 R^c rows beside the 16 of R (TINY's batch size), the KL on them; no separate coaching steps
     assert after and all(float(r["coach_fraction"]) == pytest.approx(4 / 20) and float(r["loss_coach_kl"]) > 0
                          for r in after)

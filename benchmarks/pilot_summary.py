@@ -1,0 +1,111 @@
+"""The pilot tables' figures from run records (no checkpoint needed).
+
+    python benchmarks/pilot_summary.py RUN_DIR [RUN_DIR ...]
+    python benchmarks/pilot_summary.py --compare A_RUN,A_RUN,... B_RUN,B_RUN,... [--permutations 20000]
+
+Per run (a ``python -m rus_coach.train`` directory), from ``metrics.csv``: the mean
+normalised training reward per 10k-step window, the maximum critic loss
+(``loss_qvalue`` of the regular updates) and the first logged step where it exceeds
+100 (a run-away: uncoached runs stay below 3); and from ``eval_p0_50trials.json``
+(``python -m rus_coach.evaluate checkpoint=RUN trials=50 out=RUN/eval_p0_50trials.json``),
+where present, the HQI per trial, the trials with an HQI and the mean first HQI step.
+
+``--compare A B`` pools the 50-trial evaluations of two groups of runs and gives a
+one-sided permutation test (trials pooled over seeds) that A has more HQIs and an
+earlier first HQI than B. This is how ``benchmarks/results/pilot_50k/README.md``'s
+round-3 figures were computed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+WINDOW = 10000
+RUNAWAY_LOSS = 100.0
+
+
+def summarise_run(run_dir: Path) -> dict:
+    """Reward per window, critic-loss extremes and (if evaluated with 50 trials) the HQI figures of one run."""
+    rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+    steps = np.array([int(r["env_steps"]) for r in rows])
+    reward = np.array([float(r["normalized_avg_reward"]) for r in rows])
+    windows = [float(reward[(steps > lo) & (steps <= lo + WINDOW)].mean())
+               for lo in range(0, int(steps.max()), WINDOW)]
+    losses = [(int(r["env_steps"]), float(r["loss_qvalue"])) for r in rows if r.get("loss_qvalue")]
+    runaway = next((step for step, value in losses if value > RUNAWAY_LOSS), None)
+    summary = {"run": str(run_dir), "env_steps": int(steps.max()), "reward_windows": windows,
+               "max_critic_loss": max((value for _, value in losses), default=float("nan")),
+               "critic_loss_over_100_from": runaway}
+    evaluation = run_dir / "eval_p0_50trials.json"
+    if evaluation.is_file():
+        trials = json.loads(evaluation.read_text())["trials"]
+        n_hqi = np.array(trials["n_hqi_gt"], dtype=float)
+        summary.update(hqi_per_trial=float(n_hqi.mean()), trials_with_hqi=int((n_hqi > 0).sum()),
+                       trials=len(n_hqi), first_hqi_step=float(np.mean(trials["first_hqi_step_gt"])))
+    return summary
+
+
+def pooled_trials(runs: list[Path]) -> tuple[np.ndarray, np.ndarray]:
+    """HQI counts and first HQI steps of all 50-trial evaluations of ``runs``, concatenated."""
+    counts, firsts = [], []
+    for run in runs:
+        trials = json.loads((run / "eval_p0_50trials.json").read_text())["trials"]
+        counts += trials["n_hqi_gt"]
+        firsts += trials["first_hqi_step_gt"]
+    return np.array(counts, dtype=float), np.array(firsts, dtype=float)
+
+
+def permutation_p(a: np.ndarray, b: np.ndarray, *, greater: bool, permutations: int = 20000,
+                  seed: int = 0) -> float:
+    """One-sided p that mean(a) - mean(b) is this large (``greater``) or this small by chance."""
+    observed = a.mean() - b.mean()
+    pooled = np.concatenate([a, b])
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(permutations):
+        rng.shuffle(pooled)
+        diff = pooled[:len(a)].mean() - pooled[len(a):].mean()
+        hits += diff >= observed if greater else diff <= observed
+    return hits / permutations
+
+
+def compare(group_a: list[Path], group_b: list[Path], permutations: int) -> dict:
+    (count_a, first_a), (count_b, first_b) = pooled_trials(group_a), pooled_trials(group_b)
+    return {"a": [str(r) for r in group_a], "b": [str(r) for r in group_b],
+            "hqi_per_trial": [float(count_a.mean()), float(count_b.mean())],
+            "trials_with_hqi": [int((count_a > 0).sum()), int((count_b > 0).sum())],
+            "trials": [len(count_a), len(count_b)],
+            "first_hqi_step": [float(first_a.mean()), float(first_b.mean())],
+            "p_more_hqi": permutation_p(count_a, count_b, greater=True, permutations=permutations),
+            "p_earlier_first_hqi": permutation_p(first_a, first_b, greater=False, permutations=permutations)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="*", type=Path, help="run directories holding metrics.csv")
+    parser.add_argument("--compare", nargs=2, metavar=("A_RUNS", "B_RUNS"),
+                        help="two comma-separated groups of runs with eval_p0_50trials.json")
+    parser.add_argument("--permutations", type=int, default=20000, help="permutations of the test")
+    args = parser.parse_args(argv)
+    if not args.runs and not args.compare:
+        parser.error("give run directories, or --compare A_RUNS B_RUNS")
+    if args.permutations < 1:
+        parser.error(f"--permutations must be >= 1, got {args.permutations}")
+    groups = [[Path(p) for p in group.split(",") if p] for group in args.compare or []]
+    missing = [str(r) for r in args.runs if not (r / "metrics.csv").is_file()]
+    missing += [str(r) for group in groups for r in group if not (r / "eval_p0_50trials.json").is_file()]
+    if missing:
+        parser.error(f"missing metrics.csv / eval_p0_50trials.json in: {', '.join(missing)}")
+    for run in args.runs:
+        print(json.dumps(summarise_run(run)))
+    if groups:
+        print(json.dumps(compare(*groups, args.permutations)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,55 @@
+"""benchmarks/pilot_summary.py on hand-made run records, as a user would call it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "benchmarks" / "pilot_summary.py"
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from pilot_summary import permutation_p  # noqa: E402
+
+
+def _run(root: Path, name: str, losses: list[float], n_hqi: list[int] | None = None) -> Path:
+    run = root / name
+    run.mkdir()
+    lines = ["env_steps,normalized_avg_reward,loss_qvalue"]
+    for i, loss in enumerate(losses):  # one row per 5k steps; the first has no update yet
+        lines.append(f"{5000 * (i + 1)},{0.01 * (i + 1)},{'' if i == 0 else loss}")
+    (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+    if n_hqi is not None:
+        first = [51.0 if n == 0 else 50.0 - n for n in n_hqi]
+        (run / "eval_p0_50trials.json").write_text(json.dumps({"trials": {"n_hqi_gt": n_hqi,
+                                                                           "first_hqi_step_gt": first}}))
+    return run
+
+
+def test_runs_report_reward_windows_and_the_first_runaway_step(tmp_path):
+    steady = _run(tmp_path, "steady", [0, 2.0, 2.5, 1.0], n_hqi=[0, 2, 0, 1])
+    runaway = _run(tmp_path, "runaway", [0, 5.0, 150.0, 1e6])
+    result = subprocess.run([sys.executable, str(SCRIPT), str(steady), str(runaway)], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    a, b = (json.loads(line) for line in result.stdout.splitlines())
+    assert a["reward_windows"] == [0.015, 0.035] and a["max_critic_loss"] == 2.5
+    assert a["critic_loss_over_100_from"] is None
+    assert (a["hqi_per_trial"], a["trials_with_hqi"], a["trials"]) == (0.75, 2, 4)
+    assert b["critic_loss_over_100_from"] == 15000 and b["max_critic_loss"] == 1e6 and "hqi_per_trial" not in b
+
+
+def test_permutation_test_separates_clear_differences_from_none():
+    better, worse = np.array([3.0] * 20), np.array([0.0] * 20)
+    assert permutation_p(better, worse, greater=True, permutations=2000) < 0.01
+    assert permutation_p(worse, better, greater=True, permutations=2000) > 0.99
+    same = np.array([0.0, 1.0] * 10)
+    assert 0.3 < permutation_p(same, same.copy(), greater=True, permutations=2000) <= 1.0
+
+
+def test_missing_records_are_named_before_any_output(tmp_path):
+    result = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a"), str(tmp_path / "b")],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0 and str(tmp_path / "a") in result.stderr and not result.stdout
