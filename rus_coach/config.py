@@ -21,6 +21,8 @@ from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
 COACH_STEPS = ("sac", "actor_only", "mixed")
+GRAD_CLIPS = ("joint", "per_optimizer")
+"""How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
 
 
 class ConfigError(ValueError):
@@ -137,6 +139,8 @@ class OptimSection:
     """Polyak factor of the target Q networks (tau = 0.005, standard SAC)."""
     max_grad_norm: float = 10.0
     """Gradient-norm clip of each update."""
+    grad_clip: str = "joint"
+    """'joint': one norm over actor, critics and temperature; 'per_optimizer': each clipped by its own norm."""
     fused_adam: bool = True
     """torch's single-kernel Adam (``fused=True``; equal to the default Adam to float rounding); false: foreach Adam."""
 
@@ -146,6 +150,7 @@ class OptimSection:
         _require(0.0 < self.target_update_polyak < 1.0, "optim.target_update_polyak", self.target_update_polyak,
                  "a number in (0, 1)")
         _require(self.max_grad_norm > 0, "optim.max_grad_norm", self.max_grad_norm, "a number > 0")
+        _require(self.grad_clip in GRAD_CLIPS, "optim.grad_clip", self.grad_clip, " or ".join(GRAD_CLIPS))
         _require(isinstance(self.fused_adam, bool), "optim.fused_adam", self.fused_adam, "true or false")
 
 

@@ -15,7 +15,7 @@ from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
-from rus_coach.config import AgentSection, OptimSection
+from rus_coach.config import GRAD_CLIPS, AgentSection, OptimSection
 from rus_coach.losses.fused_sac import FusedSACLoss
 
 
@@ -75,20 +75,39 @@ def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimize
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
-                  max_grad_norm: float, terms: tuple[str, ...] | None = None) -> dict[str, float]:
+                  max_grad_norm: float, terms: tuple[str, ...] | None = None,
+                  grad_clip: str = "joint") -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
 
     ``terms``: only these ``loss_*`` terms (e.g. the actor's); parameters they do not reach keep their
     values (Adam skips parameters without a gradient) and the targets are left as they are.
+    ``grad_clip``: ``joint`` rescales all gradients by one norm, so a critic's large gradient also shrinks the
+    actor's and the temperature's; ``per_optimizer`` clips each optimiser's parameters by their own norm.
+    The returned diagnostics include ``grad_norm_<optimiser>``, each group's norm before clipping.
     """
+    if grad_clip not in GRAD_CLIPS:
+        raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
     loss_td = loss(batch)
     total = sum(v for k, v in loss_td.items() if k.startswith("loss_") and (terms is None or k in terms))
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
     total.backward()
-    torch.nn.utils.clip_grad_norm_(loss.parameters(), max_grad_norm)
+    params = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
+              for name, opt in optimizers.items()}
+    norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) if group else torch.zeros(())
+             for name, group in params.items()}
+    if grad_clip == "joint":
+        joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
+        torch.nn.utils.clip_grads_with_norm_([p for group in params.values() for p in group], max_grad_norm,
+                                             joint_norm)
+    else:
+        for name, group in params.items():
+            if group:
+                torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
     for opt in optimizers.values():
         opt.step()
     if terms is None:
         target_updater.step()
-    return {k: float(v.detach()) for k, v in loss_td.items()}
+    out = {k: float(v.detach()) for k, v in loss_td.items()}
+    out.update({f"grad_norm_{name}": float(norm) for name, norm in norms.items()})
+    return out

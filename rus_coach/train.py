@@ -169,7 +169,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             if coaching_step and cfg.schedule.coach_step == "actor_only":
                 terms = ("loss_actor", "loss_coach_kl")
         return gradient_step(loss, optimizers, target_updater, sample.to(cfg.device), cfg.optim.max_grad_norm,
-                             terms)
+                             terms, cfg.optim.grad_clip)
 
     def log_window() -> None:
         """One metrics.csv row: the window's rewards, HQI rates, losses and env-steps/s."""

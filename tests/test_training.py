@@ -91,6 +91,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("schedule.coach_rows=0", "schedule.coach_rows"),
     ("schedule.expert_action_edge=1.0", "schedule.expert_action_edge"),
     ("schedule.reward_weights=free", "schedule.reward_weights"),
+    ("optim.grad_clip=both", "optim.grad_clip"),
     ("num_threads=0", "num_threads"),
 ])
 def test_bad_config_stops_before_any_work(tmp_path, override, message):

@@ -1,0 +1,61 @@
+"""``rus_coach.sac.gradient_step``: how ``optim.max_grad_norm`` applies (``optim.grad_clip``)."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.objectives import SoftUpdate
+
+from rus_coach.config import AgentSection, OptimSection
+from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+from rus_coach.sac import gradient_step, make_loss, make_optimizers
+
+OBS, ACT = 5, 3
+MAX_NORM = 1.0
+
+
+def _exploding_critic_batch(n=32):
+    """Rewards of 1e4: the critics' gradient is orders of magnitude above the actor's."""
+    torch.manual_seed(0)
+    return TensorDict({
+        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
+        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.full((n, 1), 1e4),
+        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
+
+
+def _clipped_norms(grad_clip):
+    """Returned (pre-clip) norms and the norms of the gradients Adam stepped with, per optimiser."""
+    torch.manual_seed(1)
+    loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
+    optimizers = make_optimizers(loss, OptimSection())
+    out = gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip=grad_clip)
+    stepped = {name: float(torch.nn.utils.get_total_norm(
+        [p.grad for g in opt.param_groups for p in g["params"]])) for name, opt in optimizers.items()}
+    return {name: out[f"grad_norm_{name}"] for name in optimizers}, stepped
+
+
+def test_joint_clip_shrinks_the_actor_gradient_with_the_exploding_critics():
+    raw, stepped = _clipped_norms("joint")
+    assert raw["qvalue"] > 100 * raw["actor"] and raw["actor"] > 0
+    scale = MAX_NORM / float(torch.linalg.vector_norm(torch.tensor(list(raw.values()))))
+    for name in raw:
+        assert stepped[name] == pytest.approx(raw[name] * scale, rel=1e-4)
+    assert stepped["actor"] < 0.01 * raw["actor"]
+
+
+def test_per_optimizer_clip_leaves_the_actor_gradient_whole_when_the_critics_explode():
+    raw, stepped = _clipped_norms("per_optimizer")
+    assert raw["qvalue"] > 100 * MAX_NORM
+    assert stepped["qvalue"] == pytest.approx(MAX_NORM, rel=1e-4)
+    for name in ("actor", "alpha"):
+        assert stepped[name] == pytest.approx(min(raw[name], MAX_NORM), rel=1e-4)
+    assert stepped["actor"] > 0
+
+
+def test_unknown_grad_clip_is_refused_before_any_step():
+    loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
+    optimizers = make_optimizers(loss, OptimSection())
+    before = [p.detach().clone() for p in loss.parameters()]
+    with pytest.raises(ValueError, match="grad_clip='both'.*joint, per_optimizer"):
+        gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip="both")
+    assert all(torch.equal(b, p) for b, p in zip(before, loss.parameters()))
