@@ -85,6 +85,8 @@ class AgentSection:
     """Entropy target; None means -action_dim (standard SAC)."""
     num_qvalue_nets: int = 2
     """Number of Q networks (clipped double Q)."""
+    critic_layer_norm: bool = False
+    """LayerNorm after each hidden layer of the Q networks (RLPD, Ball et al. 2023: bounds Q off the data)."""
     fused_loss: bool = True
     """SAC terms with the critics batched into single matrix products (``FusedSACLoss``, same values as TorchRL's
     ``SACLoss``); false runs TorchRL's own ``SACLoss`` code."""
@@ -96,6 +98,8 @@ class AgentSection:
         _require(0.0 < self.gamma < 1.0, "agent.gamma", self.gamma, "a number in (0, 1)")
         _require(self.alpha_init > 0, "agent.alpha_init", self.alpha_init, "a number > 0")
         _positive_int("agent.num_qvalue_nets", self.num_qvalue_nets)
+        _require(isinstance(self.critic_layer_norm, bool), "agent.critic_layer_norm", self.critic_layer_norm,
+                 "true or false")
         _require(isinstance(self.fused_loss, bool), "agent.fused_loss", self.fused_loss, "true or false")
 
 

@@ -37,8 +37,12 @@ def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[Prob
         return_log_prob=False,
         default_interaction_type="random",
     )
+    # LayerNorm (optional): Linear -> LayerNorm -> ReLU per hidden layer, as in RLPD (Ball et al. 2023), whose
+    # online batches also mix in off-policy rows (our R^c) and whose Q overestimates without it
+    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h, "device": device} for h in hidden]} \
+        if agent.critic_layer_norm else {}
     qvalue = ValueOperator(
-        MLP(num_cells=hidden, out_features=1, activation_class=nn.ReLU, device=device),
+        MLP(num_cells=hidden, out_features=1, activation_class=nn.ReLU, device=device, **norm),
         in_keys=["observation", "action"],
     )
     # materialise the lazy layers with one fake step

@@ -28,16 +28,23 @@ def _batch(n=32):
         ("next", "done"): terminated.clone(), ("next", "terminated"): terminated}, [n])
 
 
-def _losses(loss_class=FusedSACLoss, **kwargs):
+def _losses(loss_class=FusedSACLoss, layer_norm=False, **kwargs):
     """The same loss twice, fused and TorchRL's code, with identical parameters."""
     pair = []
     for fused in (True, False):
         torch.manual_seed(1)  # SACLoss draws the critic ensemble's initial weights from torch's RNG
-        actor, qvalue = tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT)
+        actor, qvalue = tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT, layer_norm=layer_norm)
         if loss_class is CoachedSACLoss:
             kwargs["coach_policy"] = tiny_actor(OBS, ACT)
         loss = loss_class(actor, qvalue, fused=fused, alpha_init=0.7, **kwargs)
         loss.make_value_estimator(gamma=0.9)
+        if layer_norm:  # LayerNorm starts at weight 1, bias 0: move them so that the affine part is tested
+            norms = [name for name, module in qvalue.named_modules() if isinstance(module, nn.LayerNorm)]
+            generator = torch.Generator().manual_seed(4)
+            with torch.no_grad():
+                for key, value in loss.qvalue_network_params.flatten_keys(".").items():
+                    if any(key.startswith(name + ".") for name in norms):
+                        value.add_(torch.rand(value.shape, generator=generator) - 0.5)
         pair.append(loss)
     return pair
 
@@ -50,9 +57,10 @@ def _values_and_grads(loss, batch):
             {name: p.grad for name, p in loss.named_parameters() if p.grad is not None})
 
 
+@pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
 @pytest.mark.parametrize("loss_class", [FusedSACLoss, CoachedSACLoss])
-def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class):
-    fused, reference = _losses(loss_class)
+def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm):
+    fused, reference = _losses(loss_class, layer_norm=layer_norm)
     (values, grads), (ref_values, ref_grads) = (_values_and_grads(fused, _batch()),
                                                 _values_and_grads(reference, _batch()))
     assert values.keys() == ref_values.keys() and grads.keys() == ref_grads.keys()

@@ -49,10 +49,14 @@ def _mlp_plan(root: nn.Module, mlp: MLP, what: str) -> list:
             if layer.bias is None:
                 raise ValueError(f"fused=True needs biased Linear layers in the {what}; pass fused=False")
             plan.append(("linear", prefix + (index, "weight"), prefix + (index, "bias")))
+        elif isinstance(layer, nn.LayerNorm) and len(layer.normalized_shape) == 1 and layer.elementwise_affine \
+                and layer.bias is not None:
+            plan.append(("norm", prefix + (index, "weight"), prefix + (index, "bias"), layer.eps))
         elif not any(True for _ in layer.parameters()) and not isinstance(layer, (nn.Dropout, nn.modules.batchnorm._BatchNorm)):
             plan.append(("act", layer))
         else:
-            raise ValueError(f"fused=True supports MLPs of Linear layers and parameter-free activations; the {what} "
+            raise ValueError(f"fused=True supports MLPs of Linear layers, LayerNorms over the last dimension and "
+                             f"parameter-free activations; the {what} "
                              f"has {type(layer).__name__}: pass fused=False")
     return plan
 
@@ -62,6 +66,10 @@ def _run_plan(x: torch.Tensor, plan: list, params: TensorDictBase, stacked: bool
     for step in plan:
         if step[0] == "act":
             x = step[1](x)
+        elif step[0] == "norm":
+            weight, bias = params.get(step[1]), params.get(step[2])
+            x = torch.nn.functional.layer_norm(x, x.shape[-1:], eps=step[3])
+            x = x * weight.unsqueeze(-2) + bias.unsqueeze(-2) if stacked else x * weight + bias
         elif stacked:
             x = torch.baddbmm(params.get(step[2]).unsqueeze(-2), x, params.get(step[1]).transpose(-1, -2))
         else:

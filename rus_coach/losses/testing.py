@@ -18,7 +18,8 @@ def tiny_actor(obs_dim: int, action_dim: int, hidden: int = 16) -> Probabilistic
                               distribution_kwargs={"low": spec.space.low, "high": spec.space.high})
 
 
-def tiny_qvalue(obs_dim: int, action_dim: int, hidden: int = 16) -> ValueOperator:
-    """A Q(s, a) network on (``observation``, ``action``)."""
-    return ValueOperator(MLP(in_features=obs_dim + action_dim, out_features=1, num_cells=[hidden]),
+def tiny_qvalue(obs_dim: int, action_dim: int, hidden: int = 16, layer_norm: bool = False) -> ValueOperator:
+    """A Q(s, a) network on (``observation``, ``action``); ``layer_norm``: Linear -> LayerNorm -> activation."""
+    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": hidden}} if layer_norm else {}
+    return ValueOperator(MLP(in_features=obs_dim + action_dim, out_features=1, num_cells=[hidden], **norm),
                          in_keys=["observation", "action"])
