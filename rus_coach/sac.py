@@ -39,7 +39,7 @@ def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[Prob
     )
     # LayerNorm (optional): Linear -> LayerNorm -> ReLU per hidden layer, as in RLPD (Ball et al. 2023), whose
     # online batches also mix in off-policy rows (our R^c) and whose Q overestimates without it
-    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h, "device": device} for h in hidden]} \
+    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h} for h in hidden]} \
         if agent.critic_layer_norm else {}
     qvalue = ValueOperator(
         MLP(num_cells=hidden, out_features=1, activation_class=nn.ReLU, device=device, **norm),

@@ -142,3 +142,19 @@ def test_policy_draw_replays_torchrl_tanh_normal(tanh_loc):
     reference = TanhNormal(loc, scale, low=-torch.ones(ACT), high=torch.ones(ACT), tanh_loc=tanh_loc)
     ref_action, ref_log_prob = reference.rsample_and_log_prob()
     assert torch.equal(action, ref_action) and torch.equal(log_prob, ref_log_prob)
+
+
+def test_layer_norm_critics_from_the_config_normalise_every_hidden_layer_in_the_fused_loss():
+    """agent.critic_layer_norm=true: Linear -> LayerNorm -> ReLU per hidden layer, batched by FusedSACLoss."""
+    from rus_coach.envs import make_env
+    from rus_coach.sac import make_sac_models
+
+    env = make_env("p0", batch_size=1, seed=0)
+    agent = AgentSection(hidden_sizes=[16, 8], critic_layer_norm=True)
+    actor, qvalue = make_sac_models(env, agent)
+    norms = [m.normalized_shape for m in qvalue.modules() if isinstance(m, nn.LayerNorm)]
+    assert norms == [(16,), (8,)]
+    assert not any(isinstance(m, nn.LayerNorm) for m in actor.modules())
+    loss, _ = make_loss(actor, qvalue, agent, OptimSection())
+    assert [step[0] for step in loss._q_plan] == ["linear", "norm", "act", "linear", "norm", "act", "linear"]
+    env.close()

@@ -92,6 +92,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("schedule.expert_action_edge=1.0", "schedule.expert_action_edge"),
     ("schedule.reward_weights=free", "schedule.reward_weights"),
     ("optim.grad_clip=both", "optim.grad_clip"),
+    ("agent.critic_layer_norm=maybe", "agent.critic_layer_norm"),
     ("num_threads=0", "num_threads"),
 ])
 def test_bad_config_stops_before_any_work(tmp_path, override, message):
