@@ -2,6 +2,7 @@
 
     python benchmarks/pilot_summary.py RUN_DIR [RUN_DIR ...]
     python benchmarks/pilot_summary.py --compare A_RUN,A_RUN,... B_RUN,B_RUN,... [--permutations 20000]
+        [--plot OUT.png --labels A_NAME B_NAME]
 
 Per run (a ``python -m rus_coach.train`` directory), from ``metrics.csv``: the mean
 normalised training reward per 10k-step window, the maximum critic loss
@@ -12,8 +13,9 @@ where present, the HQI per trial, the trials with an HQI and the mean first HQI 
 
 ``--compare A B`` pools the 50-trial evaluations of two groups of runs and gives a
 one-sided permutation test (trials pooled over seeds) that A has more HQIs and an
-earlier first HQI than B. This is how ``benchmarks/results/pilot_50k/README.md``'s
-round-3 figures were computed.
+earlier first HQI than B; ``--plot`` draws the two groups' training reward (per 10k-step window, each
+run and the group mean) and their 50-trial HQI figures per seed. This is how ``benchmarks/results/pilot_50k/README.md``'s
+round-3 and round-4 figures were computed.
 """
 
 from __future__ import annotations
@@ -85,15 +87,51 @@ def compare(group_a: list[Path], group_b: list[Path], permutations: int) -> dict
             "p_earlier_first_hqi": permutation_p(first_a, first_b, greater=False, permutations=permutations)}
 
 
+def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str, str], out: Path) -> None:
+    """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (curve, hqi, first) = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [2, 1, 1]})
+    for group, label, colour, offset in ((group_a, labels[0], "tab:blue", -0.15), (group_b, labels[1], "tab:grey", 0.15)):
+        summaries = [summarise_run(run) for run in group]
+        windows = np.array([s["reward_windows"] for s in summaries])
+        centres = (np.arange(windows.shape[1]) + 0.5) * WINDOW / 1000
+        for row in windows:
+            curve.plot(centres, row, color=colour, alpha=0.3, lw=1)
+        curve.plot(centres, windows.mean(0), color=colour, lw=2.5, marker="o", label=f"{label} (mean of {len(group)})")
+        seeds = np.arange(len(group))
+        hqi.scatter(seeds + offset, [s["hqi_per_trial"] for s in summaries], color=colour, label=label)
+        first.scatter(seeds + offset, [s["first_hqi_step"] for s in summaries], color=colour, label=label)
+        counts, firsts = pooled_trials(group)
+        hqi.axhline(counts.mean(), color=colour, ls="--", lw=1)
+        first.axhline(firsts.mean(), color=colour, ls="--", lw=1)
+    curve.set(xlabel="env steps (k)", ylabel="normalised training reward", title="training reward per 10k steps")
+    curve.legend(fontsize=8)
+    hqi.set(xlabel="run (seed order)", ylabel="HQIs per trial", title="HQIs, 50 trials (dashed: pooled)")
+    first.set(xlabel="run (seed order)", ylabel="step", title="first HQI step (51: none)")
+    for axis in (hqi, first):
+        axis.set_xticks(np.arange(max(len(group_a), len(group_b))))
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="*", type=Path, help="run directories holding metrics.csv")
     parser.add_argument("--compare", nargs=2, metavar=("A_RUNS", "B_RUNS"),
                         help="two comma-separated groups of runs with eval_p0_50trials.json")
     parser.add_argument("--permutations", type=int, default=20000, help="permutations of the test")
+    parser.add_argument("--plot", type=Path, help="with --compare: write the two groups' figure to this .png")
+    parser.add_argument("--labels", nargs=2, default=("A", "B"), metavar=("A_NAME", "B_NAME"),
+                        help="the groups' names in the figure")
     args = parser.parse_args(argv)
     if not args.runs and not args.compare:
         parser.error("give run directories, or --compare A_RUNS B_RUNS")
+    if args.plot is not None and (not args.compare or args.plot.suffix != ".png"):
+        parser.error(f"--plot needs --compare and a .png path, got {args.plot}")
     if args.permutations < 1:
         parser.error(f"--permutations must be >= 1, got {args.permutations}")
     groups = [[Path(p) for p in group.split(",") if p] for group in args.compare or []]
@@ -105,6 +143,8 @@ def main(argv: list[str] | None = None) -> None:
         print(json.dumps(summarise_run(run)))
     if groups:
         print(json.dumps(compare(*groups, args.permutations)))
+        if args.plot is not None:
+            plot_comparison(*groups, tuple(args.labels), args.plot)
 
 
 if __name__ == "__main__":

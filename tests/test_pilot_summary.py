@@ -53,3 +53,18 @@ def test_missing_records_are_named_before_any_output(tmp_path):
     result = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a"), str(tmp_path / "b")],
                             cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0 and str(tmp_path / "a") in result.stderr and not result.stdout
+
+
+def test_compare_plot_draws_both_groups_and_refuses_a_plot_without_compare(tmp_path):
+    coached = [_run(tmp_path, f"coached{k}", [0, 2.0, 2.5], n_hqi=[1, 2, 0, 1]) for k in range(2)]
+    plain = [_run(tmp_path, f"plain{k}", [0, 1.0, 1.5], n_hqi=[0, 0, 0, 1]) for k in range(2)]
+    out = tmp_path / "compare.png"
+    result = subprocess.run([sys.executable, str(SCRIPT), "--compare", ",".join(map(str, coached)),
+                             ",".join(map(str, plain)), "--permutations", "200", "--plot", str(out),
+                             "--labels", "coached", "none"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10000
+    refused = subprocess.run([sys.executable, str(SCRIPT), str(coached[0]), "--plot", str(tmp_path / "x.png")],
+                             cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert refused.returncode != 0 and "--plot needs --compare" in refused.stderr
+    assert not (tmp_path / "x.png").exists()
