@@ -10,6 +10,8 @@ normalised training reward per 10k-step window, the maximum critic loss
 100 (a run-away: uncoached runs stay below 3); and from ``eval_p0_50trials.json``
 (``python -m rus_coach.evaluate checkpoint=RUN trials=50 out=RUN/eval_p0_50trials.json``),
 where present, the HQI per trial, the trials with an HQI and the mean first HQI step.
+``--phantom p1`` reads ``eval_p1_50trials.json`` instead (``... env=p1 trials=50
+out=RUN/eval_p1_50trials.json``), the unseen phantom.
 
 ``--compare A B`` pools the 50-trial evaluations of two groups of runs and gives a
 one-sided permutation test (trials pooled over seeds) that A has more HQIs and an
@@ -31,7 +33,11 @@ WINDOW = 10000
 RUNAWAY_LOSS = 100.0
 
 
-def summarise_run(run_dir: Path) -> dict:
+def _evaluation(run_dir: Path, phantom: str) -> Path:
+    return run_dir / f"eval_{phantom}_50trials.json"
+
+
+def summarise_run(run_dir: Path, phantom: str = "p0") -> dict:
     """Reward per window, critic-loss extremes and (if evaluated with 50 trials) the HQI figures of one run."""
     rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
     steps = np.array([int(r["env_steps"]) for r in rows])
@@ -43,7 +49,7 @@ def summarise_run(run_dir: Path) -> dict:
     summary = {"run": str(run_dir), "env_steps": int(steps.max()), "reward_windows": windows,
                "max_critic_loss": max((value for _, value in losses), default=float("nan")),
                "critic_loss_over_100_from": runaway}
-    evaluation = run_dir / "eval_p0_50trials.json"
+    evaluation = _evaluation(run_dir, phantom)
     if evaluation.is_file():
         trials = json.loads(evaluation.read_text())["trials"]
         n_hqi = np.array(trials["n_hqi_gt"], dtype=float)
@@ -52,11 +58,11 @@ def summarise_run(run_dir: Path) -> dict:
     return summary
 
 
-def pooled_trials(runs: list[Path]) -> tuple[np.ndarray, np.ndarray]:
+def pooled_trials(runs: list[Path], phantom: str = "p0") -> tuple[np.ndarray, np.ndarray]:
     """HQI counts and first HQI steps of all 50-trial evaluations of ``runs``, concatenated."""
     counts, firsts = [], []
     for run in runs:
-        trials = json.loads((run / "eval_p0_50trials.json").read_text())["trials"]
+        trials = json.loads(_evaluation(run, phantom).read_text())["trials"]
         counts += trials["n_hqi_gt"]
         firsts += trials["first_hqi_step_gt"]
     return np.array(counts, dtype=float), np.array(firsts, dtype=float)
@@ -76,9 +82,9 @@ def permutation_p(a: np.ndarray, b: np.ndarray, *, greater: bool, permutations: 
     return hits / permutations
 
 
-def compare(group_a: list[Path], group_b: list[Path], permutations: int) -> dict:
-    (count_a, first_a), (count_b, first_b) = pooled_trials(group_a), pooled_trials(group_b)
-    return {"a": [str(r) for r in group_a], "b": [str(r) for r in group_b],
+def compare(group_a: list[Path], group_b: list[Path], permutations: int, phantom: str = "p0") -> dict:
+    (count_a, first_a), (count_b, first_b) = pooled_trials(group_a, phantom), pooled_trials(group_b, phantom)
+    return {"a": [str(r) for r in group_a], "b": [str(r) for r in group_b], "phantom": phantom,
             "hqi_per_trial": [float(count_a.mean()), float(count_b.mean())],
             "trials_with_hqi": [int((count_a > 0).sum()), int((count_b > 0).sum())],
             "trials": [len(count_a), len(count_b)],
@@ -87,7 +93,8 @@ def compare(group_a: list[Path], group_b: list[Path], permutations: int) -> dict
             "p_earlier_first_hqi": permutation_p(first_a, first_b, greater=False, permutations=permutations)}
 
 
-def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str, str], out: Path) -> None:
+def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str, str], out: Path,
+                    phantom: str = "p0") -> None:
     """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side."""
     import matplotlib
     matplotlib.use("Agg")
@@ -95,7 +102,7 @@ def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str,
 
     fig, (curve, hqi, first) = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [2, 1, 1]})
     for group, label, colour, offset in ((group_a, labels[0], "tab:blue", -0.15), (group_b, labels[1], "tab:grey", 0.15)):
-        summaries = [summarise_run(run) for run in group]
+        summaries = [summarise_run(run, phantom) for run in group]
         windows = np.array([s["reward_windows"] for s in summaries])
         centres = (np.arange(windows.shape[1]) + 0.5) * WINDOW / 1000
         for row in windows:
@@ -104,13 +111,13 @@ def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str,
         seeds = np.arange(len(group))
         hqi.scatter(seeds + offset, [s["hqi_per_trial"] for s in summaries], color=colour, label=label)
         first.scatter(seeds + offset, [s["first_hqi_step"] for s in summaries], color=colour, label=label)
-        counts, firsts = pooled_trials(group)
+        counts, firsts = pooled_trials(group, phantom)
         hqi.axhline(counts.mean(), color=colour, ls="--", lw=1)
         first.axhline(firsts.mean(), color=colour, ls="--", lw=1)
     curve.set(xlabel="env steps (k)", ylabel="normalised training reward", title="training reward per 10k steps")
     curve.legend(fontsize=8)
-    hqi.set(xlabel="run (seed order)", ylabel="HQIs per trial", title="HQIs, 50 trials (dashed: pooled)")
-    first.set(xlabel="run (seed order)", ylabel="step", title="first HQI step (51: none)")
+    hqi.set(xlabel="run (seed order)", ylabel="HQIs per trial", title=f"{phantom.upper()} HQIs, 50 trials (dashed: pooled)")
+    first.set(xlabel="run (seed order)", ylabel="step", title=f"{phantom.upper()} first HQI step (51: none)")
     for axis in (hqi, first):
         axis.set_xticks(np.arange(max(len(group_a), len(group_b))))
     fig.tight_layout()
@@ -122,7 +129,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="*", type=Path, help="run directories holding metrics.csv")
     parser.add_argument("--compare", nargs=2, metavar=("A_RUNS", "B_RUNS"),
-                        help="two comma-separated groups of runs with eval_p0_50trials.json")
+                        help="two comma-separated groups of runs with eval_<phantom>_50trials.json")
+    parser.add_argument("--phantom", choices=("p0", "p1"), default="p0",
+                        help="whose 50-trial evaluation to read: eval_<phantom>_50trials.json")
     parser.add_argument("--permutations", type=int, default=20000, help="permutations of the test")
     parser.add_argument("--plot", type=Path, help="with --compare: write the two groups' figure to this .png")
     parser.add_argument("--labels", nargs=2, default=("A", "B"), metavar=("A_NAME", "B_NAME"),
@@ -136,15 +145,15 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--permutations must be >= 1, got {args.permutations}")
     groups = [[Path(p) for p in group.split(",") if p] for group in args.compare or []]
     missing = [str(r) for r in args.runs if not (r / "metrics.csv").is_file()]
-    missing += [str(r) for group in groups for r in group if not (r / "eval_p0_50trials.json").is_file()]
+    missing += [str(r) for group in groups for r in group if not _evaluation(r, args.phantom).is_file()]
     if missing:
-        parser.error(f"missing metrics.csv / eval_p0_50trials.json in: {', '.join(missing)}")
+        parser.error(f"missing metrics.csv / eval_{args.phantom}_50trials.json in: {', '.join(missing)}")
     for run in args.runs:
-        print(json.dumps(summarise_run(run)))
+        print(json.dumps(summarise_run(run, args.phantom)))
     if groups:
-        print(json.dumps(compare(*groups, args.permutations)))
+        print(json.dumps(compare(*groups, args.permutations, args.phantom)))
         if args.plot is not None:
-            plot_comparison(*groups, tuple(args.labels), args.plot)
+            plot_comparison(*groups, tuple(args.labels), args.plot, args.phantom)
 
 
 if __name__ == "__main__":

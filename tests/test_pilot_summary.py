@@ -53,6 +53,10 @@ def test_missing_records_are_named_before_any_output(tmp_path):
     result = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a"), str(tmp_path / "b")],
                             cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0 and str(tmp_path / "a") in result.stderr and not result.stdout
+    evaluated_on_p0 = _run(tmp_path, "p0_only", [0, 1.0], n_hqi=[1, 0])
+    result = subprocess.run([sys.executable, str(SCRIPT), "--phantom", "p1", "--compare", str(evaluated_on_p0),
+                             str(evaluated_on_p0)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0 and "eval_p1_50trials.json" in result.stderr and not result.stdout
 
 
 def test_compare_plot_draws_both_groups_and_refuses_a_plot_without_compare(tmp_path):
