@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
+import dataclasses
 import json
 import sys
 import time
@@ -270,6 +271,22 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     return status
 
 
+RESUME_FREE = ("resume", "num_threads")
+"""Fields a ``resume=auto`` rerun may change: how it starts and where it runs, not what it trains."""
+
+
+def settings_changed(requested: TrainConfig, saved: TrainConfig) -> list[str]:
+    """``field=saved (asked requested)`` for each dotted field a rerun asks differently from the run's own."""
+    def flat(node, prefix=""):
+        if isinstance(node, dict):
+            return {key: value for name, child in node.items() for key, value in flat(child, f"{prefix}{name}.").items()}
+        return {prefix[:-1]: node}
+
+    asked, own = flat(dataclasses.asdict(requested)), flat(dataclasses.asdict(saved))
+    return [f"{key}={own.get(key)!r} (asked {asked.get(key)!r})" for key in sorted(asked.keys() | own.keys())
+            if key.split(".")[0] not in RESUME_FREE and asked.get(key) != own.get(key)]
+
+
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     """Validated config, run directory and, when resuming, the checkpoint to continue from."""
     cfg = OmegaConf.to_object(raw)
@@ -279,13 +296,19 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
         if not (run_dir / "checkpoint.pt").is_file():
             return cfg, run_dir, None
-        payload = load_checkpoint(run_dir)  # trained but not reported: evaluation and report only
+        payload = load_checkpoint(run_dir)  # killed, or trained but not reported, or finished
     else:
         run_dir = Path(cfg.resume)
         payload = load_checkpoint(run_dir)
         if payload.get("finished"):
             raise SystemExit(f"run {run_dir} already finished; nothing to resume")
     saved = saved_config(payload)
+    # resume=auto is a rerun of the same command: other settings would be silently ignored
+    changed = settings_changed(cfg, saved) if cfg.resume == "auto" else []
+    if changed:
+        raise ValueError(f"resume=auto: {run_dir} holds a run trained with other settings: {'; '.join(changed)}. "
+                         "Drop those overrides to continue it, or give the new settings a run folder of their "
+                         "own (hydra.run.dir / hydra.sweep.dir)")
     if cfg.num_threads is not None:  # where it runs now, not a property of the run
         saved.num_threads = cfg.num_threads
     return saved, run_dir, payload
@@ -293,15 +316,15 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
 
 @hydra.main(version_base=None, config_path="../conf", config_name="train")
 def main(raw) -> None:
-    if raw.resume == "auto" and run_finished(Path(HydraConfig.get().runtime.output_dir)):
-        print(f"run {HydraConfig.get().runtime.output_dir} already finished; skipped")
-        return
     try:
         cfg, run_dir, payload = resolve_run(raw)
     except (ValueError, FileNotFoundError) as error:  # bad values: one message, nothing written
         raise SystemExit(f"invalid training config: {error}") from None
     except Exception as error:  # OmegaConf validation errors wrap the ValueError
         raise SystemExit(f"invalid training config: {error}") from None
+    if raw.resume == "auto" and run_finished(run_dir):
+        print(f"run {run_dir} already finished; skipped")
+        return
     train(cfg, run_dir, payload)
 
 

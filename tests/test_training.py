@@ -129,6 +129,11 @@ def test_killed_run_resumes_to_completion(tmp_path):
     again = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "already finished; skipped" in again.stdout
     assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
+    # other settings into the same folder: refused, naming them, instead of silently reusing the run
+    other = subprocess.run([*args, "resume=auto", "agent.gamma=0.95"], cwd=ROOT, capture_output=True, text=True,
+                           timeout=600)
+    assert other.returncode != 0 and "agent.gamma=0.99 (asked 0.95)" in other.stderr
+    assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
 
 
 def test_trial_metrics_on_a_hand_made_trajectory():
