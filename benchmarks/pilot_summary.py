@@ -94,14 +94,19 @@ def compare(group_a: list[Path], group_b: list[Path], permutations: int, phantom
 
 
 def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str, str], out: Path,
-                    phantom: str = "p0") -> None:
-    """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side."""
+                    comparison: dict) -> None:
+    """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side.
+
+    ``comparison``: ``compare``'s result for the two groups (its pooled means are the dashed lines).
+    """
+    phantom = comparison["phantom"]
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (curve, hqi, first) = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [2, 1, 1]})
-    for group, label, colour, offset in ((group_a, labels[0], "tab:blue", -0.15), (group_b, labels[1], "tab:grey", 0.15)):
+    for index, (group, label, colour, offset) in enumerate(((group_a, labels[0], "tab:blue", -0.15),
+                                                            (group_b, labels[1], "tab:grey", 0.15))):
         summaries = [summarise_run(run, phantom) for run in group]
         windows = np.array([s["reward_windows"] for s in summaries])
         centres = (np.arange(windows.shape[1]) + 0.5) * WINDOW / 1000
@@ -109,11 +114,10 @@ def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str,
             curve.plot(centres, row, color=colour, alpha=0.3, lw=1)
         curve.plot(centres, windows.mean(0), color=colour, lw=2.5, marker="o", label=f"{label} (mean of {len(group)})")
         seeds = np.arange(len(group))
-        hqi.scatter(seeds + offset, [s["hqi_per_trial"] for s in summaries], color=colour, label=label)
-        first.scatter(seeds + offset, [s["first_hqi_step"] for s in summaries], color=colour, label=label)
-        counts, firsts = pooled_trials(group, phantom)
-        hqi.axhline(counts.mean(), color=colour, ls="--", lw=1)
-        first.axhline(firsts.mean(), color=colour, ls="--", lw=1)
+        hqi.scatter(seeds + offset, [s["hqi_per_trial"] for s in summaries], color=colour)
+        first.scatter(seeds + offset, [s["first_hqi_step"] for s in summaries], color=colour)
+        hqi.axhline(comparison["hqi_per_trial"][index], color=colour, ls="--", lw=1)
+        first.axhline(comparison["first_hqi_step"][index], color=colour, ls="--", lw=1)
     curve.set(xlabel="env steps (k)", ylabel="normalised training reward", title="training reward per 10k steps")
     curve.legend(fontsize=8)
     hqi.set(xlabel="run (seed order)", ylabel="HQIs per trial", title=f"{phantom.upper()} HQIs, 50 trials (dashed: pooled)")
@@ -151,9 +155,10 @@ def main(argv: list[str] | None = None) -> None:
     for run in args.runs:
         print(json.dumps(summarise_run(run, args.phantom)))
     if groups:
-        print(json.dumps(compare(*groups, args.permutations, args.phantom)))
+        comparison = compare(*groups, args.permutations, args.phantom)
+        print(json.dumps(comparison))
         if args.plot is not None:
-            plot_comparison(*groups, tuple(args.labels), args.plot, args.phantom)
+            plot_comparison(*groups, tuple(args.labels), args.plot, comparison)
 
 
 if __name__ == "__main__":
