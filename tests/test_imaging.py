@@ -123,8 +123,11 @@ def test_gel_band_exists_in_p1_and_not_in_p0(simulators):
 
 
 @pytest.mark.parametrize("name", sorted(PHANTOMS))
-def test_bladder_is_dark_and_enhances_what_lies_behind_it(simulators, name):
-    sim = simulators[name]
+def test_bladder_is_dark_and_enhances_what_lies_behind_it(name):
+    # the bladder alone (no organs behind it), so that the tissue behind it can be compared with tissue beside it
+    import dataclasses
+
+    sim = BModeSimulator(dataclasses.replace(get_phantom(name), surroundings=(), bladder_landmarks=()))
     pose, force = _optimum(name)
     image = sim.render(pose, force)[0].astype(float)
     labels = sim.render_labels(pose, force)[0]

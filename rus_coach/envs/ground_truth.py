@@ -8,7 +8,7 @@ from the phantom's anatomy, the probe pose and the normal force:
   section (e1 x e3); it falls when the plane is offset or the bladder flattened;
 * ``visible``   fraction of the cut section that is actually imaged: inside the fan
   (not clipped by its sides or depth), under coupled scanlines, not shadowed by
-  bone;
+  bone or bowel gas;
 * ``centring``  Gaussian in the angle between the central scanline and the section's
   centroid;
 * ``alignment`` Gaussian in the angle between the imaging plane and the bladder's
@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rus_coach.envs.phantoms import Phantom, get_phantom
+from rus_coach.envs.phantoms import Bar, Phantom, get_phantom
 from rus_coach.envs.probe import coupled_arc, imaging_frame
 
 Q_MAX = 5
@@ -86,6 +86,15 @@ def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
     return np.linalg.norm(diff, axis=-1)
 
 
+def _shadow_casters(phantom: Phantom) -> list:
+    """The opaque bars (bone, gas) among the phantom's inclusions."""
+    casters = [item.shape for item in phantom.inclusions if item.opaque]
+    if not all(isinstance(shape, Bar) for shape in casters):
+        raise ValueError(f"phantom {phantom.name!r}: opaque inclusions must be Bars (the ground truth traces their "
+                         f"shadows as capsules)")
+    return casters
+
+
 def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
     """Continuous quality score for poses ``(x, y, roll, pitch, yaw)`` [B, 5] and forces [B]."""
     phantom = get_phantom(phantom)
@@ -132,11 +141,13 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
 
     in_fan = (np.abs(angle) <= half_fov) & (rng >= probe.radius) & (rng <= probe.radius + probe.depth)
     coupled = (angle >= lo[:, None]) & (angle <= hi[:, None])
-    bone = phantom.bone
-    b_dir = np.asarray(bone.direction, float) / np.linalg.norm(bone.direction)
-    b0 = np.asarray(bone.centre) - bone.half_length * b_dir
-    b1 = np.asarray(bone.centre) + bone.half_length * b_dir
-    shadowed = _segment_distance(frame.apex[:, None, :], pts, b0, b1) < bone.radius
+    # bone and gas hide what lies behind them; they move down with the anatomy as the bladder does
+    drop = np.zeros((len(force), 1, 3))
+    drop[:, 0, 2] = phantom.anatomy_drop(force)
+    shadowed = np.zeros(pts.shape[:2], bool)
+    for caster in _shadow_casters(phantom):
+        a, b = caster.ends
+        shadowed |= _segment_distance(frame.apex[:, None, :], pts, a - drop, b - drop) < caster.radius
     visible = np.where(cuts, np.mean(in_fan & coupled & ~shadowed, axis=-1), 0.0)
 
     # --- centring of the section's centroid, alignment with the standard plane

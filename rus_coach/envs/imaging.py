@@ -11,9 +11,14 @@ How an image is made
 --------------------
 1. **Beam space.** ``n_lines`` scanlines fan out from the virtual apex over the
    field of view, each sampled at ``n_samples`` ranges from the array face to the
-   imaging depth. Each sample is classified from the phantom's analytic anatomy
-   (tissue, gel, urine in the compressed bladder, the hyperechoic bladder base,
-   bone, outside the block).
+   imaging depth. Each sample is classified from the phantom's analytic anatomy:
+   outside the block, then the structures by precedence (bone and gas first,
+   then the compressed bladder, then the other inclusions of
+   ``Phantom.inclusions``: ellipsoids, capsules and boxes, each of one tissue
+   class), then P1's gel layer or the tissue mimic. Where each structure lies
+   along a scanline is solved in closed form once per line (ray-ellipsoid,
+   ray-capsule and ray-box intervals), so a sample costs one comparison per
+   structure the line meets.
 2. **Along each scanline** (Numba kernel, one loop per line): two-way attenuation
    (alpha f, dB/cm/MHz, summed over the tissues crossed), transmission loss at each
    interface (1 - Gamma^2 with Gamma the amplitude reflection coefficient from the
@@ -22,7 +27,9 @@ How an image is made
    phantom (two Gaussian fields, in phase and quadrature, trilinearly sampled in
    phantom coordinates). Urine attenuates almost nothing, so tissue behind the
    bladder is brighter than beside it (posterior enhancement); bone reflects and
-   attenuates strongly (acoustic shadow); the block's bottom and sides meet air.
+   attenuates strongly (acoustic shadow); bowel gas reflects almost everything,
+   with a fading, banded ring-down behind its wall (reverberation) and a dense
+   shadow; the block's bottom and sides meet air.
 3. **Coupling.** Scanlines outside the coupled arc carry no echoes, only decaying
    near-field ringing (reverberation in the coupling gap); below the phantom's
    minimum contact force the image is black.
@@ -49,20 +56,22 @@ What the paper leaves open, and what is chosen here
   profile with a finer texture gave the same at three times the cost).
 * The image is square, pixels are square, the fan's top edge is at the top row;
   rows below the fan and pixels outside it are black.
-* Compression only moves and flattens the bladder (``Phantom.deformed_bladder``)
+* Compression moves the anatomy down by part of the tissue's compression
+  (``Phantom.anatomy_drop``), flattens the bladder (``Phantom.deformed_bladder``)
   and depresses P1's gel/tissue interface by the tissue layer's compression; the
-  speckle texture is not deformed.
+  other structures keep their shape and the speckle texture is not deformed.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import cv2
 import numpy as np
 from numba import njit, prange
 
-from rus_coach.envs.phantoms import Acoustics, Phantom, get_phantom
+from rus_coach.envs.phantoms import TISSUES, Acoustics, Box, Ellipsoid, Phantom, get_phantom
 from rus_coach.envs.probe import ProbeSpec, coupled_arc, imaging_frame
 
 # The images are small (a few hundred microseconds of OpenCV work each): OpenCV's
@@ -70,12 +79,16 @@ from rus_coach.envs.probe import ProbeSpec, coupled_arc, imaging_frame
 # throughput on two cores (measured: 8.4 -> 4.2 ms per batch of 16), so it is off.
 cv2.setNumThreads(0)
 
-LABEL_NAMES = ("none", "tissue", "gel", "urine", "bone", "outside", "bladder_base")
-"""Tissue labels of :meth:`BModeSimulator.render_labels`, by index."""
-NONE, TISSUE, GEL, URINE, BONE, OUTSIDE, BLADDER_BASE = range(7)
+LABEL_NAMES = ("none", "tissue", "gel", "urine", "bone", "outside", "bladder_base", "prostate", "urethra",
+               "seminal_vesicle", "bowel", "gas", "blood", "muscle", "small_bowel")
+"""Tissue labels of :meth:`BModeSimulator.render_labels`, by index; inclusions take their tissue's label."""
+(NONE, TISSUE, GEL, URINE, BONE, OUTSIDE, BLADDER_BASE, PROSTATE, URETHRA, SEMINAL_VESICLE, BOWEL, GAS,
+ BLOOD, MUSCLE, SMALL_BOWEL) = range(len(LABEL_NAMES))
 
 AIR = Acoustics(attenuation_db_cm_mhz=1.0, impedance_mrayl=0.0004, scatter_density=0.0, scatter_strength=0.0)
 """What lies beyond the block (air / table top): a near-total reflector."""
+
+_ELLIPSOID, _CAPSULE, _BOX = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -153,16 +166,75 @@ def _texture(tex, x, y, z, inv_voxel):
     return a, b
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _sphere_span(wx, wy, wz, dx, dy, dz, r2):
+    """Ray parameters (enter, exit) of the unit-speed ray o + t d in a sphere of squared radius r2, w = o - centre."""
+    bq = wx * dx + wy * dy + wz * dz
+    disc = bq * bq - (wx * wx + wy * wy + wz * wz - r2)
+    if disc <= 0.0:
+        return np.inf, -np.inf
+    s = np.sqrt(disc)
+    return -bq - s, -bq + s
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _capsule_span(ox, oy, oz, dx, dy, dz, a, b, radius):
+    """Ray parameters (enter, exit) in the capsule of ``radius`` around segment a-b (convex: one interval)."""
+    r2 = radius * radius
+    lo, hi = _sphere_span(ox - a[0], oy - a[1], oz - a[2], dx, dy, dz, r2)
+    lo2, hi2 = _sphere_span(ox - b[0], oy - b[1], oz - b[2], dx, dy, dz, r2)
+    lo, hi = min(lo, lo2), max(hi, hi2)
+    ux, uy, uz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    length = np.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / length, uy / length, uz / length
+    wx, wy, wz = ox - a[0], oy - a[1], oz - a[2]
+    du = dx * ux + dy * uy + dz * uz
+    wu = wx * ux + wy * uy + wz * uz
+    px, py, pz = dx - du * ux, dy - du * uy, dz - du * uz
+    qx, qy, qz = wx - wu * ux, wy - wu * uy, wz - wu * uz
+    aq = px * px + py * py + pz * pz
+    if aq > 1e-12:
+        bq = qx * px + qy * py + qz * pz
+        disc = bq * bq - aq * (qx * qx + qy * qy + qz * qz - r2)
+        if disc > 0.0:
+            s = np.sqrt(disc)
+            t1, t2 = (-bq - s) / aq, (-bq + s) / aq
+            if abs(du) > 1e-12:  # keep the part whose axial coordinate lies on the segment
+                ta, tb = -wu / du, (length - wu) / du
+                t1, t2 = max(t1, min(ta, tb)), min(t2, max(ta, tb))
+            elif not 0.0 <= wu <= length:
+                t2 = t1
+            if t1 < t2:
+                lo, hi = min(lo, t1), max(hi, t2)
+    return lo, hi
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _box_span(ox, oy, oz, dx, dy, dz, centre, half, axes):
+    """Ray parameters (enter, exit) in the box of ``half`` sizes along the rows of ``axes`` around ``centre``."""
+    lo, hi = -np.inf, np.inf
+    wx, wy, wz = ox - centre[0], oy - centre[1], oz - centre[2]
+    for axis in range(3):
+        o = axes[axis, 0] * wx + axes[axis, 1] * wy + axes[axis, 2] * wz
+        d = axes[axis, 0] * dx + axes[axis, 1] * dy + axes[axis, 2] * dz
+        if abs(d) < 1e-12:
+            if abs(o) > half[axis]:
+                return np.inf, -np.inf
+            continue
+        t1, t2 = (-half[axis] - o) / d, (half[axis] - o) / d
+        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+    if lo >= hi:
+        return np.inf, -np.inf
+    return lo, hi
+
+
 @njit(cache=True, fastmath=True, parallel=True)
-def _trace(apex, lateral, axial, lo, hi, active, centre, to_sphere, gel_bottom, has_gel,
-           block, bone_a, bone_b, bone_r, mark_a, mark_b, mark_r, angles, ranges, step_loss, impedance, scatter,
-           specular_gain, oblique_floor, ringing_gain, tex, inv_voxel, out_i, out_q, labels):
+def _trace(apex, lateral, axial, lo, hi, active, drop, gel_bottom, has_gel, block, kinds, start, end, radius,
+           to_sphere, shape_label, angles, ranges, step_loss, impedance, scatter, specular_gain, oblique_floor,
+           ringing_gain, gas_label, tex, inv_voxel, spans, hits, out_i, out_q, labels):
     n_batch, n_lines, n_samples = out_i.shape
+    n_shapes = kinds.shape[0]
     face = ranges[0]
-    bone_d = bone_b - bone_a
-    bone_len2 = bone_d[0] ** 2 + bone_d[1] ** 2 + bone_d[2] ** 2
-    mark_d = mark_b - mark_a
-    mark_len2 = mark_d[0] ** 2 + mark_d[1] ** 2 + mark_d[2] ** 2
     for job in prange(n_batch * n_lines):
         b = job // n_lines
         line = job % n_lines
@@ -172,42 +244,64 @@ def _trace(apex, lateral, axial, lo, hi, active, centre, to_sphere, gel_bottom, 
         dy = st * lateral[b, 1] + ct * axial[b, 1]
         dz = st * lateral[b, 2] + ct * axial[b, 2]
         coupled = active[b] and lo[b] <= theta <= hi[b]
+        # the ray in anatomy coordinates (the anatomy has dropped by drop[b] under the probe's force),
+        # and where along it each structure lies: analytic spans, so each sample only compares ranges
+        ox, oy, oz = apex[b, 0], apex[b, 1], apex[b, 2] + drop[b]
+        for s in range(n_shapes):
+            if kinds[s] == 0:
+                t = to_sphere[b, s]
+                wx, wy, wz = ox - start[s, 0], oy - start[s, 1], oz - start[s, 2]
+                sx = t[0, 0] * wx + t[0, 1] * wy + t[0, 2] * wz
+                sy = t[1, 0] * wx + t[1, 1] * wy + t[1, 2] * wz
+                sz = t[2, 0] * wx + t[2, 1] * wy + t[2, 2] * wz
+                ex = t[0, 0] * dx + t[0, 1] * dy + t[0, 2] * dz
+                ey = t[1, 0] * dx + t[1, 1] * dy + t[1, 2] * dz
+                ez = t[2, 0] * dx + t[2, 1] * dy + t[2, 2] * dz
+                aq = ex * ex + ey * ey + ez * ez
+                bq = sx * ex + sy * ey + sz * ez
+                disc = bq * bq - aq * (sx * sx + sy * sy + sz * sz - 1.0)
+                if disc > 0.0:
+                    root = np.sqrt(disc)
+                    spans[job, s, 0] = (-bq - root) / aq
+                    spans[job, s, 1] = (-bq + root) / aq
+                else:
+                    spans[job, s, 0] = np.inf
+                    spans[job, s, 1] = -np.inf
+            elif kinds[s] == 1:
+                spans[job, s, 0], spans[job, s, 1] = _capsule_span(ox, oy, oz, dx, dy, dz, start[s], end[s],
+                                                                    radius[s])
+            else:  # a box: centre start[s], half sizes end[s], local axes to_sphere[b, s] (rows)
+                spans[job, s, 0], spans[job, s, 1] = _box_span(ox, oy, oz, dx, dy, dz, start[s], end[s],
+                                                                to_sphere[b, s])
+        # the structures this line meets, in precedence order: only these are compared per sample
+        n_hit = 0
+        for s in range(n_shapes):
+            if spans[job, s, 1] > ranges[0] and spans[job, s, 0] < ranges[n_samples - 1]:
+                hits[job, n_hit] = s
+                n_hit += 1
         transmit = 1.0  # two-way interface transmission times attenuation so far (amplitude)
         previous = -1
+        previous_owner = -1
+        ring, ring_start = 0.0, 0.0  # reverberation behind a gas wall: amplitude and where it began
         for k in range(n_samples):
             r = ranges[k]
             px = apex[b, 0] + r * dx
             py = apex[b, 1] + r * dy
             pz = apex[b, 2] + r * dz
-            # --- tissue class from the analytic anatomy
-            ex = px - centre[b, 0]
-            ey = py - centre[b, 1]
-            ez = pz - centre[b, 2]
-            sx = to_sphere[b, 0, 0] * ex + to_sphere[b, 0, 1] * ey + to_sphere[b, 0, 2] * ez
-            sy = to_sphere[b, 1, 0] * ex + to_sphere[b, 1, 1] * ey + to_sphere[b, 1, 2] * ez
-            sz = to_sphere[b, 2, 0] * ex + to_sphere[b, 2, 1] * ey + to_sphere[b, 2, 2] * ez
-            t = ((px - bone_a[0]) * bone_d[0] + (py - bone_a[1]) * bone_d[1] + (pz - bone_a[2]) * bone_d[2]) / bone_len2
-            t = min(max(t, 0.0), 1.0)
-            qx = px - bone_a[0] - t * bone_d[0]
-            qy = py - bone_a[1] - t * bone_d[1]
-            qz = pz - bone_a[2] - t * bone_d[2]
-            t = ((px - mark_a[0]) * mark_d[0] + (py - mark_a[1]) * mark_d[1] + (pz - mark_a[2]) * mark_d[2]) / mark_len2
-            t = min(max(t, 0.0), 1.0)
-            mx = px - mark_a[0] - t * mark_d[0]
-            my = py - mark_a[1] - t * mark_d[1]
-            mz = pz - mark_a[2] - t * mark_d[2]
+            # --- tissue class: the block's walls, then the structures by precedence, then the layers
+            owner = -1
             if abs(px) > block[0] or abs(py) > block[1] or pz < -block[2]:
                 label = 5
-            elif qx * qx + qy * qy + qz * qz < bone_r * bone_r:
-                label = 4
-            elif sx * sx + sy * sy + sz * sz < 1.0:
-                label = 3
-            elif mx * mx + my * my + mz * mz < mark_r * mark_r:
-                label = 6
-            elif has_gel and pz > gel_bottom[b]:
-                label = 2
             else:
-                label = 1
+                label = -1
+                for h in range(n_hit):
+                    s = hits[job, h]
+                    if spans[job, s, 0] <= r < spans[job, s, 1]:
+                        label = shape_label[s]
+                        owner = s
+                        break
+                if label < 0:
+                    label = 2 if has_gel and pz > gel_bottom[b] else 1
             labels[b, line, k] = label
             if not coupled:
                 out_q[b, line, k] = 0.0
@@ -216,24 +310,42 @@ def _trace(apex, lateral, axial, lo, hi, active, centre, to_sphere, gel_bottom, 
                     out_i[b, line, k] = ringing_gain * np.exp(-depth / 3.0) * (0.55 + 0.45 * np.cos(depth * 5.2))
                 else:
                     out_i[b, line, k] = 0.0
+                previous, previous_owner = label, owner
                 continue
             echo = 0.0
             if previous >= 0 and label != previous:
                 z1, z2 = impedance[previous], impedance[label]
                 gamma = abs(z2 - z1) / (z2 + z1)
-                # surface normal of the structure crossed, for the incidence angle
-                if label == 3 or previous == 3:
-                    nx = to_sphere[b, 0, 0] * sx + to_sphere[b, 1, 0] * sy + to_sphere[b, 2, 0] * sz
-                    ny = to_sphere[b, 0, 1] * sx + to_sphere[b, 1, 1] * sy + to_sphere[b, 2, 1] * sz
-                    nz = to_sphere[b, 0, 2] * sx + to_sphere[b, 1, 2] * sy + to_sphere[b, 2, 2] * sz
-                elif label == 4 or previous == 4:
-                    nx, ny, nz = qx, qy, qz
-                elif label == 6 or previous == 6:
-                    nx, ny, nz = mx, my, mz
-                elif label == 5 or previous == 5:
+                # surface normal of the structure entered (or left), for the incidence angle
+                s = owner if owner >= 0 else previous_owner
+                if label == 5 or previous == 5:
                     nx = 1.0 if abs(px) > block[0] else 0.0
                     ny = 1.0 if abs(py) > block[1] else 0.0
                     nz = 1.0 if pz < -block[2] else 0.0
+                elif s >= 0 and kinds[s] == 0:
+                    t = to_sphere[b, s]
+                    wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
+                    sx = t[0, 0] * wx + t[0, 1] * wy + t[0, 2] * wz
+                    sy = t[1, 0] * wx + t[1, 1] * wy + t[1, 2] * wz
+                    sz = t[2, 0] * wx + t[2, 1] * wy + t[2, 2] * wz
+                    nx = t[0, 0] * sx + t[1, 0] * sy + t[2, 0] * sz
+                    ny = t[0, 1] * sx + t[1, 1] * sy + t[2, 1] * sz
+                    nz = t[0, 2] * sx + t[1, 2] * sy + t[2, 2] * sz
+                elif s >= 0 and kinds[s] == 2:
+                    t = to_sphere[b, s]
+                    wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
+                    face_axis, closest = 0, -1.0
+                    for axis in range(3):
+                        rel = abs(t[axis, 0] * wx + t[axis, 1] * wy + t[axis, 2] * wz) / end[s, axis]
+                        if rel > closest:
+                            face_axis, closest = axis, rel
+                    nx, ny, nz = t[face_axis, 0], t[face_axis, 1], t[face_axis, 2]
+                elif s >= 0:
+                    ux, uy, uz = end[s, 0] - start[s, 0], end[s, 1] - start[s, 1], end[s, 2] - start[s, 2]
+                    wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
+                    u = (wx * ux + wy * uy + wz * uz) / (ux * ux + uy * uy + uz * uz)
+                    u = min(max(u, 0.0), 1.0)
+                    nx, ny, nz = wx - u * ux, wy - u * uy, wz - u * uz
                 else:
                     nx, ny, nz = 0.0, 0.0, 1.0
                 norm = np.sqrt(nx * nx + ny * ny + nz * nz) + 1e-12
@@ -241,12 +353,19 @@ def _trace(apex, lateral, axial, lo, hi, active, centre, to_sphere, gel_bottom, 
                 cos2 = cos_inc * cos_inc
                 echo = specular_gain * gamma * (cos2 * cos2 * (1.0 - oblique_floor) + oblique_floor) * transmit
                 transmit *= 1.0 - gamma * gamma
+            if label == gas_label and previous != gas_label:
+                ring, ring_start = echo, r
+            elif label != gas_label:
+                ring = 0.0
             transmit *= step_loss[label]  # two-way attenuation over this sample
             amplitude = transmit * scatter[label]
             speckle_i, speckle_q = _texture(tex, px, py, pz, inv_voxel)
+            if ring > 0.0:  # ring-down: the echo bounces inside the gas wall, a bright, fading, banded tail
+                depth = (r - ring_start) * 1000.0  # mm
+                echo += 0.08 * ring * np.exp(-depth / 3.0) * (0.6 + 0.4 * np.cos(depth * 2.5)) * (k > 0)
             out_i[b, line, k] = echo + amplitude * speckle_i
             out_q[b, line, k] = amplitude * speckle_q
-            previous = label
+            previous, previous_owner = label, owner
 
 
 class BModeSimulator:
@@ -272,7 +391,9 @@ class BModeSimulator:
         self.angles = np.linspace(-spec.half_fov, spec.half_fov, config.n_lines)
         self.ranges = spec.radius + np.linspace(0.0, spec.depth, config.n_samples)
         media = [AIR, phantom.layers[-1].acoustics, phantom.layers[0].acoustics, phantom.bladder.acoustics,
-                 phantom.bone.acoustics, AIR, phantom.landmark.acoustics]  # indexed by label
+                 phantom.bone.acoustics, AIR]  # indexed by label
+        media += [TISSUES[name] for name in LABEL_NAMES[len(media):]]
+        self._shapes = _shape_table(phantom)
         dr_cm = (self.ranges[1] - self.ranges[0]) * 100.0
         # amplitude kept after crossing one sample twice (down and back): 10^(-2 alpha f dr / 20)
         self._step_loss = 10.0 ** (-2.0 * np.array([m.attenuation_db_cm_mhz for m in media])
@@ -290,8 +411,6 @@ class BModeSimulator:
         self._tgc_f32 = (10.0 ** (2.0 * TISSUE_ATTENUATION * spec.frequency_mhz * depth_cm / 20.0)).astype(np.float32)
         self._map_x, self._map_y, self.pixel_size = self._scan_conversion_maps()
         self._block = np.array([phantom.block_size[0] / 2, phantom.block_size[1] / 2, phantom.block_size[2]])
-        self._bone_a, self._bone_b = _bar_ends(phantom.bone)
-        self._mark_a, self._mark_b = _bar_ends(phantom.landmark)
 
     # ------------------------------------------------------------------ setup helpers
     def _speckle_mean(self) -> float:
@@ -333,21 +452,24 @@ class BModeSimulator:
         phantom = self.phantom
         frame = imaging_frame(phantom, poses, forces)
         lo, hi = coupled_arc(phantom, frame, forces)
-        centre, radii = phantom.deformed_bladder(forces)
-        rot = phantom.bladder.rotation
-        to_sphere = np.ascontiguousarray((rot.T[None] / radii[:, :, None]))  # diag(1/r) R^T
-        base = phantom.layers[-1]
-        gel_bottom = -forces / base.stiffness
+        _, radii = phantom.deformed_bladder(forces)
+        shapes = self._shapes
+        to_sphere = np.repeat(shapes.to_sphere[None], len(poses), axis=0)
+        # the bladder (shape 0 of its kind) flattens under force: diag(1/r) R^T per image
+        to_sphere[:, shapes.bladder] = phantom.bladder.rotation.T[None] / radii[:, :, None]
+        gel_bottom = -forces / phantom.layers[-1].stiffness
         n = len(poses)
         shape = (n, self.config.n_lines, self.config.n_samples)
         out_i, out_q = np.empty(shape, np.float32), np.empty(shape, np.float32)
         labels = np.empty(shape, np.uint8)
+        spans = np.empty((n * self.config.n_lines, len(shapes.kinds), 2))
+        hits = np.empty((n * self.config.n_lines, len(shapes.kinds)), np.int64)
         _trace(frame.apex, frame.lateral, frame.axial, lo, hi, forces >= phantom.min_contact_force,
-               centre, to_sphere, gel_bottom, len(phantom.layers) > 1, self._block, self._bone_a, self._bone_b,
-               phantom.bone.radius, self._mark_a, self._mark_b, phantom.landmark.radius, self.angles, self.ranges, self._step_loss, self._impedance, self._scatter,
-               self.config.specular_gain, self.config.oblique_floor,
-               self.config.ringing_gain, self._texture, 1.0 / self.config.speckle_voxel,
-               out_i, out_q, labels)
+               phantom.anatomy_drop(forces), gel_bottom, len(phantom.layers) > 1, self._block, shapes.kinds,
+               shapes.start, shapes.end, shapes.radius, np.ascontiguousarray(to_sphere), shapes.labels,
+               self.angles, self.ranges, self._step_loss, self._impedance, self._scatter,
+               self.config.specular_gain, self.config.oblique_floor, self.config.ringing_gain, GAS, self._texture,
+               1.0 / self.config.speckle_voxel, spans, hits, out_i, out_q, labels)
         return out_i, out_q, labels
 
     def envelope(self, poses, forces) -> np.ndarray:
@@ -384,6 +506,11 @@ class BModeSimulator:
         return cv2.remap(beam, self._map_x, self._map_y, interpolation, borderMode=cv2.BORDER_CONSTANT,
                          borderValue=0)
 
+    @property
+    def fan_mask(self) -> np.ndarray:
+        """[H, W] bool: the pixels inside the fan (the rest of every image is black)."""
+        return self._map_x >= 0
+
     def coupled_fraction(self, poses, forces) -> np.ndarray:
         """Fraction [B] of scanlines that are coupled (0 without contact)."""
         poses = np.atleast_2d(np.asarray(poses, float))
@@ -393,9 +520,57 @@ class BModeSimulator:
         return np.where(forces >= self.phantom.min_contact_force, inside.mean(-1), 0.0)
 
 
-def _bar_ends(bar) -> tuple[np.ndarray, np.ndarray]:
-    direction = np.asarray(bar.direction, float) / np.linalg.norm(bar.direction)
-    return np.asarray(bar.centre) - bar.half_length * direction, np.asarray(bar.centre) + bar.half_length * direction
+class _ShapeTable(NamedTuple):
+    """The phantom's structures as flat arrays for the kernel, in precedence order."""
+
+    kinds: np.ndarray
+    """[S] int: 0 ellipsoid, 1 capsule, 2 box."""
+    start: np.ndarray
+    """[S, 3] ellipsoid or box centre, or capsule start (anatomy frame, m)."""
+    end: np.ndarray
+    """[S, 3] capsule end, or box half sizes (unused for ellipsoids)."""
+    radius: np.ndarray
+    """[S] capsule radius (unused for ellipsoids)."""
+    to_sphere: np.ndarray
+    """[S, 3, 3] ellipsoid map to the unit sphere, diag(1/r) R^T; a box's axes as rows, R^T; identity for capsules."""
+    labels: np.ndarray
+    """[S] uint8 tissue label of each structure."""
+    bladder: int
+    """Index of the bladder, whose map changes with force."""
+
+
+def _shape_table(phantom: Phantom) -> _ShapeTable:
+    """Opaque structures first (nothing shows through bone or gas), then the bladder, then the rest."""
+    inclusions = phantom.inclusions
+    opaque = [item for item in inclusions if item.opaque]
+    ordered = opaque + [None] + [item for item in inclusions if not item.opaque]
+    kinds, start, end, radius, to_sphere, labels = [], [], [], [], [], []
+    for item in ordered:
+        shape = phantom.bladder if item is None else item.shape
+        label = URINE if item is None else LABEL_NAMES.index(item.tissue)
+        labels.append(label)
+        if isinstance(shape, Box):
+            kinds.append(_BOX)
+            start.append(shape.centre)
+            end.append(shape.half_size)
+            radius.append(0.0)
+            to_sphere.append(shape.rotation.T)
+        elif isinstance(shape, Ellipsoid):
+            kinds.append(_ELLIPSOID)
+            start.append(shape.centre)
+            end.append(shape.centre)
+            radius.append(0.0)
+            to_sphere.append(shape.rotation.T / np.asarray(shape.radii, float)[:, None])
+        else:
+            a, b = shape.ends
+            kinds.append(_CAPSULE)
+            start.append(a)
+            end.append(b)
+            radius.append(shape.radius)
+            to_sphere.append(np.eye(3))
+    return _ShapeTable(np.array(kinds, np.int64), np.array(start, float), np.array(end, float),
+                       np.array(radius, float), np.array(to_sphere, float), np.array(labels, np.uint8),
+                       ordered.index(None))
 
 
 TISSUE_ATTENUATION = 0.5

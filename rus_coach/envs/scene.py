@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from importlib import resources
 
-from rus_coach.envs.geometry import euler_to_matrix
-from rus_coach.envs.phantoms import Phantom
+from rus_coach.envs.phantoms import Bar, Box, Phantom
 
 _SKIN = 0.01  # visual thickness (m) of the base block's compliant top slab
 
 _RGBA = {"tissue": "0.93 0.78 0.70 0.45", "ballistic_gel": "0.75 0.88 0.95 0.45"}
+_TISSUE_RGBA = {"urine": "0.95 0.85 0.2 0.7", "bone": "0.95 0.95 0.9 0.8", "bladder_base": "0.8 0.5 0.3 0.7",
+                "prostate": "0.75 0.45 0.55 0.7", "urethra": "0.9 0.6 0.6 0.8", "seminal_vesicle": "0.6 0.7 0.4 0.7",
+                "bowel": "0.55 0.4 0.3 0.7", "gas": "0.7 0.7 0.75 0.6", "blood": "0.8 0.1 0.1 0.7",
+                "muscle": "0.7 0.3 0.3 0.35", "small_bowel": "0.85 0.7 0.5 0.6"}
 
 
 def _fmt(*values: float) -> str:
@@ -42,19 +45,9 @@ def phantom_mjcf(phantom: Phantom) -> str:
         f'pos="{_fmt(0, 0, -_SKIN - block_half)}" rgba="{_RGBA["tissue"]}"/>',
     ]
     bladder = phantom.bladder
-    quat = _matrix_to_quat(euler_to_matrix(bladder.roll, 0.0, bladder.yaw))
-    parts.append(
-        f'  <geom name="bladder" type="ellipsoid" size="{_fmt(*bladder.radii)}" pos="{_fmt(*bladder.centre)}" '
-        f'quat="{_fmt(*quat)}" contype="0" conaffinity="0" rgba="0.95 0.85 0.2 0.7"/>'
-    )
-    for name, bar, rgba in (("pubic_bone", phantom.bone, "0.95 0.95 0.9 0.8"),
-                            ("bladder_base", phantom.landmark, "0.8 0.5 0.3 0.7")):
-        b = [c - bar.half_length * d for c, d in zip(bar.centre, bar.direction)]
-        e = [c + bar.half_length * d for c, d in zip(bar.centre, bar.direction)]
-        parts.append(
-            f'  <geom name="{name}" type="capsule" fromto="{_fmt(*b, *e)}" size="{bar.radius:.6g}" '
-            f'contype="0" conaffinity="0" rgba="{rgba}"/>'
-        )
+    parts.append(_geom("bladder", bladder, _TISSUE_RGBA["urine"]))
+    for item in phantom.inclusions:
+        parts.append(_geom(item.name, item.shape, _TISSUE_RGBA.get(item.tissue, "0.8 0.8 0.8 0.6")))
     closing = []
     bottom = 0.0
     for index, layer in reversed(list(enumerate(phantom.layers))):
@@ -75,6 +68,20 @@ def phantom_mjcf(phantom: Phantom) -> str:
             bottom += layer.thickness
     parts += closing + ["</body>"]
     return "\n    ".join(parts)
+
+
+def _geom(name: str, shape, rgba: str) -> str:
+    """A visual-only geom (no collisions) for one anatomical shape."""
+    visual = f'contype="0" conaffinity="0" rgba="{rgba}"'
+    if isinstance(shape, Bar):
+        start, end = shape.ends
+        return f'  <geom name="{name}" type="capsule" fromto="{_fmt(*start, *end)}" size="{shape.radius:.6g}" {visual}/>'
+    quat = _fmt(*_matrix_to_quat(shape.rotation))
+    if isinstance(shape, Box):
+        return f'  <geom name="{name}" type="box" size="{_fmt(*shape.half_size)}" pos="{_fmt(*shape.centre)}" ' \
+               f'quat="{quat}" {visual}/>'
+    return f'  <geom name="{name}" type="ellipsoid" size="{_fmt(*shape.radii)}" pos="{_fmt(*shape.centre)}" ' \
+           f'quat="{quat}" {visual}/>'
 
 
 def _matrix_to_quat(rot) -> tuple[float, float, float, float]:

@@ -20,7 +20,7 @@ from torchrl.envs import EnvBase
 
 from rus_coach.envs.episodes import ScanningEpisodes
 from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.envs.phantoms import PHANTOMS, Phantom
 from rus_coach.envs.task import TaskConfig
 
 
@@ -28,8 +28,9 @@ from rus_coach.envs.task import TaskConfig
 class EnvConfig:
     """Everything that defines a scanning env; ``make_env`` overrides any field by name."""
 
-    phantom: str = "p0"
-    """Phantom name: one of PHANTOMS ('p0' training, 'p1' with gel layer)."""
+    phantom: str | Phantom = "p0"
+    """Phantom: a name of PHANTOMS ('p0' training, 'p1' with gel layer) or a :class:`Phantom` itself
+    (e.g. ``dataclasses.replace(get_phantom('p0'), bladder=...)``)."""
     batch_size: int = 1
     """Number of independent cells stepped together."""
     seed: int = 0
@@ -50,8 +51,8 @@ class EnvConfig:
     """Action mode, increments, reward and episode settings."""
 
     def __post_init__(self) -> None:
-        if str(self.phantom).lower() not in PHANTOMS:
-            raise ValueError(f"phantom must be one of {sorted(PHANTOMS)}, got {self.phantom!r}")
+        if not isinstance(self.phantom, Phantom) and str(self.phantom).lower() not in PHANTOMS:
+            raise ValueError(f"phantom must be a Phantom or one of {sorted(PHANTOMS)}, got {self.phantom!r}")
         if not (isinstance(self.batch_size, int) and self.batch_size >= 1):
             raise ValueError(f"batch_size must be an int >= 1, got {self.batch_size!r}")
         if not isinstance(self.seed, int):
@@ -75,7 +76,7 @@ _TASK_FIELDS = {f.name for f in fields(TaskConfig)}
 _ENV_FIELDS = {f.name for f in fields(EnvConfig)} - {"task"}
 
 
-def make_config(phantom: str = "p0", batch_size: int = 1, seed: int = 0, **overrides) -> EnvConfig:
+def make_config(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int = 0, **overrides) -> EnvConfig:
     """An :class:`EnvConfig` with task fields accepted flat (``action_mode=...``, ``eta=...``)."""
     unknown = set(overrides) - _TASK_FIELDS - _ENV_FIELDS
     if unknown:
@@ -160,9 +161,9 @@ class UltrasoundScanEnv(EnvBase):
         self.episodes.seed(seed)
 
 
-def make_env(phantom: str = "p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
+def make_env(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
              reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides):
-    """A batched TorchRL scanning env on ``phantom`` ('p0' or 'p1').
+    """A batched TorchRL scanning env on ``phantom`` ('p0', 'p1' or a :class:`Phantom`).
 
     By default the paper's setting: the state is the quality network's feature
     vector and the reward is eq. (2) on its predicted rating (a ``TransformedEnv``
