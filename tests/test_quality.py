@@ -178,3 +178,61 @@ def test_inference_copy_matches_the_network(small_p0):
         assert torch.equal(net(images).argmax(-1), fast(images).argmax(-1))
     assert any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+
+
+def test_view_head_regresses_six_offsets_and_can_be_left_out():
+    net = QualityNet().eval()
+    images = torch.randint(0, 256, (3, 1, 128, 128), dtype=torch.uint8)
+    logits, view = net.heads(net.features(images))
+    assert logits.shape == (3, 5) and view.shape == (3, 6)
+    assert torch.equal(logits, net(images))
+    bare = QualityNet(QualityNetConfig(spatial_channels=0, view_outputs=0)).eval()
+    assert bare.heads(bare.features(images))[1] is None
+    with pytest.raises(ValueError, match="view_outputs"):
+        QualityNetConfig(view_outputs=-1)
+
+
+def test_spatial_branch_makes_the_features_depend_on_where_things_are():
+    """Covariance pooling alone is blind to a structure's position; the spatial branch is not."""
+    torch.manual_seed(0)
+    image = torch.zeros(1, 1, 128, 128)
+    image[..., 40:56, 20:36] = 1.0
+    moved = torch.roll(image, shifts=(0, 64), dims=(2, 3))
+    net = QualityNet().eval()
+    assert not torch.allclose(net.features(image), net.features(moved), atol=1e-3)
+
+
+def test_old_checkpoints_without_view_head_still_load(tmp_path):
+    from dataclasses import asdict
+
+    from rus_coach.quality.pretrained import load_quality_net
+
+    old = QualityNet(QualityNetConfig(spatial_channels=0, view_outputs=0))
+    config = {k: v for k, v in asdict(old.config).items() if k not in ("spatial_channels", "view_outputs")}
+    torch.save({"state_dict": old.state_dict(), "config": config}, tmp_path / "old.pt")
+    net = load_quality_net(tmp_path / "old.pt")
+    assert net.config.view_outputs == 0 and net.features(torch.zeros(1, 1, 128, 128)).shape == (1, 256)
+
+
+def test_view_offsets_are_zero_at_the_optimum_and_signed():
+    from rus_coach.envs import get_phantom
+    from rus_coach.quality.dataset import view_offsets
+
+    opt = get_phantom("p1").optimal_pose
+    poses = np.stack([opt, opt + np.array([0.01, -0.006, 0.0, 0.04, 0.0, -2.5])])
+    offsets = view_offsets("p1", poses[:, :5], poses[:, 5])
+    assert np.allclose(offsets[0], 0.0)
+    assert np.allclose(offsets[1], [0.2, -0.2, 0.0, 0.2, 0.0, -0.2])
+
+
+def test_shipped_network_says_which_way_the_probe_is_off(small_p0):
+    """The view head of the shipped network gets the sign of large offsets right (what the RL state needs)."""
+    from rus_coach.quality.dataset import view_offsets
+
+    net = load_pretrained()
+    truth = view_offsets("p0", small_p0["poses"].double().numpy(), small_p0["forces"].double().numpy())
+    with torch.no_grad():
+        view = net.heads(net.features(small_p0["images"]))[1].numpy()
+    for axis in range(6):
+        large = np.abs(truth[:, axis]) > 0.2
+        assert np.mean(np.sign(view[large, axis]) == np.sign(truth[large, axis])) > 0.85, axis

@@ -5,9 +5,9 @@ defaults:
   - _self_
 
 phantom: p0          # train on P0, as the paper
-n_images: 60000      # stratified: 12,000 per rating 1..5
+n_images: 80000      # stratified: 16,000 per rating 1..5
 test_phantom: p1     # report on the unseen phantom
-epochs: 12
+epochs: 16
 batch_size: 128
 lr: 0.003
 seed: 0

@@ -51,6 +51,12 @@ class QualityNetConfig:
     """Below this normal force (N) the rating is 0, whatever the image."""
     image_size: int = 128
     """Side of the images the network is trained on and expects."""
+    spatial_channels: int = 8
+    """Channels of the fused map kept with their positions (flattened beside the covariance), so the
+    features say where things are, not only what co-occurs; 0: covariance pooling alone."""
+    view_outputs: int = 6
+    """Outputs of the view head: the signed offset of the probe from the optimum in x, y, roll, pitch,
+    yaw and fz (each over its half-range), regressed from the features; 0: no view head."""
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -59,6 +65,10 @@ class QualityNetConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"QualityNetConfig.{name} must be a positive int, got {value!r}")
+        for name in ("spatial_channels", "view_outputs"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 0):
+                raise ValueError(f"QualityNetConfig.{name} must be an int >= 0, got {value!r}")
         if self.min_contact_force < 0:
             raise ValueError(f"min_contact_force must be >= 0, got {self.min_contact_force!r}")
 
@@ -186,8 +196,15 @@ class QualityNet(nn.Module):
         # multi-scale fusion at the middle scale: pool the fine map, upsample the coarse one
         self.fuse = conv_bn(sum(channels), cfg.covariance_channels, 1)
         self.pool = GlobalCovariancePooling(cfg.covariance_channels, cfg.newton_schulz_iterations)
-        self.embed = nn.Sequential(nn.Linear(self.pool.out_features, cfg.feature_dim), nn.ReLU(inplace=True))
+        pooled = self.pool.out_features
+        if cfg.spatial_channels:
+            # the fused map sits at the middle scale: (image_size / 16)^2 positions
+            self.spatial = conv_bn(cfg.covariance_channels, cfg.spatial_channels, 1)
+            pooled += cfg.spatial_channels * (cfg.image_size // 16) ** 2
+        self.embed = nn.Sequential(nn.Linear(pooled, cfg.feature_dim), nn.ReLU(inplace=True))
         self.classifier = nn.Linear(cfg.feature_dim, Q_MAX)
+        if cfg.view_outputs:
+            self.view_head = nn.Linear(cfg.feature_dim, cfg.view_outputs)
 
     @staticmethod
     def prepare(images: torch.Tensor) -> torch.Tensor:
@@ -206,13 +223,21 @@ class QualityNet(nn.Module):
         middle = self.stages[1](fine)
         coarse = self.stages[2](middle)
         size = middle.shape[-2:]
-        fused = torch.cat([F.adaptive_avg_pool2d(fine, size), middle,
-                           F.interpolate(coarse, size=size, mode="bilinear", align_corners=False)], dim=1)
-        return self.embed(self.pool(self.fuse(fused)))
+        fused = self.fuse(torch.cat([F.adaptive_avg_pool2d(fine, size), middle,
+                                     F.interpolate(coarse, size=size, mode="bilinear", align_corners=False)], dim=1))
+        pooled = self.pool(fused)
+        if self.config.spatial_channels:
+            pooled = torch.cat([pooled, self.spatial(fused).flatten(1)], dim=1)
+        return self.embed(pooled)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """Logits [B, 5] of the ratings 1..5."""
         return self.classifier(self.features(images))
+
+    def heads(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Rating logits [B, 5] and view offsets [B, view_outputs] (None without a view head) from features."""
+        view = self.view_head(features) if self.config.view_outputs else None
+        return self.classifier(features), view
 
     @staticmethod
     def ratings_from_logits(logits: torch.Tensor, forces: torch.Tensor, min_contact_force: float) -> torch.Tensor:

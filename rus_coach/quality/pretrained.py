@@ -28,7 +28,11 @@ def _read(path: str) -> tuple[dict, dict]:
     checkpoint = torch.load(file, map_location="cpu", weights_only=True)
     if not isinstance(checkpoint, dict) or not {"state_dict", "config"} <= set(checkpoint):
         raise ValueError(f"{path} is not a rus_coach quality checkpoint (needs 'state_dict' and 'config')")
-    return checkpoint["state_dict"], dict(checkpoint["config"])
+    config = dict(checkpoint["config"])
+    # checkpoints from before the spatial branch and the view head hold the architecture without them
+    config.setdefault("spatial_channels", 0)
+    config.setdefault("view_outputs", 0)
+    return checkpoint["state_dict"], config
 
 
 def load_quality_net(path: str | Path) -> QualityNet:

@@ -2,13 +2,22 @@
 
 Hydra app over ``conf/quality/train.yaml`` (backed by ``QualityTrainConfig``):
 
-    python -m rus_coach.quality.train epochs=12 n_images=60000 out_dir=runs/quality
-    python -m rus_coach.quality.train dataset=data/p0_60k.pt model.preset=resnet50 device=cuda
+    python -m rus_coach.quality.train epochs=16 n_images=80000 out_dir=runs/quality
+    python -m rus_coach.quality.train dataset=data/p0_80k.pt model.preset=resnet50 device=cuda
 
 Generates (or loads) a stratified P0 dataset, splits it into train / validation
 / test, trains with AdamW and a cosine schedule, keeps the best validation
 epoch, then reports exact and within-one accuracy and the confusion matrix on
 the held-out P0 test split and on a fresh P1 set (P1 is never trained on).
+
+The loss is the rating's cross-entropy plus ``view_weight`` times a smooth-L1
+regression of the view head onto the probe's signed offset from the optimum
+(``dataset.view_offsets``): the features must say where the probe is, not only
+how good the image is, since they are the RL state. The P0 training images are
+rendered with several speckle textures (``speckle_seeds``), half of them under a
+gel stand-off pad of random thickness and acoustics (``standoff_probability``),
+and their display is varied (``augment.py``: gain, contrast), so that what the
+network learns carries over to images it has not seen, P1's among them.
 Writes ``metrics.csv`` (per epoch), ``quality_net.pt`` (weights + config +
 metrics, loadable with ``weights_only=True``) and ``metrics.json``.
 """
@@ -31,8 +40,11 @@ from omegaconf import OmegaConf
 from torch import nn
 from tqdm import tqdm
 
+from rus_coach.envs.imaging import BModeSimulator, ImagingConfig
 from rus_coach.envs.phantoms import PHANTOMS
-from rus_coach.quality.dataset import generate_dataset, load_dataset
+from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.quality.augment import AugmentConfig, ImageAugment
+from rus_coach.quality.dataset import generate_dataset, load_dataset, view_offsets
 from rus_coach.quality.model import QualityNet, QualityNetConfig
 
 
@@ -42,7 +54,7 @@ class QualityTrainConfig:
 
     phantom: str = "p0"
     """Phantom to train on (the paper trains on P0)."""
-    n_images: int = 60000
+    n_images: int = 80000
     """Images to generate when no ``dataset`` file is given."""
     dataset: str | None = None
     """Path of a file from ``python -m rus_coach.quality.dataset`` (None: generate in memory)."""
@@ -54,7 +66,7 @@ class QualityTrainConfig:
     """Share of the data held out for model selection."""
     test_fraction: float = 0.1
     """Share of the data held out for the final report."""
-    epochs: int = 12
+    epochs: int = 16
     """Passes over the training split."""
     batch_size: int = 128
     """Images per gradient step."""
@@ -68,6 +80,17 @@ class QualityTrainConfig:
     """Torch device."""
     out_dir: str = "."
     """Where to write the checkpoint and metrics (default: Hydra's run directory)."""
+    view_weight: float = 1.0
+    """Weight of the view head's offset regression beside the rating's cross-entropy (0: ratings only)."""
+    speckle_seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3])
+    """Speckle textures the generated images are rendered with, in turn (the env's is 0; unused with ``dataset``)."""
+    standoff_probability: float = 0.5
+    """Share of the generated batches rendered under a gel stand-off pad (``dataset.with_standoff``; unused with
+    ``dataset``)."""
+    max_standoff_mm: float = 25.0
+    """Thickest generated pad (mm); pads are 3 mm to this thick."""
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    """Training-time image augmentation."""
     model: QualityNetConfig = field(default_factory=QualityNetConfig)
     """Architecture."""
 
@@ -89,8 +112,21 @@ class QualityTrainConfig:
             raise ValueError(f"lr must be > 0 and weight_decay >= 0, got {self.lr!r}, {self.weight_decay!r}")
         if self.dataset is not None and not Path(self.dataset).is_file():
             raise ValueError(f"dataset {self.dataset!r} is not a file")
+        if not self.view_weight >= 0:
+            raise ValueError(f"view_weight must be >= 0, got {self.view_weight!r}")
+        if not 0.0 <= self.standoff_probability <= 1.0:
+            raise ValueError(f"standoff_probability must be in [0, 1], got {self.standoff_probability!r}")
+        if not self.max_standoff_mm >= 3.0:
+            raise ValueError(f"max_standoff_mm must be >= 3, got {self.max_standoff_mm!r}")
+        if not self.speckle_seeds or not all(isinstance(s, int) for s in self.speckle_seeds):
+            raise ValueError(f"speckle_seeds must be a non-empty list of ints, got {self.speckle_seeds!r}")
         if isinstance(self.model, dict):
             self.model = QualityNetConfig(**self.model)
+        if isinstance(self.augment, dict):
+            self.augment = AugmentConfig(**self.augment)
+        if self.view_weight > 0 and self.model.view_outputs != len(ACTION_LIMITS):
+            raise ValueError(f"view_weight > 0 needs model.view_outputs={len(ACTION_LIMITS)} (one per action axis), "
+                             f"got {self.model.view_outputs}")
 
 
 ConfigStore.instance().store(name="quality_train_schema", node=QualityTrainConfig)
@@ -105,17 +141,28 @@ def confusion_matrix(labels: torch.Tensor, predicted: torch.Tensor, classes: int
 
 @torch.no_grad()
 def evaluate(net: QualityNet, images: torch.Tensor, labels: torch.Tensor, batch_size: int = 512,
-             device: str = "cpu") -> dict:
-    """Exact and within-one accuracy and confusion matrix of ``net`` on labelled images (ratings 1..5)."""
+             device: str = "cpu", offsets: torch.Tensor | None = None) -> dict:
+    """Exact and within-one accuracy and confusion matrix of ``net`` on labelled images (ratings 1..5);
+    with ``offsets`` [n, 6], also the view head's R² per axis."""
     net.eval()
-    predicted = torch.cat([net(images[i:i + batch_size].to(device)).argmax(-1).cpu() + 1
-                           for i in range(0, len(images), batch_size)])
-    return {
+    logits, views = [], []
+    for i in range(0, len(images), batch_size):
+        rating_logits, view = net.heads(net.features(images[i:i + batch_size].to(device)))
+        logits.append(rating_logits.cpu())
+        views.append(view.cpu() if view is not None else None)
+    predicted = torch.cat(logits).argmax(-1) + 1
+    result = {
         "n": int(len(labels)),
         "exact": float((predicted == labels).float().mean()),
         "within_one": float(((predicted - labels).abs() <= 1).float().mean()),
         "confusion": confusion_matrix(labels, predicted).tolist(),
     }
+    if offsets is not None and views[0] is not None:
+        view = torch.cat(views)
+        residual = ((view - offsets) ** 2).sum(0)
+        total = ((offsets - offsets.mean(0)) ** 2).sum(0)
+        result["view_r2"] = (1.0 - residual / total).tolist()
+    return result
 
 
 def _split(n: int, cfg: QualityTrainConfig, generator: torch.Generator):
@@ -133,30 +180,43 @@ def train(cfg: QualityTrainConfig) -> dict:
     if cfg.dataset:
         data = load_dataset(Path(cfg.dataset))
     else:
-        data = generate_dataset(cfg.phantom, cfg.n_images, cfg.seed, progress=True)
+        data = generate_dataset(cfg.phantom, cfg.n_images, cfg.seed, progress=True,
+                                speckle_seeds=tuple(cfg.speckle_seeds), standoff_probability=cfg.standoff_probability,
+                                max_standoff_mm=cfg.max_standoff_mm)
     images, labels = data["images"], data["labels"]
     if not bool(((labels >= 1) & (labels <= 5)).all()):
         raise ValueError("training labels must be ratings 1..5")
+    if "offsets" in data:
+        offsets = data["offsets"].float()
+    else:  # a dataset file from before the offsets were stored: all of it shows the bare phantom
+        offsets = torch.as_tensor(view_offsets(cfg.phantom, data["poses"].double().numpy(),
+                                               data["forces"].double().numpy()), dtype=torch.float32)
     train_idx, val_idx, test_idx = _split(len(labels), cfg, generator)
     net = QualityNet(cfg.model).to(cfg.device)
+    simulator = BModeSimulator(cfg.phantom, cfg.model.image_size)
+    augment = ImageAugment(cfg.augment, simulator.fan_mask, ImagingConfig().dynamic_range_db, generator)
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps_per_epoch = math.ceil(len(train_idx) / cfg.batch_size)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * steps_per_epoch,
                                                    pct_start=0.15, final_div_factor=100.0)
-    loss_fn = nn.CrossEntropyLoss()
+    rating_loss, view_loss = nn.CrossEntropyLoss(), nn.SmoothL1Loss(beta=0.1)
     best, best_state, rows = -1.0, None, []
     start = time.perf_counter()
     for epoch in range(1, cfg.epochs + 1):
         net.train()
         order = train_idx[torch.randperm(len(train_idx), generator=generator)]
-        total, correct, seen = 0.0, 0, 0
+        total, total_view, correct, seen = 0.0, 0.0, 0, 0
         bar = tqdm(range(0, len(order), cfg.batch_size), desc=f"epoch {epoch}/{cfg.epochs}", unit="batch",
                    file=sys.stderr, mininterval=5.0)
         for i in bar:
             batch = order[i:i + cfg.batch_size]
-            x, y = images[batch].to(cfg.device), labels[batch].to(cfg.device) - 1
-            logits = net(x)
-            loss = loss_fn(logits, y)
+            x, y = augment(images[batch]).to(cfg.device), labels[batch].to(cfg.device) - 1
+            logits, view = net.heads(net.features(x))
+            loss = rating_loss(logits, y)
+            if cfg.view_weight > 0:
+                regression = view_loss(view, offsets[batch].to(cfg.device))
+                loss = loss + cfg.view_weight * regression
+                total_view += regression.item() * len(batch)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
@@ -165,9 +225,10 @@ def train(cfg: QualityTrainConfig) -> dict:
             correct += int((logits.argmax(-1) == y).sum())
             seen += len(batch)
             bar.set_postfix(loss=f"{total / seen:.3f}", acc=f"{correct / seen:.3f}")
-        val = evaluate(net, images[val_idx], labels[val_idx], device=cfg.device)
-        row = {"epoch": epoch, "train_loss": total / seen, "train_exact": correct / seen, "val_exact": val["exact"],
-               "val_within_one": val["within_one"], "lr": schedule.get_last_lr()[0],
+        val = evaluate(net, images[val_idx], labels[val_idx], device=cfg.device, offsets=offsets[val_idx])
+        row = {"epoch": epoch, "train_loss": total / seen, "train_view_loss": total_view / seen,
+               "train_exact": correct / seen, "val_exact": val["exact"], "val_within_one": val["within_one"],
+               "val_view_r2": float(np.mean(val.get("view_r2", [float("nan")]))), "lr": schedule.get_last_lr()[0],
                "elapsed_s": time.perf_counter() - start}
         rows.append(row)
         print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
@@ -179,11 +240,15 @@ def train(cfg: QualityTrainConfig) -> dict:
             writer.writerows(rows)
     net.load_state_dict(best_state)
     metrics = {"train_phantom": cfg.phantom, "val_exact": best,
-               "test": {cfg.phantom: evaluate(net, images[test_idx], labels[test_idx], device=cfg.device)},
+               "test": {cfg.phantom: evaluate(net, images[test_idx], labels[test_idx], device=cfg.device,
+                                             offsets=offsets[test_idx])},
                "train_seconds": time.perf_counter() - start}
     if cfg.test_phantom:
         unseen = generate_dataset(cfg.test_phantom, cfg.n_test_images, cfg.seed + 1)
-        metrics["test"][cfg.test_phantom] = evaluate(net, unseen["images"], unseen["labels"], device=cfg.device)
+        unseen_offsets = torch.as_tensor(view_offsets(cfg.test_phantom, unseen["poses"].double().numpy(),
+                                                      unseen["forces"].double().numpy()), dtype=torch.float32)
+        metrics["test"][cfg.test_phantom] = evaluate(net, unseen["images"], unseen["labels"], device=cfg.device,
+                                                     offsets=unseen_offsets)
     command = "python -m rus_coach.quality.train " + " ".join(sys.argv[1:])
     checkpoint = {"state_dict": net.cpu().state_dict(), "config": asdict(cfg.model), "metrics": metrics,
                   "command": command.strip(), "train_config": OmegaConf.to_container(OmegaConf.structured(cfg))}
