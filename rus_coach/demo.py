@@ -16,11 +16,7 @@ import torch
 
 from rus_coach.envs import PHANTOMS, make_env
 from rus_coach.envs.task import ACTION_NAMES
-
-
-def scripted_action(target_pose: np.ndarray, optimum: np.ndarray, max_increment) -> np.ndarray:
-    """Increment action [B, 6] that moves the target towards ``optimum`` as fast as allowed."""
-    return np.clip((optimum - target_pose) / np.asarray(max_increment), -1.0, 1.0)
+from rus_coach.policies import scripted_action
 
 
 def run_episode(phantom: str, steps: int, seed: int, out=print) -> dict:

@@ -76,10 +76,13 @@ def summarise(per_trial: dict[str, np.ndarray]) -> dict:
 
 
 def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = 2024,
-                    state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0) -> dict:
-    """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary."""
+                    state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
+                    quality_checkpoint: str | None = None) -> dict:
+    """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary.
+
+    ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one)."""
     env = make_env(phantom, batch_size=trials, seed=eval_seed, state=state, reward_source=reward_source, eta=eta,
-                   terminate_quality=None, max_episode_steps=steps)
+                   terminate_quality=None, max_episode_steps=steps, quality_checkpoint=quality_checkpoint)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(steps, policy, break_when_any_done=False)
     nxt = rollout["next"]

@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -54,3 +56,49 @@ def test_gallery_rejects_a_bad_output_path(tmp_path):
     assert result.returncode != 0 and "does not exist" in result.stderr
     result = _run("-m", "rus_coach.envs.gallery", "--out", str(tmp_path / "g.txt"), check=False)
     assert result.returncode != 0 and ".png" in result.stderr
+
+
+def test_state_probe_scores_informative_features_high_and_noise_at_chance():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from state_probe import fit_and_score, spread
+
+    rng = np.random.default_rng(0)
+    offsets = rng.standard_normal((1400, 6)) * spread()
+    informative = np.hstack([offsets @ rng.standard_normal((6, 20)), rng.standard_normal((1400, 10))])
+    good = fit_and_score(informative[:1000], offsets[:1000], informative[1000:], offsets[1000:])
+    noise = rng.standard_normal((1400, 30))
+    bad = fit_and_score(noise[:1000], offsets[:1000], noise[1000:], offsets[1000:])
+    for axis in ("x", "y", "roll", "pitch", "yaw", "fz"):
+        assert good[axis]["sign_accuracy"] > 0.97 and good[axis]["r2"] > 0.9
+        assert 0.3 < bad[axis]["sign_accuracy"] < 0.7 and bad[axis]["r2"] < 0.05
+
+
+def test_state_probe_benchmark_runs(tmp_path):
+    out_json = tmp_path / "probe.json"
+    out = _run("benchmarks/state_probe.py", "--n-train", "60", "--n-test", "30", "--phantom", "p1",
+               "--json", str(out_json)).stdout
+    assert "| p1 | sign_accuracy |" in out
+    import json
+
+    record = json.loads(out_json.read_text())
+    assert set(record["results"]["p1"]) >= {"x", "y", "roll", "pitch", "yaw", "fz"}
+    assert not any(str(ROOT) in str(v) for v in record.values())
+    bad = _run("benchmarks/state_probe.py", "--n-train", "10", check=False)
+    assert bad.returncode != 0 and "--n-train must be >= 50" in bad.stderr
+
+
+def test_oracle_benchmark_puts_the_scripted_ceiling_above_the_random_floor(tmp_path):
+    out_json = tmp_path / "oracle.json"
+    _run("benchmarks/oracle.py", "--trials", "3", "--pairs", "256", "--epochs", "1", "--states", "quality_features",
+         "--json", str(out_json))
+    import json
+
+    rows = {row["policy"].split()[0]: row for row in json.loads(out_json.read_text())["policies"]}
+    assert set(rows) == {"scripted", "behaviour", "random"}
+    for phantom in ("p0", "p1"):
+        scripted = rows["scripted"]["evaluation"][phantom]["3"]["mean"]
+        random = rows["random"]["evaluation"][phantom]["3"]["mean"]
+        assert scripted["n_hqi_gt"] > 30 > random["n_hqi_gt"]
+        assert scripted["first_hqi_step_gt"] < random["first_hqi_step_gt"]
+    bad = _run("benchmarks/oracle.py", "--pairs", "10", check=False)
+    assert bad.returncode != 0 and "--pairs >= 256" in bad.stderr
