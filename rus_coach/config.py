@@ -85,8 +85,9 @@ class AgentSection:
     """Entropy target; None means -action_dim (standard SAC)."""
     num_qvalue_nets: int = 2
     """Number of Q networks (clipped double Q)."""
-    critic_layer_norm: bool = False
-    """LayerNorm after each hidden layer of the Q networks (RLPD, Ball et al. 2023: bounds Q off the data)."""
+    critic_layer_norm: bool = True
+    """LayerNorm after each hidden layer of the Q networks (RLPD, Ball et al. 2023: bounds Q off the data; the
+    paper does not say; measured in benchmarks/results/informative_state/)."""
     fused_loss: bool = True
     """SAC terms with the critics batched into single matrix products (``FusedSACLoss``, same values as TorchRL's
     ``SACLoss``); false runs TorchRL's own ``SACLoss`` code."""
@@ -143,8 +144,9 @@ class OptimSection:
     """Polyak factor of the target Q networks (tau = 0.005, standard SAC)."""
     max_grad_norm: float = 10.0
     """Gradient-norm clip of each update."""
-    grad_clip: str = "joint"
-    """'joint': one norm over actor, critics and temperature; 'per_optimizer': each clipped by its own norm."""
+    grad_clip: str = "per_optimizer"
+    """'per_optimizer': actor, critics and temperature each clipped by their own norm; 'joint': one norm over all,
+    so that large critic gradients also shrink the actor's step (the paper does not say)."""
     fused_adam: bool = True
     """torch's single-kernel Adam (``fused=True``; equal to the default Adam to float rounding); false: foreach Adam."""
 

@@ -262,7 +262,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
     report = write_report(run_dir, cfg, logger.rows, evaluations, actor)
     logger.finish()
     status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
-              "train_wall_s": counters["wall_s"], "report": str(report),
+              "train_wall_s": counters["wall_s"], "report": report.name,  # relative: records hold no absolute paths
               "coaching_sessions": coaching.sessions if coaching is not None else 0,
               "coaching_wall_s": coaching.wall_s if coaching is not None else 0.0,
               "phase_s": timer.totals, "phase_shares": timer.shares()}

@@ -4,5 +4,5 @@ gamma: 0.99
 alpha_init: 1.0
 target_entropy: null   # -action_dim
 num_qvalue_nets: 2
-critic_layer_norm: false  # true: LayerNorm after each hidden critic layer (RLPD)
+critic_layer_norm: true   # LayerNorm after each hidden critic layer (RLPD); benchmarks/results/informative_state
 fused_loss: true       # FusedSACLoss: batched critics, same values as TorchRL's SACLoss
