@@ -123,7 +123,7 @@ def test_rollout_with_auto_reset_runs_past_episode_ends():
 def test_unknown_option_lists_valid_ones():
     with pytest.raises(ValueError, match="unknown env option.*valid"):
         gt_env("p0", action_scale=2)
-    with pytest.raises(ValueError, match="phantom must be one of"):
+    with pytest.raises(ValueError, match=r"phantom must be a Phantom or one of \['p0', 'p1'\]"):
         gt_env("p9")
     with pytest.raises(ValueError, match="action_mode"):
         gt_env("p0", action_mode="relative")

@@ -194,12 +194,17 @@ def test_view_head_regresses_six_offsets_and_can_be_left_out():
 
 def test_spatial_branch_makes_the_features_depend_on_where_things_are():
     """Covariance pooling alone is blind to a structure's position; the spatial branch is not."""
-    torch.manual_seed(0)
     image = torch.zeros(1, 1, 128, 128)
     image[..., 40:56, 20:36] = 1.0
     moved = torch.roll(image, shifts=(0, 64), dims=(2, 3))
-    net = QualityNet().eval()
-    assert not torch.allclose(net.features(image), net.features(moved), atol=1e-3)
+    change = {}
+    for channels in (0, 8):
+        torch.manual_seed(0)
+        net = QualityNet(QualityNetConfig(spatial_channels=channels)).eval()
+        before, after = net.features(image), net.features(moved)
+        change[channels] = float((before - after).norm() / before.norm())
+    assert change[0] < 1e-3 < change[8]
+    assert change[8] > 100 * change[0]
 
 
 def test_old_checkpoints_without_view_head_still_load(tmp_path):

@@ -296,13 +296,14 @@ BLADDER_LANDMARKS = (
 
 
 def _rectus(side: float) -> Box:
-    """A rectus abdominis muscle (``side`` +1 left, -1 right) under the skin, 10 mm thick, 67 mm wide; its
-    medial border starts 2.5 mm beside the midline at the pubis and diverges cranially (the linea alba
-    widens towards the umbilicus)."""
-    yaw, half = 0.05 * side, (0.20, 0.03375, 0.005)
-    across = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-    centre = np.array([-0.075, 0.0025 * side, -0.009]) + side * half[1] * across
-    return Box(centre=tuple(centre), half_size=half, yaw=yaw)
+    """A rectus abdominis muscle (``side`` +1 left, -1 right) under the skin, 10 mm thick, 67 mm wide, the
+    block's length; its medial border passes 2.5 mm beside the midline at the pubis (x = -75 mm) and
+    diverges cranially (the linea alba widens towards the umbilicus)."""
+    yaw, half = 0.05 * side, (0.1, 0.03375, 0.005)
+    along, across = np.array([np.cos(yaw), np.sin(yaw), 0.0]), np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    border = np.array([-0.075, 0.0025 * side, -0.009])  # a point of the medial border
+    centre = border + side * half[1] * across - (border[0] / along[0]) * along  # the border point at x = 0, moved out
+    return Box(centre=tuple(float(c) for c in centre), half_size=half, yaw=yaw)
 
 
 def _surroundings() -> tuple[Inclusion, ...]:
