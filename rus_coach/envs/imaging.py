@@ -210,6 +210,34 @@ def _capsule_span(ox, oy, oz, dx, dy, dz, a, b, radius):
 
 
 @njit(cache=True, fastmath=True, inline="always")
+def _apply(t, x, y, z):
+    """The 3 x 3 matrix ``t`` times (x, y, z)."""
+    return (t[0, 0] * x + t[0, 1] * y + t[0, 2] * z, t[1, 0] * x + t[1, 1] * y + t[1, 2] * z,
+            t[2, 0] * x + t[2, 1] * y + t[2, 2] * z)
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _apply_transposed(t, x, y, z):
+    """The transpose of the 3 x 3 matrix ``t`` times (x, y, z)."""
+    return (t[0, 0] * x + t[1, 0] * y + t[2, 0] * z, t[0, 1] * x + t[1, 1] * y + t[2, 1] * z,
+            t[0, 2] * x + t[1, 2] * y + t[2, 2] * z)
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _ellipsoid_span(ox, oy, oz, dx, dy, dz, centre, to_sphere):
+    """Ray parameters (enter, exit) in the ellipsoid that ``to_sphere`` maps (about ``centre``) onto the unit sphere."""
+    sx, sy, sz = _apply(to_sphere, ox - centre[0], oy - centre[1], oz - centre[2])
+    ex, ey, ez = _apply(to_sphere, dx, dy, dz)
+    aq = ex * ex + ey * ey + ez * ez
+    bq = sx * ex + sy * ey + sz * ez
+    disc = bq * bq - aq * (sx * sx + sy * sy + sz * sz - 1.0)
+    if disc <= 0.0:
+        return np.inf, -np.inf
+    root = np.sqrt(disc)
+    return (-bq - root) / aq, (-bq + root) / aq
+
+
+@njit(cache=True, fastmath=True, inline="always")
 def _box_span(ox, oy, oz, dx, dy, dz, centre, half, axes):
     """Ray parameters (enter, exit) in the box of ``half`` sizes along the rows of ``axes`` around ``centre``."""
     lo, hi = -np.inf, np.inf
@@ -249,24 +277,8 @@ def _trace(apex, lateral, axial, lo, hi, active, drop, gel_bottom, has_gel, bloc
         ox, oy, oz = apex[b, 0], apex[b, 1], apex[b, 2] + drop[b]
         for s in range(n_shapes):
             if kinds[s] == 0:
-                t = to_sphere[b, s]
-                wx, wy, wz = ox - start[s, 0], oy - start[s, 1], oz - start[s, 2]
-                sx = t[0, 0] * wx + t[0, 1] * wy + t[0, 2] * wz
-                sy = t[1, 0] * wx + t[1, 1] * wy + t[1, 2] * wz
-                sz = t[2, 0] * wx + t[2, 1] * wy + t[2, 2] * wz
-                ex = t[0, 0] * dx + t[0, 1] * dy + t[0, 2] * dz
-                ey = t[1, 0] * dx + t[1, 1] * dy + t[1, 2] * dz
-                ez = t[2, 0] * dx + t[2, 1] * dy + t[2, 2] * dz
-                aq = ex * ex + ey * ey + ez * ez
-                bq = sx * ex + sy * ey + sz * ez
-                disc = bq * bq - aq * (sx * sx + sy * sy + sz * sz - 1.0)
-                if disc > 0.0:
-                    root = np.sqrt(disc)
-                    spans[job, s, 0] = (-bq - root) / aq
-                    spans[job, s, 1] = (-bq + root) / aq
-                else:
-                    spans[job, s, 0] = np.inf
-                    spans[job, s, 1] = -np.inf
+                spans[job, s, 0], spans[job, s, 1] = _ellipsoid_span(ox, oy, oz, dx, dy, dz, start[s],
+                                                                      to_sphere[b, s])
             elif kinds[s] == 1:
                 spans[job, s, 0], spans[job, s, 1] = _capsule_span(ox, oy, oz, dx, dy, dz, start[s], end[s],
                                                                     radius[s])
@@ -322,15 +334,10 @@ def _trace(apex, lateral, axial, lo, hi, active, drop, gel_bottom, has_gel, bloc
                     nx = 1.0 if abs(px) > block[0] else 0.0
                     ny = 1.0 if abs(py) > block[1] else 0.0
                     nz = 1.0 if pz < -block[2] else 0.0
-                elif s >= 0 and kinds[s] == 0:
+                elif s >= 0 and kinds[s] == 0:  # gradient of |T (p - c)|^2: T^T T (p - c)
                     t = to_sphere[b, s]
-                    wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
-                    sx = t[0, 0] * wx + t[0, 1] * wy + t[0, 2] * wz
-                    sy = t[1, 0] * wx + t[1, 1] * wy + t[1, 2] * wz
-                    sz = t[2, 0] * wx + t[2, 1] * wy + t[2, 2] * wz
-                    nx = t[0, 0] * sx + t[1, 0] * sy + t[2, 0] * sz
-                    ny = t[0, 1] * sx + t[1, 1] * sy + t[2, 1] * sz
-                    nz = t[0, 2] * sx + t[1, 2] * sy + t[2, 2] * sz
+                    sx, sy, sz = _apply(t, px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2])
+                    nx, ny, nz = _apply_transposed(t, sx, sy, sz)
                 elif s >= 0 and kinds[s] == 2:
                     t = to_sphere[b, s]
                     wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
