@@ -33,7 +33,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModuleBase
@@ -43,6 +42,7 @@ from rus_coach.envs import PHANTOMS, make_env
 from rus_coach.evaluate import METRICS, evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
 from rus_coach.sac import make_sac_models
+from records import portable
 
 STATES = ("quality_features", "ground_truth")
 ACTION_EDGE = 0.999
@@ -69,7 +69,8 @@ class NoisyExpert(TensorDictModuleBase):
 
 def collect_pairs(state: str, pairs: int, noise: float, seed: int, num_envs: int = 16,
                   quality_checkpoint: str | None = None) -> TensorDict:
-    """``pairs`` (observation, expert_action) rows on P0 from the env's random starts, 50-step episodes."""
+    """``pairs`` rows on P0 from the env's random starts, 50-step episodes: the ``observation``, the clean
+    ``expert_action`` (the label), the ``action`` executed (noisy) and the ``target_pose`` both act on."""
     env = make_env("p0", batch_size=num_envs, seed=seed, state=state, terminate_quality=None, max_episode_steps=50,
                    quality_checkpoint=quality_checkpoint)
     expert = NoisyExpert(ScriptedSonographer("p0"), noise, torch.Generator().manual_seed(seed))
@@ -77,15 +78,15 @@ def collect_pairs(state: str, pairs: int, noise: float, seed: int, num_envs: int
     with torch.no_grad():
         rollout = env.rollout(steps, expert, break_when_any_done=False)
     rows = rollout.reshape(-1)[:pairs]
-    return TensorDict({"observation": rows["observation"], "expert_action": rows["expert_action"]},
+    return TensorDict({key: rows[key] for key in ("observation", "expert_action", "action", "target_pose")},
                       batch_size=[len(rows)])
 
 
 def behaviour_cloning(state: str, data: TensorDict, epochs: int, seed: int, batch_size: int = 256,
-                      lr: float = 1e-3):
+                      lr: float = 1e-3, quality_checkpoint: str | None = None):
     """The SAC actor fitted by maximum likelihood to ``data``; returns (actor, final mean negative log-likelihood)."""
     torch.manual_seed(seed)
-    env = make_env("p0", batch_size=1, seed=seed, state=state)
+    env = make_env("p0", batch_size=1, seed=seed, state=state, quality_checkpoint=quality_checkpoint)  # the specs
     actor, _ = make_sac_models(env, AgentSection())
     optimiser = torch.optim.Adam(actor.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
@@ -154,12 +155,13 @@ def main(argv=None) -> None:
     checkpoint = str(args.quality_checkpoint) if args.quality_checkpoint else None
     for state in args.states:
         data = collect_pairs(state, args.pairs, args.action_noise, args.seed, quality_checkpoint=checkpoint)
-        actor, nll = behaviour_cloning(state, data, args.epochs, args.seed)
+        actor, nll = behaviour_cloning(state, data, args.epochs, args.seed, quality_checkpoint=checkpoint)
         rows.append({"policy": "behaviour cloning of the scripted sonographer", "state": state, "train_nll": nll,
                      "evaluation": evaluate_all(actor, state, args.trials, args.eval_seed, checkpoint)})
     rows.append({"policy": "random", "state": "-",
                  "evaluation": evaluate_all(RandomPolicy(args.seed), "ground_truth", args.trials, args.eval_seed)})
-    results = {"command": "python benchmarks/oracle.py " + " ".join(sys.argv[1:] if argv is None else argv),
+    arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
+    results = {"command": " ".join(["python benchmarks/oracle.py", *arguments]),
                "machine": platform.platform(), "pairs": args.pairs, "action_noise": args.action_noise,
                "epochs": args.epochs, "seed": args.seed, "eval_seed": args.eval_seed, "metrics": list(METRICS),
                "seconds": time.perf_counter() - start, "policies": rows}

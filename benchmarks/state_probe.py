@@ -8,8 +8,8 @@ probe poses are drawn around the phantom's optimum, a Gaussian of 0.35 x each
 axis's half-range on x, y, roll, pitch, yaw and of 6 N on the force (clipped to
 the action limits); each is rendered with ``BModeSimulator(phantom, 128)`` (the
 env's images) and turned into the network's feature vector, the RL state. A
-ridge regression (``sklearn.linear_model.RidgeCV``, features standardised, its
-penalty chosen by leave-one-out on the training part) is fitted on ``n_train``
+ridge regression (``sklearn.linear_model.RidgeCV``, features standardised, a
+penalty per axis chosen by leave-one-out on the training part) is fitted on ``n_train``
 feature vectors to the signed offset from the optimum, one output per axis, and
 scored on ``n_test`` held-out ones:
 
@@ -37,6 +37,7 @@ from rus_coach.envs.imaging import BModeSimulator
 from rus_coach.envs.phantoms import PHANTOMS, get_phantom
 from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES
 from rus_coach.quality.pretrained import load_pretrained, load_quality_net
+from records import portable
 
 SCALE = 0.35
 """Standard deviation of the probe poses' offsets, as a fraction of each axis's half-range."""
@@ -78,7 +79,8 @@ def fit_and_score(train_x, train_y, test_x, test_y) -> dict:
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    model = make_pipeline(StandardScaler(), RidgeCV(alphas=np.logspace(-2, 4, 13)))
+    # one penalty per axis (the offsets are in m, rad and N: a shared one would favour the largest)
+    model = make_pipeline(StandardScaler(), RidgeCV(alphas=np.logspace(-2, 4, 13), alpha_per_target=True))
     model.fit(train_x, train_y)
     predicted = model.predict(test_x)
     result = {}
@@ -90,16 +92,21 @@ def fit_and_score(train_x, train_y, test_x, test_y) -> dict:
             "r2": float(r2_score(truth, predicted[:, axis])),
             "n_scored": int(large.sum()),
         }
-    result["alpha"] = float(model[-1].alpha_)
+    result["alpha"] = dict(zip(ACTION_NAMES, np.asarray(model[-1].alpha_, float).tolist()))
     return result
 
 
 def run_probe(net, phantoms=("p0", "p1"), n_train: int = 3000, n_test: int = 1000, seed: int = 0) -> dict:
-    """The probe on each phantom: {phantom: {axis: {sign_accuracy, r2, n_scored}, alpha}}."""
+    """The probe on each phantom: {phantom: {axis: {sign_accuracy, r2, n_scored}, alpha}}.
+
+    Each phantom draws its poses with ``seed`` plus its place in ``sorted(PHANTOMS)`` (P0: seed, P1: seed + 1),
+    whichever others are probed with it."""
+    if len(set(phantoms)) != len(phantoms):
+        raise ValueError(f"each phantom at most once, got {list(phantoms)}")
     results = {}
-    for index, name in enumerate(phantoms):
+    for name in phantoms:
         phantom = get_phantom(name)
-        targets = probe_poses(phantom, n_train + n_test, seed + index)
+        targets = probe_poses(phantom, n_train + n_test, seed + sorted(PHANTOMS).index(phantom.name))
         offsets = targets - phantom.optimal_pose
         x = features(net, phantom, targets)
         results[phantom.name] = fit_and_score(x[:n_train], offsets[:n_train], x[n_train:], offsets[n_train:])
@@ -131,15 +138,16 @@ def main(argv=None) -> None:
         parser.error(f"--checkpoint {str(args.checkpoint)!r} is not a file")
     if args.json is not None and not args.json.parent.is_dir():
         parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
-    torch.manual_seed(args.seed)
+    if args.phantom and len(set(args.phantom)) != len(args.phantom):
+        parser.error(f"--phantom names each phantom at most once, got {args.phantom}")
     net = load_quality_net(args.checkpoint) if args.checkpoint else load_pretrained()
     results = run_probe(net, tuple(args.phantom or sorted(PHANTOMS)), args.n_train, args.n_test, args.seed)
     print(table(results))
     if args.json:
-        command = "python benchmarks/state_probe.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        record = {"command": command.strip(), "machine": platform.platform(), "n_train": args.n_train,
-                  "n_test": args.n_test, "seed": args.seed, "checkpoint": str(args.checkpoint or "shipped"),
-                  "results": results}
+        arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
+        record = {"command": " ".join(["python benchmarks/state_probe.py", *arguments]), "machine": platform.platform(),
+                  "n_train": args.n_train, "n_test": args.n_test, "seed": args.seed,
+                  "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped", "results": results}
         args.json.write_text(json.dumps(record, indent=2) + "\n")
 
 

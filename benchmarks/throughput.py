@@ -18,7 +18,8 @@ so that the ratios hold on a noisy machine:
    ``--warmup`` steps), with the time shares of env (+ encoder), updates, coaching and
    logging from the run's phase timer;
 4. Stable-Baselines3 SAC on the project's Gymnasium env (``RUSCoach-P0-v0``, quality-network
-   features as the state) with the same networks (256-256 ReLU actor, 2 critics), batch 256,
+   features as the state) with the same networks (256-256 ReLU actor, 2 plain critics: our side
+   leaves out the LayerNorm the training default has, ``SAME_AS_SB3``), batch 256,
    buffer 200k, UTD 1, warm-up, learning rate and entropy target; 8 envs with 16 gradient
    steps every 2 steps of each (our schedule) and, for reference, SB3's usual 1 env / 1 step.
 
@@ -62,6 +63,11 @@ from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_mo
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
 TARGETS = {"ratio_vs_sb3": (">=", 1.3), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
            "update_matmul_fraction": (">=", 0.40)}
+
+
+# SB3's critics are plain MLPs and its SAC does not clip gradients: our side runs plain critics too (the default
+# since issue 16 is LayerNorm critics with per-optimiser clipping), with the joint clip the recorded tables used.
+SAME_AS_SB3 = {"agent": {"critic_layer_norm": False}, "optim": {"grad_clip": "joint"}}
 
 
 def machine() -> dict:
@@ -116,7 +122,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
 
     ``rounds`` rounds of ``chunk`` updates of each variant in turn; medians over the rounds.
     """
-    cfg = TrainConfig()
+    cfg = TrainConfig(agent=AgentSection(**SAME_AS_SB3["agent"]), optim=OptimSection(**SAME_AS_SB3["optim"]))
     torch.manual_seed(0)
     env = train_module.make_train_env(cfg)
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
@@ -127,9 +133,11 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     for name, (fused_loss, fused_adam) in variants.items():
         torch.manual_seed(1)
         actor, qvalue = make_sac_models(env, cfg.agent)
-        loss, updater = make_loss(actor, qvalue, AgentSection(fused_loss=fused_loss), cfg.optim,
-                                  loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, 0.3), kl_coef=1.0)
-        setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam)), updater)
+        loss, updater = make_loss(actor, qvalue, AgentSection(fused_loss=fused_loss, **SAME_AS_SB3["agent"]),
+                                  cfg.optim, loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, 0.3),
+                                  kl_coef=1.0)
+        setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])),
+                        updater)
     generator = torch.Generator().manual_seed(2)
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
                "coach": [coach_rows] * chunk}
@@ -231,9 +239,9 @@ def timed_env_factory(totals: dict):
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
     schedule = ScheduleSection(every=warmup) if coached else ScheduleSection()
-    return TrainConfig(total_steps=steps, seed=seed, env=EnvSection(), agent=AgentSection(),
+    return TrainConfig(total_steps=steps, seed=seed, env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
                        collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
-                       optim=OptimSection(), schedule=schedule,
+                       optim=OptimSection(**SAME_AS_SB3["optim"]), schedule=schedule,
                        logger=LoggerSection(video=False, eval_trials=1, checkpoint_every=10 * steps,
                                             wandb=WandbSection(mode="disabled")))
 

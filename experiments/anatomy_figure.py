@@ -73,6 +73,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.size < 64:
         parser.error(f"--size must be >= 64, got {args.size}")
+    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        parser.error(f"--out must end in .png, .jpg or .jpeg, got {args.out.name!r}")
     if not args.out.parent.is_dir():
         parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
     grid = tiles(args.phantom, args.size)

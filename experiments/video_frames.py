@@ -38,13 +38,16 @@ def main(argv=None) -> None:
         parser.error(f"video {str(args.video)!r} does not exist")
     if args.frames < 1:
         parser.error(f"--frames must be >= 1, got {args.frames}")
+    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        parser.error(f"--out must end in .png, .jpg or .jpeg, got {args.out.name!r}")
     if not args.out.parent.is_dir():
         parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
     frames = read_frames(args.video)
     if not frames:
         raise SystemExit(f"{args.video}: no frames could be read")
     picks = np.linspace(0, len(frames) - 1, args.frames).round().astype(int)
-    cv2.imwrite(str(args.out), np.vstack([frames[i] for i in picks]))
+    if not cv2.imwrite(str(args.out), np.vstack([frames[i] for i in picks])):
+        raise SystemExit(f"could not write {args.out}")
     print(f"wrote {args.out}: frames {picks.tolist()} of {len(frames)}")
 
 

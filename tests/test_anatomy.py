@@ -28,28 +28,34 @@ def _labels(sim, phantom, **offsets):
     return sim.render_labels(pose[None, :5], pose[5:])[0]
 
 
-def _moved(p0):
+def _moved(p0, scale=(1.0, 1.0, 1.0), roll=0.0):
     bladder = p0.bladder
     return dataclasses.replace(p0, bladder=Ellipsoid(centre=(bladder.centre[0] + 0.012, bladder.centre[1] + 0.004,
                                                              bladder.centre[2] - 0.003),
-                                                     radii=bladder.radii, yaw=bladder.yaw - 0.1, roll=bladder.roll))
+                                                     radii=tuple(np.asarray(bladder.radii) * scale),
+                                                     yaw=bladder.yaw - 0.1, roll=bladder.roll + roll))
 
 
-def test_bladder_landmarks_move_and_turn_with_the_bladder():
+def test_bladder_landmarks_move_turn_and_scale_with_the_bladder():
     p0 = get_phantom("p0")
-    moved = _moved(p0)
+    scale = np.array([1.2, 0.9, 1.1])
+    moved = _moved(p0, scale, roll=0.05)
     rotation = moved.bladder.rotation @ p0.bladder.rotation.T
 
-    def carry(point):  # the rigid motion that takes the old bladder onto the new one
-        return np.asarray(moved.bladder.centre) + rotation @ (np.asarray(point) - np.asarray(p0.bladder.centre))
+    def carry(point):  # the affine map that takes the old bladder onto the new one: frame, radii and all
+        local = p0.bladder.rotation.T @ (np.asarray(point) - np.asarray(p0.bladder.centre))
+        return np.asarray(moved.bladder.centre) + moved.bladder.rotation @ (local * scale)
 
     for mark in p0.bladder_landmarks:
         before, after = p0.inclusion(mark.name).shape, moved.inclusion(mark.name).shape
         if isinstance(before, Ellipsoid):
             assert np.allclose(after.centre, carry(before.centre)), mark.name
+            assert np.allclose(after.rotation, rotation @ before.rotation), mark.name  # turned with the bladder
+            assert np.allclose(after.radii, before.radii), mark.name                    # its own size in metres
         else:
             for a, b in zip(before.ends, after.ends):
                 assert np.allclose(b, carry(a)), mark.name
+            assert after.radius == before.radius, mark.name
     for organ in p0.surroundings:  # body-fixed organs stay where they are
         assert moved.inclusion(organ.name) == organ
     assert np.allclose(moved.landmark.centre, carry(p0.landmark.centre))
@@ -60,7 +66,11 @@ def test_make_env_accepts_a_phantom_as_well_as_a_name():
     env = make_env(variant, batch_size=2, seed=0, state="ground_truth", reward_source="ground_truth")
     check_env_specs(env)
     assert env.phantom is variant
-    # the env scores the variant's anatomy: its own optimum rates 5, the stock optimum less
+    # the env scores the variant's anatomy: its ratings are the variant's ground truth at the measured poses
+    td = env.reset()
+    pose, force = td["probe_pose"].double().numpy(), td["force"][:, 0].double().numpy()
+    assert td["quality_gt"][:, 0].tolist() == ground_truth_quality(variant, pose[:, [0, 1, 3, 4, 5]], force).tolist()
+    # and the variant differs from the stock phantom where it matters: its own optimum rates 5, the stock one less
     assert ground_truth_quality(variant, variant.optimal_pose[:5], variant.optimal_pose[5]) == 5
     stock = get_phantom("p0").optimal_pose
     assert ground_truth_quality(variant, stock[:5], stock[5]) < 5
@@ -77,6 +87,23 @@ def test_unknown_tissues_are_refused_with_the_valid_ones():
         BladderLandmark("thing", "plastic", (0, 0, 0), None, (0.01, 0.01, 0.01))
     with pytest.raises(KeyError, match="no inclusion 'kidney'.*valid"):
         get_phantom("p0").inclusion("kidney")
+
+
+def test_inclusions_that_the_simulator_cannot_handle_are_refused_when_declared():
+    from rus_coach.envs.phantoms import GAS, URINE, Bar, Box
+
+    with pytest.raises(ValueError, match="half_size"):
+        Box(centre=(0, 0, -0.01), half_size=(0.01, 0.0, 0.01))
+    with pytest.raises(ValueError, match="opaque inclusion .* must be a Bar"):
+        Inclusion("bubble", Ellipsoid(centre=(0, 0, -0.05), radii=(0.01, 0.01, 0.01), acoustics=GAS), "gas")
+    with pytest.raises(ValueError, match="acoustics differ from those of tissue 'gas'"):
+        Inclusion("loop", Bar.between((0, 0, -0.05), (0.02, 0, -0.05), 0.005, URINE), "gas")
+    with pytest.raises(ValueError, match="radius > 0"):
+        Inclusion("loop", Bar.between((0, 0, -0.05), (0.02, 0, -0.05), 0.0, GAS), "gas")
+    p0 = get_phantom("p0")
+    twice = p0.surroundings + p0.surroundings[:1]
+    with pytest.raises(ValueError, match="names must be unique"):
+        dataclasses.replace(p0, surroundings=twice)
 
 
 @pytest.mark.parametrize("name", sorted(PHANTOMS))
@@ -153,7 +180,7 @@ def test_the_vesicles_are_unequal(simulators, name):
     assert abs(depths["left"] - depths["right"]) > 3  # pixels (about 5 mm)
 
 
-def test_landmarks_keep_the_ground_truth_optimum():
+def test_the_optimum_still_rates_5_behind_the_new_bone_and_gas_shadows():
     for name in PHANTOMS:
         phantom = get_phantom(name)
         assert ground_truth_quality(phantom, phantom.optimal_pose[:5], phantom.optimal_pose[5]) == 5

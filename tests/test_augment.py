@@ -38,6 +38,10 @@ def test_gain_changes_the_level_and_the_same_seed_gives_the_same_images(p0_image
 def test_bad_augmentation_settings_are_refused():
     with pytest.raises(ValueError, match="contrast"):
         AugmentConfig(contrast=1.0)
+    with pytest.raises(ValueError, match="gain_db"):
+        AugmentConfig(gain_db=-1.0)
+    with pytest.raises(ValueError, match="speckle_seeds"):
+        generate_dataset("p0", 10, seed=0, speckle_seeds=(-1,))
     with pytest.raises(ValueError, match="standoff_probability"):
         generate_dataset("p0", 10, seed=0, standoff_probability=1.5)
 
@@ -58,11 +62,26 @@ def test_a_standoff_pad_pushes_the_anatomy_down_and_keeps_the_optimal_force():
 
 
 def test_padded_batches_carry_their_own_labels_and_offsets():
+    from rus_coach.envs import ground_truth_quality
+
     data = generate_dataset("p0", 48, seed=4, batch_size=8, standoff_probability=0.5)
     padded = data["standoff_mm"] > 0
     assert 0 < int(padded.sum()) < 48 and bool((data["standoff_mm"][padded] >= 3).all())
-    bare = ~padded
-    expected = view_offsets("p0", data["poses"][bare].double().numpy(), data["forces"][bare].double().numpy())
-    assert np.allclose(data["offsets"][bare].numpy(), expected, atol=1e-5)
+    poses, forces = data["poses"].double().numpy(), data["forces"].double().numpy()
+    bare = ~padded.numpy()
+    assert np.allclose(data["offsets"][bare].numpy(), view_offsets("p0", poses[bare], forces[bare]), atol=1e-5)
+    # each padded batch is labelled for its own padded phantom (labels and offsets do not depend on acoustics)
+    gel = Acoustics(**{name: float(np.mean(bounds)) for name, bounds in STANDOFF_ACOUSTICS.items()})
+    moved = 0
+    for start in range(0, 48, 8):
+        rows = slice(start, start + 8)
+        if not padded[start]:
+            continue
+        phantom = with_standoff("p0", float(data["standoff_mm"][start]) / 1000.0, gel)
+        assert np.allclose(data["offsets"][rows].numpy(), view_offsets(phantom, poses[rows], forces[rows]), atol=1e-5)
+        assert np.array_equal(data["labels"][rows].numpy(), ground_truth_quality(phantom, poses[rows], forces[rows]))
+        moved += int(not np.allclose(data["offsets"][rows].numpy(), view_offsets("p0", poses[rows], forces[rows]),
+                                     atol=1e-4))
+    assert moved > 0  # a pad moves the optimum (the face sits higher), so the offsets are not P0's
     again = generate_dataset("p0", 48, seed=4, batch_size=8, standoff_probability=0.5)
     assert torch.equal(data["images"], again["images"]) and torch.equal(data["standoff_mm"], again["standoff_mm"])

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,9 +83,23 @@ def test_state_probe_benchmark_runs(tmp_path):
 
     record = json.loads(out_json.read_text())
     assert set(record["results"]["p1"]) >= {"x", "y", "roll", "pitch", "yaw", "fz"}
-    assert not any(str(ROOT) in str(v) for v in record.values())
+    assert str(tmp_path) not in json.dumps(record)  # the --json path is kept as a file name only
     bad = _run("benchmarks/state_probe.py", "--n-train", "10", check=False)
     assert bad.returncode != 0 and "--n-train must be >= 50" in bad.stderr
+    twice = _run("benchmarks/state_probe.py", "--phantom", "p0", "--phantom", "p0", check=False)
+    assert twice.returncode != 0 and "at most once" in twice.stderr
+
+
+def test_state_probe_draws_each_phantoms_poses_with_its_own_seed():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from state_probe import run_probe
+
+    from rus_coach.quality.pretrained import load_pretrained
+
+    net = load_pretrained()
+    alone = run_probe(net, ("p1",), n_train=60, n_test=30, seed=5)["p1"]
+    together = run_probe(net, ("p1", "p0"), n_train=60, n_test=30, seed=5)["p1"]
+    assert alone == together
 
 
 def test_oracle_benchmark_puts_the_scripted_ceiling_above_the_random_floor(tmp_path):
@@ -102,3 +117,40 @@ def test_oracle_benchmark_puts_the_scripted_ceiling_above_the_random_floor(tmp_p
         assert scripted["first_hqi_step_gt"] < random["first_hqi_step_gt"]
     bad = _run("benchmarks/oracle.py", "--pairs", "10", check=False)
     assert bad.returncode != 0 and "--pairs >= 256" in bad.stderr
+
+
+def test_cloning_pairs_hold_the_clean_scripted_action_of_their_own_step():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from oracle import collect_pairs
+
+    from rus_coach.envs import get_phantom
+    from rus_coach.policies import scripted_action
+
+    data = collect_pairs("ground_truth", 64, noise=0.3, seed=3, num_envs=4)
+    clean = scripted_action(data["target_pose"].double().numpy(), get_phantom("p0").optimal_pose,
+                            (0.005, 0.003, 0.02, 0.02, 0.05, 1.25))
+    assert np.allclose(data["expert_action"].numpy(), clean, atol=1e-6)
+    assert not np.allclose(data["action"].numpy(), clean, atol=1e-3)  # what ran was the noisy action
+    # the observation is of the same step: the measured pose and force the row's own target was tracked to
+    from rus_coach.envs.task import ACTION_LIMITS
+
+    low, high = ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1]
+    measured = data["observation"].double().numpy() * (high - low) / 2 + (high + low) / 2
+    error = np.median(np.abs(measured - data["target_pose"].double().numpy()), axis=0)
+    assert np.all(error < [0.002, 0.002, 0.02, 0.02, 0.02, 1.0])
+
+
+def test_quality_accuracy_benchmark_scores_fresh_images_of_both_phantoms(tmp_path):
+    out_json = tmp_path / "accuracy.json"
+    out = _run("benchmarks/quality_accuracy.py", "--n", "20", "--json", str(out_json)).stdout
+    assert "p0: exact" in out and "p1: exact" in out
+    import json
+
+    results = json.loads(out_json.read_text())["results"]
+    for phantom in ("p0", "p1"):
+        confusion = np.array(results[phantom]["confusion"])
+        assert confusion.shape == (5, 5) and confusion.sum() == 20
+        assert confusion.sum(axis=1).tolist() == [4, 4, 4, 4, 4]  # stratified over the ratings
+        assert results[phantom]["exact"] == pytest.approx(np.trace(confusion) / 20)
+    bad = _run("benchmarks/quality_accuracy.py", "--n", "2", check=False)
+    assert bad.returncode != 0 and "--n must be >= 5" in bad.stderr

@@ -190,6 +190,9 @@ def test_view_head_regresses_six_offsets_and_can_be_left_out():
     assert bare.heads(bare.features(images))[1] is None
     with pytest.raises(ValueError, match="view_outputs"):
         QualityNetConfig(view_outputs=-1)
+    with pytest.raises(ValueError, match="multiple of 16"):
+        QualityNetConfig(image_size=120)
+    assert QualityNetConfig(image_size=120, spatial_channels=0).image_size == 120
 
 
 def test_spatial_branch_makes_the_features_depend_on_where_things_are():
@@ -201,7 +204,8 @@ def test_spatial_branch_makes_the_features_depend_on_where_things_are():
     for channels in (0, 8):
         torch.manual_seed(0)
         net = QualityNet(QualityNetConfig(spatial_channels=channels)).eval()
-        before, after = net.features(image), net.features(moved)
+        with torch.no_grad():
+            before, after = net.features(image), net.features(moved)
         change[channels] = float((before - after).norm() / before.norm())
     assert change[0] < 1e-3 < change[8]
     assert change[8] > 100 * change[0]

@@ -86,13 +86,9 @@ def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
     return np.linalg.norm(diff, axis=-1)
 
 
-def _shadow_casters(phantom: Phantom) -> list:
-    """The opaque bars (bone, gas) among the phantom's inclusions."""
-    casters = [item.shape for item in phantom.inclusions if item.opaque]
-    if not all(isinstance(shape, Bar) for shape in casters):
-        raise ValueError(f"phantom {phantom.name!r}: opaque inclusions must be Bars (the ground truth traces their "
-                         f"shadows as capsules)")
-    return casters
+def _shadow_casters(phantom: Phantom) -> list[Bar]:
+    """The opaque inclusions (bone, gas): Bars, as ``Inclusion`` requires."""
+    return [item.shape for item in phantom.inclusions if item.opaque]
 
 
 def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:

@@ -83,6 +83,12 @@ enhancement behind the bladder; the prostate below the bladder neck and the
 seminal vesicles behind the base, often unequal; bowel gas as a bright
 reflector with dirty shadowing beyond the dome). Positions and sizes are
 textbook magnitudes placed for this phantom, not measurements of one patient.
+Under force the anatomy drops with part of the tissue's compression
+(:meth:`Phantom.anatomy_drop`) and the bladder also flattens about its centre
+(:meth:`Phantom.deformed_bladder`); the attached structures keep their place
+on the undeformed bladder, so a large force widens the gap between the
+bladder's floor and its base band (P0 at 30 N: the band's axis from 8 to about 19 mm under the floor), a
+simplification that the images show as one more cue of over-pressing.
 The ground-truth rating (``ground_truth.py``) keeps its meaning: it grades the
 bladder's section and shadows only behind bone and gas, so q = 5 stays the
 narrow domain around the optimal pose.
@@ -207,9 +213,17 @@ class Box:
     """A box of ``half_size`` along the axes ``Rz(yaw) @ Rx(roll)`` around ``centre`` (a muscle, a slab)."""
 
     centre: tuple[float, float, float]
+    """Centre (m, phantom frame)."""
     half_size: tuple[float, float, float]
+    """Half of its length, width and height along its own axes (m)."""
     yaw: float = 0.0
+    """Turn about the vertical (rad)."""
     roll: float = 0.0
+    """Tilt about its long axis (rad)."""
+
+    def __post_init__(self) -> None:
+        if len(self.half_size) != 3 or min(self.half_size) <= 0:
+            raise ValueError(f"Box.half_size must be three sizes > 0, got {self.half_size!r}")
 
     @property
     def rotation(self) -> np.ndarray:
@@ -225,13 +239,29 @@ class Inclusion:
     """A structure inside the tissue block: a shape made of one tissue class."""
 
     name: str
+    """Unique name within the phantom (``Phantom.inclusion(name)``)."""
     shape: Shape
+    """Where it lies (phantom frame); an ``Ellipsoid``, a ``Bar`` or a ``Box``."""
     tissue: str
-    """Key of :data:`TISSUES`."""
+    """Key of :data:`TISSUES`: what it is made of (its acoustics, its imaging label)."""
 
     def __post_init__(self) -> None:
         if self.tissue not in TISSUES:
             raise ValueError(f"inclusion {self.name!r}: unknown tissue {self.tissue!r}; valid: {sorted(TISSUES)}")
+        if not isinstance(self.shape, (Ellipsoid, Bar, Box)):
+            raise ValueError(f"inclusion {self.name!r}: shape must be an Ellipsoid, a Bar or a Box, got "
+                             f"{type(self.shape).__name__}")
+        own = getattr(self.shape, "acoustics", TISSUES[self.tissue])
+        if own != TISSUES[self.tissue]:
+            raise ValueError(f"inclusion {self.name!r}: its shape's acoustics differ from those of tissue "
+                             f"{self.tissue!r}; the tissue decides: build the shape with TISSUES[{self.tissue!r}]")
+        if isinstance(self.shape, Bar) and not (self.shape.radius > 0 and self.shape.half_length > 0):
+            raise ValueError(f"inclusion {self.name!r}: a Bar needs radius > 0 and half_length > 0")
+        if isinstance(self.shape, Ellipsoid) and min(self.shape.radii) <= 0:
+            raise ValueError(f"inclusion {self.name!r}: an Ellipsoid needs radii > 0")
+        if self.opaque and not isinstance(self.shape, Bar):
+            raise ValueError(f"inclusion {self.name!r}: an opaque inclusion ({self.tissue}) must be a Bar (the ground "
+                             f"truth traces shadows behind capsules)")
 
     @property
     def acoustics(self) -> Acoustics:
@@ -254,10 +284,15 @@ class BladderLandmark:
     """
 
     name: str
+    """Unique name within the phantom."""
     tissue: str
+    """Key of :data:`TISSUES`."""
     start: tuple[float, float, float]
+    """A bar's first end, or an ellipsoid's centre (bladder frame, units of its radii)."""
     end: tuple[float, float, float] | None
+    """A bar's second end (bladder frame, units of its radii); None for an ellipsoid."""
     size: float | tuple[float, float, float]
+    """A bar's radius, or an ellipsoid's three radii along the bladder's axes (m)."""
 
     def __post_init__(self) -> None:
         if self.tissue not in TISSUES:

@@ -100,8 +100,8 @@ def generate_dataset(phantom, n: int, seed: int, image_size: int = 128, batch_si
     gel-like acoustics drawn from :data:`STANDOFF_ACOUSTICS`; their labels and offsets are those of the padded
     phantom, so image and label always agree."""
     phantom = get_phantom(phantom)
-    if not speckle_seeds:
-        raise ValueError("speckle_seeds must name at least one seed")
+    if not speckle_seeds or not all(isinstance(s, (int, np.integer)) and s >= 0 for s in speckle_seeds):
+        raise ValueError(f"speckle_seeds must name at least one seed, each an int >= 0, got {speckle_seeds!r}")
     if not 0.0 <= standoff_probability <= 1.0 or not max_standoff_mm >= 3.0:
         raise ValueError(f"standoff_probability must be in [0, 1] and max_standoff_mm >= 3, got "
                          f"{standoff_probability!r}, {max_standoff_mm!r}")
@@ -179,6 +179,8 @@ def main(argv=None) -> None:
         parser.error(f"--n must be >= {len(RATINGS)}, got {args.n}")
     if args.image_size < 16:
         parser.error(f"--image-size must be >= 16, got {args.image_size}")
+    if min(args.speckle_seeds) < 0:
+        parser.error(f"--speckle-seeds must be ints >= 0, got {args.speckle_seeds}")
     if not 0.0 <= args.standoff_probability <= 1.0 or args.max_standoff_mm < 3.0:
         parser.error(f"--standoff-probability must be in [0, 1] and --max-standoff-mm >= 3, got "
                      f"{args.standoff_probability} and {args.max_standoff_mm}")

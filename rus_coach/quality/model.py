@@ -69,6 +69,9 @@ class QualityNetConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 0):
                 raise ValueError(f"QualityNetConfig.{name} must be an int >= 0, got {value!r}")
+        if self.spatial_channels and self.image_size % 16:
+            raise ValueError(f"QualityNetConfig.image_size must be a multiple of 16 with a spatial branch "
+                             f"(spatial_channels > 0), got {self.image_size}")
         if self.min_contact_force < 0:
             raise ValueError(f"min_contact_force must be >= 0, got {self.min_contact_force!r}")
 

@@ -8,7 +8,8 @@ Hydra app over ``conf/quality/train.yaml`` (backed by ``QualityTrainConfig``):
 Generates (or loads) a stratified P0 dataset, splits it into train / validation
 / test, trains with AdamW and a cosine schedule, keeps the best validation
 epoch, then reports exact and within-one accuracy and the confusion matrix on
-the held-out P0 test split and on a fresh P1 set (P1 is never trained on).
+the held-out split and on fresh, bare, stratified sets of P0 and of P1 (P1 is
+never trained on).
 
 The loss is the rating's cross-entropy plus ``view_weight`` times a smooth-L1
 regression of the view head onto the probe's signed offset from the optimum
@@ -61,7 +62,7 @@ class QualityTrainConfig:
     test_phantom: str | None = "p1"
     """Unseen phantom to report accuracy on (None to skip)."""
     n_test_images: int = 5000
-    """Images of the unseen phantom."""
+    """Images of each fresh test set (the training phantom's and the unseen one's)."""
     val_fraction: float = 0.1
     """Share of the data held out for model selection."""
     test_fraction: float = 0.1
@@ -118,8 +119,8 @@ class QualityTrainConfig:
             raise ValueError(f"standoff_probability must be in [0, 1], got {self.standoff_probability!r}")
         if not self.max_standoff_mm >= 3.0:
             raise ValueError(f"max_standoff_mm must be >= 3, got {self.max_standoff_mm!r}")
-        if not self.speckle_seeds or not all(isinstance(s, int) for s in self.speckle_seeds):
-            raise ValueError(f"speckle_seeds must be a non-empty list of ints, got {self.speckle_seeds!r}")
+        if not self.speckle_seeds or not all(isinstance(s, int) and s >= 0 for s in self.speckle_seeds):
+            raise ValueError(f"speckle_seeds must be a non-empty list of ints >= 0, got {self.speckle_seeds!r}")
         if isinstance(self.model, dict):
             self.model = QualityNetConfig(**self.model)
         if isinstance(self.augment, dict):
@@ -188,8 +189,9 @@ def train(cfg: QualityTrainConfig) -> dict:
         raise ValueError("training labels must be ratings 1..5")
     if "offsets" in data:
         offsets = data["offsets"].float()
-    else:  # a dataset file from before the offsets were stored: all of it shows the bare phantom
-        offsets = torch.as_tensor(view_offsets(cfg.phantom, data["poses"].double().numpy(),
+    else:  # a dataset file from before the offsets were stored: all of it shows its bare phantom
+        phantom = data.get("meta", {}).get("phantom", cfg.phantom)
+        offsets = torch.as_tensor(view_offsets(phantom, data["poses"].double().numpy(),
                                                data["forces"].double().numpy()), dtype=torch.float32)
     train_idx, val_idx, test_idx = _split(len(labels), cfg, generator)
     net = QualityNet(cfg.model).to(cfg.device)
@@ -239,16 +241,16 @@ def train(cfg: QualityTrainConfig) -> dict:
             writer.writeheader()
             writer.writerows(rows)
     net.load_state_dict(best_state)
-    metrics = {"train_phantom": cfg.phantom, "val_exact": best,
-               "test": {cfg.phantom: evaluate(net, images[test_idx], labels[test_idx], device=cfg.device,
-                                             offsets=offsets[test_idx])},
-               "train_seconds": time.perf_counter() - start}
-    if cfg.test_phantom:
-        unseen = generate_dataset(cfg.test_phantom, cfg.n_test_images, cfg.seed + 1)
-        unseen_offsets = torch.as_tensor(view_offsets(cfg.test_phantom, unseen["poses"].double().numpy(),
-                                                      unseen["forces"].double().numpy()), dtype=torch.float32)
-        metrics["test"][cfg.test_phantom] = evaluate(net, unseen["images"], unseen["labels"], device=cfg.device,
-                                                     offsets=unseen_offsets)
+    # the held-out split is drawn like the training data (stand-off pads included); the reported test sets are
+    # fresh, bare, stratified images of the training phantom and of the unseen one, as the env renders them
+    metrics = {"train_phantom": cfg.phantom, "val_exact": best, "train_seconds": time.perf_counter() - start,
+               "test": {f"{cfg.phantom}_split": evaluate(net, images[test_idx], labels[test_idx], device=cfg.device,
+                                                         offsets=offsets[test_idx])}}
+    for phantom, seed in ((cfg.phantom, cfg.seed + 2), (cfg.test_phantom, cfg.seed + 1)):
+        if phantom:
+            fresh = generate_dataset(phantom, cfg.n_test_images, seed)
+            metrics["test"][phantom] = evaluate(net, fresh["images"], fresh["labels"], device=cfg.device,
+                                                offsets=fresh["offsets"])
     command = "python -m rus_coach.quality.train " + " ".join(sys.argv[1:])
     checkpoint = {"state_dict": net.cpu().state_dict(), "config": asdict(cfg.model), "metrics": metrics,
                   "command": command.strip(), "train_config": OmegaConf.to_container(OmegaConf.structured(cfg))}
