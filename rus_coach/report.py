@@ -46,7 +46,7 @@ def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 
     env = make_env(phantom, batch_size=1, seed=cfg.eval_seed, state=cfg.env.state,
                    reward_source=cfg.env.reward_source, eta=cfg.env.eta, terminate_quality=None,
                    max_episode_steps=steps)
-    cell = env.base_env.episodes.scanner.cells[0]
+    cell = env.physics(0)
     renderer = None
     try:
         import mujoco

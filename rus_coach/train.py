@@ -131,7 +131,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             opt.load_state_dict(resume_payload["optimizers"][name])
         restore_buffer(buffer, resume_payload["replay_buffer"])
         torch.set_rng_state(resume_payload["rng"]["torch"])
-        env.base_env.episodes.rng.bit_generator.state = resume_payload["rng"]["env"]
+        env.set_rng_state(resume_payload["rng"]["env"])
         counters = dict(resume_payload["counters"])
         logger_rows = dict(resume_payload["logger_rows"])
         if coaching is not None:
@@ -200,7 +200,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None) -
             "config": run_config, "actor": actor.state_dict(), "loss": loss.state_dict(),
             "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
             "replay_buffer": buffer_contents(buffer),
-            "rng": {"torch": torch.get_rng_state(), "env": env.base_env.episodes.rng.bit_generator.state},
+            "rng": {"torch": torch.get_rng_state(), "env": env.rng_state()},
             "counters": counters, "logger_rows": logger.positions(), "finished": finished,
             "coaching": coaching.state_dict() if coaching is not None else {},
         })

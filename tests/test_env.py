@@ -176,3 +176,25 @@ def test_image_size_zero_leaves_images_out():
     assert "image" not in env.reset().keys()
     with pytest.raises(ValueError, match="image_size"):
         gt_env("p0", image_size=8)
+
+
+@pytest.mark.parametrize("state, reward_source", [("quality_features", "predicted"), ("ground_truth", "ground_truth")])
+def test_snapshot_restore_and_rng_state_replay_a_cell_exactly(state, reward_source):
+    """The env's own API works the same on the plain env and through the quality transform."""
+    env = make_env("p1", batch_size=2, seed=4, state=state, reward_source=reward_source)
+    env.reset()
+    snapshot, rng = env.snapshot(1), env.rng_state()
+    actions = torch.rand(5, 2, 6, generator=torch.Generator().manual_seed(0)) * 2 - 1
+
+    def run():
+        return torch.stack([env.step(TensorDict({"action": a}, [2]))["next", "observation"] for a in actions])
+
+    first = run()
+    env.restore(snapshot, 1)
+    second = run()
+    assert torch.equal(first[:, 1], second[:, 1])          # cell 1 replays exactly
+    env.set_rng_state(rng)
+    again = env.reset()["observation"]
+    env.set_rng_state(rng)
+    assert torch.equal(env.reset()["observation"], again)   # the same generator state draws the same starts
+    assert env.physics(0).probe_pose().shape == (6,)

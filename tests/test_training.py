@@ -249,3 +249,25 @@ def test_mixed_coach_rows_join_every_sac_batch_instead_of_coaching_steps(tmp_pat
     assert not any(name.startswith("coach_step_") for name in columns)
     status = json.loads((run / "status.json").read_text())
     assert status["updates"] == load_checkpoint(run)["counters"]["updates"] == 96 - 32
+
+
+def test_ground_truth_state_and_reward_checkpoint_and_resume(tmp_path):
+    """The plain env (no quality network) checkpoints its generator and resumes: it used to fail at the first
+    checkpoint, reaching for a TransformedEnv's base_env."""
+    run = tmp_path / "run"
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, "total_steps=320", "logger.checkpoint_every=32",
+            "logger.video=false", "env.state=ground_truth", "env.reward_source=ground_truth", f"hydra.run.dir={run}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 300
+    while time.time() < deadline and process.poll() is None:
+        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["counters"]["env_steps"] >= 64:
+            break
+        time.sleep(0.2)
+    assert process.poll() is None, process.stderr.read().decode()[-2000:]  # still running, past a checkpoint
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    payload = load_checkpoint(run)
+    assert 64 <= payload["counters"]["env_steps"] < 320 and "state" in payload["rng"]["env"]
+    result = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads((run / "status.json").read_text())["env_steps"] == 320

@@ -61,7 +61,7 @@ class CoachingProgram:
                  terminate_quality: int | None = Q_MAX) -> None:
         self.schedule = schedule
         self.env = make_coaching_env()
-        self.coach = SyntheticCoach(self.env.base_env.phantom, noise=schedule.noise, bias=schedule.bias,
+        self.coach = SyntheticCoach(self.env.phantom, noise=schedule.noise, bias=schedule.bias,
                                     max_magnitude=schedule.max_magnitude, reaction_delay=schedule.reaction_delay,
                                     seed=seed)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(schedule.coach_buffer_size),
@@ -97,7 +97,7 @@ class CoachingProgram:
         start = time.perf_counter()
         result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.schedule.mu,
                              max_corrections=self.schedule.max_corrections,
-                             steps=self.env.base_env.config.task.max_episode_steps,
+                             steps=self.env.config.task.max_episode_steps,
                              terminate_quality=self.terminate_quality)
         coach_data = storable(result.preferred_segment(), is_coach=True)
         self.buffer.extend(coach_data)
@@ -179,7 +179,7 @@ class CoachingProgram:
         return {"buffer": buffer_contents(self.buffer),
                 "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
                 "wall_s": self.wall_s, "coach_rng": self.coach.rng.bit_generator.state,
-                "env_rng": self.env.base_env.episodes.rng.bit_generator.state,
+                "env_rng": self.env.rng_state(),
                 "expert": self.expert.state_dict(),
                 # the cache is saved, not recomputed on resume, so that a resumed run is the same run
                 "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone() if self._caching
@@ -191,7 +191,7 @@ class CoachingProgram:
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
         self.wall_s = float(state["wall_s"])
         self.coach.rng.bit_generator.state = state["coach_rng"]
-        self.env.base_env.episodes.rng.bit_generator.state = state["env_rng"]
+        self.env.set_rng_state(state["env_rng"])
         self.expert.load_state_dict(state["expert"])
         if self._caching and self.started:
             cached = state.get("replay_coach_reward")

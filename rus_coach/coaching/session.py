@@ -96,10 +96,9 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.
     ``terminate_quality``: the training task's termination rating (None: episodes are never
     terminated); it is applied to the reward source's rating (``quality``, else ``quality_gt``).
     """
-    episodes = env.base_env.episodes
-    increments = np.asarray(env.base_env.config.task.max_increment, float)
+    increments = np.asarray(env.config.task.max_increment, float)
     start = env.reset()
-    initial = episodes.cell_state(0)
+    initial = env.snapshot(0)
     start_target = start["target_pose"][0].double().numpy()
     robot = _rollout(env, start, policy=policy, steps=steps)
     executed = robot
@@ -114,7 +113,7 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.
         # needs its whole rising half inside the episode to be reachable
         t_c = focus = int(np.clip(t_c, span, steps - 1))
         preferred = deform(targets, t_c, a_c, mu, span)
-        episodes.restore_cell(0, initial)
+        env.restore(initial, 0)
         executed = _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
                             steps=steps)
         after = executed["next", "quality_gt"][:, 0, 0].numpy()

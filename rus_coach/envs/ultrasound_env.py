@@ -160,6 +160,28 @@ class UltrasoundScanEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         self.episodes.seed(seed)
 
+    # ------------------------------------------------------------------ the env's own API
+    # (methods, not properties: a TransformedEnv forwards attribute reads to its base env, not writes)
+    def rng_state(self) -> dict:
+        """State of the env's single random generator (initial poses), for a checkpoint."""
+        return self.episodes.rng.bit_generator.state
+
+    def set_rng_state(self, state: dict) -> None:
+        """Restore :meth:`rng_state`."""
+        self.episodes.rng.bit_generator.state = state
+
+    def snapshot(self, row: int = 0) -> dict:
+        """Everything of cell ``row`` (physics, controller, target, step count) for :meth:`restore`."""
+        return self.episodes.cell_state(row)
+
+    def restore(self, state: dict, row: int = 0) -> None:
+        """Put cell ``row`` back into a :meth:`snapshot` (e.g. to replay a corrected trajectory from its start)."""
+        self.episodes.restore_cell(row, state)
+
+    def physics(self, row: int = 0):
+        """The MuJoCo physics of cell ``row`` (``ScannerPhysics``: model, data, named accessors), e.g. to render it."""
+        return self.episodes.scanner.cells[row]
+
 
 def make_env(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
              reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides):
