@@ -3,23 +3,17 @@ import doctest
 
 import pytest
 import torch
-from tensordict import TensorDict
 
 import rus_coach.losses.coached_sac as coached_sac
 from rus_coach.losses import CoachedSACLoss, normal_kl
-from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT = 5, 3
 
 
 def _batch(n=16, coach_rows=6):
     torch.manual_seed(0)
-    return TensorDict({
-        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
-        "is_coach": (torch.arange(n) < coach_rows).unsqueeze(-1),
-        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.randn(n, 1),
-        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
-        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
+    return tiny_batch(n, OBS, ACT, coach_rows=coach_rows)
 
 
 def _loss(kl_coef=1.0, same=False):

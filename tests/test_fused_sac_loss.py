@@ -8,11 +8,12 @@ from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
+from torchrl.objectives import SACLoss
 
 import rus_coach.losses.fused_sac as fused_sac
 from rus_coach.config import AgentSection, OptimSection
 from rus_coach.losses import CoachedSACLoss, FusedSACLoss
-from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+from rus_coach.losses.testing import own_critic, tiny_actor, tiny_qvalue
 from rus_coach.sac import make_loss, make_optimizers
 
 OBS, ACT = 5, 3
@@ -92,18 +93,40 @@ def test_fused_loss_rejects_networks_it_cannot_batch_and_names_the_way_out():
     actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
                                in_keys=["loc", "scale"], distribution_class=TanhNormal)
     with pytest.raises(ValueError, match="fused=False"):
-        FusedSACLoss(actor, tiny_qvalue(OBS, ACT))
+        FusedSACLoss(actor, tiny_qvalue(OBS, ACT), fused=True)
     dropout_q = tiny_qvalue(OBS, ACT)
     dropout_q.module = MLP(in_features=OBS + ACT, out_features=1, num_cells=[8], dropout=0.1)
     with pytest.raises(ValueError, match="critic.*fused=False"):
-        FusedSACLoss(tiny_actor(OBS, ACT), dropout_q)
+        FusedSACLoss(tiny_actor(OBS, ACT), dropout_q, fused=True)
     with pytest.raises(ValueError, match="fused must be"):
         FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), fused="yes")
     FusedSACLoss(actor, tiny_qvalue(OBS, ACT), fused=False)  # TorchRL's code takes any networks
-    loss = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT))
+    loss = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), fused=True)
     loss.make_value_estimator(value_type="td1")
     with pytest.raises(ValueError, match="TD\\(0\\)"):
         loss(_batch())
+
+
+def test_without_a_flag_networks_of_another_form_run_torchrl_code_with_its_values():
+    """The fused path applies where it can: a user's own critic, or a TD(1) target, take TorchRL's code."""
+    torch.manual_seed(0)
+    actor, critic = tiny_actor(OBS, ACT), own_critic(OBS, ACT)
+    own = FusedSACLoss(actor, critic)
+    assert not own.fused
+    reference = SACLoss(actor, critic)
+    reference.load_state_dict(own.state_dict())
+    for loss in (own, reference):
+        loss.make_value_estimator(gamma=0.9)
+    torch.manual_seed(3)
+    values = own(_batch())
+    torch.manual_seed(3)
+    expected = reference(_batch())
+    for key in ("loss_actor", "loss_qvalue", "loss_alpha"):
+        assert torch.equal(values[key], expected[key])
+    td1 = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT))
+    assert td1.fused
+    td1.make_value_estimator(value_type="td1")
+    assert torch.isfinite(td1(_batch())["loss_qvalue"])  # TorchRL's TD(1) code, no error
 
 
 def test_fused_adam_takes_the_default_adam_steps():

@@ -19,7 +19,8 @@ parameters with plain tensor operations (a whole update: 0.7x the time):
 Same random draws in the same order, same reductions, same ``out_keys`` and
 state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
 gradients agree with TorchRL's code (``tests/test_fused_sac_loss.py``, where
-they come out identical). ``fused=False`` runs TorchRL's own code.
+they come out identical). Networks of another form, or another value estimator,
+run TorchRL's own code (``fused=False`` asks for it, ``fused=True`` refuses them).
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ import math
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDictBase
-from tensordict.nn import NormalParamExtractor, TensorDictModule
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import NormalParamExtractor, TensorDictModule, dispatch
 from tensordict.utils import NestedKey
 from torch import nn
 from torchrl.modules import MLP, TanhNormal
@@ -148,7 +149,9 @@ class FusedSACLoss(SACLoss):
             ``TensorDictModule`` over one key wrapping ``nn.Sequential(MLP, NormalParamExtractor)``
             (the actor of ``rus_coach.sac.make_sac_models``).
         qvalue_network: a ``ValueOperator`` wrapping an ``MLP`` over (state keys..., action).
-        fused: True (default) for the direct computation, False for TorchRL's ``SACLoss`` code.
+        fused: None (default): the direct computation where the networks and the value estimator
+            allow it, TorchRL's ``SACLoss`` code otherwise; True: the direct computation or an error
+            naming what stands in its way; False: TorchRL's code.
         **sac_kwargs: any other ``SACLoss`` argument.
 
     Out keys: those of ``SACLoss`` (``loss_actor``, ``loss_qvalue``, ``loss_alpha``, and the
@@ -159,28 +162,30 @@ class FusedSACLoss(SACLoss):
             value network (SAC v1) or ``skip_done_states``; the TD(0) estimator is checked at
             the first call (``make_value_estimator`` may come after construction).
 
+    ``fused`` (attribute): whether the direct computation applies to these networks.
+
     Examples:
-        >>> import torch
-        >>> from tensordict import TensorDict
         >>> from rus_coach.losses.fused_sac import FusedSACLoss
-        >>> from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+        >>> from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
         >>> loss = FusedSACLoss(tiny_actor(4, 2), tiny_qvalue(4, 2))
-        >>> batch = TensorDict({
-        ...     "observation": torch.randn(8, 4), "action": torch.rand(8, 2) * 2 - 1,
-        ...     ("next", "observation"): torch.randn(8, 4), ("next", "reward"): torch.randn(8, 1),
-        ...     ("next", "done"): torch.zeros(8, 1, dtype=torch.bool),
-        ...     ("next", "terminated"): torch.zeros(8, 1, dtype=torch.bool)}, [8])
+        >>> batch = tiny_batch(8, 4, 2)
         >>> sorted(k for k in loss(batch).keys() if k.startswith("loss_"))
         ['loss_actor', 'loss_alpha', 'loss_qvalue']
     """
 
-    def __init__(self, actor_network, qvalue_network, *, fused: bool = True, **sac_kwargs) -> None:
-        if not isinstance(fused, bool):
-            raise ValueError(f"fused must be True or False, got {fused!r}")
+    def __init__(self, actor_network, qvalue_network, *, fused: bool | None = None, **sac_kwargs) -> None:
+        if fused is not None and not isinstance(fused, bool):
+            raise ValueError(f"fused must be True, False or None (fused where the networks allow), got {fused!r}")
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
-        self.fused = fused
-        if fused:
-            self._check_and_plan()
+        self._fused_required = fused is True
+        self.fused = fused is not False
+        if self.fused:
+            try:
+                self._check_and_plan()
+            except ValueError:
+                if self._fused_required:
+                    raise
+                self.fused = False  # networks of another form: TorchRL's code, as SACLoss
 
     def _check_and_plan(self) -> None:
         """Validate the networks' form and record how to run them from the loss's parameters."""
@@ -197,6 +202,42 @@ class FusedSACLoss(SACLoss):
         if self.tensor_keys.action not in self._q_keys:
             raise ValueError(f"the critic's in_keys {self._q_keys} must include the action {self.tensor_keys.action!r}")
         self._q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
+
+    def _runs_fused(self) -> bool:
+        """Whether this call takes the direct computation (the TD(0) estimator can be set after construction)."""
+        if not self.fused:
+            return False
+        if isinstance(self.value_estimator, TD0Estimator):
+            return True
+        if self._fused_required:
+            raise ValueError(f"fused=True implements the TD(0) target; the loss has "
+                             f"{type(self.value_estimator).__name__}: pass fused=False")
+        return False
+
+    @dispatch
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if not self._runs_fused():
+            return super().forward(tensordict)
+        return self.sac_terms(tensordict, self.policy_loc_scale(tensordict.get(self._actor_key)))
+
+    def sac_terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor]) -> TensorDictBase:
+        """``SACLoss.forward`` (v2) with (loc, scale) of pi_theta(. | s) on these rows given: the same terms, draws
+        (the target's next action first, then the actor's) and reductions."""
+        loss_qvalue, value_metadata = self.qvalue_v2_loss(tensordict)
+        loss_actor, metadata_actor = self._actor_loss_with(tensordict, policy)
+        weights = self._maybe_get_priority_weight(tensordict)
+        loss_alpha = self._reduce_loss(self._alpha_loss(log_prob=metadata_actor["log_prob"]), tensordict=tensordict,
+                                       weights=weights)
+        tensordict.set(self.tensor_keys.priority, value_metadata["td_error"])
+        entropy = -metadata_actor["log_prob"]
+        out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
+        if self.reduction == "none":
+            td_out = TensorDict(out, batch_size=tensordict.batch_size)
+            if self.scalar_output_mode == "non_tensor":
+                td_out.set_non_tensor("alpha", self._alpha)
+                td_out.set_non_tensor("entropy", entropy.detach().mean())
+            return td_out
+        return TensorDict({**out, "alpha": self._alpha, "entropy": entropy.detach().mean()}, batch_size=[])
 
     def policy_distribution(self, observation: torch.Tensor):
         """pi_theta(. | s) with the loss's live actor parameters (differentiable), as a TorchRL distribution."""
@@ -215,9 +256,6 @@ class FusedSACLoss(SACLoss):
 
     def _target_value(self, tensordict: TensorDictBase) -> torch.Tensor:
         """SAC v2's TD(0) target r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a' | s')), [B]."""
-        if not isinstance(self.value_estimator, TD0Estimator):
-            raise ValueError(f"fused=True implements the TD(0) target; the loss has {type(self.value_estimator).__name__}"
-                             ": pass fused=False")
         keys = self.value_estimator.tensor_keys
         with torch.no_grad():
             next_td = tensordict.get("next")
@@ -231,7 +269,7 @@ class FusedSACLoss(SACLoss):
             return reward + self.value_estimator.gamma * (~terminated.squeeze(-1)).int() * next_value
 
     def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        if not self.fused:
+        if not self._runs_fused():
             return super().qvalue_v2_loss(tensordict)
         weights = self._maybe_get_priority_weight(tensordict)
         target_value = self._target_value(tensordict)  # drawn first, as in SACLoss.forward
@@ -241,7 +279,7 @@ class FusedSACLoss(SACLoss):
         return loss_qval, {"td_error": (pred_val - target_value).abs().detach().max(0)[0]}
 
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        if not self.fused:
+        if not self._runs_fused():
             return super().actor_loss(tensordict)
         return self._actor_loss_with(tensordict, self.policy_loc_scale(tensordict.get(self._actor_key)))
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import torch
+from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.data import Bounded
@@ -23,3 +25,29 @@ def tiny_qvalue(obs_dim: int, action_dim: int, hidden: int = 16, layer_norm: boo
     norm = {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": hidden}} if layer_norm else {}
     return ValueOperator(MLP(in_features=obs_dim + action_dim, out_features=1, num_cells=[hidden], **norm),
                          in_keys=["observation", "action"])
+
+
+class _ConcatCritic(nn.Module):
+    """A critic that is not a TorchRL MLP: one Linear layer on [observation, action]."""
+
+    def __init__(self, obs_dim: int, action_dim: int) -> None:
+        super().__init__()
+        self.linear = nn.Linear(obs_dim + action_dim, 1)
+
+    def forward(self, observation, action):
+        return self.linear(torch.cat([observation, action], -1))
+
+
+def own_critic(obs_dim: int, action_dim: int) -> ValueOperator:
+    """A user's own Q(s, a) module (not an MLP), as the fused SAC path cannot batch it."""
+    return ValueOperator(_ConcatCritic(obs_dim, action_dim), in_keys=["observation", "action"])
+
+
+def tiny_batch(n: int, obs_dim: int, action_dim: int, coach_rows: int = 0) -> TensorDict:
+    """A random batch of ``n`` transitions whose first ``coach_rows`` rows are marked ``is_coach``."""
+    return TensorDict({
+        "observation": torch.randn(n, obs_dim), "action": torch.rand(n, action_dim) * 2 - 1,
+        "is_coach": (torch.arange(n) < coach_rows).unsqueeze(-1),
+        ("next", "observation"): torch.randn(n, obs_dim), ("next", "reward"): torch.randn(n, 1),
+        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
