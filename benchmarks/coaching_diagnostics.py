@@ -33,38 +33,26 @@ sys.path.insert(0, str(ROOT))
 import rus_coach.rendering  # noqa: E402,F401  (GL backend before mujoco)
 from tensordict import TensorDict  # noqa: E402
 
-from rus_coach.checkpoint import load_checkpoint, restore_buffer, saved_config  # noqa: E402
+from rus_coach.checkpoint import load_checkpoint  # noqa: E402
+from rus_coach.config import saved_config  # noqa: E402
 from rus_coach.envs.ground_truth import Q_MAX  # noqa: E402
 
 
 def rebuild(run_dir: Path, scratch: Path):
-    """The run's loss (actor, critics, targets, temperature), buffer R and coaching program (or None).
+    """The run's loss (actor, critics, targets, temperature), buffer R and coaching program (or None), from its
+    checkpoint.
 
     The loss is always the fused form (same values as TorchRL's, tested), whose TD target the table reads.
     """
-    from rus_coach.losses import CoachedSACLoss
-    from rus_coach.sac import make_loss, make_sac_models
-    from rus_coach.train import make_coaching, make_replay_buffer, make_train_env
+    from rus_coach.coaching.program import CoachingProgram
+    from rus_coach.run import Run
 
     payload = load_checkpoint(run_dir)
     cfg = saved_config(payload)
     cfg.agent.fused_loss = True
-    env = make_train_env(cfg)
-    actor, qvalue = make_sac_models(env, cfg.agent)
-    coaching = make_coaching(cfg, actor, scratch)
-    if coaching is None:
-        loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim)
-    else:
-        loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
-                            coach_policy=coaching.expert, kl_coef=cfg.schedule.kl_coef)
-    loss.load_state_dict(payload["loss"])
-    actor.load_state_dict(payload["actor"])
-    replay = make_replay_buffer(cfg)
-    restore_buffer(replay, payload["replay_buffer"])
-    if coaching is not None:
-        coaching.attach_replay(replay)
-        coaching.load_state_dict(payload["coaching"])
-    return loss, replay, coaching
+    cfg.logger.wandb.mode = "disabled"
+    run = Run.from_config(cfg, scratch, resume=payload)
+    return run.loss, run.replay, run.coaching if isinstance(run.coaching, CoachingProgram) else None
 
 
 def value_table(loss, rows: TensorDict) -> dict[str, torch.Tensor]:

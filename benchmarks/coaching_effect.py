@@ -45,7 +45,9 @@ def evaluate_expert(run_dir: Path) -> dict | None:
     if path.is_file():
         return json.loads(path.read_text())
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
-    from rus_coach.checkpoint import load_checkpoint, policy_from_checkpoint, saved_config
+    from rus_coach.checkpoint import load_checkpoint
+    from rus_coach.config import saved_config
+    from rus_coach.evaluate import policy_from_checkpoint
     from rus_coach.coaching.expert_policy import make_expert_policy
     from rus_coach.evaluate import evaluate_policy
 

@@ -58,6 +58,7 @@ from rus_coach.coaching.program import storable
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
                               ReplayBufferSection, ScheduleSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
+from rus_coach.run import Run, make_train_env
 from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
@@ -124,7 +125,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     """
     cfg = TrainConfig(agent=AgentSection(**SAME_AS_SB3["agent"]), optim=OptimSection(**SAME_AS_SB3["optim"]))
     torch.manual_seed(0)
-    env = train_module.make_train_env(cfg)
+    env = make_train_env(cfg)
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
     coach_rows = data[:128].clone()
     coach_rows.set("is_coach", torch.ones(128, 1, dtype=torch.bool))
@@ -204,7 +205,7 @@ def env_profile(steps: int = 50) -> str:
     import io
     import pstats
 
-    env = train_module.make_train_env(TrainConfig())
+    env = make_train_env(TrainConfig())
     env.rollout(3, break_when_any_done=False)
     profile = cProfile.Profile()
     profile.enable()
@@ -217,24 +218,18 @@ def env_profile(steps: int = 50) -> str:
 
 # ---------------------------------------------------------------- 3. our end-to-end training
 
-def timed_env_factory(totals: dict):
-    """``make_train_env`` whose env (physics, imaging, encoder) adds its step and reset time to ``totals``."""
-    original = train_module.make_train_env
+def time_env_steps(env, totals: dict) -> None:
+    """Make ``env`` (physics, imaging, encoder) add its step and reset time to ``totals['env_s']``."""
+    for method in ("_step", "_reset"):
+        inner = getattr(env, method)
 
-    def make(cfg):
-        env = original(cfg)
-        for method in ("_step", "_reset"):
-            inner = getattr(env, method)
-
-            def timed(*args, _inner=inner, **kwargs):
-                start = time.perf_counter()
-                try:
-                    return _inner(*args, **kwargs)
-                finally:
-                    totals["env_s"] = totals.get("env_s", 0.0) + time.perf_counter() - start
-            setattr(env, method, timed)
-        return env
-    return make
+        def timed(*args, _inner=inner, **kwargs):
+            start = time.perf_counter()
+            try:
+                return _inner(*args, **kwargs)
+            finally:
+                totals["env_s"] = totals.get("env_s", 0.0) + time.perf_counter() - start
+        setattr(env, method, timed)
 
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
@@ -249,13 +244,11 @@ def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConf
 def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> dict:
     """One ``rus_coach.train`` run in this process; its env-steps/s and where its wall time went."""
     totals: dict = {}
-    original = train_module.make_train_env
-    train_module.make_train_env = timed_env_factory(totals)
-    try:
-        run_dir = Path(tempfile.mkdtemp(dir=workdir, prefix="coached-" if coached else "uncoached-"))
-        status = train_module.train(train_config(steps, warmup, coached, seed), run_dir)
-    finally:
-        train_module.make_train_env = original
+    cfg = train_config(steps, warmup, coached, seed)
+    run_dir = Path(tempfile.mkdtemp(dir=workdir, prefix="coached-" if coached else "uncoached-"))
+    run = Run.from_config(cfg, run_dir)
+    time_env_steps(run.env, totals)
+    status = train_module.train(cfg, run_dir, run=run)
     wall = status["train_wall_s"]
     phases = dict(status["phase_s"])
     return {"wall_s": wall, "env_steps_per_s": steps / wall, "phase_s": phases, "env_s": totals["env_s"],

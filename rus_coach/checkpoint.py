@@ -5,7 +5,9 @@ critics, target critics, temperature), the optimisers, the replay buffer, the ra
 states (torch, and the env's NumPy generator), the counters and the logger's
 position. It is written to a temporary file and renamed, so a crash never
 leaves a broken ``checkpoint.pt``; it is read with ``weights_only=True``, so
-opening one never runs code from it.
+opening one never runs code from it. This module is file I/O only: the config a
+checkpoint was trained with is ``rus_coach.config.saved_config``, its policy
+``rus_coach.evaluate.load_policy``.
 """
 
 from __future__ import annotations
@@ -69,42 +71,3 @@ def run_finished(run_dir: Path) -> bool:
 
     status = Path(run_dir) / "status.json"
     return status.is_file() and bool(json.loads(status.read_text()).get("finished"))
-
-
-FIRST_VERSION_SCHEDULE = {"coach_states": "preferred", "reward_weights": "mean_one"}
-"""Schedule fields added after the first coaching version, with the values such checkpoints were trained with."""
-
-
-def saved_config(payload: dict):
-    """The validated :class:`~rus_coach.config.TrainConfig` a checkpoint was trained with.
-
-    A checkpoint from before a schedule field existed gets the value it was trained with, not
-    today's default, so that resuming it continues the same run.
-    """
-    from omegaconf import OmegaConf
-
-    from rus_coach.config import TrainConfig
-
-    config = dict(payload["config"])
-    schedule = config.get("schedule")
-    if isinstance(schedule, dict) and schedule.get("every"):
-        config["schedule"] = {**FIRST_VERSION_SCHEDULE, **schedule}
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), config))
-
-
-def policy_from_checkpoint(payload: dict):
-    """The trained actor of a loaded checkpoint, rebuilt from its config."""
-    from rus_coach.envs import make_env
-    from rus_coach.sac import make_sac_models
-
-    cfg = saved_config(payload)
-    env = make_env(cfg.env.phantom, batch_size=1, state=cfg.env.state, reward_source=cfg.env.reward_source)
-    actor, _ = make_sac_models(env, cfg.agent)
-    actor.load_state_dict(payload["actor"])
-    return actor.eval()
-
-
-def load_policy(path: Path):
-    """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
-    payload = load_checkpoint(path)
-    return policy_from_checkpoint(payload), payload["config"]

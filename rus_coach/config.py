@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
 
 from rus_coach.coaching.reward import BANK_STATES, WEIGHTINGS
 from rus_coach.envs.ground_truth import Q_MAX
@@ -327,6 +328,23 @@ class TrainConfig:
                  f"a multiple of env.num_envs={self.env.num_envs} and at least {2 * self.env.num_envs}")
         _require(self.total_steps >= self.collector.frames_per_batch, "total_steps", self.total_steps,
                  f">= collector.frames_per_batch={self.collector.frames_per_batch}")
+
+
+FIRST_VERSION_SCHEDULE = {"coach_states": "preferred", "reward_weights": "mean_one"}
+"""Schedule fields added after the first coaching version, with the values such checkpoints were trained with."""
+
+
+def saved_config(payload: dict):
+    """The validated :class:`~rus_coach.config.TrainConfig` a checkpoint was trained with.
+
+    A checkpoint from before a schedule field existed gets the value it was trained with, not
+    today's default, so that resuming it continues the same run.
+    """
+    config = dict(payload["config"])
+    schedule = config.get("schedule")
+    if isinstance(schedule, dict) and schedule.get("every"):
+        config["schedule"] = {**FIRST_VERSION_SCHEDULE, **schedule}
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), config))
 
 
 def register_configs() -> None:

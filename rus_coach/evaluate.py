@@ -28,8 +28,11 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from rus_coach.checkpoint import load_checkpoint
+from rus_coach.config import saved_config
 from rus_coach.envs import PHANTOMS, get_phantom, make_env
 from rus_coach.envs.geometry import probe_rotation
+from rus_coach.sac import make_sac_models
 
 HQI_THRESHOLD = 4
 """A high-quality image has q >= 4 (the paper's HQI)."""
@@ -95,6 +98,21 @@ def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, 
             "first_hqi_when_none": steps + 1, **summarise(per_trial)}
 
 
+def policy_from_checkpoint(payload: dict):
+    """The trained actor of a loaded checkpoint, rebuilt from its config."""
+    cfg = saved_config(payload)
+    env = make_env(cfg.env.phantom, batch_size=1, state=cfg.env.state, reward_source=cfg.env.reward_source)
+    actor, _ = make_sac_models(env, cfg.agent)
+    actor.load_state_dict(payload["actor"])
+    return actor.eval()
+
+
+def load_policy(path: Path):
+    """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
+    payload = load_checkpoint(path)
+    return policy_from_checkpoint(payload), payload["config"]
+
+
 @dataclass
 class EvaluateConfig:
     """``python -m rus_coach.evaluate`` arguments."""
@@ -128,8 +146,6 @@ class EvaluateConfig:
 
 def main(argv: list[str] | None = None) -> None:
     from omegaconf import OmegaConf
-
-    from rus_coach.checkpoint import load_policy
 
     argv = sys.argv[1:] if argv is None else argv
     try:

@@ -86,7 +86,7 @@ def test_cache_is_restored_from_the_checkpoint_as_it_was(tmp_path):
 def test_a_checkpoint_from_before_the_new_coach_reward_resumes_with_the_form_it_was_trained_with():
     from omegaconf import OmegaConf
 
-    from rus_coach.checkpoint import saved_config
+    from rus_coach.config import saved_config
     from rus_coach.config import TrainConfig
 
     config = OmegaConf.to_container(OmegaConf.structured(TrainConfig(schedule=ScheduleSection(every=1000))))

@@ -1,12 +1,20 @@
 """Coaching inside training (Algorithm 1): sessions, the coach buffer R^c, eq. 6 and the expert policy.
 
+The training loop talks to coaching through one plug-in object with a few
+members, so that it holds no coaching branch and a user's own coaching is one
+class: ``make_loss`` (what coaching adds to the SAC loss), ``attach_replay`` and
+``stored`` (R and the transitions that enter it), ``sac_batch`` (how a sampled SAC batch changes),
+``coaching_steps`` (its extra gradient steps), ``due``/``session`` (what happens
+after a collection) and ``state_dict``/``load_state_dict``. ``NoCoaching`` is
+the plug-in of a plain SAC run (eq. 2): every member a no-op.
+
 ``CoachingProgram`` owns everything coaching adds to a SAC run: a batch-1
 coaching env (same phantom, its own seed), the synthetic coach, the coach
 replay buffer, the reward model (coach-state bank and learned weights) and the
 approximate expert policy that ``CoachedSACLoss`` pulls the actor towards.
-The training loop asks it when a session is due, lets it run one, relabels
-sampled batches with the combined reward once coaching has started, and
-draws coach batches for the coaching gradient steps. With
+It runs a session when one is due, relabels sampled batches with the combined
+reward once coaching has started, and draws coach batches for the coaching
+gradient steps (or mixes coach rows into every SAC batch). With
 ``schedule.cache_coach_reward`` it keeps r_c of every transition of the
 training buffer R (``attach_replay``, ``stored``): r_c changes only when a
 session changes the coach-state bank, so it is recomputed for all of R then,
@@ -18,6 +26,7 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import asdict
+from collections.abc import Iterator
 from pathlib import Path
 
 import torch
@@ -31,6 +40,8 @@ from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
 from rus_coach.config import ScheduleSection
 from rus_coach.envs.task import Q_MAX
+from rus_coach.losses import CoachedSACLoss
+from rus_coach.sac import make_loss
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers."""
@@ -44,8 +55,46 @@ def storable(batch: TensorDict, is_coach: bool) -> TensorDict:
     return flat
 
 
+ACTOR_TERMS = ("loss_actor", "loss_coach_kl")
+"""The terms of a coaching gradient step under ``schedule.coach_step=actor_only``."""
+
+
+class NoCoaching:
+    """The coaching plug-in of a run without coaching: plain SAC on eq. (2), every member a no-op."""
+
+    sessions = 0
+    wall_s = 0.0
+
+    def make_loss(self, actor, qvalue, agent, optim):
+        """The SAC loss and its target updater (``rus_coach.sac.make_loss``)."""
+        return make_loss(actor, qvalue, agent, optim)
+
+    def attach_replay(self, replay: TensorDictReplayBuffer) -> None:
+        """Nothing to keep about R."""
+
+    def stored(self, indices: torch.Tensor, transitions: TensorDict) -> None:
+        """Nothing to keep about new transitions of R."""
+
+    def sac_batch(self, sample: TensorDict) -> TensorDict:
+        """A batch from R, unchanged."""
+        return sample
+
+    def coaching_steps(self) -> Iterator[tuple[TensorDict, tuple[str, ...] | None]]:
+        """No extra gradient steps."""
+        return iter(())
+
+    def due(self, env_steps: int) -> bool:
+        return False
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
+
+
 class CoachingProgram:
-    """Coaching state and steps of one training run.
+    """Coaching state and steps of one training run (the coaching plug-in of a coached run).
 
     Args:
         schedule: the coaching schedule (``every > 0``).
@@ -91,6 +140,37 @@ class CoachingProgram:
 
     def due(self, env_steps: int) -> bool:
         return env_steps >= self.next_session
+
+    def make_loss(self, actor, qvalue, agent, optim):
+        """SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)."""
+        loss, target_updater = make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss,
+                                         coach_policy=self.expert, kl_coef=self.schedule.kl_coef)
+        if self.schedule.kl_states == "all":  # the KL mask is then "coaching has started", on every row
+            loss.set_keys(is_coach="kl_rows")
+        return loss, target_updater
+
+    def sac_batch(self, sample: TensorDict) -> TensorDict:
+        """A batch from R as a SAC update sees it: eq. (6) once coaching has started and, under
+        ``coach_step=mixed``, ``coach_rows`` rows of R^c appended (their r_c computed, R's read from its cache)."""
+        coach_rows = self.coach_batch() if self.mixes and self.started else None
+        sample = self.relabel(sample, from_replay=True)
+        if coach_rows is not None:
+            sample = torch.cat([sample, self.relabel(coach_rows)])
+        return self._mark_kl_rows(sample)
+
+    def coaching_steps(self) -> Iterator[tuple[TensorDict, tuple[str, ...] | None]]:
+        """Algorithm 1's coaching gradient steps on R^c once it holds data (none under ``coach_step=mixed``):
+        (batch, the ``loss_*`` terms it trains, None for all), drawn one at a time, after the previous step."""
+        if not self.started or self.mixes:
+            return
+        terms = ACTOR_TERMS if self.schedule.coach_step == "actor_only" else None
+        for _ in range(self.schedule.coach_updates):
+            yield self._mark_kl_rows(self.relabel(self.coach_batch())), terms
+
+    def _mark_kl_rows(self, sample: TensorDict) -> TensorDict:
+        if self.schedule.kl_states == "all":
+            sample.set("kl_rows", torch.full((sample.shape[0], 1), self.started, dtype=torch.bool))
+        return sample
 
     def session(self, policy, env_steps: int) -> dict[str, float]:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""

@@ -183,9 +183,15 @@ class UltrasoundScanEnv(EnvBase):
         return self.episodes.scanner.cells[row]
 
 
-def make_env(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
+SECTION_FIELDS = ("state", "reward_source", "eta", "max_episode_steps", "terminate_quality")
+"""What ``make_env`` reads of a training config's env section besides its phantom."""
+
+
+def make_env(phantom="p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
              reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides):
-    """A batched TorchRL scanning env on ``phantom`` ('p0', 'p1' or a :class:`Phantom`).
+    """A batched TorchRL scanning env on ``phantom`` ('p0', 'p1', a :class:`Phantom`, or a training config's env
+    section: ``make_env(cfg.env, batch_size=8, seed=0)`` reads its phantom and ``SECTION_FIELDS``, its state and
+    reward source among them; ``overrides`` change the others, e.g. ``terminate_quality=None``).
 
     By default the paper's setting: the state is the quality network's feature
     vector and the reward is eq. (2) on its predicted rating (a ``TransformedEnv``
@@ -203,6 +209,10 @@ def make_env(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int = 0
             ``make_env("p1", 16, seed=3, action_mode="absolute", policy_dt=0.2)``; unknown
             names raise ``ValueError`` listing the valid ones.
     """
+    if not isinstance(phantom, (str, Phantom)) and hasattr(phantom, "phantom"):  # an env section (EnvSection)
+        section = phantom
+        settings = {name: getattr(section, name) for name in SECTION_FIELDS} | overrides
+        return make_env(section.phantom, batch_size, seed, quality_checkpoint=quality_checkpoint, **settings)
     from rus_coach.quality.state import quality_setup
 
     config, scorer, terminate_quality = quality_setup(make_config(phantom, batch_size, seed, **overrides), state,

@@ -1,0 +1,56 @@
+"""CPU threads of torch and numba for one process: as many as the cores it has to itself.
+
+torch and numba each start one spinning thread per core. Two runs side by side
+on a 2-core machine then hold four busy threads on two cores, and every step
+slows down many times over (README, "Threads and cores"). So a run takes
+the cores the machine's load leaves free (at least one), a sweep job one
+(``num_threads=1``), and a warning says when the machine is already busier than
+its cores.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+
+def machine_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def machine_load() -> float:
+    """Runnable processes, averaged over the last minute (0 where the OS does not say)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return 0.0
+
+
+def cores_to_itself(cores: int | None = None, load: float | None = None) -> int:
+    """Cores left free by the machine's current load, at least one."""
+    cores = machine_cores() if cores is None else cores
+    load = machine_load() if load is None else load
+    return max(1, min(cores, int(round(cores - load))))
+
+
+def use_threads(requested: int | None) -> int:
+    """Set torch's and numba's thread counts: ``requested``, or the cores this process has to itself (None).
+
+    Warns when the machine's load already exceeds its cores: then even one thread each competes for them.
+    """
+    import numba
+    import torch
+
+    cores, load = machine_cores(), machine_load()
+    if load > cores:
+        warnings.warn(f"the machine's load ({load:.1f}) exceeds its {cores} cores: this run will be slow and slow "
+                      "the others down; run fewer jobs at a time (sweeps: num_threads=1, at most one job per core)",
+                      stacklevel=2)
+    threads = cores_to_itself(cores, load) if requested is None else requested
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    return threads

@@ -1,0 +1,84 @@
+"""Run: one object per training run, built from a config; its state dict is the whole checkpoint."""
+
+import warnings
+
+import pytest
+import torch
+
+import rus_coach.threads as threads
+from rus_coach.coaching.program import CoachingProgram, NoCoaching
+from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
+                              ScheduleSection, TrainConfig, WandbSection)
+from rus_coach.envs import make_env
+from rus_coach.losses import CoachedSACLoss, FusedSACLoss
+from rus_coach.run import Run
+
+
+def tiny_config(every: int = 0, **schedule) -> TrainConfig:
+    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=AgentSection(hidden_sizes=[16]),
+                       collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
+                       replay_buffer=ReplayBufferSection(batch_size=8),
+                       logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),
+                       schedule=ScheduleSection(every=every, expert_fit_steps=5, max_corrections=2, **schedule))
+
+
+def _collect_and_update(run: Run, batches: int = 3) -> None:
+    for batch, _ in zip(run.collector(), range(batches)):
+        run.store(batch)
+        if run.learning:
+            for _ in range(run.updates_per(batch.numel())):
+                run.update(run.sac_batch())
+
+
+def test_coaching_plug_in_and_loss_follow_the_schedule(tmp_path):
+    plain = Run.from_config(tiny_config(), tmp_path / "plain")
+    assert isinstance(plain.coaching, NoCoaching) and type(plain.loss) is FusedSACLoss
+    assert list(plain.coaching.coaching_steps()) == [] and not plain.coaching.due(10**9)
+    coached = Run.from_config(tiny_config(every=16), tmp_path / "coached")
+    assert isinstance(coached.coaching, CoachingProgram) and isinstance(coached.loss, CoachedSACLoss)
+    assert coached.loss.policy_kl.coach_policy is coached.coaching.expert
+
+
+def test_state_dict_is_the_whole_run_and_a_rebuilt_run_continues_it(tmp_path):
+    run = Run.from_config(tiny_config(), tmp_path / "a")
+    _collect_and_update(run)
+    state = run.state_dict()
+    assert run.counters["updates"] > 0 and len(run.replay) == run.counters["env_steps"] == 24
+    again = Run.from_config(tiny_config(), tmp_path / "b", resume=state)
+    assert again.counters == run.counters and len(again.replay) == len(run.replay)
+    for (name, a), b in zip(run.loss.state_dict().items(), again.loss.state_dict().values()):
+        assert torch.equal(a, b), name
+    torch.set_rng_state(state["rng"]["torch"])
+    first = run.sac_batch()
+    torch.set_rng_state(state["rng"]["torch"])
+    assert torch.equal(first["index"], again.sac_batch()["index"])  # the same draws from R
+
+
+def test_make_env_reads_the_env_section_and_overrides_win():
+    section = EnvSection(phantom="p1", state="ground_truth", reward_source="ground_truth", max_episode_steps=7,
+                         terminate_quality=None)
+    env = make_env(section, batch_size=2, seed=3, max_episode_steps=9)
+    assert env.phantom.name == "p1" and env.config.task.max_episode_steps == 9
+    assert env.config.task.terminate_quality is None
+    reference = make_env("p1", 2, 3, state="ground_truth", reward_source="ground_truth", max_episode_steps=9,
+                         terminate_quality=None)
+    assert torch.equal(env.reset()["observation"], reference.reset()["observation"])
+
+
+@pytest.mark.parametrize("cores, load, expected", [(2, 0.0, 2), (2, 0.6, 1), (2, 1.4, 1), (2, 7.0, 1), (16, 3.4, 13)])
+def test_a_run_takes_the_cores_the_load_leaves_free(cores, load, expected):
+    assert threads.cores_to_itself(cores, load) == expected
+
+
+def test_a_busy_machine_is_warned_about_and_a_requested_count_is_kept(monkeypatch):
+    before = torch.get_num_threads()
+    try:
+        monkeypatch.setattr(threads, "machine_load", lambda: threads.machine_cores() + 2.0)
+        with pytest.warns(UserWarning, match="exceeds"):
+            assert threads.use_threads(None) == 1
+        monkeypatch.setattr(threads, "machine_load", lambda: 0.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert threads.use_threads(1) == 1 and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
