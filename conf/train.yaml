@@ -12,7 +12,6 @@ defaults:
 
 total_steps: 200000   # paper: 200k env steps
 seed: 0
-eval_seed: 2024       # evaluation initial poses, shared by every policy
 
 hydra:
   run:

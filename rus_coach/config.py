@@ -15,12 +15,15 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
+from rus_coach.coaching.expert_policy import ACTION_EDGE
 from rus_coach.coaching.reward import BANK_STATES, WEIGHTINGS
 from rus_coach.envs.ground_truth import Q_MAX
 from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
+EVAL_SEED = 2024
+"""Seed of the evaluation's initial poses while developing (final comparisons pre-register their own)."""
 COACH_STEPS = ("sac", "actor_only", "mixed")
 GRAD_CLIPS = ("joint", "per_optimizer")
 """How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
@@ -233,7 +236,7 @@ class ScheduleSection:
     every SAC update once coaching has started, R included)."""
     cache_coach_reward: bool = True
     """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes) instead
-    of computing it on each sampled batch: the same values to float rounding, 0.67-0.89 ms less per update."""
+    of computing it on each sampled batch: the same values to float rounding, faster (docs/performance.md)."""
     coach_states: str = "desired"
     """Coach states r_c rewards nearness to: 'desired' (the best images of each preferred segment, kernel width in
     coached steps) or 'preferred' (every state of the segments, width = their spread; the first version)."""
@@ -244,7 +247,7 @@ class ScheduleSection:
     learnt, mean 1; the first version)."""
     max_aux_weight: float = 0.2
     """Upper bound of w_c and w_Pi under 'anchored' (0.2 = one rating step of eq. 2, a "small" reward)."""
-    expert_action_edge: float = 0.999
+    expert_action_edge: float = ACTION_EDGE
     """Coach actions are clamped to +-edge before the expert's maximum-likelihood fit (0.999: just inside the
     bounds, where a tanh-Normal's density is finite; smaller keeps the expert's means off the bounds)."""
     expert_min_scale: float = 0.3
@@ -304,7 +307,7 @@ class TrainConfig:
     """Torch device of the networks."""
     num_threads: int | None = None
     """CPU threads of torch and numba for this run (None: the libraries' defaults; 1 for parallel sweep jobs)."""
-    eval_seed: int = 2024
+    eval_seed: int = EVAL_SEED
     """Seed of the evaluation's initial poses: the same for every policy."""
     env: EnvSection = field(default_factory=EnvSection)
     agent: AgentSection = field(default_factory=AgentSection)

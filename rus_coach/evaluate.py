@@ -29,13 +29,11 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.checkpoint import load_checkpoint
-from rus_coach.config import saved_config
-from rus_coach.envs import PHANTOMS, get_phantom, make_env
+from rus_coach.config import EVAL_SEED, saved_config
+from rus_coach.envs import HQI, PHANTOMS, get_phantom, make_env
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.sac import make_sac_models
 
-HQI_THRESHOLD = 4
-"""A high-quality image has q >= 4 (the paper's HQI)."""
 
 METRICS = ("n_hqi_gt", "n_hqi_pred", "first_hqi_step_gt", "first_hqi_step_pred", "err_p", "err_o", "err_f")
 
@@ -59,10 +57,10 @@ def trial_metrics(quality_gt: np.ndarray, quality_pred: np.ndarray, reward: np.n
     rows = np.arange(trials)
     pose, f = probe_pose[rows, best], force[rows, best]
     return {
-        "n_hqi_gt": (quality_gt >= HQI_THRESHOLD).sum(axis=1),
-        "n_hqi_pred": (quality_pred >= HQI_THRESHOLD).sum(axis=1),
-        "first_hqi_step_gt": first(quality_gt >= HQI_THRESHOLD),
-        "first_hqi_step_pred": first(quality_pred >= HQI_THRESHOLD),
+        "n_hqi_gt": (quality_gt >= HQI).sum(axis=1),
+        "n_hqi_pred": (quality_pred >= HQI).sum(axis=1),
+        "first_hqi_step_gt": first(quality_gt >= HQI),
+        "first_hqi_step_pred": first(quality_pred >= HQI),
         "err_p": np.hypot(pose[:, 0] - optimum[0], pose[:, 1] - optimum[1]),
         "err_o": orientation_error(pose[:, 3:6], optimum[2:5]),
         "err_f": np.abs(f - optimum[5]),
@@ -78,7 +76,7 @@ def summarise(per_trial: dict[str, np.ndarray]) -> dict:
     }
 
 
-def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = 2024,
+def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
                     state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
                     quality_checkpoint: str | None = None) -> dict:
     """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary.

@@ -25,14 +25,11 @@ from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, storable
 from rus_coach.config import TrainConfig
-from rus_coach.envs import make_env
+from rus_coach.envs import HQI, make_env
 from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
 from rus_coach.run_logger import RunLogger
 from rus_coach.sac import gradient_step, make_optimizers, make_sac_models
-
-HQI = 4
-"""Rating from which an image counts as high quality (the paper's q >= 4)."""
 
 
 def make_train_env(cfg: TrainConfig):

@@ -13,7 +13,8 @@ import torch
 from tensordict.nn import NormalParamExtractor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-_EDGE = 0.999  # actions at +-1 have infinite tanh-Normal density: keep them just inside
+ACTION_EDGE = 0.999
+"""Coach actions are clamped to +-ACTION_EDGE for the fit: at +-1 a tanh-Normal's density is infinite."""
 
 
 def make_expert_policy(actor, min_scale: float = 0.3):
@@ -36,12 +37,12 @@ def make_expert_policy(actor, min_scale: float = 0.3):
 
 
 def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int = 200,
-                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0, action_edge: float = _EDGE) -> float:
+                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0, action_edge: float = ACTION_EDGE) -> float:
     """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL.
 
     ``action_edge``: actions are clamped to [-edge, edge] first. At the default 0.999 a coach action at
-    a bound (the controller's largest increment: 15-42 % of coach actions per dimension in the 50k
-    pilots) puts the expert's pre-tanh mean near atanh(0.999) = 3.8, where a policy that matches it
+    a bound (the controller's largest increment, frequent in coach data: benchmarks/results/pilot_50k/)
+    puts the expert's pre-tanh mean near atanh(0.999) = 3.8, where a policy that matches it
     has a tanh-space log-density of ~+6.5 per dimension; a smaller edge keeps the expert's means
     where the actor can follow them without saturating.
     """

@@ -34,6 +34,8 @@ from rus_coach.envs.probe import coupled_arc, imaging_frame
 
 Q_MAX = 5
 """Highest quality rating."""
+HQI = 4
+"""Lowest rating of a high-quality image (the paper's HQI: q >= 4)."""
 
 QUALITY_THRESHOLDS = (0.15, 0.35, 0.7, 0.87)
 """Score thresholds for ratings 2, 3, 4, 5 (below the first, an image in contact rates 1)."""
