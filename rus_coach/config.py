@@ -248,7 +248,7 @@ class ScheduleSection:
     max_aux_weight: float = 0.2
     """Upper bound of w_c and w_Pi under 'anchored' (0.2 = one rating step of eq. 2, a "small" reward)."""
     expert_action_edge: float = ACTION_EDGE
-    """Coach actions are clamped to +-edge before the expert's maximum-likelihood fit (0.999: just inside the
+    """Coach actions are clamped to +-edge before the expert's maximum-likelihood fit (default: just inside the
     bounds, where a tanh-Normal's density is finite; smaller keeps the expert's means off the bounds)."""
     expert_min_scale: float = 0.3
     """Floor on the approximate expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
@@ -306,7 +306,8 @@ class TrainConfig:
     device: str = "cpu"
     """Torch device of the networks."""
     num_threads: int | None = None
-    """CPU threads of torch and numba for this run (None: the libraries' defaults; 1 for parallel sweep jobs)."""
+    """CPU threads of torch and numba for this run (None: the cores the machine's load leaves free, see
+    rus_coach/threads.py; 1 for parallel sweep jobs)."""
     eval_seed: int = EVAL_SEED
     """Seed of the evaluation's initial poses: the same for every policy."""
     env: EnvSection = field(default_factory=EnvSection)

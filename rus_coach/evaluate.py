@@ -99,8 +99,7 @@ def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, 
 def policy_from_checkpoint(payload: dict):
     """The trained actor of a loaded checkpoint, rebuilt from its config."""
     cfg = saved_config(payload)
-    env = make_env(cfg.env.phantom, batch_size=1, state=cfg.env.state, reward_source=cfg.env.reward_source)
-    actor, _ = make_sac_models(env, cfg.agent)
+    actor, _ = make_sac_models(make_env(cfg.env), cfg.agent)  # the env gives the actor its specs
     actor.load_state_dict(payload["actor"])
     return actor.eval()
 

@@ -155,7 +155,7 @@ class Run:
 
     # ------------------------------------------------------------------ the loop's steps
     def collector(self) -> Collector:
-        """The collector for the steps still to go (none when training is done)."""
+        """The collector for the steps still to go (its warm-up shortened by the steps already taken)."""
         return make_collector(self.env, self.actor, self.cfg, self.counters["env_steps"])
 
     @property

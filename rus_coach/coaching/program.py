@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict
 from collections.abc import Iterator
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -143,11 +143,8 @@ class CoachingProgram:
 
     def make_loss(self, actor, qvalue, agent, optim):
         """SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)."""
-        loss, target_updater = make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss,
-                                         coach_policy=self.expert, kl_coef=self.schedule.kl_coef)
-        if self.schedule.kl_states == "all":  # the KL mask is then "coaching has started", on every row
-            loss.set_keys(is_coach="kl_rows")
-        return loss, target_updater
+        return make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
+                         kl_coef=self.schedule.kl_coef)
 
     def sac_batch(self, sample: TensorDict) -> TensorDict:
         """A batch from R as a SAC update sees it: eq. (6) once coaching has started and, under
@@ -156,7 +153,7 @@ class CoachingProgram:
         sample = self.relabel(sample, from_replay=True)
         if coach_rows is not None:
             sample = torch.cat([sample, self.relabel(coach_rows)])
-        return self._mark_kl_rows(sample)
+        return self._kl_mask(sample)
 
     def coaching_steps(self) -> Iterator[tuple[TensorDict, tuple[str, ...] | None]]:
         """Algorithm 1's coaching gradient steps on R^c once it holds data (none under ``coach_step=mixed``):
@@ -165,11 +162,13 @@ class CoachingProgram:
             return
         terms = ACTOR_TERMS if self.schedule.coach_step == "actor_only" else None
         for _ in range(self.schedule.coach_updates):
-            yield self._mark_kl_rows(self.relabel(self.coach_batch())), terms
+            yield self._kl_mask(self.relabel(self.coach_batch())), terms
 
-    def _mark_kl_rows(self, sample: TensorDict) -> TensorDict:
+    def _kl_mask(self, sample: TensorDict) -> TensorDict:
+        """The rows the KL pulls on (the loss reads ``is_coach``): R^c's rows, or under ``kl_states=all`` every row
+        once coaching has started (a sampled batch is a copy: the buffers keep their own marks)."""
         if self.schedule.kl_states == "all":
-            sample.set("kl_rows", torch.full((sample.shape[0], 1), self.started, dtype=torch.bool))
+            sample.set("is_coach", torch.full((sample.shape[0], 1), self.started, dtype=torch.bool))
         return sample
 
     def session(self, policy, env_steps: int) -> dict[str, float]:

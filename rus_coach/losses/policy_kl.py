@@ -156,7 +156,7 @@ class PolicyKLLoss(LossModule):
         mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
         n_marked = mask.sum()
         if self.reduction == "none":
-            kl = torch.where(mask, self.kl(tensordict, policy), 0.0) if n_marked > 0 else torch.zeros(batch)
+            kl = torch.where(mask, self.kl(tensordict, policy), 0.0) if n_marked > 0 else torch.zeros(batch, device=mask.device)
             return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
                                "coach_fraction": mask.float()}, batch_size=batch)
         if n_marked > 0:  # no KL evaluation (nor coach-policy pass) on batches without marked rows
