@@ -28,8 +28,7 @@ COMMON = ("total_steps=2000", "collector.init_random_frames=500", "seed=0", "num
           "logger.eval_trials=2", "logger.log_every=250", "logger.wandb.mode=disabled")
 CASES = {
     "coached_sac_steps": ("+schedule=every_1k",),
-    "coached_mixed_rows": ("+schedule=every_1k", "schedule.coach_step=mixed", "schedule.kl_coef=0.125",
-                           "env.terminate_quality=null"),
+    "coached_mixed_rows": ("coaching=mixed_rows", "+schedule=every_1k"),
     "uncoached": (),
 }
 TIMING = ("fps", "coach_session_s")

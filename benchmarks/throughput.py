@@ -53,10 +53,11 @@ from torch.utils.flop_counter import flop_registry
 from env_throughput import measure as env_rate
 
 import rus_coach.train as train_module
+from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import storable
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
-                              ReplayBufferSection, ScheduleSection, TrainConfig, WandbSection)
+                              ReplayBufferSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
 from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
@@ -135,7 +136,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         torch.manual_seed(1)
         actor, qvalue = make_sac_models(env, cfg.agent)
         loss, updater = make_loss(actor, qvalue, AgentSection(fused_loss=fused_loss, **SAME_AS_SB3["agent"]),
-                                  cfg.optim, loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, 0.3),
+                                  cfg.optim, loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, ExpertSection().min_scale),
                                   kl_coef=1.0)
         setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])),
                         updater)
@@ -157,7 +158,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         else:
             loss, optimizers, updater = setups[name]
             for batch in batches[kind]:
-                gradient_step(loss, optimizers, updater, batch, 10.0)
+                gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
         return (time.perf_counter() - start) / chunk
 
     names = {"regular": [*setups, "sb3"], "coach": list(setups)}
@@ -171,7 +172,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                 times[name, kind].append(run(name, kind))
     loss, optimizers, updater = setups["fused"]
     with CountFlops() as counter:
-        gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0)
+        gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
     flops = counter.flops
     rate = matmul_rate()
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
@@ -195,7 +196,7 @@ def update_profile(loss, optimizers, updater, batches) -> str:
 
     with profiler.profile(activities=[profiler.ProfilerActivity.CPU]) as prof:
         for batch in batches:
-            gradient_step(loss, optimizers, updater, batch, 10.0)
+            gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
     return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=15)
 
 
@@ -233,10 +234,10 @@ def time_env_steps(env, totals: dict) -> None:
 
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
-    schedule = ScheduleSection(every=warmup) if coached else ScheduleSection()
+    coaching = CoachingConfig(every=warmup if coached else 0)
     return TrainConfig(total_steps=steps, seed=seed, env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
                        collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
-                       optim=OptimSection(**SAME_AS_SB3["optim"]), schedule=schedule,
+                       optim=OptimSection(**SAME_AS_SB3["optim"]), coaching=coaching,
                        logger=LoggerSection(video=False, eval_trials=1, checkpoint_every=10 * steps,
                                             wandb=WandbSection(mode="disabled")))
 

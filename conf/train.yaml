@@ -1,5 +1,6 @@
 # python -m rus_coach.train: SAC on the scanning env (rus_coach/config.py documents every field).
-# Coaching schedules live in conf/schedule/ and are not in the defaults: select one with +schedule=...
+# Coaching: the recipe (conf/coaching/, default paper) says how coaching teaches; how often comes from
+# conf/schedule/, not in the defaults (no coaching): select one with +schedule=...
 defaults:
   - train_schema
   - env: p0
@@ -8,6 +9,7 @@ defaults:
   - replay_buffer: default
   - optim: adam
   - logger: default
+  - coaching: paper
   - _self_
 
 total_steps: 200000   # paper: 200k env steps

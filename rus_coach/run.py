@@ -38,11 +38,11 @@ def make_train_env(cfg: TrainConfig):
 
 
 def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | NoCoaching:
-    """The coaching plug-in: a ``+schedule=...`` run's program, ``NoCoaching`` without one (eq. 2 only)."""
-    if cfg.schedule is None or cfg.schedule.every == 0:
+    """The coaching plug-in: a coached run's program (``coaching.every`` > 0), ``NoCoaching`` without (eq. 2 only)."""
+    if cfg.coaching.every == 0:
         return NoCoaching()
-    expert = make_expert_policy(actor, cfg.schedule.expert_min_scale)  # pi(a | s, theta_hat*), actor's form
-    return CoachingProgram(cfg.schedule, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
+    expert = make_expert_policy(actor, cfg.coaching.expert.min_scale)  # pi(a | s, theta_hat*), actor's form
+    return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
                                                           terminate_quality=None),
                            expert, run_dir, cfg.seed, terminate_quality=cfg.env.terminate_quality)
 
@@ -147,7 +147,7 @@ class Run:
         loss, target_updater = coaching.make_loss(actor, qvalue, cfg.agent, cfg.optim)
         replay = make_replay_buffer(cfg)
         run = cls(cfg, run_dir, env, actor, loss, target_updater, make_optimizers(loss, cfg.optim), replay, coaching)
-        coaching.attach_replay(replay)  # coached: r_c of R's rows kept per row (schedule.cache_coach_reward)
+        coaching.attach_replay(replay)  # coached: r_c of R's rows kept per row (coaching.reward.cache)
         if resume is not None:
             run.load_state_dict(resume)
         run.logger = RunLogger(run_dir, cfg.logger, run.config, resume_rows=resume["logger_rows"] if resume else None)
@@ -178,11 +178,11 @@ class Run:
         """SAC updates for ``frames`` new env steps (``optim.utd_ratio``, at least one)."""
         return max(1, round(self.cfg.optim.utd_ratio * frames))
 
-    def update(self, batch: TensorDict, terms: tuple[str, ...] | None = None) -> dict[str, float]:
-        """One gradient step on ``batch`` (all ``loss_*`` terms, or ``terms``); returns its logged values."""
+    def update(self, batch: TensorDict) -> dict[str, float]:
+        """One gradient step on ``batch`` (all ``loss_*`` terms); returns its logged values."""
         self.counters["updates"] += 1
         return gradient_step(self.loss, self.optimizers, self.target_updater, batch.to(self.cfg.device),
-                             self.cfg.optim.max_grad_norm, terms, self.cfg.optim.grad_clip)
+                             self.cfg.optim.max_grad_norm, self.cfg.optim.grad_clip)
 
     def sac_batch(self) -> TensorDict:
         """A batch from R as the SAC update sees it (coaching's ``sac_batch``: eq. 6 once coaching has started)."""

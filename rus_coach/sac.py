@@ -15,12 +15,15 @@ from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
-from rus_coach.config import GRAD_CLIPS, AgentSection, OptimSection
 from rus_coach.losses.fused_sac import FusedSACLoss
 
+GRAD_CLIPS = ("joint", "per_optimizer")
+"""How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
 
-def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[ProbabilisticActor, ValueOperator]:
-    """Actor pi(a | s) (tanh-Normal within the action bounds) and one Q(s, a) template."""
+
+def make_sac_models(env, agent, device: str = "cpu") -> tuple[ProbabilisticActor, ValueOperator]:
+    """Actor pi(a | s) (tanh-Normal within the action bounds) and one Q(s, a) template, shaped by ``agent``
+    (the ``agent`` section, ``rus_coach.config.AgentSection``)."""
     action_spec = env.action_spec_unbatched if hasattr(env, "action_spec_unbatched") else env.action_spec
     action_dim = action_spec.shape[-1]
     hidden = list(agent.hidden_sizes)
@@ -55,8 +58,9 @@ def make_sac_models(env, agent: AgentSection, device: str = "cpu") -> tuple[Prob
     return actor, qvalue
 
 
-def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_class=FusedSACLoss, **loss_kwargs):
-    """SAC loss (``FusedSACLoss`` or a subclass, e.g. the coached loss) and its Polyak target updater."""
+def make_loss(actor, qvalue, agent, optim, loss_class=FusedSACLoss, **loss_kwargs):
+    """SAC loss (``FusedSACLoss`` or a subclass, e.g. the coached loss) and its Polyak target updater, set by the
+    ``agent`` and ``optim`` sections (``rus_coach.config.AgentSection``, ``OptimSection``)."""
     kwargs = dict(num_qvalue_nets=agent.num_qvalue_nets, loss_function="l2", alpha_init=agent.alpha_init,
                   delay_actor=False, delay_qvalue=True, fused=agent.fused_loss)
     if agent.target_entropy is not None:
@@ -66,8 +70,8 @@ def make_loss(actor, qvalue, agent: AgentSection, optim: OptimSection, loss_clas
     return loss, SoftUpdate(loss, eps=optim.target_update_polyak)
 
 
-def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimizer]:
-    """One Adam each for the actor, the critics and the temperature."""
+def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
+    """One Adam each for the actor, the critics and the temperature (``optim``: the ``optim`` section)."""
     def adam(params):
         return torch.optim.Adam(params, lr=optim.lr, fused=optim.fused_adam or None)
 
@@ -79,12 +83,9 @@ def make_optimizers(loss, optim: OptimSection) -> dict[str, torch.optim.Optimize
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
-                  max_grad_norm: float, terms: tuple[str, ...] | None = None,
-                  grad_clip: str = "joint") -> dict[str, float]:
+                  max_grad_norm: float, grad_clip: str) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
 
-    ``terms``: only these ``loss_*`` terms (e.g. the actor's); parameters they do not reach keep their
-    values (Adam skips parameters without a gradient) and the targets are left as they are.
     ``grad_clip``: ``joint`` rescales all gradients by one norm, so a critic's large gradient also shrinks the
     actor's and the temperature's; ``per_optimizer`` clips each optimiser's parameters by their own norm.
     The returned diagnostics include ``grad_norm_<optimiser>``, each group's norm before clipping.
@@ -92,7 +93,7 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     if grad_clip not in GRAD_CLIPS:
         raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
     loss_td = loss(batch)
-    total = sum(v for k, v in loss_td.items() if k.startswith("loss_") and (terms is None or k in terms))
+    total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
     total.backward()
@@ -110,8 +111,7 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
                 torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
     for opt in optimizers.values():
         opt.step()
-    if terms is None:
-        target_updater.step()
+    target_updater.step()
     out = {k: float(v.detach()) for k, v in loss_td.items()}
     out.update({f"grad_norm_{name}": float(norm) for name, norm in norms.items()})
     return out

@@ -1,4 +1,4 @@
-"""SAC training on the scanning env: ``python -m rus_coach.train [+schedule=...] [key=value ...]``.
+"""SAC training on the scanning env: ``python -m rus_coach.train [coaching=RECIPE] [+schedule=...] [key=value ...]``.
 
 Reads as the paper's Algorithm 1: ``Run.from_config`` (``rus_coach/run.py``)
 makes the env, the SAC models, loss, optimisers, replay buffer, logger and the
@@ -74,8 +74,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
                 for _ in range(run.updates_per(batch.numel())):
                     window.losses.append(run.update(run.sac_batch()))
             with timer("coach_update"):  # Algorithm 1's coaching gradient steps on R^c (+ the KL of eq. 7)
-                for coach_batch, terms in coaching.coaching_steps():
-                    window.coach_losses.append(run.update(coach_batch, terms))
+                for coach_batch in coaching.coaching_steps():
+                    window.coach_losses.append(run.update(coach_batch))
         if coaching.due(counters["env_steps"]):
             with timer("coaching"):  # a session: correction, deformation, R^c, reward weights, expert refit
                 run.logger.log(run.coaching_session(), table="coaching")

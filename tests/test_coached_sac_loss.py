@@ -92,8 +92,8 @@ def test_constructor_validates_its_arguments():
     assert "loss_coach_kl" in CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT)).out_keys
 
 
-def test_actor_only_coaching_step_moves_the_actor_and_nothing_else():
-    """schedule.coach_step=actor_only: critics, their targets and the temperature keep their values."""
+def test_a_coaching_gradient_step_moves_actor_critics_temperature_and_targets():
+    """A coaching step on an R^c batch is a whole SAC step plus the KL (Algorithm 1)."""
     from torchrl.objectives import SoftUpdate
 
     from rus_coach.config import OptimSection
@@ -105,12 +105,11 @@ def test_actor_only_coaching_step_moves_the_actor_and_nothing_else():
     optimizers = make_optimizers(loss, OptimSection())
     before = {name: p.detach().clone() for name, p in loss.named_parameters()}
     before.update({name: b.detach().clone() for name, b in loss.named_buffers()})
-    gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0, terms=("loss_actor", "loss_coach_kl"))
-    after = dict(loss.named_parameters()) | dict(loss.named_buffers())
-    changed = {name for name, value in before.items() if not torch.equal(value, after[name])}
-    assert changed and all(name.startswith("actor_network_params") for name in changed)
-    gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0)  # a full step moves the rest too
+    out = gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0, grad_clip="per_optimizer")
+    assert out["loss_coach_kl"] > 0
     after = dict(loss.named_parameters()) | dict(loss.named_buffers())
     moved = {name for name, value in before.items() if not torch.equal(value, after[name])}
+    assert any(n.startswith("actor_network_params") for n in moved)
     assert any(n.startswith("qvalue_network_params") for n in moved) and "log_alpha" in moved
     assert any(n.startswith("target_qvalue_network_params") for n in moved)
+    assert not any(n.startswith("coach_policy") for n in moved)  # the expert is fitted by MLE, not by SAC

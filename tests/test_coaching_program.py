@@ -1,12 +1,14 @@
 """CoachingProgram's per-row r_c cache for the training buffer R: same rewards as computing them per batch."""
 
 import torch
+from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram
-from rus_coach.config import AgentSection, ScheduleSection
+from rus_coach.coaching.config import CoachingConfig, CoachRewardSection
+from rus_coach.config import AgentSection
 from rus_coach.envs import make_env
 from rus_coach.sac import make_sac_models
 
@@ -25,8 +27,8 @@ def _transitions(n, generator, is_coach=False):
 def _program(tmp_path, cache: bool):
     env = make_env("p0", batch_size=1, seed=0)
     actor, _ = make_sac_models(env, AgentSection(hidden_sizes=[16]))
-    program = CoachingProgram(ScheduleSection(every=100, cache_coach_reward=cache), lambda: env,
-                              make_expert_policy(actor), tmp_path, seed=0)
+    program = CoachingProgram(CoachingConfig(every=100, reward=CoachRewardSection(cache=cache)), lambda: env,
+                              make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
     replay = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64)
     program.attach_replay(replay)
     return program, replay
@@ -83,17 +85,16 @@ def test_cache_is_restored_from_the_checkpoint_as_it_was(tmp_path):
     assert torch.equal(resumed.replay_coach_reward[:100], program.replay_coach_reward[:100])
 
 
-def test_a_checkpoint_from_before_the_new_coach_reward_resumes_with_the_form_it_was_trained_with():
-    from omegaconf import OmegaConf
+def test_a_coached_checkpoint_of_the_schedule_era_stops_with_the_version_that_reads_it():
+    import pytest
 
-    from rus_coach.config import saved_config
-    from rus_coach.config import TrainConfig
+    from rus_coach.config import ConfigError, TrainConfig, saved_config
 
-    config = OmegaConf.to_container(OmegaConf.structured(TrainConfig(schedule=ScheduleSection(every=1000))))
-    for field in ("coach_states", "reward_weights"):
-        del config["schedule"][field]
-    old = saved_config({"config": config}).schedule
-    assert (old.coach_states, old.reward_weights) == ("preferred", "mean_one")
-    new = saved_config({"config": OmegaConf.to_container(OmegaConf.structured(
-        TrainConfig(schedule=ScheduleSection(every=1000))))}).schedule
-    assert (new.coach_states, new.reward_weights) == ("desired", "anchored")
+    config = OmegaConf.to_container(OmegaConf.structured(TrainConfig()))
+    del config["coaching"]
+    old_uncoached = saved_config({"config": {**config, "schedule": {"every": 0, "kl_states": "coach"}}})
+    assert old_uncoached.coaching.every == 0 and old_uncoached.total_steps == config["total_steps"]
+    with pytest.raises(ConfigError, match="pilot-50k-records"):
+        saved_config({"config": {**config, "schedule": {"every": 1000, "coach_states": "preferred"}}})
+    coached = OmegaConf.to_container(OmegaConf.structured(TrainConfig(coaching=CoachingConfig(every=1000))))
+    assert saved_config({"config": coached}).coaching == CoachingConfig(every=1000)

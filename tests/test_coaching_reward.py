@@ -10,9 +10,8 @@ from rus_coach.coaching.reward import CoachReward, smoothness_reward
 from rus_coach.losses.testing import tiny_actor
 
 
-@pytest.mark.parametrize("bank_states", ["desired", "preferred"])
-def test_coach_reward_is_high_near_coach_states_and_low_far_away(bank_states):
-    reward = CoachReward(bank_states=bank_states)
+def test_coach_reward_is_high_near_coach_states_and_low_far_away():
+    reward = CoachReward(width=1.0)
     coach_states = torch.randn(50, 8)
     reward.add_segment(coach_states, torch.full((50,), 4))
     near = reward.coach_reward(coach_states[:5] + 0.01)
@@ -29,7 +28,7 @@ def _approach(steps=11):
 
 
 def test_desired_coach_reward_grades_states_by_their_distance_to_where_coaching_led():
-    reward = CoachReward(bank_states="desired", width=1.0)
+    reward = CoachReward(width=1.0)
     features, quality = _approach()
     reward.add_segment(features, quality)
     assert torch.equal(reward.bank, features[-1:])  # only the best image (q = 5) is kept
@@ -39,28 +38,24 @@ def test_desired_coach_reward_grades_states_by_their_distance_to_where_coaching_
     assert torch.all(r_c[1:] > r_c[:-1]) and r_c[0] < 1e-10  # the start of the approach earns nothing
 
 
-def test_preferred_coach_reward_is_a_constant_bonus_along_the_approach():
-    """The first version's bank (every state, width = their spread) rewards the bad start like the goal."""
+def test_coach_reward_of_states_beside_the_approach_follows_the_goal_not_the_start():
+    """Only where coaching led is stored: beside the bad start earns nothing, beside the goal most of r_c (the
+    first version stored every state of the segment and paid both alike)."""
     features, quality = _approach()
     off_the_path = torch.zeros(2, 4)
     off_the_path[:, 0] = torch.tensor([0.0, 10.0])  # beside the start (q = 1) and beside the goal (q = 5)
     off_the_path[:, 1] = 1.0
-    preferred, desired = CoachReward(bank_states="preferred"), CoachReward(bank_states="desired")
-    for reward in (preferred, desired):
-        reward.add_segment(features, quality)
-    near_start, near_goal = preferred.coach_reward(off_the_path)
-    assert near_start == near_goal and near_start > 0.95
-    near_start, near_goal = desired.coach_reward(off_the_path)
+    reward = CoachReward(width=1.0)
+    reward.add_segment(features, quality)
+    near_start, near_goal = reward.coach_reward(off_the_path)
     assert near_start < 1e-10 < 0.5 < near_goal
 
 
 def test_add_segment_rejects_mismatched_ratings():
     with pytest.raises(ValueError, match="one rating per state"):
-        CoachReward().add_segment(torch.zeros(3, 4), torch.zeros(2))
-    with pytest.raises(ValueError, match="bank_states"):
-        CoachReward(bank_states="all")
-    with pytest.raises(ValueError, match="weighting"):
-        CoachReward(weighting="free")
+        CoachReward(width=1.0).add_segment(torch.zeros(3, 4), torch.zeros(2))
+    with pytest.raises(ValueError, match="width > 0"):
+        CoachReward(width=0.0)
 
 
 def test_smoothness_penalises_large_changes():
@@ -78,33 +73,22 @@ def _preferences(reward):
         reward.add_preference(coach, robot)
 
 
-def test_mean_one_weight_learning_prefers_what_separates_coach_trajectories():
-    reward = CoachReward(weighting="mean_one")
+def test_anchored_weight_learning_keeps_w_u_and_raises_the_coach_weight_within_its_bound():
+    reward = CoachReward(width=1.0, max_aux_weight=0.2)
     _preferences(reward)
     before = reward.weights.clone()
     likelihood = reward.fit_weights()
     after = reward.weights
-    assert after[1] > before[1] and after[1] == after.max()
-    assert torch.all(after > 0) and float(after.mean()) == pytest.approx(1.0)
-    assert likelihood > -0.1
-    state = reward.state_dict()
-    restored = CoachReward(weighting="mean_one")
-    restored.load_state_dict(state)
+    assert after[0] == 1.0 and before[0] == 1.0
+    assert before[1] < after[1] < 0.2 and after[1] > after[2] > 0
+    assert likelihood > float(torch.nn.functional.logsigmoid(torch.zeros(())))  # better than indifference
+    restored = CoachReward(width=1.0, max_aux_weight=0.2)
+    restored.load_state_dict(reward.state_dict())
     assert torch.equal(restored.weights, after) and len(restored.pairs) == 10
 
 
-def test_anchored_weight_learning_keeps_w_u_and_raises_the_coach_weight_within_its_bound():
-    reward = CoachReward(weighting="anchored", max_aux_weight=0.2)
-    _preferences(reward)
-    before = reward.weights.clone()
-    reward.fit_weights()
-    after = reward.weights
-    assert after[0] == 1.0 and before[0] == 1.0
-    assert before[1] < after[1] < 0.2 and after[1] > after[2] > 0
-
-
 def test_combined_reward_is_the_weighted_sum_of_the_terms():
-    reward = CoachReward()
+    reward = CoachReward(width=1.0)
     reward.logits = torch.tensor([0.5, 0.0, -0.5])
     terms = reward.terms(torch.tensor([1.0, 11.0]), torch.randn(2, 4), torch.zeros(2, 6))
     assert torch.allclose(reward.combined(terms)[:, 0], terms @ reward.weights)

@@ -38,7 +38,7 @@ def test_a_coaching_session_raises_the_ground_truth_quality_of_a_bad_trajectory(
     coach = SyntheticCoach(env.base_env.phantom, seed=0)
     gains = []
     for _ in range(3):
-        result = run_session(env, actor, coach, training_step=0)
+        result = run_session(env, actor, coach, training_step=0, mu=1.0, max_corrections=8)
         robot = result.robot_transitions["next", "quality_gt"].max().item()
         coached = result.coach_transitions["next", "quality_gt"].max().item()
         gains.append(coached - robot)
@@ -55,7 +55,7 @@ def test_session_restores_the_same_start_for_robot_and_coach():
     torch.manual_seed(0)
     env = make_env("p1", batch_size=1, seed=9, terminate_quality=None)
     actor, _ = make_sac_models(env, AgentSection(hidden_sizes=[32]))
-    result = run_session(env, actor, SyntheticCoach(env.base_env.phantom), training_step=7, max_corrections=1)
+    result = run_session(env, actor, SyntheticCoach(env.phantom), training_step=7, mu=1.0, max_corrections=1)
     assert torch.equal(result.robot_transitions["target_pose"][0], result.coach_transitions["target_pose"][0])
     assert torch.equal(result.robot_transitions["observation"][0], result.coach_transitions["observation"][0])
     assert result.corrections[0].training_step == 7
@@ -77,7 +77,7 @@ def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_traini
     actor, _ = make_sac_models(env, AgentSection(hidden_sizes=[32]))
     coach = SyntheticCoach(env.base_env.phantom, seed=0)
     for _ in range(3):
-        result = run_session(env, actor, coach, training_step=0, terminate_quality=4)
+        result = run_session(env, actor, coach, training_step=0, mu=1.0, max_corrections=8, terminate_quality=4)
         start, stop = result.segment
         last = result.corrections[-1]
         assert start == last.t_c - last.window and start < stop <= last.t_c + last.window + 1

@@ -7,19 +7,21 @@ import torch
 
 import rus_coach.threads as threads
 from rus_coach.coaching.program import CoachingProgram, NoCoaching
+from rus_coach.coaching.config import CoachingConfig, CoachSection, ExpertSection
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
-                              ScheduleSection, TrainConfig, WandbSection)
+                              TrainConfig, WandbSection)
 from rus_coach.envs import make_env
 from rus_coach.losses import CoachedSACLoss, FusedSACLoss
 from rus_coach.run import Run
 
 
-def tiny_config(every: int = 0, **schedule) -> TrainConfig:
+def tiny_config(every: int = 0) -> TrainConfig:
     return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=AgentSection(hidden_sizes=[16]),
                        collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
                        replay_buffer=ReplayBufferSection(batch_size=8),
                        logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),
-                       schedule=ScheduleSection(every=every, expert_fit_steps=5, max_corrections=2, **schedule))
+                       coaching=CoachingConfig(every=every, expert=ExpertSection(fit_steps=5),
+                                               coach=CoachSection(max_corrections=2)))
 
 
 def _collect_and_update(run: Run, batches: int = 3) -> None:
@@ -30,7 +32,7 @@ def _collect_and_update(run: Run, batches: int = 3) -> None:
                 run.update(run.sac_batch())
 
 
-def test_coaching_plug_in_and_loss_follow_the_schedule(tmp_path):
+def test_coaching_plug_in_and_loss_follow_coaching_every(tmp_path):
     plain = Run.from_config(tiny_config(), tmp_path / "plain")
     assert isinstance(plain.coaching, NoCoaching) and type(plain.loss) is FusedSACLoss
     assert list(plain.coaching.coaching_steps()) == [] and not plain.coaching.due(10**9)

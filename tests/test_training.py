@@ -84,13 +84,14 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("total_steps=1.5", "total_steps"),
     ("collector.frames_per_batch=6", "collector.frames_per_batch"),
     ("logger.wandb.mode=cloud", "logger.wandb.mode"),
-    ("schedule.kl_states=some", "schedule.kl_states"),
-    ("schedule.coach_states=all", "schedule.coach_states"),
     ("env.terminate_quality=7", "env.terminate_quality"),
-    ("schedule.coach_step=critic", "schedule.coach_step"),
-    ("schedule.coach_rows=0", "schedule.coach_rows"),
-    ("schedule.expert_action_edge=1.0", "schedule.expert_action_edge"),
-    ("schedule.reward_weights=free", "schedule.reward_weights"),
+    ("coaching=paper_v0", "coaching"),
+    ("coaching.update.mode=actor_only", "coaching.update.mode"),
+    ("coaching.update.rows=0", "coaching.update.rows"),
+    ("coaching.expert.action_edge=1.0", "coaching.expert.action_edge"),
+    ("coaching.reward.width=0", "coaching.reward.width"),
+    ("coaching.coach.reaction_delay=-1", "coaching.coach.reaction_delay"),
+    ("coaching.kl_states=all", "kl_states"),
     ("optim.grad_clip=both", "optim.grad_clip"),
     ("agent.critic_layer_norm=maybe", "agent.critic_layer_norm"),
     ("num_threads=0", "num_threads"),
@@ -172,7 +173,7 @@ def test_evaluate_cli_on_a_trained_checkpoint(tmp_path):
     assert bad.returncode != 0 and "checkpoint" in bad.stderr
 
 
-COACHED = ["+schedule=every_10k", "schedule.every=48", "schedule.expert_fit_steps=10", "schedule.max_corrections=3"]
+COACHED = ["+schedule=every_10k", "coaching.every=48", "coaching.expert.fit_steps=10", "coaching.coach.max_corrections=3"]
 
 
 def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(tmp_path):
@@ -228,19 +229,10 @@ def _updates_around_first_session(run):
     return columns, before, after
 
 
-def test_kl_on_all_states_pulls_every_sac_update_once_coaching_has_started(tmp_path):
-    run = tmp_path / "run"
-    _train(run, *COACHED, "schedule.kl_states=all", "logger.video=false")
-    _, before, after = _updates_around_first_session(run)
-    # regular SAC updates (on R) carry the KL after the first session, and not before it
-    assert after and all(float(r["coach_fraction"]) == 1.0 and float(r["loss_coach_kl"]) > 0 for r in after)
-    assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)
-
-
 def test_mixed_coach_rows_join_every_sac_batch_instead_of_coaching_steps(tmp_path):
-    """schedule.coach_step=mixed: after the first session each update's batch holds coach_rows rows of R^c."""
+    """coaching=mixed_rows: after the first session each update's batch holds update.rows rows of R^c."""
     run = tmp_path / "run"
-    _train(run, *COACHED, "schedule.coach_step=mixed", "schedule.coach_rows=4", "logger.video=false")
+    _train(run, *COACHED, "coaching=mixed_rows", "coaching.update.rows=4", "logger.video=false")
     columns, before, after = _updates_around_first_session(run)
     # 4 R^c rows beside the 16 of R (TINY's batch size), the KL on them; no separate coaching steps
     assert after and all(float(r["coach_fraction"]) == pytest.approx(4 / 20) and float(r["loss_coach_kl"]) > 0

@@ -1,7 +1,4 @@
-# Quick-scale coaching schedule (scaled with the step budget): a session every 2000 env steps.
-# Fields: rus_coach/config.py:ScheduleSection.
+# @package coaching
+# Quick-scale coaching schedule (scaled with the step budget, benchmarks/reproduce.py --scale quick): a session every 2000 env steps.
+# Sets coaching.every only; how coaching teaches is the recipe (conf/coaching/, coaching=...).
 every: 2000
-max_corrections: 8
-mu: 1.0
-kl_coef: 1.0
-coach_updates: 2

@@ -1,7 +1,4 @@
-# Coaching schedule: a session every 5000 env steps (0: no coaching, eq. 2 only).
-# Fields: rus_coach/config.py:ScheduleSection.
+# @package coaching
+# The paper's coaching schedule: a session every 5000 env steps.
+# Sets coaching.every only; how coaching teaches is the recipe (conf/coaching/, coaching=...).
 every: 5000
-max_corrections: 8
-mu: 1.0
-kl_coef: 1.0
-coach_updates: 2

@@ -1,7 +1,4 @@
-# Coaching schedule: a session every 0 env steps (0: no coaching, eq. 2 only).
-# Fields: rus_coach/config.py:ScheduleSection.
+# @package coaching
+# No coaching (eq. 2 only): the paper's uncoached policy.
+# Sets coaching.every only; how coaching teaches is the recipe (conf/coaching/, coaching=...).
 every: 0
-max_corrections: 8
-mu: 1.0
-kl_coef: 1.0
-coach_updates: 2

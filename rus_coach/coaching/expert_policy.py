@@ -17,7 +17,7 @@ ACTION_EDGE = 0.999
 """Coach actions are clamped to +-ACTION_EDGE for the fit: at +-1 a tanh-Normal's density is infinite."""
 
 
-def make_expert_policy(actor, min_scale: float = 0.3):
+def make_expert_policy(actor, min_scale: float):
     """A frozen copy of ``actor`` (same parameterisation) whose pre-tanh scale is floored at ``min_scale``.
 
     Fitted by maximum likelihood on the handful of steps of the first sessions, a free
@@ -36,7 +36,7 @@ def make_expert_policy(actor, min_scale: float = 0.3):
     return expert
 
 
-def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int = 200,
+def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int,
                       batch_size: int = 256, lr: float = 1e-3, seed: int = 0, action_edge: float = ACTION_EDGE) -> float:
     """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL.
 

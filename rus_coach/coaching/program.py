@@ -15,7 +15,7 @@ approximate expert policy that ``CoachedSACLoss`` pulls the actor towards.
 It runs a session when one is due, relabels sampled batches with the combined
 reward once coaching has started, and draws coach batches for the coaching
 gradient steps (or mixes coach rows into every SAC batch). With
-``schedule.cache_coach_reward`` it keeps r_c of every transition of the
+``coaching.reward.cache`` it keeps r_c of every transition of the
 training buffer R (``attach_replay``, ``stored``): r_c changes only when a
 session changes the coach-state bank, so it is recomputed for all of R then,
 not for each of the ~200k sampled batches.
@@ -38,7 +38,7 @@ from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.expert_policy import fit_expert_policy
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
-from rus_coach.config import ScheduleSection
+from rus_coach.coaching.config import CoachingConfig
 from rus_coach.envs.task import Q_MAX
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.sac import make_loss
@@ -53,10 +53,6 @@ def storable(batch: TensorDict, is_coach: bool) -> TensorDict:
     flat.set(("next", "reward_u"), flat.get(("next", "reward")).clone())
     flat.set("is_coach", torch.full((flat.shape[0], 1), is_coach, dtype=torch.bool))
     return flat
-
-
-ACTOR_TERMS = ("loss_actor", "loss_coach_kl")
-"""The terms of a coaching gradient step under ``schedule.coach_step=actor_only``."""
 
 
 class NoCoaching:
@@ -79,7 +75,7 @@ class NoCoaching:
         """A batch from R, unchanged."""
         return sample
 
-    def coaching_steps(self) -> Iterator[tuple[TensorDict, tuple[str, ...] | None]]:
+    def coaching_steps(self) -> Iterator[TensorDict]:
         """No extra gradient steps."""
         return iter(())
 
@@ -97,7 +93,7 @@ class CoachingProgram:
     """Coaching state and steps of one training run (the coaching plug-in of a coached run).
 
     Args:
-        schedule: the coaching schedule (``every > 0``).
+        config: the coaching config (``every > 0``).
         make_coaching_env: builds the batch-1 env used for coaching sessions.
         expert_policy: the approximate expert policy (a frozen copy of the actor's architecture).
         run_dir: where ``corrections.jsonl`` is written.
@@ -106,21 +102,19 @@ class CoachingProgram:
             (the coaching env itself never terminates, so the corrected trajectory runs its course).
     """
 
-    def __init__(self, schedule: ScheduleSection, make_coaching_env, expert_policy, run_dir: Path, seed: int,
+    def __init__(self, config: CoachingConfig, make_coaching_env, expert_policy, run_dir: Path, seed: int,
                  terminate_quality: int | None = Q_MAX) -> None:
-        self.schedule = schedule
+        self.config = config
         self.env = make_coaching_env()
-        self.coach = SyntheticCoach(self.env.phantom, noise=schedule.noise, bias=schedule.bias,
-                                    max_magnitude=schedule.max_magnitude, reaction_delay=schedule.reaction_delay,
-                                    seed=seed)
-        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(schedule.coach_buffer_size),
-                                             batch_size=schedule.coach_rows if self.mixes else
-                                             schedule.coach_batch_size)
-        self.reward = CoachReward(seed=seed, bank_states=schedule.coach_states, width=schedule.coach_reward_width,
-                                  weighting=schedule.reward_weights, max_aux_weight=schedule.max_aux_weight)
+        coach, update = config.coach, config.update
+        self.coach = SyntheticCoach(self.env.phantom, noise=coach.noise, bias=coach.bias,
+                                    max_magnitude=coach.max_magnitude, reaction_delay=coach.reaction_delay, seed=seed)
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(update.buffer_size),
+                                             batch_size=update.rows if self.mixes else update.batch_size)
+        self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)
         self.expert = expert_policy
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
-        self.next_session = schedule.every
+        self.next_session = config.every
         self.sessions = 0
         self.wall_s = 0.0
         self.seed = seed
@@ -130,8 +124,8 @@ class CoachingProgram:
 
     @property
     def mixes(self) -> bool:
-        """Whether R^c rows join the regular SAC batches (``coach_step=mixed``) instead of coaching steps."""
-        return self.schedule.coach_step == "mixed"
+        """Whether R^c rows join the regular SAC batches (``update.mode=mixed``) instead of coaching steps."""
+        return self.config.update.mode == "mixed"
 
     @property
     def started(self) -> bool:
@@ -144,45 +138,35 @@ class CoachingProgram:
     def make_loss(self, actor, qvalue, agent, optim):
         """SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)."""
         return make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
-                         kl_coef=self.schedule.kl_coef)
+                         kl_coef=self.config.update.kl_coef)
 
     def sac_batch(self, sample: TensorDict) -> TensorDict:
         """A batch from R as a SAC update sees it: eq. (6) once coaching has started and, under
-        ``coach_step=mixed``, ``coach_rows`` rows of R^c appended (their r_c computed, R's read from its cache)."""
+        ``update.mode=mixed``, ``update.rows`` rows of R^c appended (their r_c computed, R's read from its cache).
+        The KL pulls on the rows marked ``is_coach``: R^c's."""
         coach_rows = self.coach_batch() if self.mixes and self.started else None
         sample = self.relabel(sample, from_replay=True)
         if coach_rows is not None:
             sample = torch.cat([sample, self.relabel(coach_rows)])
-        return self._kl_mask(sample)
+        return sample
 
-    def coaching_steps(self) -> Iterator[tuple[TensorDict, tuple[str, ...] | None]]:
-        """Algorithm 1's coaching gradient steps on R^c once it holds data (none under ``coach_step=mixed``):
-        (batch, the ``loss_*`` terms it trains, None for all), drawn one at a time, after the previous step."""
+    def coaching_steps(self) -> Iterator[TensorDict]:
+        """Algorithm 1's coaching gradient steps on R^c once it holds data (none under ``update.mode=mixed``):
+        their batches, drawn one at a time, after the previous step."""
         if not self.started or self.mixes:
             return
-        terms = ACTOR_TERMS if self.schedule.coach_step == "actor_only" else None
-        for _ in range(self.schedule.coach_updates):
-            yield self._kl_mask(self.relabel(self.coach_batch())), terms
-
-    def _kl_mask(self, sample: TensorDict) -> TensorDict:
-        """The rows the KL pulls on (the loss reads ``is_coach``): R^c's rows, or under ``kl_states=all`` every row
-        once coaching has started (a sampled batch is a copy: the buffers keep their own marks)."""
-        if self.schedule.kl_states == "all":
-            sample.set("is_coach", torch.full((sample.shape[0], 1), self.started, dtype=torch.bool))
-        return sample
+        for _ in range(self.config.update.steps):
+            yield self.relabel(self.coach_batch())
 
     def session(self, policy, env_steps: int) -> dict[str, float]:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
         start = time.perf_counter()
-        result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.schedule.mu,
-                             max_corrections=self.schedule.max_corrections,
+        result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.config.coach.mu,
+                             max_corrections=self.config.coach.max_corrections,
                              steps=self.env.config.task.max_episode_steps,
                              terminate_quality=self.terminate_quality)
         coach_data = storable(result.preferred_segment(), is_coach=True)
         self.buffer.extend(coach_data)
-        if self.schedule.coach_step == "actor_only" and self.replay is not None:
-            # the critics learn the coached transitions at R's own replay rate, not from R^c-only batches
-            self.replay.extend(coach_data.clone())
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
         self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
         robot_data = storable(result.robot_segment(), is_coach=False)
@@ -190,13 +174,13 @@ class CoachingProgram:
         likelihood = self.reward.fit_weights()
         stored = self.buffer[: len(self.buffer)]
         nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
-                                steps=self.schedule.expert_fit_steps, seed=self.seed + self.sessions,
-                                action_edge=self.schedule.expert_action_edge)
+                                steps=self.config.expert.fit_steps, seed=self.seed + self.sessions,
+                                action_edge=self.config.expert.action_edge)
         with open(self.corrections_path, "a") as f:
             for correction in result.corrections:
                 f.write(json.dumps(asdict(correction)) + "\n")
         self.sessions += 1
-        self.next_session += self.schedule.every
+        self.next_session += self.config.every
         self._refresh_replay_coach_reward()
         elapsed = time.perf_counter() - start
         self.wall_s += elapsed
@@ -228,10 +212,10 @@ class CoachingProgram:
 
     @property
     def _caching(self) -> bool:
-        return self.replay is not None and self.schedule.cache_coach_reward
+        return self.replay is not None and self.config.reward.cache
 
     def attach_replay(self, replay: TensorDictReplayBuffer) -> None:
-        """The training buffer R whose rows' r_c is cached (with ``schedule.cache_coach_reward``)."""
+        """The training buffer R whose rows' r_c is cached (with ``coaching.reward.cache``)."""
         self.replay = replay
         self.replay_coach_reward = torch.zeros(replay.storage.max_size)
 
@@ -250,8 +234,8 @@ class CoachingProgram:
             self.replay_coach_reward[start: start + len(part)] = self.reward.coach_reward(part)
 
     def coach_batch(self) -> TensorDict | None:
-        """A batch from R^c (None while it is empty): ``schedule.coach_batch_size`` rows for a coaching
-        gradient step, or ``schedule.coach_rows`` to join an R batch under ``coach_step=mixed``."""
+        """A batch from R^c (None while it is empty): ``update.batch_size`` rows for a coaching
+        gradient step, or ``update.rows`` to join an R batch under ``update.mode=mixed``."""
         return self.buffer.sample() if len(self.buffer) else None
 
     def state_dict(self) -> dict:
@@ -272,9 +256,6 @@ class CoachingProgram:
         self.coach.rng.bit_generator.state = state["coach_rng"]
         self.env.set_rng_state(state["env_rng"])
         self.expert.load_state_dict(state["expert"])
-        if self._caching and self.started:
-            cached = state.get("replay_coach_reward")
-            if cached is not None and len(cached) == len(self.replay):
-                self.replay_coach_reward[: len(cached)] = cached
-            else:  # a checkpoint from before the cache (or saved without it)
-                self._refresh_replay_coach_reward()
+        if self._caching:
+            cached = state["replay_coach_reward"]
+            self.replay_coach_reward[: len(cached)] = cached

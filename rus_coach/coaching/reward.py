@@ -8,25 +8,22 @@
 * ``r_Pi``: the trajectory reward, minus the mean squared normalised action: large
   changes of pose or force between steps are penalised.
 
-Which coach states are stored (``bank_states``): ``desired`` (default) keeps, of each
-session's preferred segment, the states with its best image, i.e. where the coach
-led the robot; the kernel width is ``width`` times the median distance between
-consecutive states of the preferred segments (one coached step in feature space).
-``preferred`` keeps every state of the segments with the width set to the median
-distance between stored states (this project's first version): the segments start
-where the robot still scanned badly, so every state the robot visits lies near
-some stored state and r_c came out at 0.97-0.99 for images rated 1 to 4 alike, a
-constant bonus per step rather than a pull (docs/coaching.md).
+The stored coach states are, of each session's preferred segment, the states
+with its best image, i.e. where the coach led the robot; the kernel width is
+``width`` times the median distance between consecutive states of the preferred
+segments (one coached step in feature space). (This project's first version kept
+every state of the segments, which start where the robot still scanned badly:
+r_c came out at 0.97-0.99 for images rated 1 to 4 alike, a constant bonus per
+step rather than a pull; docs/coaching.md.)
 
 The terms are stored or recomputed separately, never only their sum, so the weights
 can change. The weights are learned after each coaching session by maximising the
 return of the preferred (coached) trajectory over the robot's own (a Bradley-Terry
-likelihood over all pairs so far), kept positive. ``weighting``: ``anchored``
-(default) fixes w_u = 1, so that eq. (2)'s scale, the one the critics learnt before
-the first session, stays, and keeps w_c, w_Pi in (0, max_aux_weight) (a "small"
-reward: by default at most one rating step of eq. 2, 1 / q_max);
-``mean_one`` normalises all three to a mean of 1 (``w = 3 softmax(theta)``; the first
-version, under which w_u moved between 0.2 and 2.5 from session to session).
+likelihood over all pairs so far): w_u = 1, so that eq. (2)'s scale, the one the
+critics learnt before the first session, stays, and w_c, w_Pi in (0, max_aux_weight)
+(a "small" reward: by default at most one rating step of eq. 2, 1 / q_max). (The
+first version learnt all three with a mean of 1, under which w_u moved between 0.2
+and 2.5 from session to session.)
 """
 
 from __future__ import annotations
@@ -36,8 +33,8 @@ import torch
 from rus_coach.envs.ground_truth import Q_MAX
 
 TERMS = ("r_u", "r_c", "r_pi")
-BANK_STATES = ("desired", "preferred")
-WEIGHTINGS = ("anchored", "mean_one")
+MAX_AUX_WEIGHT = 1.0 / Q_MAX
+"""Default bound of w_c and w_Pi: one rating step of eq. (2)."""
 
 
 def smoothness_reward(action: torch.Tensor) -> torch.Tensor:
@@ -52,22 +49,15 @@ class CoachReward:
         max_bank: most coach states kept for r_c (a seeded random subset beyond that).
         prior: L2 pull of the weight logits towards their initial value (keeps the fit well posed).
         seed: seed of the bank subsampling.
-        bank_states: ``desired`` or ``preferred`` (see the module docstring).
-        width: kernel width of r_c in units of the reference distance (see the module docstring).
-        weighting: ``anchored`` or ``mean_one`` (see the module docstring).
-        max_aux_weight: upper bound of w_c and w_Pi under ``anchored``.
+        width: kernel width of r_c in coached steps (see the module docstring).
+        max_aux_weight: upper bound of w_c and w_Pi.
     """
 
-    def __init__(self, max_bank: int = 2048, prior: float = 0.01, seed: int = 0, bank_states: str = "desired",
-                 width: float = 1.0, weighting: str = "anchored", max_aux_weight: float = 1.0 / Q_MAX) -> None:
+    def __init__(self, *, width: float, max_aux_weight: float = MAX_AUX_WEIGHT, max_bank: int = 2048,
+                 prior: float = 0.01, seed: int = 0) -> None:
         if max_bank < 1 or prior < 0 or not width > 0 or not max_aux_weight > 0:
             raise ValueError("CoachReward needs max_bank >= 1, prior >= 0, width > 0 and max_aux_weight > 0")
-        if bank_states not in BANK_STATES:
-            raise ValueError(f"bank_states={bank_states!r} is not one of {list(BANK_STATES)}")
-        if weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting={weighting!r} is not one of {list(WEIGHTINGS)}")
-        self.max_bank, self.prior, self.width = max_bank, prior, width
-        self.bank_states, self.weighting, self.max_aux_weight = bank_states, weighting, max_aux_weight
+        self.max_bank, self.prior, self.width, self.max_aux_weight = max_bank, prior, width, max_aux_weight
         self.generator = torch.Generator().manual_seed(seed)
         self.bank = torch.zeros(0, 0)
         self.step_distances = torch.zeros(0)
@@ -76,9 +66,7 @@ class CoachReward:
         self.pairs: list[tuple[torch.Tensor, torch.Tensor]] = []
 
     def weights_of(self, logits: torch.Tensor) -> torch.Tensor:
-        """(w_u, w_c, w_Pi) of ``logits``: positive; w_u = 1 (``anchored``) or a mean of 1 (``mean_one``)."""
-        if self.weighting == "mean_one":
-            return len(TERMS) * torch.softmax(logits, 0)
+        """(w_u, w_c, w_Pi) of ``logits``: w_u = 1, w_c and w_Pi in (0, max_aux_weight)."""
         return torch.cat([torch.ones(1), self.max_aux_weight * torch.sigmoid(logits[1:])])
 
     @property
@@ -95,18 +83,13 @@ class CoachReward:
         if len(features) > 1:
             steps = (features[1:] - features[:-1]).norm(dim=-1)
             self.step_distances = torch.cat([self.step_distances, steps])
-        kept = features if self.bank_states == "preferred" else features[quality == quality.max()]
+        kept = features[quality == quality.max()]
         bank = kept if self.bank.numel() == 0 else torch.cat([self.bank, kept])
         if len(bank) > self.max_bank:
             bank = bank[torch.randperm(len(bank), generator=self.generator)[: self.max_bank]]
         self.bank = bank
-        self.sigma = self.width * self._reference_distance()
-
-    def _reference_distance(self) -> float:
-        if self.bank_states == "desired":  # one coached step
-            return float(self.step_distances.median()) if len(self.step_distances) else 1.0
-        distances = torch.cdist(self.bank, self.bank)  # the first version: the spread of the bank
-        return float(distances[distances > 0].median()) if (distances > 0).any() else 1.0
+        coached_step = float(self.step_distances.median()) if len(self.step_distances) else 1.0
+        self.sigma = self.width * coached_step
 
     def coach_reward(self, features: torch.Tensor) -> torch.Tensor:
         """r_c [B] in [0, 1]: exp(-d^2 / (2 sigma^2)) with d the distance to the nearest coach state."""
@@ -154,6 +137,6 @@ class CoachReward:
 
     def load_state_dict(self, state: dict) -> None:
         self.bank, self.sigma, self.logits = state["bank"], float(state["sigma"]), state["logits"]
-        self.step_distances = state.get("step_distances", torch.zeros(0))  # absent before the "desired" bank
+        self.step_distances = state["step_distances"]
         self.pairs = list(zip(state["preferred"], state["other"]))
         self.generator.set_state(state["generator"])

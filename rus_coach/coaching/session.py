@@ -88,7 +88,7 @@ def preferred_segment(quality_gt: np.ndarray, t_c: int, span: int, terminal: np.
     return start, (start + int(ends[0]) + 1) if len(ends) else stop
 
 
-def run_session(env, policy, coach: Coach, *, training_step: int, mu: float = 1.0, max_corrections: int = 8,
+def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max_corrections: int,
                 steps: int = 50, terminate_quality: int | None = None) -> SessionResult:
     """Coach the robot once on the batch-1 ``env`` (increment actions); see the module docstring.
 

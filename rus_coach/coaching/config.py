@@ -1,0 +1,143 @@
+"""The coaching config: when sessions happen, and how the coach, eq. (6), the expert and the updates behave.
+
+``CoachingConfig`` is the ``coaching`` section of ``python -m rus_coach.train``.
+Its defaults are the method as this project ships it (Algorithm 1 read
+literally: SAC gradient steps on R^c with the KL of eq. 7 on coach rows);
+other named recipes live in ``conf/coaching/`` (``coaching=mixed_rows``), and
+how often coaching happens comes from ``conf/schedule/`` (``+schedule=every_10k``
+sets ``coaching.every``). Every field validates itself before any work starts.
+Choices the paper leaves open are argued in ``docs/coaching.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rus_coach.coaching.coach import SyntheticCoach
+from rus_coach.coaching.expert_policy import ACTION_EDGE
+from rus_coach.coaching.reward import MAX_AUX_WEIGHT
+from rus_coach.validation import boolean, positive_int, positive_number, require
+
+UPDATE_MODES = ("sac", "mixed")
+"""How coach data reaches the SAC updates (``coaching.update.mode``)."""
+
+
+@dataclass
+class CoachSection:
+    """The synthetic sonographer and its sessions (``rus_coach/coaching/coach.py``, ``session.py``)."""
+
+    max_corrections: int = 8
+    """Corrections per session at most (the coach stops earlier once an HQI is reached)."""
+    mu: float = 1.0
+    """Deformation scale mu of Pi^c = Pi^r + mu Pi^o(a^c) (eq. 4)."""
+    noise: float = SyntheticCoach.noise
+    """Relative noise of the corrections."""
+    bias: float = SyntheticCoach.bias
+    """Constant bias of the corrections (fraction of each component's half-range)."""
+    max_magnitude: float = SyntheticCoach.max_magnitude
+    """Largest correction per component (fraction of its half-range)."""
+    reaction_delay: int = SyntheticCoach.reaction_delay
+    """Steps between noticing and correcting."""
+
+    def __post_init__(self) -> None:
+        positive_int("coaching.coach.max_corrections", self.max_corrections)
+        positive_number("coaching.coach.mu", self.mu)
+        require(isinstance(self.noise, (int, float)) and self.noise >= 0, "coaching.coach.noise", self.noise,
+                "a number >= 0")
+        require(isinstance(self.bias, (int, float)), "coaching.coach.bias", self.bias, "a number")
+        positive_number("coaching.coach.max_magnitude", self.max_magnitude)
+        positive_int("coaching.coach.reaction_delay", self.reaction_delay, minimum=0)
+
+
+@dataclass
+class CoachRewardSection:
+    """Eq. (6): r = r_u + w_c r_c + w_Pi r_Pi (``rus_coach/coaching/reward.py``)."""
+
+    width: float = 1.0
+    """Kernel width of r_c in coached steps (the median distance between consecutive coached states)."""
+    max_aux_weight: float = MAX_AUX_WEIGHT
+    """Upper bound of the learnt w_c and w_Pi (w_u = 1): one rating step of eq. 2, a "small" reward."""
+    cache: bool = True
+    """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes)
+    instead of computing it on each sampled batch: the same values to float rounding, faster."""
+
+    def __post_init__(self) -> None:
+        positive_number("coaching.reward.width", self.width)
+        positive_number("coaching.reward.max_aux_weight", self.max_aux_weight)
+        boolean("coaching.reward.cache", self.cache)
+
+
+@dataclass
+class ExpertSection:
+    """The approximate expert policy, fitted by maximum likelihood on R^c (``expert_policy.py``)."""
+
+    fit_steps: int = 200
+    """Maximum-likelihood steps after each session (warm-started from the previous fit)."""
+    action_edge: float = ACTION_EDGE
+    """Coach actions are clamped to +-edge for the fit (a tanh-Normal's density is infinite at +-1)."""
+    min_scale: float = 0.3
+    """Floor on the expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
+
+    def __post_init__(self) -> None:
+        positive_int("coaching.expert.fit_steps", self.fit_steps)
+        require(isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,
+                "coaching.expert.action_edge", self.action_edge, "a number in (0, 1)")
+        positive_number("coaching.expert.min_scale", self.min_scale)
+
+
+@dataclass
+class CoachUpdateSection:
+    """How coach data reaches the SAC updates: the coach buffer R^c and the KL of eq. (7)."""
+
+    mode: str = "sac"
+    """'sac': after each collection, ``steps`` SAC gradient steps on R^c batches (critics, actor, temperature
+    and the KL: Algorithm 1); 'mixed': no extra steps, ``rows`` rows of R^c join every regular SAC batch
+    and the KL applies to those rows."""
+    kl_coef: float = 1.0
+    """Weight lambda of the KL towards the approximate expert policy (eq. 7)."""
+    steps: int = 2
+    """Coaching gradient steps per collection under 'sac', once R^c holds data."""
+    batch_size: int = 128
+    """Transitions per coaching gradient step under 'sac'."""
+    rows: int = 16
+    """R^c rows appended to each SAC batch under 'mixed' (16 per 256: the share of coach rows that 'sac'
+    updates on, 2 x 128 per 16 x 256)."""
+    buffer_size: int = 20000
+    """Capacity of the coach replay buffer R^c."""
+
+    def __post_init__(self) -> None:
+        require(self.mode in UPDATE_MODES, "coaching.update.mode", self.mode, f"one of {list(UPDATE_MODES)}")
+        require(isinstance(self.kl_coef, (int, float)) and self.kl_coef >= 0, "coaching.update.kl_coef",
+                self.kl_coef, "a number >= 0")
+        positive_int("coaching.update.steps", self.steps, minimum=0)
+        positive_int("coaching.update.batch_size", self.batch_size)
+        positive_int("coaching.update.rows", self.rows)
+        positive_int("coaching.update.buffer_size", self.buffer_size)
+
+
+def _section(value, kind):
+    """A nested section given as a mapping (``OmegaConf.to_object`` builds them; Python callers may not)."""
+    return kind(**value) if isinstance(value, dict) else value
+
+
+@dataclass
+class CoachingConfig:
+    """Coaching of a SAC run: ``every`` env steps a session (0: none, eq. 2 only) and how it teaches."""
+
+    every: int = 0
+    """Env steps between coaching sessions; 0 means no coaching (set by ``+schedule=every_10k`` etc.)."""
+    coach: CoachSection = field(default_factory=CoachSection)
+    """The synthetic sonographer."""
+    reward: CoachRewardSection = field(default_factory=CoachRewardSection)
+    """Eq. (6)."""
+    expert: ExpertSection = field(default_factory=ExpertSection)
+    """The approximate expert policy."""
+    update: CoachUpdateSection = field(default_factory=CoachUpdateSection)
+    """R^c and the KL term in the updates."""
+
+    def __post_init__(self) -> None:
+        positive_int("coaching.every", self.every, minimum=0)
+        self.coach = _section(self.coach, CoachSection)
+        self.reward = _section(self.reward, CoachRewardSection)
+        self.expert = _section(self.expert, ExpertSection)
+        self.update = _section(self.update, CoachUpdateSection)
