@@ -34,8 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from rus_coach.checkpoint import run_finished  # noqa: E402
-from rus_coach.reproduction.curves import PAPER_CONVERGENCE, plot_learning_curves  # noqa: E402
-from rus_coach.reproduction.table import (  # noqa: E402
+from rus_coach.analysis.curves import PAPER_CONVERGENCE, plot_learning_curves  # noqa: E402
+from rus_coach.analysis.table import (  # noqa: E402
     LABELS, PHANTOMS, POLICIES, claims_markdown, collect, latex, markdown, read_csv, write_csv)
 
 SCALES = {
@@ -123,7 +123,7 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
         "## Learning curves", "", "![learning curves](learning_curves.png)", "",
         "Convergence step: the first step from which the 5-log moving average of the seed-mean curve stays at "
         "or above 90 % of the way from its start to its plateau (mean of the last 10 % of training); not "
-        "converged if the plateau is less than 0.05 above the start (`rus_coach/reproduction/curves.py`).", "",
+        "converged if the plateau is less than 0.05 above the start (`rus_coach/analysis/curves.py`).", "",
         *conv_lines, "",
         "## Does our ordering match the paper's?", "", *ordering_lines(rows, policies), "",
     ]

@@ -1,4 +1,4 @@
-"""benchmarks/coaching_diagnostics.py on a tiny coached run, as a user would call it."""
+"""experiments/coaching_diagnostics.py on a tiny coached run, as a user would call it."""
 
 import json
 import subprocess
@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from test_training import COACHED, _train  # noqa: E402
 
-SCRIPT = ROOT / "benchmarks" / "coaching_diagnostics.py"
+SCRIPT = ROOT / "experiments" / "coaching_diagnostics.py"
 
 
 def test_diagnostics_group_the_buffers_by_rating_and_match_the_stored_counts(tmp_path):

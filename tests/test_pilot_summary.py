@@ -1,4 +1,4 @@
-"""benchmarks/pilot_summary.py on hand-made run records, as a user would call it."""
+"""experiments/pilot_summary.py and rus_coach.analysis.compare on hand-made run records, as a user would call them."""
 
 import json
 import subprocess
@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "benchmarks" / "pilot_summary.py"
-sys.path.insert(0, str(ROOT / "benchmarks"))
+SCRIPT = ROOT / "experiments" / "pilot_summary.py"
 
-from pilot_summary import permutation_p  # noqa: E402
+from rus_coach.analysis.compare import compare, seed_statistics  # noqa: E402
 
 
 def _run(root: Path, name: str, losses: list[float], n_hqi: list[int] | None = None) -> Path:
@@ -41,12 +40,25 @@ def test_runs_report_reward_windows_and_the_first_runaway_step(tmp_path):
     assert b["critic_loss_over_100_from"] == 15000 and b["max_critic_loss"] == 1e6 and "hqi_per_trial" not in b
 
 
-def test_permutation_test_separates_clear_differences_from_none():
-    better, worse = np.array([3.0] * 20), np.array([0.0] * 20)
-    assert permutation_p(better, worse, greater=True, permutations=2000) < 0.01
-    assert permutation_p(worse, better, greater=True, permutations=2000) > 0.99
-    same = np.array([0.0, 1.0] * 10)
-    assert 0.3 < permutation_p(same, same.copy(), greater=True, permutations=2000) <= 1.0
+def test_seed_test_is_exact_and_one_sided_on_seed_means():
+    better, worse = np.array([3.0, 3.5, 4.0, 4.5]), np.array([0.0, 0.5, 1.0, 1.5])
+    result = seed_statistics(better, worse, "greater")
+    assert result["exact"] and result["assignments"] == 70
+    assert result["p"] == 1 / 70  # only the observed split is as extreme: the smallest exact p
+    assert result["difference"] == 3.0 and result["ci"][0] > 0
+    assert seed_statistics(worse, better, "greater")["p"] == 1.0
+    same = np.array([0.0, 1.0, 0.0, 1.0])
+    assert 0.3 < seed_statistics(same, same.copy(), "greater")["p"] <= 1.0
+
+
+def test_compare_tests_seed_means_not_pooled_trials(tmp_path):
+    # two seeds each: one seed with many HQIs in a single trial must not count as many independent trials
+    a = [_run(tmp_path, "a0", [0, 1.0], n_hqi=[40] + [0] * 49), _run(tmp_path, "a1", [0, 1.0], n_hqi=[0] * 50)]
+    b = [_run(tmp_path, f"b{k}", [0, 1.0], n_hqi=[0] * 50) for k in range(2)]
+    result = compare(a, b)["n_hqi_gt"]
+    assert result["seed_means"] == [[0.8, 0.0], [0.0, 0.0]] and result["assignments"] == 6
+    assert result["p"] == 0.5  # 3 of the 6 assignments put the one high seed in A
+    assert result["pooled_trials"] == [100, 100] and result["pooled_trials_with_hqi"] == [1, 0]
 
 
 def test_missing_records_are_named_before_any_output(tmp_path):

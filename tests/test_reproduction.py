@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rus_coach.reproduction.curves import convergence_step, plot_learning_curves, seed_band
-from rus_coach.reproduction.table import COLUMNS, collect, derived_claims, latex, markdown, read_csv, write_csv
+from rus_coach.analysis.curves import convergence_step, plot_learning_curves, seed_band
+from rus_coach.analysis.table import COLUMNS, collect, derived_claims, latex, markdown, read_csv, write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "benchmarks" / "paper_table1.csv"

@@ -17,33 +17,20 @@ the end. Otherwise it has not converged within the run.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
-from rus_coach.reproduction.table import LABELS, POLICIES
+from rus_coach.analysis import records
+from rus_coach.analysis.table import LABELS, POLICIES
 
 PAPER_CONVERGENCE = {"none": None, "every_20k": 150_000, "every_10k": 120_000, "every_5k": 100_000}
 """The paper's convergence steps (its Fig. 4 and text; 'none' did not converge within 200k)."""
 
 
-def read_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(env steps, normalised average reward) of one run."""
-    path = Path(run_dir) / "metrics.csv"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} is missing: not a training-run folder")
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows or "normalized_avg_reward" not in rows[0]:
-        raise ValueError(f"{path} has no normalized_avg_reward rows")
-    return (np.array([int(r["env_steps"]) for r in rows]),
-            np.array([float(r["normalized_avg_reward"]) for r in rows]))
-
-
 def seed_band(run_dirs: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(steps, mean, std) over seeds, on the logging steps all runs share."""
-    curves = [read_curve(d) for d in run_dirs]
+    curves = [records.curve(d) for d in run_dirs]
     common = curves[0][0]
     for steps, _ in curves[1:]:
         common = np.intersect1d(common, steps)

@@ -1,6 +1,7 @@
 """Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
 
-    python benchmarks/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
+    python experiments/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
+        [--report-only]
 
 Each (schedule, seed) is one ``python -m rus_coach.train`` run in
 ``benchmarks/results/quick/runs/<schedule>/seed<k>/``, the folders of the
@@ -10,6 +11,7 @@ trains exactly these runs, so the two reports share them); finished runs
 schedule, the evaluation's number of high-quality images (ground truth) and
 first HQI step on P0 (mean +- std over seeds of the per-seed means over 10
 trials), written to ``benchmarks/results/coaching_effect/summary.{json,md}``.
+``--report-only`` rebuilds the summary from the recorded runs without launching any.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from rus_coach.analysis import records
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
@@ -41,9 +45,9 @@ def evaluate_expert(run_dir: Path) -> dict | None:
     A diagnostic: if the expert scans better than the actor, the coach's knowledge reached
     pi(a | s, theta_hat*) but not the policy it is meant to pull.
     """
-    path = run_dir / "eval_expert_p0.json"
+    path = records.evaluation_path(run_dir, "p0", policy="expert")
     if path.is_file():
-        return json.loads(path.read_text())
+        return records.evaluation(run_dir, "p0", policy="expert")
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
     from rus_coach.checkpoint import load_checkpoint
     from rus_coach.config import saved_config
@@ -66,12 +70,13 @@ def evaluate_expert(run_dir: Path) -> dict | None:
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
     summary = {}
     for schedule in schedules:
-        per_seed = [json.loads((out / schedule / f"seed{s}" / "eval_p0.json").read_text())["mean"] for s in seeds]
+        runs = [out / schedule / f"seed{s}" for s in seeds]
+        per_seed = [records.evaluation(run, "p0")["mean"] for run in runs]
         summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
                                  "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
-        status = [json.loads((out / schedule / f"seed{s}" / "status.json").read_text()) for s in seeds]
+        status = [records.status(run) for run in runs]
         summary[schedule]["per_seed_n_hqi_gt"] = [r["n_hqi_gt"] for r in per_seed]
-        experts = [evaluate_expert(out / schedule / f"seed{s}") for s in seeds]
+        experts = [evaluate_expert(run) for run in runs]
         if all(e is not None for e in experts):
             summary[schedule]["expert"] = {m: float(np.mean([e["mean"][m] for e in experts]))
                                            for m in ("n_hqi_gt", "first_hqi_step_gt")}
@@ -89,6 +94,7 @@ def main() -> None:
                         help="where the run folders are (and go)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect",
                         help="where the summary goes")
+    parser.add_argument("--report-only", action="store_true", help="rebuild the summary from the recorded runs")
     parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
     args = parser.parse_args()
     if args.steps < 1 or not args.seeds:
@@ -97,7 +103,7 @@ def main() -> None:
         if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
             parser.error(f"unknown schedule {schedule!r}; valid: "
                          f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
-    for schedule in args.schedules:
+    for schedule in args.schedules if not args.report_only else ():
         for seed in args.seeds:
             run_one(schedule, seed, args.steps, args.runs, args.overrides)
     summary = summarise(args.runs, args.schedules, args.seeds)

@@ -12,11 +12,12 @@ are those at the best-reward step. ``err_p`` is in metres everywhere in the data
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from rus_coach.analysis import records
 
 POLICIES = ("none", "every_20k", "every_10k", "every_5k")
 """Table I's rows, by the paper's names (also at quick scale, where the schedules are scaled down)."""
@@ -42,10 +43,7 @@ def collect(runs: dict[str, list[Path]]) -> list[dict]:
                 raise ValueError(f"policy {policy!r} has no run folders")
             trials = {m: [] for m in METRICS}
             for folder in folders:
-                path = Path(folder) / f"eval_{phantom}.json"
-                if not path.is_file():
-                    raise FileNotFoundError(f"{path} is missing: the run has not been evaluated")
-                per_trial = json.loads(path.read_text())["trials"]
+                per_trial = records.evaluation(folder, phantom)["trials"]
                 for column, key in METRICS.items():
                     trials[column].extend(per_trial[key])
             row = {"phantom": phantom, "policy": policy, "n_seeds": len(folders)}

@@ -1,6 +1,6 @@
 """What the critics and the coach reward make of a run's states, from its checkpoint.
 
-    python benchmarks/coaching_diagnostics.py RUN_DIR [RUN_DIR ...] [--rows-per-rating 400] [--seed 0]
+    python experiments/coaching_diagnostics.py RUN_DIR [RUN_DIR ...] [--rows-per-rating 400] [--seed 0]
 
 For each run (a ``python -m rus_coach.train`` directory with ``checkpoint.pt``),
 transitions of the training buffer R are grouped by the ground-truth rating of

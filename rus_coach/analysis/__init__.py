@@ -1,0 +1,6 @@
+"""Reading and summarising training-run records (``python -m rus_coach.train`` folders).
+
+``records`` is the one reader of a run folder; ``table`` builds the paper's Table I, ``curves`` the
+learning-curve figure, ``summary`` the per-run pilot figures and ``compare`` the coached-vs-uncoached
+statistics (seeds as the unit) from what ``records`` reads.
+"""

@@ -1,0 +1,67 @@
+"""Coached vs uncoached: two groups of runs (one run per seed) compared on an evaluation, seeds as the unit.
+
+Each run's trials are reduced to its mean; the test is an exact permutation test of the difference of the two
+groups' seed means (``scipy.stats.permutation_test``, independent samples: every assignment of the seed means to
+the groups when there are at most ``resamples`` of them, random ones otherwise), one-sided in the direction that
+favours group A (more HQIs, an earlier first HQI). The confidence interval is a seed bootstrap of the same
+difference (``scipy.stats.bootstrap``, percentile, each group resampled on its own). Trials pooled over seeds are
+given beside it as a secondary figure, never tested: trials of one seed are not independent draws of the policy.
+"""
+
+from __future__ import annotations
+
+from math import comb
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from rus_coach.analysis import records
+
+MEASURES = {"n_hqi_gt": "greater", "first_hqi_step_gt": "less"}
+"""Per-trial key -> the alternative under which group A is better."""
+
+
+def seed_means(runs: list[Path], phantom: str, key: str, **which) -> np.ndarray:
+    """One mean per run (seed) of a per-trial column of its evaluation."""
+    return np.array([records.trials(run, phantom, key, **which).mean() for run in runs])
+
+
+def _difference(a, b, axis=-1):
+    return np.mean(a, axis=axis) - np.mean(b, axis=axis)
+
+
+def seed_statistics(a: np.ndarray, b: np.ndarray, alternative: str, *, resamples: int = 9999,
+                    confidence: float = 0.95, seed: int = 0) -> dict:
+    """Difference of seed means, its one-sided permutation p and a bootstrap CI."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assignments = comb(len(a) + len(b), len(a))
+    test = stats.permutation_test((a, b), _difference, permutation_type="independent", alternative=alternative,
+                                  n_resamples=resamples, vectorized=True, rng=np.random.default_rng(seed))
+    result = {"difference": float(_difference(a, b)), "p": float(test.pvalue), "exact": assignments <= resamples,
+              "assignments": assignments}
+    if len(a) > 1 and len(b) > 1:
+        ci = stats.bootstrap((a, b), _difference, method="percentile", n_resamples=resamples, vectorized=True,
+                             confidence_level=confidence, rng=np.random.default_rng(seed)).confidence_interval
+        result["ci"] = [float(ci.low), float(ci.high)]
+    else:
+        result["ci"] = [float("nan"), float("nan")]
+    return result
+
+
+def compare(group_a: list[Path], group_b: list[Path], phantom: str = "p0", *, trials: int | None = 50,
+            resamples: int = 9999, seed: int = 0) -> dict:
+    """Per measure: seed means of both groups, their mean, the test on them and the pooled-trial means."""
+    which = {"trials": trials}
+    result = {"a": [str(r) for r in group_a], "b": [str(r) for r in group_b], "phantom": phantom,
+              "unit": "seed", "trials_per_run": trials}
+    for key, alternative in MEASURES.items():
+        a, b = seed_means(group_a, phantom, key, **which), seed_means(group_b, phantom, key, **which)
+        pooled = [np.concatenate([records.trials(r, phantom, key, **which) for r in group])
+                  for group in (group_a, group_b)]
+        result[key] = {"seed_means": [a.tolist(), b.tolist()], "mean": [float(a.mean()), float(b.mean())],
+                       "alternative": alternative, **seed_statistics(a, b, alternative, resamples=resamples, seed=seed),
+                       "pooled_trials": [len(p) for p in pooled], "pooled_mean": [float(p.mean()) for p in pooled]}
+        if key == "n_hqi_gt":
+            result[key]["pooled_trials_with_hqi"] = [int((p > 0).sum()) for p in pooled]
+    return result

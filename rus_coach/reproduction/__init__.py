@@ -1,1 +1,0 @@
-"""Reproducing the paper's results from training-run folders: Table I (``table``) and the learning curves (``curves``)."""
