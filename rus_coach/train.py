@@ -18,6 +18,7 @@ import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL bac
 
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -49,6 +50,10 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     here, continued from ``resume_payload``. Returns the summary written to ``status.json``.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
+    resolved = OmegaConf.structured(cfg)  # the run's own record of its config (rus_coach.analysis.records reads it)
+    if cfg.resume not in (None, "auto"):  # the folder it continues, relative to itself: no absolute paths in records
+        resolved.resume = os.path.relpath(cfg.resume, run_dir)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
     counters, coaching, timer = run.counters, run.coaching, run.timer

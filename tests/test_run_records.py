@@ -1,0 +1,49 @@
+"""Run records: every run folder keeps its resolved config, and no record holds an absolute path."""
+
+import re
+import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+sys.path.insert(0, str(Path(__file__).parent))
+
+from test_training import _train  # noqa: E402
+
+from rus_coach.analysis import records  # noqa: E402
+from rus_coach.checkpoint import load_checkpoint  # noqa: E402
+from rus_coach.config import saved_config  # noqa: E402
+
+ABSOLUTE = re.compile(r"(?<![\w.])/(tmp|work|home|root|Users|private|var|mnt)/")
+
+
+def test_a_run_folder_keeps_its_resolved_config_without_absolute_paths(tmp_path):
+    run = tmp_path / "run"
+    _train(run, "logger.video=false", "seed=3", "resume=auto")
+    text = (run / records.CONFIG).read_text()
+    assert str(tmp_path) not in text and not ABSOLUTE.search(text)
+    own = OmegaConf.to_container(OmegaConf.structured(saved_config(load_checkpoint(run))))
+    assert records.config(run) == own
+    assert records.config(run)["seed"] == 3 and records.config(run)["total_steps"] == 96
+    assert records.config(run)["resume"] == "auto"
+    assert records.status(run)["report"] == "report.md"
+
+
+def test_evaluation_files_are_named_by_phantom_trials_seed_and_policy(tmp_path):
+    assert records.evaluation_path(tmp_path, "p0").name == "eval_p0.json"
+    assert records.evaluation_path(tmp_path, "p1", trials=50).name == "eval_p1_50trials.json"
+    assert records.evaluation_path(tmp_path, "p0", trials=50, eval_seed=4242).name == "eval_p0_50trials_seed4242.json"
+    assert records.evaluation_path(tmp_path, "p0", policy="expert").name == "eval_expert_p0.json"
+
+
+def test_recorded_runs_keep_their_config_and_no_absolute_paths():
+    runs = sorted(path.parent for path in RESULTS.rglob("metrics.csv"))
+    assert len(runs) >= 20
+    for run in runs:
+        cfg = records.config(run)
+        assert {"seed", "total_steps", "env"} <= set(cfg), run
+    for path in RESULTS.rglob("*"):
+        if path.is_file() and path.suffix in (".json", ".md", ".csv", ".log", ".yaml", ".txt", ".jsonl"):
+            assert not ABSOLUTE.search(path.read_text()), path
