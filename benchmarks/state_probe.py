@@ -33,11 +33,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from rus_coach.analysis.paths import portable
 from rus_coach.envs.imaging import BModeSimulator
 from rus_coach.envs.phantoms import PHANTOMS, get_phantom
 from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES
 from rus_coach.quality.pretrained import load_pretrained, load_quality_net
-from records import portable
 
 SCALE = 0.35
 """Standard deviation of the probe poses' offsets, as a fraction of each axis's half-range."""

@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 import rus_coach.rendering  # noqa: E402,F401  (GL backend before mujoco)
 from tensordict import TensorDict  # noqa: E402
 
+from rus_coach.analysis.paths import portable  # noqa: E402
 from rus_coach.checkpoint import load_checkpoint  # noqa: E402
 from rus_coach.config import saved_config  # noqa: E402
 from rus_coach.envs.ground_truth import Q_MAX  # noqa: E402
@@ -97,7 +98,7 @@ def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
     if coaching is not None and coaching.started:
         coach_reward = coaching.reward.coach_reward(rows["next", "observation"])
         rows = coaching.relabel(rows, from_replay=False)
-    report = {"run": str(run_dir), "env_steps": len(replay), "alpha": float(loss.log_alpha.detach().exp()),
+    report = {"run": portable(str(run_dir)), "env_steps": len(replay), "alpha": float(loss.log_alpha.detach().exp()),
               "replay": summarise(value_table(loss, rows),
                                   rows["next", "quality_gt"].reshape(-1), counts, coach_reward)}
     if coaching is not None and len(coaching.buffer):

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/main/benchmarks/results/quick/runs/every_500/seed2
+    dir: benchmarks/results/quick/runs/every_500/seed2
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -110,7 +110,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/main/benchmarks/results/quick/runs/every_500/seed2
+    - hydra.run.dir=benchmarks/results/quick/runs/every_500/seed2
     - hydra.mode=RUN
     task:
     - +schedule=every_500
@@ -136,18 +136,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: .
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/main/conf
+    - path: conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/benchmarks/results/quick/runs/every_500/seed2
+    output_dir: benchmarks/results/quick/runs/every_500/seed2
     choices:
       schedule: every_500
       logger: default

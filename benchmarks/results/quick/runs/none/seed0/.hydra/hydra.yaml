@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/main/benchmarks/results/quick/runs/none/seed0
+    dir: benchmarks/results/quick/runs/none/seed0
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -110,7 +110,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/main/benchmarks/results/quick/runs/none/seed0
+    - hydra.run.dir=benchmarks/results/quick/runs/none/seed0
     - hydra.mode=RUN
     task:
     - +schedule=none
@@ -136,18 +136,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: .
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/main/conf
+    - path: conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/benchmarks/results/quick/runs/none/seed0
+    output_dir: benchmarks/results/quick/runs/none/seed0
     choices:
       schedule: none
       logger: default

@@ -1,4 +1,4 @@
-"""Shared helper of the benchmarks' JSON records: command lines without absolute paths."""
+"""Paths as records may keep them: records hold no absolute paths (command lines of benchmarks, run folders)."""
 
 from __future__ import annotations
 
