@@ -74,9 +74,8 @@ from numba import njit, prange
 from rus_coach.envs.phantoms import TISSUES, Acoustics, Box, Ellipsoid, Phantom, get_phantom
 from rus_coach.envs.probe import ProbeSpec, coupled_arc, imaging_frame
 
-# The images are small (a few hundred microseconds of OpenCV work each): OpenCV's
-# own thread pool only contends with Numba's kernel threads there, halving
-# throughput on two cores (measured: 8.4 -> 4.2 ms per batch of 16), so it is off.
+# The images are small: OpenCV's own thread pool only contends with Numba's kernel
+# threads there, so it is off (the measurement: docs/performance.md, "Measured once").
 cv2.setNumThreads(0)
 
 LABEL_NAMES = ("none", "tissue", "gel", "urine", "bone", "outside", "bladder_base", "prostate", "urethra",

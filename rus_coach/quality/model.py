@@ -259,8 +259,8 @@ class QualityNet(nn.Module):
 
     def for_inference(self) -> "QualityNet":
         """A frozen copy for fast batched inference: batch norms folded into the convolutions
-        (equal outputs up to float rounding) and channels-last memory layout (measured: about
-        1.5x the images/s of the plain eval network on a 2-core CPU)."""
+        (equal outputs up to float rounding) and channels-last memory layout (its speed-up:
+        docs/performance.md, "Measured once")."""
         fused = copy.deepcopy(self).eval().requires_grad_(False)
         for module in fused.modules():
             if isinstance(module, nn.Sequential):
