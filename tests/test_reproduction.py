@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rus_coach.reproduction.curves import convergence_step, plot_learning_curves, seed_band
-from rus_coach.reproduction.table import COLUMNS, collect, derived_claims, latex, markdown, read_csv, write_csv
+from rus_coach.analysis.curves import convergence_step, plot_learning_curves, seed_band
+from rus_coach.analysis.table import COLUMNS, collect, derived_claims, latex, markdown, read_csv, write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "benchmarks" / "paper_table1.csv"
@@ -112,8 +112,8 @@ def test_launcher_configs_compose_for_joblib_submitit_and_slurm():
 
 TINY = ["collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
         "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
-        "logger.checkpoint_every=200", "logger.eval_trials=2", "schedule.expert_fit_steps=10",
-        "schedule.max_corrections=2"]
+        "logger.checkpoint_every=200", "logger.eval_trials=2", "coaching.expert.fit_steps=10",
+        "coaching.coach.max_corrections=2"]
 
 
 def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_on_rerun(tmp_path):

@@ -1,0 +1,132 @@
+"""Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
+
+    python experiments/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
+        [--report-only]
+
+Each (schedule, seed) is one ``python -m rus_coach.train`` run in
+``benchmarks/results/quick/runs/<schedule>/seed<k>/``, the folders of the
+quick-scale Table I reproduction (``benchmarks/reproduce.py --scale quick``
+trains exactly these runs, so the two reports share them); finished runs
+(``status.json``) are skipped and killed ones continued. The report gives, per
+schedule, the evaluation's number of high-quality images (ground truth) and
+first HQI step on P0 (mean +- std over seeds of the per-seed means over 10
+trials), written to ``benchmarks/results/coaching_effect/summary.{json,md}``.
+``--report-only`` rebuilds the summary from the recorded runs without launching any.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from rus_coach.analysis import records
+
+ROOT = Path(__file__).resolve().parents[1]
+METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
+
+
+def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str]) -> Path:
+    run_dir = out / schedule / f"seed{seed}"
+    # resume=auto: a finished run is skipped, a killed one continued from its checkpoint
+    overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
+                 "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={run_dir}", *extra]
+    subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True)
+    return run_dir
+
+
+def evaluate_expert(run_dir: Path) -> dict | None:
+    """The run's final approximate expert policy under the same protocol on P0 (None without coaching).
+
+    A diagnostic: if the expert scans better than the actor, the coach's knowledge reached
+    pi(a | s, theta_hat*) but not the policy it is meant to pull.
+    """
+    path = records.evaluation_path(run_dir, "p0", policy="expert")
+    if path.is_file():
+        return records.evaluation(run_dir, "p0", policy="expert")
+    import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
+    from rus_coach.checkpoint import load_checkpoint
+    from rus_coach.config import saved_config
+    from rus_coach.evaluate import policy_from_checkpoint
+    from rus_coach.coaching.expert_policy import make_expert_policy
+    from rus_coach.evaluate import evaluate_policy
+
+    payload = load_checkpoint(run_dir)
+    if not payload.get("coaching"):
+        return None
+    cfg = saved_config(payload)
+    expert = make_expert_policy(policy_from_checkpoint(payload), cfg.coaching.expert.min_scale)
+    expert.load_state_dict(payload["coaching"]["expert"])
+    result = evaluate_policy(expert, "p0", trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
+                             state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+    path.write_text(json.dumps(result, indent=2))
+    return result
+
+
+def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
+    summary = {}
+    for schedule in schedules:
+        runs = [out / schedule / f"seed{s}" for s in seeds]
+        per_seed = [records.evaluation(run, "p0")["mean"] for run in runs]
+        summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
+                                 "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
+        status = [records.status(run) for run in runs]
+        summary[schedule]["per_seed_n_hqi_gt"] = [r["n_hqi_gt"] for r in per_seed]
+        experts = [evaluate_expert(run) for run in runs]
+        if all(e is not None for e in experts):
+            summary[schedule]["expert"] = {m: float(np.mean([e["mean"][m] for e in experts]))
+                                           for m in ("n_hqi_gt", "first_hqi_step_gt")}
+        summary[schedule]["train_wall_s"] = float(np.mean([s["train_wall_s"] for s in status]))
+        summary[schedule]["coaching_wall_s"] = float(np.mean([s["coaching_wall_s"] for s in status]))
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--schedules", nargs="+", default=["none", "every_2k", "every_1k", "every_500"])
+    parser.add_argument("--runs", type=Path, default=ROOT / "benchmarks" / "results" / "quick" / "runs",
+                        help="where the run folders are (and go)")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect",
+                        help="where the summary goes")
+    parser.add_argument("--report-only", action="store_true", help="rebuild the summary from the recorded runs")
+    parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
+    args = parser.parse_args()
+    if args.steps < 1 or not args.seeds:
+        parser.error("--steps must be >= 1 and --seeds non-empty")
+    for schedule in args.schedules:
+        if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
+            parser.error(f"unknown schedule {schedule!r}; valid: "
+                         f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
+    for schedule in args.schedules if not args.report_only else ():
+        for seed in args.seeds:
+            run_one(schedule, seed, args.steps, args.runs, args.overrides)
+    summary = summarise(args.runs, args.schedules, args.seeds)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},
+                                                      indent=2))
+    lines = [f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)", "",
+             "| schedule | " + " | ".join(METRICS) + " | n_hqi_gt per seed | train s (coaching s) |",
+             "|---" * (len(METRICS) + 3) + "|"]
+    for schedule, values in summary.items():
+        lines.append(f"| {schedule} | " + " | ".join(f"{values[m]['mean']:.3g} +- {values[m]['std']:.2g}"
+                                                     for m in METRICS)
+                     + f" | {', '.join(f'{n:.1f}' for n in values['per_seed_n_hqi_gt'])}"
+                     + f" | {values['train_wall_s']:.0f} ({values['coaching_wall_s']:.0f}) |")
+    lines += ["", "The approximate expert policy pi(a | s, theta_hat*) of each coached run, same protocol on P0 "
+              "(mean over seeds):", "", "| schedule | expert n_hqi_gt | expert first_hqi_step_gt |", "|---|---|---|"]
+    for schedule, values in summary.items():
+        if "expert" in values:
+            lines.append(f"| {schedule} | {values['expert']['n_hqi_gt']:.3g} | "
+                         f"{values['expert']['first_hqi_step_gt']:.3g} |")
+    (args.out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
