@@ -20,9 +20,9 @@ import platform
 
 import torch
 
-from timing import rate
+from timing import rate, rate_table
 
-from rus_coach.envs import PHANTOMS, make_env
+from rus_coach.envs import make_env
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
@@ -46,14 +46,9 @@ def main() -> None:
     parser.add_argument("--reward-source", default="predicted", choices=REWARD_SOURCES)
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
-    results = []
-    print("| phantom | batch | env steps/s (best) | median |\n|---|---|---|---|")
-    for phantom in sorted(PHANTOMS):
-        for batch in args.batch_sizes:
-            best, median = measure(phantom, batch, args.steps, args.image_size, args.trials,
-                                   state=args.state, reward_source=args.reward_source)
-            results.append({"phantom": phantom, "batch_size": batch, "steps_per_s": best, "median": median})
-            print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
+    results = rate_table(lambda phantom, batch: measure(phantom, batch, args.steps, args.image_size, args.trials,
+                                                        state=args.state, reward_source=args.reward_source),
+                         args.batch_sizes, "env steps/s", "steps_per_s")
     print(f"state {args.state}, reward {args.reward_source}, image size {args.image_size or 'none'}; "
           f"machine: {platform.machine()}")
     if args.json:

@@ -15,9 +15,9 @@ import platform
 
 import numba
 import numpy as np
-from timing import rate
+from timing import rate, rate_table
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS
+from rus_coach.envs import ACTION_LIMITS
 from rus_coach.envs.imaging import BModeSimulator
 
 
@@ -44,13 +44,8 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
-    results = []
-    print("| phantom | batch | images/s (best) | median |\n|---|---|---|---|")
-    for phantom in sorted(PHANTOMS):
-        for batch in args.batch_sizes:
-            best, median = measure(phantom, batch, args.repeats, args.image_size, args.trials)
-            results.append({"phantom": phantom, "batch_size": batch, "images_per_s": best, "median": median})
-            print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
+    results = rate_table(lambda phantom, batch: measure(phantom, batch, args.repeats, args.image_size, args.trials),
+                         args.batch_sizes, "images/s", "images_per_s")
     print(f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
           f"{numba.get_num_threads()} numba thread(s)")
     if args.json:

@@ -1,10 +1,12 @@
-"""Shared timing helper of the benchmarks: repeated trials, best and median rate."""
+"""Shared timing helpers of the benchmarks: repeated trials, best and median rate, one table per phantom and batch."""
 
 from __future__ import annotations
 
 import statistics
 import time
 from collections.abc import Callable
+
+from rus_coach.envs.phantoms import PHANTOMS
 
 
 def rate(run: Callable[[], None], units: float, trials: int = 3) -> tuple[float, float]:
@@ -15,3 +17,17 @@ def rate(run: Callable[[], None], units: float, trials: int = 3) -> tuple[float,
         run()
         rates.append(units / (time.perf_counter() - start))
     return max(rates), statistics.median(rates)
+
+
+def rate_table(measure: Callable[[str, int], tuple[float, float]], batch_sizes: list[int], unit: str,
+               key: str) -> list[dict]:
+    """Print a markdown table of ``measure(phantom, batch)`` (best, median) over every phantom and batch size;
+    returns its rows (``key``: the best rate's name in them)."""
+    results = []
+    print(f"| phantom | batch | {unit} (best) | median |\n|---|---|---|---|")
+    for phantom in sorted(PHANTOMS):
+        for batch in batch_sizes:
+            best, median = measure(phantom, batch)
+            results.append({"phantom": phantom, "batch_size": batch, key: best, "median": median})
+            print(f"| {phantom} | {batch} | {best:.0f} | {median:.0f} |")
+    return results
