@@ -17,7 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality, make_env
+from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
+from rus_coach.scanning import make_env
 
 _COLOURS = np.array([[40, 40, 40], [60, 60, 160], [60, 130, 220], [70, 200, 230], [110, 220, 120], [40, 170, 40]],
                     dtype=np.uint8)  # BGR per quality 0..5

@@ -30,7 +30,7 @@ __all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "saved
 
 @dataclass
 class EnvSection:
-    """The scanning env (``rus_coach.envs.make_env``)."""
+    """The scanning env (``rus_coach.scanning.make_env``)."""
 
     phantom: str = "p0"
     """Training phantom: 'p0' (the paper's) or 'p1'."""

@@ -14,7 +14,8 @@ import argparse
 import numpy as np
 import torch
 
-from rus_coach.envs import PHANTOMS, make_env
+from rus_coach.envs import PHANTOMS
+from rus_coach.scanning import make_env
 from rus_coach.envs.task import ACTION_NAMES
 from rus_coach.policies import scripted_action
 

@@ -30,7 +30,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.checkpoint import load_checkpoint
 from rus_coach.config import EVAL_SEED, saved_config
-from rus_coach.envs import HQI, PHANTOMS, get_phantom, make_env
+from rus_coach.envs import HQI, PHANTOMS, get_phantom
+from rus_coach.scanning import make_env
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.sac import make_sac_models
 

@@ -25,7 +25,8 @@ from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, storable
 from rus_coach.config import TrainConfig
-from rus_coach.envs import HQI, make_env
+from rus_coach.envs import HQI
+from rus_coach.scanning import make_env
 from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
 from rus_coach.run_logger import RunLogger

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import PHANTOMS, get_phantom, ground_truth_quality, make_env
+from rus_coach.envs import PHANTOMS, get_phantom, ground_truth_quality
+from rus_coach.scanning import make_env
 from rus_coach.envs.imaging import (
     BLADDER_BASE, BLOOD, GAS, LABEL_NAMES, MUSCLE, NONE, PROSTATE, SEMINAL_VESICLE, SMALL_BOWEL, TISSUE, URETHRA, URINE,
     BModeSimulator,

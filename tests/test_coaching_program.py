@@ -9,7 +9,7 @@ from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram
 from rus_coach.coaching.config import CoachingConfig, CoachRewardSection
 from rus_coach.config import AgentSection
-from rus_coach.envs import make_env
+from rus_coach.scanning import make_env
 from rus_coach.sac import make_sac_models
 
 DIM = 256

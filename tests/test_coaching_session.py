@@ -5,7 +5,8 @@ import torch
 from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.session import actions_along, preferred_segment, run_session
 from rus_coach.config import AgentSection
-from rus_coach.envs import ACTION_LIMITS, get_phantom, ground_truth_quality, make_env
+from rus_coach.envs import ACTION_LIMITS, get_phantom, ground_truth_quality
+from rus_coach.scanning import make_env
 from rus_coach.sac import make_sac_models
 
 

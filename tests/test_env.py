@@ -5,7 +5,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import ACTION_LIMITS, GYM_IDS, PHANTOMS, get_phantom, make_env, paper_reward
+from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, paper_reward
+from rus_coach.scanning import GYM_IDS, make_env
 
 
 def gt_env(*args, **kwargs):

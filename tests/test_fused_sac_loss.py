@@ -169,7 +169,7 @@ def test_policy_draw_replays_torchrl_tanh_normal(tanh_loc):
 
 def test_layer_norm_critics_from_the_config_normalise_every_hidden_layer_in_the_fused_loss():
     """agent.critic_layer_norm=true: Linear -> LayerNorm -> ReLU per hidden layer, batched by FusedSACLoss."""
-    from rus_coach.envs import make_env
+    from rus_coach.scanning import make_env
     from rus_coach.sac import make_sac_models
 
     env = make_env("p0", batch_size=1, seed=0)

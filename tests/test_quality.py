@@ -7,7 +7,8 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import ground_truth_quality, make_env, paper_reward
+from rus_coach.envs import ground_truth_quality, paper_reward
+from rus_coach.scanning import make_env
 from rus_coach.quality import QualityNet, QualityNetConfig, generate_dataset
 from rus_coach.quality.model import matrix_sqrt_newton_schulz
 from rus_coach.quality.pretrained import load_pretrained, pretrained_path

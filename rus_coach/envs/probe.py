@@ -8,14 +8,12 @@ footprint), the ground-truth quality (the fan) and the B-mode imaging.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from rus_coach.envs.geometry import probe_rotation
 
-if TYPE_CHECKING:
-    from rus_coach.envs.phantoms import Phantom
 
 
 @dataclass(frozen=True)
@@ -65,7 +63,17 @@ class ImagingFrame(NamedTuple):
     """[B, 3] unit normal of the imaging plane (the elevation direction)."""
 
 
-def imaging_frame(phantom: "Phantom", pose, force) -> ImagingFrame:
+class ProbedTissue(Protocol):
+    """What the fan geometry needs of a phantom (``rus_coach.envs.phantoms.Phantom`` is one)."""
+
+    probe: ProbeSpec
+
+    def tip_height(self, force): ...
+
+    def coupled_half_angle(self, force): ...
+
+
+def imaging_frame(phantom: ProbedTissue, pose, force) -> ImagingFrame:
     """Fan geometry for probe poses ``(x, y, roll, pitch, yaw)`` [B, 5] and forces [B].
 
     The face's height follows from the force through the phantom's calibrated
@@ -81,7 +89,7 @@ def imaging_frame(phantom: "Phantom", pose, force) -> ImagingFrame:
     return ImagingFrame(tip=tip, apex=apex, lateral=lateral, axial=axial, normal=normal)
 
 
-def coupled_arc(phantom: "Phantom", frame: ImagingFrame, force) -> tuple[np.ndarray, np.ndarray]:
+def coupled_arc(phantom: ProbedTissue, frame: ImagingFrame, force) -> tuple[np.ndarray, np.ndarray]:
     """Scanline angles [B] (low, high), relative to the central line, whose face is coupled.
 
     The curved face is pressed into the surface: coupled are the arc points less

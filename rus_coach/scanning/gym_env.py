@@ -12,6 +12,7 @@ import torch
 
 from rus_coach.envs.episodes import ScanningEpisodes
 from rus_coach.envs.ultrasound_env import make_config
+from rus_coach.quality.state import predicted_outcome, quality_setup
 
 GYM_IDS = {"p0": "RUSCoach-P0-v0", "p1": "RUSCoach-P1-v0"}
 
@@ -28,8 +29,6 @@ class UltrasoundScanGymEnv(gym.Env):
 
     def __init__(self, phantom: str = "p0", seed: int = 0, state: str = "quality_features",
                  reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides) -> None:
-        from rus_coach.quality.state import quality_setup
-
         config, self.scorer, self.terminate_quality = quality_setup(
             make_config(phantom, batch_size=1, seed=seed, **overrides), state, reward_source, quality_checkpoint)
         self.reward_source = reward_source
@@ -73,8 +72,6 @@ class UltrasoundScanGymEnv(gym.Env):
         reward, terminated = float(values["reward"][0]), bool(values["terminated"][0])
         truncated = bool(values["truncated"][0])
         if self.reward_source == "predicted":
-            from rus_coach.quality.state import predicted_outcome
-
             r, term, trunc = predicted_outcome(self.scorer, torch.tensor([[quality]]), torch.tensor([[truncated]]),
                                                self.terminate_quality)
             reward, terminated, truncated = float(r[0, 0]), bool(term[0, 0]), bool(trunc[0, 0])
@@ -85,7 +82,7 @@ def register_gym_envs() -> None:
     """Register ``RUSCoach-P0-v0`` and ``RUSCoach-P1-v0`` with Gymnasium (idempotent)."""
     for phantom, env_id in GYM_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="rus_coach.envs.gym_env:UltrasoundScanGymEnv",
+            gym.register(env_id, entry_point="rus_coach.scanning.gym_env:UltrasoundScanGymEnv",
                          kwargs={"phantom": phantom})
 
 
