@@ -38,8 +38,9 @@ demo: install
 scripted-demo: install
 	$(BIN)/python -m rus_coach.demo
 
+# One worker per core, the tests that read a shared tiny run on one of them (tests/conftest.py).
 test: install
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py

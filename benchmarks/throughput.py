@@ -146,7 +146,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from rus_coach.envs.gym_env import UltrasoundScanGymEnv
+    from rus_coach.scanning.gym_env import UltrasoundScanGymEnv
 
     sb3_model = make_sb3(DummyVecEnv([lambda: UltrasoundScanGymEnv("p0", seed=0)]), warmup=400, seed=0)
     sb3_model.learn(total_timesteps=400)  # fills its buffer; no gradient step before learning_starts
@@ -276,7 +276,7 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from rus_coach.envs.gym_env import UltrasoundScanGymEnv
+    from rus_coach.scanning.gym_env import UltrasoundScanGymEnv
 
     totals = {"env_s": 0.0, "train_s": 0.0}
 
@@ -457,20 +457,34 @@ def main() -> None:
             runs["sb3_1_env"].append(sb3(args.steps, args.warmup, 1, args.seed))
             for name, values in runs.items():
                 print(f"round {round_}: {name} {values[-1]['env_steps_per_s']:.1f} env-steps/s", flush=True)
-    trained = args.steps - args.warmup
+    result = summarise(runs, env, {k: v for k, v in update.items() if k != "profile"}, args.steps, args.warmup,
+                       date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()), machine=machine())
+    command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
+    (out / "throughput.json").write_text(json.dumps(result, indent=2))
+    (out / "throughput.md").write_text(markdown(result, command.strip()))
+    (out / "throughput_profile.txt").write_text(
+        "# Default SAC update (FusedSACLoss, fused Adam), torch.profiler\n\n" + update["profile"]
+        + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
+    print((out / "throughput.md").read_text())
+
+
+def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str,
+              machine: dict) -> dict:
+    """The JSON record of the measured rounds: each run projected to 200k steps, medians of per-round ratios."""
+    rounds = len(runs["ours"])
+    trained = steps - warmup
     full = {name: [] for name in runs}
-    for r in range(args.rounds):
+    for r in range(rounds):
         uncoached_update_ms = 1e3 * runs["ours"][r]["phase_s"]["update"] / trained
         for name in runs:
-            full[name].append(full_run(runs[name][r], args.steps, args.warmup, uncoached_update_ms))
+            full[name].append(full_run(runs[name][r], steps, warmup, uncoached_update_ms))
 
     def median_ratio(numerator, denominator) -> float:
-        return statistics.median(numerator(r) / denominator(r) for r in range(args.rounds))
+        return statistics.median(numerator(r) / denominator(r) for r in range(rounds))
 
-    median_round = sorted(range(args.rounds), key=lambda r: runs["ours"][r]["wall_s"])[(args.rounds - 1) // 2]
-    result = {
-        "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime()), "machine": machine(), "steps": args.steps,
-        "warmup": args.warmup, "rounds": args.rounds,
+    median_round = sorted(range(rounds), key=lambda r: runs["ours"][r]["wall_s"])[(rounds - 1) // 2]
+    return {
+        "date": date, "machine": machine, "steps": steps, "warmup": warmup, "rounds": rounds,
         "ratio_vs_sb3": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
                                      lambda r: full["sb3_8_envs"][r]["env_steps_per_s"]),
         "ratio_vs_sb3_measured": median_ratio(lambda r: runs["ours"][r]["env_steps_per_s"],
@@ -481,22 +495,15 @@ def main() -> None:
                                                lambda r: full["ours"][r]["hours"]),
         "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
                                                         lambda r: runs["ours"][r]["wall_s"]),
-        "env_share": statistics.median(full["ours"][r]["env_share"] for r in range(args.rounds)),
+        "env_share": statistics.median(full["ours"][r]["env_share"] for r in range(rounds)),
         "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
-                                                for r in range(args.rounds)),
+                                                for r in range(rounds)),
         "update_matmul_fraction": update["update_matmul_fraction"],
-        "env": env, "update": {k: v for k, v in update.items() if k != "profile"},
+        "env": env, "update": update,
         "end_to_end": {name: runs[name][median_round] for name in runs},
         "full_run": {name: full[name][median_round] for name in runs},
         "all_rounds": runs, "all_full_runs": full,
     }
-    command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
-    (out / "throughput.json").write_text(json.dumps(result, indent=2))
-    (out / "throughput.md").write_text(markdown(result, command.strip()))
-    (out / "throughput_profile.txt").write_text(
-        "# Default SAC update (FusedSACLoss, fused Adam), torch.profiler\n\n" + update["profile"]
-        + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
-    print((out / "throughput.md").read_text())
 
 
 if __name__ == "__main__":

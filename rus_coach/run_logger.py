@@ -1,18 +1,34 @@
 """Training metrics: CSV tables always, Weights & Biases (offline by default), TensorBoard on request.
 
 ``metrics.csv`` holds the training curve; ``coaching.csv`` the coaching sessions
-(their cost reported separately, as the coaching issue asks).
+(their cost reported separately, as the coaching issue asks); ``config.yaml`` the
+run's resolved config.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 import warnings
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
+from rus_coach.analysis import records
 from rus_coach.config import LoggerSection
 
 METRICS_FILE = "metrics.csv"
+
+
+def write_config(run_dir: Path, cfg) -> Path:
+    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``; a resumed run's ``resume`` folder is written
+    relative to the run folder, so that records hold no absolute paths."""
+    resolved = OmegaConf.structured(cfg)
+    if cfg.resume not in (None, "auto"):
+        resolved.resume = os.path.relpath(cfg.resume, run_dir)
+    path = Path(run_dir) / records.CONFIG
+    path.write_text(OmegaConf.to_yaml(resolved))
+    return path
 
 
 class CsvTable:

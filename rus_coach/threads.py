@@ -5,7 +5,8 @@ on a 2-core machine then hold four busy threads on two cores, and every step
 slows down many times over (README, "Threads and cores"). So a run takes
 the cores the machine's load leaves free (at least one), a sweep job one
 (``num_threads=1``), and a warning says when the machine is already busier than
-its cores.
+its cores. Where the environment says how many (``OMP_NUM_THREADS``, as cluster
+schedulers and the test suite set it), that count is kept.
 """
 
 from __future__ import annotations
@@ -37,8 +38,15 @@ def cores_to_itself(cores: int | None = None, load: float | None = None) -> int:
     return max(1, min(cores, int(round(cores - load))))
 
 
+def environment_threads() -> int | None:
+    """The thread count ``OMP_NUM_THREADS`` asks for (None where it is unset or not a positive integer)."""
+    value = os.environ.get("OMP_NUM_THREADS", "")
+    return int(value) if value.isdigit() and int(value) > 0 else None
+
+
 def use_threads(requested: int | None) -> int:
-    """Set torch's and numba's thread counts: ``requested``, or the cores this process has to itself (None).
+    """Set torch's and numba's thread counts: ``requested``, else ``OMP_NUM_THREADS``, else the cores this process
+    has to itself.
 
     Warns when the machine's load already exceeds its cores: then even one thread each competes for them.
     """
@@ -50,7 +58,8 @@ def use_threads(requested: int | None) -> int:
         warnings.warn(f"the machine's load ({load:.1f}) exceeds its {cores} cores: this run will be slow and slow "
                       "the others down; run fewer jobs at a time (sweeps: num_threads=1, at most one job per core)",
                       stacklevel=2)
-    threads = cores_to_itself(cores, load) if requested is None else requested
-    torch.set_num_threads(threads)
+    threads = requested or environment_threads() or cores_to_itself(cores, load)
+    # numba first: its OpenMP layer may reset the thread count that torch shares with it
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    torch.set_num_threads(threads)
     return threads

@@ -18,7 +18,6 @@ import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL bac
 
 import dataclasses
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -33,6 +32,7 @@ from rus_coach.config import TrainConfig, register_configs, saved_config
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.report import write_report
 from rus_coach.run import MetricsWindow, Run
+from rus_coach.run_logger import write_config
 from rus_coach.threads import use_threads
 
 register_configs()
@@ -50,10 +50,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     here, continued from ``resume_payload``. Returns the summary written to ``status.json``.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
-    resolved = OmegaConf.structured(cfg)  # the run's own record of its config (rus_coach.analysis.records reads it)
-    if cfg.resume not in (None, "auto"):  # the folder it continues, relative to itself: no absolute paths in records
-        resolved.resume = os.path.relpath(cfg.resume, run_dir)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
+    write_config(run_dir, cfg)  # the run's own record of its resolved config
     use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
     counters, coaching, timer = run.counters, run.coaching, run.timer

@@ -1,21 +1,17 @@
 """experiments/coaching_diagnostics.py on a tiny coached run, as a user would call it."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).parent))
-
-from test_training import COACHED, _train  # noqa: E402
-
 SCRIPT = ROOT / "experiments" / "coaching_diagnostics.py"
 
 
-def test_diagnostics_group_the_buffers_by_rating_and_match_the_stored_counts(tmp_path):
-    run = tmp_path / "run"
-    _train(run, *COACHED, "logger.video=false")
+def test_diagnostics_group_the_buffers_by_rating_and_match_the_stored_counts(coached_run, tmp_path):
+    run = Path(shutil.copytree(coached_run, tmp_path / "run"))  # the script writes into the run folder
     result = subprocess.run([sys.executable, str(SCRIPT), str(run), "--rows-per-rating", "50"], cwd=ROOT,
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr

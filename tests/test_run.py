@@ -10,7 +10,7 @@ from rus_coach.coaching.program import CoachingProgram, NoCoaching
 from rus_coach.coaching.config import CoachingConfig, CoachSection, ExpertSection
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
                               TrainConfig, WandbSection)
-from rus_coach.envs import make_env
+from rus_coach.scanning import make_env
 from rus_coach.losses import CoachedSACLoss, FusedSACLoss
 from rus_coach.run import Run
 
@@ -75,6 +75,7 @@ def test_a_run_takes_the_cores_the_load_leaves_free(cores, load, expected):
 def test_a_busy_machine_is_warned_about_and_a_requested_count_is_kept(monkeypatch):
     before = torch.get_num_threads()
     try:
+        monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
         monkeypatch.setattr(threads, "machine_load", lambda: threads.machine_cores() + 2.0)
         with pytest.warns(UserWarning, match="exceeds"):
             assert threads.use_threads(None) == 1
@@ -82,5 +83,18 @@ def test_a_busy_machine_is_warned_about_and_a_requested_count_is_kept(monkeypatc
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             assert threads.use_threads(1) == 1 and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_the_thread_count_the_environment_asks_for_is_kept(monkeypatch):
+    before = torch.get_num_threads()
+    monkeypatch.setattr(threads, "machine_load", lambda: 0.0)
+    try:
+        monkeypatch.setenv("OMP_NUM_THREADS", "3")
+        assert threads.use_threads(None) == 3 and torch.get_num_threads() == 3
+        assert threads.use_threads(1) == 1  # an explicit num_threads wins
+        monkeypatch.setenv("OMP_NUM_THREADS", "many")
+        assert threads.use_threads(None) == threads.machine_cores()
     finally:
         torch.set_num_threads(before)

@@ -1,29 +1,23 @@
 """Run records: every run folder keeps its resolved config, and no record holds an absolute path."""
 
 import re
-import sys
 from pathlib import Path
 
 from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-sys.path.insert(0, str(Path(__file__).parent))
-
-from test_training import _train  # noqa: E402
-
-from rus_coach.analysis import records  # noqa: E402
-from rus_coach.checkpoint import load_checkpoint  # noqa: E402
-from rus_coach.config import saved_config  # noqa: E402
+from rus_coach.analysis import records
+from rus_coach.checkpoint import load_checkpoint
+from rus_coach.config import saved_config
 
 ABSOLUTE = re.compile(r"(?<![\w.])/(tmp|work|home|root|Users|private|var|mnt)/")
 
 
-def test_a_run_folder_keeps_its_resolved_config_without_absolute_paths(tmp_path):
-    run = tmp_path / "run"
-    _train(run, "logger.video=false", "seed=3", "resume=auto")
+def test_a_run_folder_keeps_its_resolved_config_without_absolute_paths(trained_run):
+    run = trained_run  # trained with seed=3 resume=auto (tests/conftest.py)
     text = (run / records.CONFIG).read_text()
-    assert str(tmp_path) not in text and not ABSOLUTE.search(text)
+    assert str(run.parent) not in text and not ABSOLUTE.search(text)
     own = OmegaConf.to_container(OmegaConf.structured(saved_config(load_checkpoint(run))))
     assert records.config(run) == own
     assert records.config(run)["seed"] == 3 and records.config(run)["total_steps"] == 96

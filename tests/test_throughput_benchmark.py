@@ -1,7 +1,6 @@
-"""benchmarks/throughput.py: its full-run projection on known costs, and the script end to end."""
+"""benchmarks/throughput.py: its projection on known costs, its summary of the record, its pieces at tiny size."""
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -42,24 +41,37 @@ def test_update_flops_are_counted_forward_and_backward():
     assert counter.flops == 2 * (2 * 16 * 64 * 32)
 
 
-def test_throughput_script_writes_its_table_and_json(tmp_path):
-    out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "benchmarks/throughput.py", "--steps", "512", "--warmup", "256",
-                           "--rounds", "1", "--update-rounds", "1", "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stderr[-2000:]
-    result = json.loads((out / "throughput.json").read_text())
+def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
+    """The summary and the markdown table are a function of the measured rounds: the record rebuilds exactly."""
+    results = ROOT / "benchmarks" / "results"
+    recorded = json.loads((results / "throughput.json").read_text())
+    rebuilt = throughput.summarise(recorded["all_rounds"], recorded["env"], recorded["update"], recorded["steps"],
+                                   recorded["warmup"], date=recorded["date"], machine=recorded["machine"])
+    assert json.loads(json.dumps(rebuilt)) == recorded
+    table = (results / "throughput.md").read_text()
+    command = table.split("Command: `", 1)[1].split("`", 1)[0]
+    assert throughput.markdown(rebuilt, command) == table
     for key in ("ratio_vs_sb3", "coached_over_uncoached", "env_share", "update_matmul_fraction"):
-        assert result[key] > 0
-    assert result["end_to_end"]["ours_coached"]["sessions"] == 2 and result["update"]["flops_per_update"] > 1e8
-    assert "| `ratio_vs_sb3` |" in (out / "throughput.md").read_text()
-    assert "baddbmm" in (out / "throughput_profile.txt").read_text()
+        assert f"| `{key}` | {rebuilt[key]:.3f} |" in table
+
+
+def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path):
+    """One round's pieces at the smallest settings: our coached run, SB3's, and the update timing with its profile."""
+    ours = throughput.ours(512, 256, True, 0, tmp_path)
+    assert ours["sessions"] == 2 and 0 < ours["env_s"] < ours["wall_s"] and ours["env_steps_per_s"] > 0
+    assert {"collect", "update", "coach_update", "coaching"} <= set(ours["phase_s"])
+    sb3 = throughput.sb3(512, 256, 1, 0)
+    assert sb3["updates"] == 256 and 0 < sb3["env_s"] < sb3["wall_s"] and sb3["train_s"] > 0
+    update = throughput.update_benchmark(1)
+    assert update["flops_per_update"] > 1e8 and 0 < update["update_matmul_fraction"] < 1
+    assert "baddbmm" in update["profile"]
 
 
 @pytest.mark.parametrize("args, message", [(["--steps", "100"], "--steps"), (["--warmup", "100"], "--warmup"),
                                            (["--rounds", "0"], "--rounds")])
-def test_throughput_script_rejects_bad_arguments_before_any_work(tmp_path, args, message):
+def test_throughput_script_rejects_bad_arguments_before_any_work(tmp_path, monkeypatch, capsys, args, message):
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "benchmarks/throughput.py", *args, "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2 and message in done.stderr and not out.exists()
+    monkeypatch.setattr(sys, "argv", ["benchmarks/throughput.py", *args, "--out", str(out)])
+    with pytest.raises(SystemExit) as stopped:
+        throughput.main()
+    assert stopped.value.code == 2 and message in capsys.readouterr().err and not out.exists()

@@ -16,20 +16,12 @@ from rus_coach.checkpoint import load_checkpoint
 from rus_coach.envs import get_phantom
 from rus_coach.evaluate import orientation_error, trial_metrics
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ["total_steps=96", "collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
-        "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
-        "logger.checkpoint_every=32", "logger.eval_trials=2", "logger.wandb.mode=disabled"]
+from conftest import COACHED, COACHED_RUN, ROOT, TINY, UNCOACHED_RUN
+from conftest import train_tiny as _train
 
 
-def _train(run_dir, *overrides, check=True, **kwargs):
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
-    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
-
-
-def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(tmp_path):
-    run = tmp_path / "run"
-    _train(run, "logger.video=false")
+def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(trained_run):
+    run = trained_run
     status = json.loads((run / "status.json").read_text())
     assert status["finished"] and status["env_steps"] == 96
     # the phase timer accounts for the training loop's wall time: collection, storing, updates, logging
@@ -51,24 +43,20 @@ def test_smoke_run_writes_checkpoint_metrics_evaluation_and_report(tmp_path):
     assert len(payload["replay_buffer"]["action"]) == 96
 
 
-def test_same_seed_gives_the_same_training_on_cpu(tmp_path):
-    losses = []
-    for name in ("a", "b"):
-        _train(tmp_path / name, "logger.video=false", "seed=3")
-        losses.append((tmp_path / name / "metrics.csv").read_text())
+def test_same_seed_gives_the_same_training_on_cpu(trained_run, tmp_path):
+    _train(tmp_path / "again", *UNCOACHED_RUN)
+    losses = [(run / "metrics.csv").read_text() for run in (trained_run, tmp_path / "again")]
     # identical apart from the wall-clock fps column
     strip = [[",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in text.splitlines()]
              for text in losses]
     assert strip[0] == strip[1] and "loss_qvalue" in losses[0]
 
 
-def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
+def test_fused_loss_trains_exactly_as_torchrl_sac_loss(coached_run, tmp_path):
     """A coached run (SAC, coach steps, KL) logs the same losses with FusedSACLoss as with TorchRL's code."""
-    runs = {}
-    for fused in ("true", "false"):
-        _train(tmp_path / fused, *COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false",
-               f"agent.fused_loss={fused}")
-        runs[fused] = (tmp_path / fused / "metrics.csv").read_text().splitlines()
+    _train(tmp_path / "torchrl", *COACHED_RUN, "agent.fused_loss=false")
+    runs = {"true": (coached_run / "metrics.csv").read_text().splitlines(),
+            "false": (tmp_path / "torchrl" / "metrics.csv").read_text().splitlines()}
     header = runs["true"][0].split(",")
     keep = [i for i, name in enumerate(header) if name != "fps"]
     rows = {k: [[float(line.split(",")[i] or "nan") for i in keep] for line in v[1:]] for k, v in runs.items()}
@@ -76,7 +64,7 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     np.testing.assert_allclose(rows["true"], rows["false"], rtol=1e-4, equal_nan=True)
 
 
-@pytest.mark.parametrize("override, message", [
+BAD_CONFIGS = [
     ("replay_buffer.batch_size=-1", "replay_buffer.batch_size"),
     ("env=p7", "env"),
     ("env.phantom=p7", "env.phantom"),
@@ -95,8 +83,32 @@ def test_fused_loss_trains_exactly_as_torchrl_sac_loss(tmp_path):
     ("optim.grad_clip=both", "optim.grad_clip"),
     ("agent.critic_layer_norm=maybe", "agent.critic_layer_norm"),
     ("num_threads=0", "num_threads"),
-])
-def test_bad_config_stops_before_any_work(tmp_path, override, message):
+]
+"""Bad overrides and the key their error must name: Hydra's for unknown names, ``ConfigError`` for values."""
+
+
+def _compose(*overrides):
+    """The validated ``TrainConfig`` that ``python -m rus_coach.train`` builds from ``overrides`` first, in-process."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    import rus_coach.train  # noqa: F401  (registers the config schemas)
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        return OmegaConf.to_object(compose("train", overrides=list(overrides)))
+
+
+@pytest.mark.parametrize("override, message", BAD_CONFIGS)
+def test_bad_config_is_refused_naming_the_key(override, message):
+    with pytest.raises(Exception) as error:
+        _compose(*TINY, override)
+    assert message in str(error.value)
+    assert _compose(*TINY).total_steps == 96  # the same settings without the bad one compose
+
+
+@pytest.mark.parametrize("override, message", [BAD_CONFIGS[1], BAD_CONFIGS[3], BAD_CONFIGS[14]])
+def test_bad_config_stops_the_cli_before_any_work(tmp_path, override, message):
+    """The CLI on an unknown name (Hydra), a bad value (ConfigError) and an unknown key: one message, no files."""
     run = tmp_path / "run"
     result = _train(run, override, check=False)
     assert result.returncode != 0
@@ -160,9 +172,8 @@ def test_trial_metrics_on_a_hand_made_trajectory():
     assert orientation_error(np.array([0.0, 0.2, 0.0]), np.zeros(3)) == pytest.approx(0.2)
 
 
-def test_evaluate_cli_on_a_trained_checkpoint(tmp_path):
-    run = tmp_path / "run"
-    _train(run, "logger.video=false")
+def test_evaluate_cli_on_a_trained_checkpoint(trained_run, tmp_path):
+    run = trained_run
     out = tmp_path / "eval.json"
     subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run}", "env=p1", "trials=3",
                     f"out={out}"], cwd=ROOT, check=True, capture_output=True, text=True, timeout=600)
@@ -173,12 +184,8 @@ def test_evaluate_cli_on_a_trained_checkpoint(tmp_path):
     assert bad.returncode != 0 and "checkpoint" in bad.stderr
 
 
-COACHED = ["+schedule=every_10k", "coaching.every=48", "coaching.expert.fit_steps=10", "coaching.coach.max_corrections=3"]
-
-
-def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(tmp_path):
-    run = tmp_path / "run"
-    _train(run, *COACHED, "logger.video=false")
+def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run):
+    run = coached_run
     status = json.loads((run / "status.json").read_text())
     assert status["coaching_sessions"] == 2 and status["coaching_wall_s"] > 0
     sessions = (run / "coaching.csv").read_text().splitlines()

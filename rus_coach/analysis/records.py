@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 CONFIG = "config.yaml"
-"""The resolved config of the run, written by ``rus_coach.train`` at its start."""
+"""The resolved config of the run, written by ``rus_coach.train`` at its start (``run_logger.write_config``)."""
 
 
 def _file(run: Path, name: str, what: str) -> Path:

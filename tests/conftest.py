@@ -1,0 +1,66 @@
+"""Shared fixtures: tiny training runs trained once per test session and read by several tests.
+
+Each run is ``python -m rus_coach.train`` in a subprocess, as a user starts it,
+at the tiny settings ``TINY``. Tests that read a shared run must not write into
+its folder (they write next to it, in their own ``tmp_path``). Under
+pytest-xdist every test that reads a shared run goes to the same worker
+(``xdist_group``), so each run is trained once.
+
+Every process of the suite uses one torch and numba thread (``OMP_NUM_THREADS``,
+``NUMBA_NUM_THREADS``): ``make test`` runs two workers on a 2-core machine, and
+more busy threads than cores slow everything down many times over.
+"""
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["total_steps=96", "collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
+        "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
+        "logger.checkpoint_every=32", "logger.eval_trials=2", "logger.wandb.mode=disabled"]
+"""Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials."""
+COACHED = ["+schedule=every_10k", "coaching.every=48", "coaching.expert.fit_steps=10",
+           "coaching.coach.max_corrections=3"]
+"""A coaching session every 48 env steps (two in a tiny run), short expert fits and sessions."""
+UNCOACHED_RUN = ("logger.video=false", "seed=3", "resume=auto")
+"""Overrides of the shared uncoached run (``trained_run``)."""
+COACHED_RUN = (*COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false")
+"""Overrides of the shared coached run (``coached_run``)."""
+SHARED_RUNS = {"trained_run", "coached_run"}
+
+
+def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.CompletedProcess:
+    """``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
+
+
+@pytest.fixture(scope="session")
+def trained_run(tmp_path_factory) -> Path:
+    """A finished tiny uncoached run (``UNCOACHED_RUN``): checkpoint, metrics, evaluations, report."""
+    run = tmp_path_factory.mktemp("shared") / "uncoached"
+    train_tiny(run, *UNCOACHED_RUN)
+    return run
+
+
+@pytest.fixture(scope="session")
+def coached_run(tmp_path_factory) -> Path:
+    """A finished tiny coached run (``COACHED_RUN``): two sessions, the coach buffer in its checkpoint."""
+    run = tmp_path_factory.mktemp("shared") / "coached"
+    train_tiny(run, *COACHED_RUN)
+    return run
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist, the tests that read a shared run share one worker, so it is trained once."""
+    for item in items:
+        if SHARED_RUNS & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group("shared_runs"))
