@@ -78,8 +78,9 @@ def machine() -> dict:
 
 
 def report(scale: str, policies: list[str], seeds: list[int], out: Path, command: str, sweep_s: float,
-           steps: int) -> Path:
-    """table1.{csv,md,tex}, learning_curves.png and README.md in ``out``."""
+           steps: int, info: dict) -> Path:
+    """table1.{csv,md,tex}, learning_curves.png and README.md in ``out``; ``info``: the machine that trained the
+    runs and ``sweep_s`` its sweep's wall time."""
     runs = {p: [run_dir(out, scale, p, s) for s in seeds] for p in policies}
     rows = collect(runs)
     paper = read_csv(PAPER_TABLE)
@@ -91,7 +92,6 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
                                      title=f"{scale} scale: normalised average reward, mean +- std over seeds")
     statuses = {p: [json.loads((d / "status.json").read_text()) for d in runs[p]] for p in policies}
     run_hours = sum(s["train_wall_s"] for group in statuses.values() for s in group) / 3600
-    info = machine()
     trials = json.loads((runs[policies[0]][0] / "eval_p0.json").read_text())["trials_n"]
     summary = {"scale": scale, "steps": steps, "seeds": seeds, "policies": policies, "command": command, "machine": info,
                "sweep_wall_s_this_invocation": sweep_s, "sum_train_wall_h": run_hours,
@@ -182,7 +182,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--policies", nargs="+", default=list(POLICIES), help=f"subset of {list(POLICIES)}")
     parser.add_argument("--steps", type=int, default=None, help="env steps per run (default: the scale's)")
     parser.add_argument("--out", type=Path, default=None, help="default: benchmarks/results/<scale>")
-    parser.add_argument("--report-only", action="store_true", help="rebuild the report from finished runs")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rebuild the report from finished runs (machine and sweep time as recorded)")
     parser.add_argument("overrides", nargs="*", help="key=value overrides for every training run")
     args = parser.parse_args(argv)
     if args.seeds < 1:
@@ -212,7 +213,12 @@ def main(argv: list[str] | None = None) -> None:
                if not run_finished(run_dir(out, args.scale, p, s))]
     if missing:
         raise SystemExit(f"these runs did not finish (rerun to continue them): {missing}")
-    readme = report(args.scale, policies, seeds, out, command, time.perf_counter() - started, steps)
+    sweep_s, info = time.perf_counter() - started, machine()
+    recorded = out / "summary.json"
+    if args.report_only and recorded.is_file():  # the report describes the sweep that trained the runs, not this one
+        previous = json.loads(recorded.read_text())
+        sweep_s, info = previous["sweep_wall_s_this_invocation"], previous["machine"]
+    readme = report(args.scale, policies, seeds, out, command, sweep_s, steps, info)
     print(f"report: {readme}")
 
 

@@ -48,6 +48,8 @@ def evaluate_expert(run_dir: Path) -> dict | None:
     path = records.evaluation_path(run_dir, "p0", policy="expert")
     if path.is_file():
         return records.evaluation(run_dir, "p0", policy="expert")
+    if not records.coaching(run_dir):  # an uncoached run has no expert (and needs no checkpoint to say so)
+        return None
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
     from rus_coach.checkpoint import load_checkpoint
     from rus_coach.config import saved_config
