@@ -17,6 +17,7 @@ import numpy as np
 
 from rus_coach.envs.imaging import LABEL_NAMES, BModeSimulator
 from rus_coach.envs.phantoms import PHANTOMS, get_phantom
+from rus_coach.figures import require_image_path
 
 SWEEPS = (("y", 1, 0.008, "mm", 1000.0), ("roll", 2, 0.08, "rad", 1.0), ("yaw", 4, 0.2, "rad", 1.0))
 """(axis name, index, offset, unit, display scale)."""
@@ -73,10 +74,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.size < 64:
         parser.error(f"--size must be >= 64, got {args.size}")
-    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        parser.error(f"--out must end in .png, .jpg or .jpeg, got {args.out.name!r}")
-    if not args.out.parent.is_dir():
-        parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
+    require_image_path(parser, args.out)
     grid = tiles(args.phantom, args.size)
     title = np.full((24, grid.shape[1], 3), 255, np.uint8)
     cv2.putText(title, f"{args.phantom.upper()}: B-mode (top) and tissues (bottom) either side of the optimum",

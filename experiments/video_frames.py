@@ -15,6 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from rus_coach.figures import require_image_path
+
 
 def read_frames(video: Path) -> list[np.ndarray]:
     capture = cv2.VideoCapture(str(video))
@@ -38,10 +40,7 @@ def main(argv=None) -> None:
         parser.error(f"video {str(args.video)!r} does not exist")
     if args.frames < 1:
         parser.error(f"--frames must be >= 1, got {args.frames}")
-    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        parser.error(f"--out must end in .png, .jpg or .jpeg, got {args.out.name!r}")
-    if not args.out.parent.is_dir():
-        parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
+    require_image_path(parser, args.out)
     frames = read_frames(args.video)
     if not frames:
         raise SystemExit(f"{args.video}: no frames could be read")

@@ -19,6 +19,7 @@ from rus_coach.envs.ground_truth import ground_truth_quality
 from rus_coach.envs.imaging import BModeSimulator
 from rus_coach.envs.phantoms import PHANTOMS, get_phantom
 from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES
+from rus_coach.figures import require_image_path
 
 _UNITS = ("m", "m", "rad", "rad", "rad", "N")
 _FORMATS = ("{:+.3f}", "{:+.3f}", "{:+.2f}", "{:+.2f}", "{:+.2f}", "{:.1f}")
@@ -60,10 +61,7 @@ def main(argv=None) -> None:
     parser.add_argument("--columns", type=int, default=7, help="values per sweep (>= 2)")
     parser.add_argument("--image-size", type=int, default=128, help="tile size in pixels (>= 16)")
     args = parser.parse_args(argv)
-    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        parser.error(f"--out must end in .png, .jpg or .jpeg, got {args.out.name!r}")
-    if not args.out.parent.exists():
-        parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
+    require_image_path(parser, args.out)
     if args.columns < 2:
         parser.error(f"--columns must be >= 2, got {args.columns}")
     if args.image_size < 16:
