@@ -25,7 +25,7 @@ from rus_coach.validation import ConfigError, boolean, positive_int, require
 
 EVAL_SEED = 2024
 """Seed of the evaluation's initial poses while developing (final comparisons pre-register their own)."""
-__all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "saved_config"]
+__all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "run_warnings", "saved_config"]
 
 
 @dataclass
@@ -227,6 +227,24 @@ class TrainConfig:
                  f"a multiple of env.num_envs={self.env.num_envs} and at least {2 * self.env.num_envs}")
         require(self.total_steps >= self.collector.frames_per_batch, "total_steps", self.total_steps,
                  f">= collector.frames_per_batch={self.collector.frames_per_batch}")
+
+
+def run_warnings(cfg: TrainConfig) -> list[str]:
+    """Allowed settings under which a run does less than it seems to promise, one sentence each (said before any
+    work: a run that cannot train should not look like a result)."""
+    found = []
+    if cfg.total_steps <= cfg.collector.init_random_frames:
+        found.append(f"total_steps={cfg.total_steps} <= collector.init_random_frames="
+                     f"{cfg.collector.init_random_frames}: the whole run is random warm-up, no gradient update")
+    if cfg.coaching.every > cfg.total_steps:
+        found.append(f"coaching.every={cfg.coaching.every} > total_steps={cfg.total_steps}: no coaching session "
+                     "will happen")
+    batch = cfg.collector.frames_per_batch
+    if cfg.total_steps % batch:
+        collected = -(-cfg.total_steps // batch) * batch
+        found.append(f"total_steps={cfg.total_steps} is not a whole number of collections of "
+                     f"collector.frames_per_batch={batch}: the run collects {collected} env steps")
+    return found
 
 
 PILOT_RECORDS_TAG = "pilot-50k-records"

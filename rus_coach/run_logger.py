@@ -8,6 +8,8 @@ run's resolved config.
 from __future__ import annotations
 
 import csv
+import json
+import logging
 import os
 import warnings
 from pathlib import Path
@@ -18,6 +20,45 @@ from rus_coach.analysis import records
 from rus_coach.config import LoggerSection
 
 METRICS_FILE = "metrics.csv"
+LOG_FILE = "train.log"
+LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
+"""The line format of ``train.log`` (Hydra's own)."""
+
+
+def log_to_file(run_dir: Path) -> Path:
+    """Send the package's log lines to ``run_dir/train.log`` (appended), unless Hydra's handler already writes
+    there (the run folder is Hydra's output folder). A run started before in this process stops logging to its
+    own file (benchmarks train several runs in one process)."""
+    path = (Path(run_dir) / LOG_FILE).resolve()
+    package = logging.getLogger("rus_coach")
+    package.setLevel(logging.INFO)
+    for handler in [h for h in package.handlers if getattr(h, "rus_coach_run_log", False)]:
+        package.removeHandler(handler)
+        handler.close()
+    if not any(isinstance(h, logging.FileHandler) and Path(h.baseFilename).resolve() == path
+               for h in logging.getLogger().handlers):
+        handler = logging.FileHandler(path, mode="a")
+        handler.setFormatter(logging.Formatter(LOG_FORMAT))
+        handler.rus_coach_run_log = True
+        package.addHandler(handler)
+    return path
+
+
+def write_json(path: Path, value) -> Path:
+    """Write ``value`` as JSON atomically (temporary file, rename): a kill leaves the file whole or absent."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(value, indent=2))
+    tmp.replace(path)
+    return path
+
+
+def _number(text: str) -> int | float:
+    """A CSV cell as written: integers stay integers (``512``, not ``512.0``, after a resume)."""
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
 
 
 def write_config(run_dir: Path, cfg) -> Path:
@@ -40,7 +81,7 @@ class CsvTable:
         if keep is not None and self.path.exists():
             with open(self.path, newline="") as f:
                 rows = list(csv.DictReader(f))[:keep]
-            self.rows = [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in rows]
+            self.rows = [{k: _number(v) for k, v in row.items() if v not in ("", None)} for row in rows]
 
     def append(self, row: dict[str, float]) -> None:
         self.rows.append(dict(row))

@@ -4,11 +4,15 @@ Reads as the paper's Algorithm 1: ``Run.from_config`` (``rus_coach/run.py``)
 makes the env, the SAC models, loss, optimisers, replay buffer, logger and the
 coaching plug-in; the loop collects, stores, updates, coaches when due, logs and
 checkpoints. At the end: a checkpoint, the paper's evaluation on P0 and P1
-(``rus_coach.evaluate``), a learning-curve PNG, an evaluation video and a
-markdown report in the run directory (Hydra's ``hydra.run.dir``).
+(``rus_coach.evaluate``, with the scripted sonographer and a random policy for
+reference), a learning-curve PNG, an evaluation video and a markdown report in
+the run directory (Hydra's ``hydra.run.dir``). A run is finished once its
+``status.json`` exists; ``resume=RUN_DIR`` completes a run killed at any point
+(training, a checkpoint write, its evaluation or its report) without redoing
+what is done.
 
     python -m rus_coach.train total_steps=20000 env=p0 seed=1
-    python -m rus_coach.train resume=runs/2026-12-13/17-40-00     # continue a killed run
+    python -m rus_coach.train resume=runs/2026-12-13/17-40-00     # complete a killed run
     python -m rus_coach.train -m seed=0,1 resume=auto hydra.sweep.dir=sweep  # rerun: skips/continues each job
 """
 
@@ -18,6 +22,7 @@ import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL bac
 
 import dataclasses
 import json
+import logging
 import sys
 import time
 from pathlib import Path
@@ -27,20 +32,37 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
+from rus_coach.analysis import records
 from rus_coach.checkpoint import load_checkpoint, run_finished, save_checkpoint
-from rus_coach.config import TrainConfig, register_configs, saved_config
+from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
 from rus_coach.evaluate import evaluate_policy
+from rus_coach.policies import RandomPolicy, ScriptedSonographer
 from rus_coach.report import write_report
 from rus_coach.run import MetricsWindow, Run
-from rus_coach.run_logger import write_config
+from rus_coach.run_logger import log_to_file, write_config, write_json
 from rus_coach.threads import use_threads
 
 register_configs()
+log = logging.getLogger("rus_coach.train")  # not __name__: "__main__" under python -m
+EVAL_PHANTOMS = ("p0", "p1")
+"""The paper's evaluation: the training phantom and the unseen one."""
+REFERENCE_POLICIES = {"scripted": ScriptedSonographer, "random": lambda phantom: RandomPolicy(seed=0)}
+"""Policies evaluated beside the trained one under the same protocol: the task's ceiling and its floor."""
 
 
 def next_multiple(steps: int, every: int) -> int:
     """The first multiple of ``every`` after ``steps`` (when the next log row or checkpoint is due)."""
     return (steps // every + 1) * every
+
+
+def open_run_folder(run_dir: Path, cfg: TrainConfig) -> None:
+    """The run folder before any work: its log file, its resolved config, and a warning for each setting under
+    which the run would do less than it seems to promise."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    log_to_file(run_dir)  # train.log: the run's own log lines, also when resumed from another folder
+    write_config(run_dir, cfg)
+    for message in run_warnings(cfg):
+        log.warning(message)
 
 
 def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, run: Run | None = None) -> dict:
@@ -49,10 +71,13 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     ``run``: an already built :class:`Run` of ``cfg`` (benchmarks that instrument it); by default it is built
     here, continued from ``resume_payload``. Returns the summary written to ``status.json``.
     """
-    run_dir.mkdir(parents=True, exist_ok=True)
-    write_config(run_dir, cfg)  # the run's own record of its resolved config
-    use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
+    open_run_folder(run_dir, cfg)
+    threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
+    log.info("%s %s: %d env steps, %s, %d thread(s)", "resuming" if resume_payload else "training", run_dir,
+             cfg.total_steps, coaching_summary(cfg), threads)
+    if run.training_done:  # killed after its last checkpoint: only the evaluation and report are missing
+        return evaluate_and_report(run)
     counters, coaching, timer = run.counters, run.coaching, run.timer
     window = MetricsWindow(counters["env_steps"], max_reward=1.0 + cfg.env.eta)
     next_log = next_multiple(counters["env_steps"], cfg.logger.log_every)
@@ -66,8 +91,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
         counters["wall_s"] = time.perf_counter() - started
         save_checkpoint(run_dir, run.state_dict(finished))
 
-    # a run killed after training but before its report has nothing left to collect
-    for batch in timer.iterate(() if run.training_done else collector, "collect"):
+    for batch in timer.iterate(collector, "collect"):
         with timer("store"):
             window.collected(batch)
             run.store(batch)
@@ -88,6 +112,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
                 counters["episodes"] += len(finished_episodes)
                 row = window.row(counters, finished_episodes)
                 run.logger.log(row)
+                log.info("step %d: normalised reward %.4f, HQI rate %.3f, %.0f steps/s", counters["env_steps"],
+                         row["normalized_avg_reward"], row["hqi_rate"], row["fps"])
                 progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
                                      hqi=f"{row['hqi_rate']:.3f}")
                 window = MetricsWindow(counters["env_steps"], max_reward=window.max_reward)
@@ -102,23 +128,45 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     return evaluate_and_report(run)
 
 
+def coaching_summary(cfg: TrainConfig) -> str:
+    """How the run is coached, in words (the log, the report and ``status.json`` name it)."""
+    if cfg.coaching.every == 0:
+        return "no coaching"
+    return f"coaching every {cfg.coaching.every} env steps ({cfg.coaching.update.mode} updates)"
+
+
+def evaluation(run_dir: Path, cfg: TrainConfig, policy, phantom: str, name: str | None = None) -> dict:
+    """The protocol's result for ``policy`` on ``phantom``: read if this run already wrote it (a resumed run),
+    else evaluated and written atomically (a kill leaves the file whole or absent)."""
+    path = records.evaluation_path(run_dir, phantom, policy=name)
+    if path.is_file():
+        return json.loads(path.read_text())
+    result = evaluate_policy(policy, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
+                             state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+    write_json(path, result)
+    log.info("evaluated %s on %s: %.2f HQIs per trial", name or "the policy", phantom, result["mean"]["n_hqi_gt"])
+    return result
+
+
 def evaluate_and_report(run: Run) -> dict:
-    """The paper's evaluation on P0 and P1, the report and ``status.json`` of a trained run."""
+    """The paper's evaluation on P0 and P1 (and of the reference policies), the report and ``status.json``.
+
+    ``status.json`` comes last: until it exists the run is not finished, and resuming it completes what is
+    missing (evaluations already written are kept).
+    """
     cfg, run_dir, counters = run.cfg, run.run_dir, run.counters
-    evaluations = {}
-    for phantom in ("p0", "p1"):
-        result = evaluate_policy(run.actor, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
-                                 state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
-        (run_dir / f"eval_{phantom}.json").write_text(json.dumps(result, indent=2))
-        evaluations[phantom] = result
-    report = write_report(run_dir, cfg, run.logger.rows, evaluations, run.actor)
-    run.logger.finish()
+    evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
+    references = {name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
+                  for name, make in REFERENCE_POLICIES.items()}
     status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
-              "train_wall_s": counters["wall_s"], "report": report.name,  # relative: records hold no absolute paths
+              "train_wall_s": counters["wall_s"], "report": "report.md",  # relative: records hold no absolute paths
+              "coaching": coaching_summary(cfg), "coaching_every": cfg.coaching.every,
               "coaching_sessions": run.coaching.sessions, "coaching_wall_s": run.coaching.wall_s,
               "phase_s": run.timer.totals, "phase_shares": run.timer.shares()}
-    (run_dir / "status.json").write_text(json.dumps(status, indent=2))
-    print(f"run finished: {run_dir} (report {report})")
+    report = write_report(run_dir, cfg, run.logger.rows, evaluations, run.actor, references, status)
+    run.logger.finish()
+    write_json(run_dir / "status.json", status)
+    log.info("run finished: %s (report %s)", run_dir, report)
     return status
 
 
@@ -150,9 +198,12 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
         payload = load_checkpoint(run_dir)  # killed, or trained but not reported, or finished
     else:
         run_dir = Path(cfg.resume)
-        payload = load_checkpoint(run_dir)
-        if payload.get("finished"):
-            raise SystemExit(f"run {run_dir} already finished; nothing to resume")
+        if run_finished(run_dir):
+            raise SystemExit(f"run {run_dir} already finished (its status.json exists); nothing to resume")
+        if not (run_dir / "checkpoint.pt").is_file() and (run_dir / records.CONFIG).is_file():
+            # killed before its first checkpoint: start it again, as it was configured
+            return saved_config({"config": records.config(run_dir) | {"resume": None}}), run_dir, None
+        payload = load_checkpoint(run_dir)  # killed while training, or trained but not yet evaluated or reported
     saved = saved_config(payload)
     # resume=auto is a rerun of the same command: other settings would be silently ignored
     changed = settings_changed(cfg, saved) if cfg.resume == "auto" else []
@@ -174,7 +225,7 @@ def main(raw) -> None:
     except Exception as error:  # OmegaConf validation errors wrap the ValueError
         raise SystemExit(f"invalid training config: {error}") from None
     if raw.resume == "auto" and run_finished(run_dir):
-        print(f"run {run_dir} already finished; skipped")
+        log.info("run %s already finished; skipped", run_dir)
         return
     train(cfg, run_dir, payload)
 

@@ -137,7 +137,9 @@ def test_killed_run_resumes_to_completion(tmp_path):
     status = json.loads((run / "status.json").read_text())
     assert status["finished"] and status["env_steps"] == 400
     metrics = (run / "metrics.csv").read_text()
-    steps = [float(line.split(",")[0]) for line in metrics.splitlines()[1:]]
+    steps = [line.split(",")[0] for line in metrics.splitlines()[1:]]
+    assert all(step.isdigit() for step in steps)  # rows kept across the resume stay integers (not 512.0)
+    steps = [int(step) for step in steps]
     assert steps == sorted(steps) and steps[-1] == 400  # no duplicated or lost rows around the kill
     again = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "already finished; skipped" in again.stdout
