@@ -41,10 +41,21 @@ class ScanningEpisodes:
             self.targets[rows] = self.task.sample_target(self.rng, len(rows))
             self.steps[rows] = 0
             self.scanner.place(rows, self.targets[rows])
-        return self.observe()
+        return self._flag_repairs(self.observe(), np.zeros(self.config.batch_size, bool))
 
-    def step(self, action: np.ndarray) -> dict:
-        """Apply actions [B, 6]; returns observations plus reward, terminated, truncated [B]."""
+    @property
+    def repairs_actions(self) -> bool:
+        """Whether non-finite action components are zeroed (and each step reports ``action_repaired``)."""
+        return self.task.config.nonfinite_actions == "zero"
+
+    def step(self, action, shape: tuple[int, ...] | None = None) -> dict:
+        """Apply actions [B, 6] (given in ``shape``, default (B, 6)); returns observations plus reward, terminated,
+        truncated [B] (and ``action_repaired`` [B] when non-finite components are zeroed).
+
+        The action is checked before anything changes: a wrong shape, or a NaN/inf under
+        ``nonfinite_actions='raise'``, is a ValueError that leaves every cell, counter and the generator as they were.
+        """
+        action, repaired = self.task.checked_action(action, shape or (self.config.batch_size, 6))
         self.targets = self.task.next_target(self.targets, action)
         self.scanner.step(self.targets, self.config.policy_dt)
         self.steps += 1
@@ -54,6 +65,11 @@ class ScanningEpisodes:
         out["reward"] = self.task.reward(quality)
         out["terminated"] = terminated
         out["truncated"] = (self.steps >= self.config.task.max_episode_steps) & ~terminated
+        return self._flag_repairs(out, repaired)
+
+    def _flag_repairs(self, out: dict, repaired: np.ndarray) -> dict:
+        if self.repairs_actions:
+            out["action_repaired"] = repaired
         return out
 
     def observe(self) -> dict:

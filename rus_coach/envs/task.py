@@ -29,6 +29,9 @@ ACTION_LIMITS = np.array([
 
 ACTION_MODES = ("increment", "absolute")
 
+NONFINITE_ACTIONS = ("raise", "zero")
+"""What the env does with a NaN or infinite action component: refuse the step, or zero the component."""
+
 
 @dataclass(frozen=True)
 class TaskConfig:
@@ -45,6 +48,10 @@ class TaskConfig:
     """End the episode once the ground-truth quality reaches this value (None: never)."""
     max_episode_steps: int = 50
     """Episode length limit (paper: 50 steps)."""
+    nonfinite_actions: str = "raise"
+    """'raise': a NaN/inf action component refuses the whole step with a ValueError and changes nothing;
+    'zero': such components become 0 (no move in increment mode, mid-range in absolute mode) and the step
+    reports ``action_repaired`` (a per-cell key of the TorchRL env, an ``info`` entry of the Gymnasium env)."""
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
@@ -58,6 +65,8 @@ class TaskConfig:
             raise ValueError(f"terminate_quality must be None or an int in 1..{Q_MAX}, got {self.terminate_quality!r}")
         if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps > 0):
             raise ValueError(f"max_episode_steps must be a positive int, got {self.max_episode_steps!r}")
+        if self.nonfinite_actions not in NONFINITE_ACTIONS:
+            raise ValueError(f"nonfinite_actions must be one of {NONFINITE_ACTIONS}, got {self.nonfinite_actions!r}")
 
 
 def paper_reward(quality, eta: float = 10.0, q_max: int = Q_MAX) -> np.ndarray:
@@ -74,6 +83,26 @@ class ScanningTask:
         self.config = config or TaskConfig()
         self._low, self._high = ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1]
         self._increment = np.asarray(self.config.max_increment, float)
+
+    def checked_action(self, action, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """``action`` of ``shape`` (``(..., 6)``) as a float array [B, 6] and which cells had non-finite components
+        zeroed [B] (``nonfinite_actions='zero'``); a wrong shape, or a NaN/inf under 'raise', is a ValueError."""
+        action = np.asarray(action, float)
+        if action.shape != tuple(shape):
+            raise ValueError(f"action has shape {action.shape}; expected {tuple(shape)}: "
+                             f"one ({', '.join(ACTION_NAMES)}) per cell")
+        action = action.reshape(-1, 6)
+        bad = ~np.isfinite(action)
+        if not bad.any():
+            return action, np.zeros(len(action), bool)
+        if self.config.nonfinite_actions == "raise":
+            cells = "; ".join(f"cell {row}: " + ", ".join(f"{ACTION_NAMES[c]}={action[row, c]}"
+                                                          for c in np.flatnonzero(bad[row]))
+                              for row in np.flatnonzero(bad.any(axis=1)))
+            raise ValueError(f"action is not finite ({cells}); the step was refused and nothing changed. "
+                             f"Actions must be finite (values outside [-1, 1] are clipped); "
+                             f"nonfinite_actions='zero' zeroes such components instead")
+        return np.where(bad, 0.0, action), bad.any(axis=1)
 
     def sample_target(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Uniformly random initial targets [n, 6] within the limits (the paper's random start)."""

@@ -92,8 +92,10 @@ class UltrasoundScanEnv(EnvBase):
     Keys (per cell): ``observation`` [6], ``image`` [1, H, W] uint8 B-mode (unless
     ``image_size=0``), ``probe_pose`` [6] (x, y, z, roll, pitch, yaw), ``force`` [1] (N),
     ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll, pitch, yaw, fz),
-    ``quality_gt`` [1] (0..5), ``safety_violation`` [1]; action [6] in
-    [-1, 1]; ``reward`` [1]; ``done`` / ``terminated`` / ``truncated`` [1].
+    ``quality_gt`` [1] (0..5), ``safety_violation`` [1], ``action_repaired`` [1] (only with
+    ``nonfinite_actions='zero'``: whether the step's action had NaN/inf components, zeroed); action [6] in
+    [-1, 1] (outside it clipped; NaN/inf refused with a ValueError by default); ``reward`` [1];
+    ``done`` / ``terminated`` / ``truncated`` [1].
     """
 
     batch_locked = True
@@ -119,6 +121,8 @@ class UltrasoundScanEnv(EnvBase):
             safety_violation=Binary(n=1, shape=(*b, 1), dtype=torch.bool),
             shape=b,
         )
+        if self.episodes.repairs_actions:
+            self.observation_spec["action_repaired"] = Binary(n=1, shape=(*b, 1), dtype=torch.bool)
         if self.config.image_size:
             size = self.config.image_size
             self.observation_spec["image"] = Bounded(low=0, high=255, shape=(*b, 1, size, size), dtype=torch.uint8)

@@ -22,7 +22,9 @@ class UltrasoundScanGymEnv(gym.Env):
 
     As in ``make_env``, the default is the paper's: quality-network features as the
     observation, eq. (2) on the predicted rating as the reward, episodes ending at
-    predicted q = 5 or after 50 steps.
+    predicted q = 5 or after 50 steps. An action is 6 finite numbers of shape (6,); a wrong shape or a NaN/inf
+    is a ValueError that changes nothing (``nonfinite_actions='zero'`` zeroes NaN/inf components instead and
+    ``info['action_repaired']`` says whether it did).
     """
 
     metadata = {"render_modes": []}
@@ -56,6 +58,7 @@ class UltrasoundScanGymEnv(gym.Env):
             "target_pose": values["target_pose"][0].copy(),
             "safety_violation": bool(values["safety_violation"][0]),
             **({"image": values["image"][0]} if "image" in values else {}),
+            **({"action_repaired": bool(values["action_repaired"][0])} if "action_repaired" in values else {}),
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -67,7 +70,7 @@ class UltrasoundScanGymEnv(gym.Env):
         return observation, self._info(values, quality)
 
     def step(self, action):
-        values = self.episodes.step(np.asarray(action, float).reshape(1, 6))
+        values = self.episodes.step(action, self.action_space.shape)
         observation, quality = self._observe(values)
         reward, terminated = float(values["reward"][0]), bool(values["terminated"][0])
         truncated = bool(values["truncated"][0])
