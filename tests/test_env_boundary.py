@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
+from rus_coach.envs.task import OBSERVATION_BOUND
 from rus_coach.scanning import UltrasoundScanGymEnv, make_env
 
 NAN, INF = float("nan"), float("inf")
@@ -137,3 +139,39 @@ def test_gymnasium_ids_work_after_importing_rus_coach_scanning():
     assert out.returncode == 0, out.stderr
     env_id, *_, in_range = out.stdout.split()
     assert (env_id, in_range) == ("RUSCoach-P0-v0", "True")
+
+
+def check_env_warnings(env) -> list[str]:
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    return [str(w.message) for w in caught]
+
+
+@pytest.mark.parametrize("reward_source", ["ground_truth", "predicted"])
+def test_gymnasium_check_env_gives_no_warning_for_the_ground_truth_state(reward_source):
+    env = UltrasoundScanGymEnv("p1", seed=0, state="ground_truth", reward_source=reward_source)
+    assert check_env_warnings(env) == []
+    assert np.all(env.observation_space.low == -OBSERVATION_BOUND)
+    assert np.all(env.observation_space.high == OBSERVATION_BOUND)
+
+
+def test_gymnasium_quality_features_are_bounded_below_only():
+    """The network's features come out of a ReLU: >= 0 is true, no finite maximum is known, so one warning stays."""
+    env = UltrasoundScanGymEnv("p0", seed=0, state="features_and_proprio")
+    space, features = env.observation_space, env.scorer.feature_dim
+    assert np.all(space.low[:features] == 0) and np.all(space.high[:features] == np.inf)
+    assert np.all(space.low[features:] == -OBSERVATION_BOUND) and np.all(space.high[features:] == OBSERVATION_BOUND)
+    (message,) = [m for m in check_env_warnings(env) if "observation" in m]
+    assert "Box observation space maximum value is infinity" in message
+
+
+def test_proprioceptive_observation_is_clipped_to_its_declared_bound():
+    task = gt_env(batch_size=1).task
+    far = np.array([[0.5, -0.5, 0.0, 1.0, -1.0, 2.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])  # x, y, z, roll, pitch, yaw
+    observation = task.observation(far, np.array([500.0, -50.0]))
+    assert observation.tolist()[0] == [2.0, -2.0, 2.0, -2.0, 2.0, 2.0]
+    assert observation[1, 5] == -2.0 and np.allclose(observation[1, :5], 0.0)
+    assert gt_env(batch_size=1).observation_spec["observation"].space.high.max() == OBSERVATION_BOUND

@@ -29,6 +29,12 @@ ACTION_LIMITS = np.array([
 
 ACTION_MODES = ("increment", "absolute")
 
+OBSERVATION_BOUND = 2.0
+"""The proprioceptive observation (measured pose and force scaled by ACTION_LIMITS, so the limits map to -1 and +1)
+is clipped to [-2, 2]: x +-0.1 m, y +-0.06 m, roll and pitch +-0.4 rad, yaw +-1 rad, fz -7.5..42.5 N. That is
+twice the targets' range, beyond the 35 N force ceiling; tracking overshoot and contact transients stay inside
+(|value| < 1.5 in random rollouts), so the clip only makes the bound that the specs declare true."""
+
 NONFINITE_ACTIONS = ("raise", "zero")
 """What the env does with a NaN or infinite action component: refuse the step, or zero the component."""
 
@@ -132,6 +138,8 @@ class ScanningTask:
         return np.asarray(quality) >= self.config.terminate_quality
 
     def observation(self, probe_pose: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """Proprioceptive state [B, 6]: measured (x, y, roll, pitch, yaw, fz) scaled to about [-1, 1]."""
+        """Proprioceptive state [B, 6]: measured (x, y, roll, pitch, yaw, fz) scaled to about [-1, 1] (the limits map
+        to -1 and +1), clipped to +-OBSERVATION_BOUND."""
         measured = np.concatenate([probe_pose[:, [0, 1, 3, 4, 5]], np.asarray(force)[:, None]], axis=-1)
-        return (measured - 0.5 * (self._low + self._high)) / (0.5 * (self._high - self._low))
+        scaled = (measured - 0.5 * (self._low + self._high)) / (0.5 * (self._high - self._low))
+        return np.clip(scaled, -OBSERVATION_BOUND, OBSERVATION_BOUND)

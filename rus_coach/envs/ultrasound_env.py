@@ -21,7 +21,7 @@ from torchrl.envs import EnvBase
 from rus_coach.envs.episodes import ScanningEpisodes
 from rus_coach.envs.ground_truth import Q_MAX
 from rus_coach.envs.phantoms import PHANTOMS, Phantom
-from rus_coach.envs.task import TaskConfig
+from rus_coach.envs.task import OBSERVATION_BOUND, TaskConfig
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,7 @@ def make_config(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int 
 class UltrasoundScanEnv(EnvBase):
     """Robotic ultrasound scanning of a bladder phantom, batched over ``config.batch_size`` cells.
 
-    Keys (per cell): ``observation`` [6], ``image`` [1, H, W] uint8 B-mode (unless
+    Keys (per cell): ``observation`` [6] (scaled measured pose and force, in +-OBSERVATION_BOUND), ``image`` [1, H, W] uint8 B-mode (unless
     ``image_size=0``), ``probe_pose`` [6] (x, y, z, roll, pitch, yaw), ``force`` [1] (N),
     ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll, pitch, yaw, fz),
     ``quality_gt`` [1] (0..5), ``safety_violation`` [1], ``action_repaired`` [1] (only with
@@ -112,7 +112,7 @@ class UltrasoundScanEnv(EnvBase):
         b = self.batch_size
         f32 = torch.float32
         self.observation_spec = Composite(
-            observation=Unbounded(shape=(*b, 6), dtype=f32),
+            observation=Bounded(low=-OBSERVATION_BOUND, high=OBSERVATION_BOUND, shape=(*b, 6), dtype=f32),
             probe_pose=Unbounded(shape=(*b, 6), dtype=f32),
             force=Unbounded(shape=(*b, 1), dtype=f32),
             joint_pos=Unbounded(shape=(*b, 7), dtype=f32),

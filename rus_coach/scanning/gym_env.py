@@ -11,10 +11,22 @@ import numpy as np
 import torch
 
 from rus_coach.envs.episodes import ScanningEpisodes
+from rus_coach.envs.task import OBSERVATION_BOUND
 from rus_coach.envs.ultrasound_env import make_config
 from rus_coach.quality.state import predicted_outcome, quality_setup
 
 GYM_IDS = {"p0": "RUSCoach-P0-v0", "p1": "RUSCoach-P1-v0"}
+
+
+def observation_space(scorer) -> gym.spaces.Box:
+    """The observation's true bounds: the proprioceptive part in +-OBSERVATION_BOUND (clipped there), the quality
+    network's features (the output of a ReLU) in [0, inf): no finite maximum is known for them."""
+    state = scorer.state if scorer else "ground_truth"
+    features = 0 if state == "ground_truth" else scorer.feature_dim
+    proprio = 0 if state == "quality_features" else 6
+    low = np.concatenate([np.zeros(features), np.full(proprio, -OBSERVATION_BOUND)])
+    high = np.concatenate([np.full(features, np.inf), np.full(proprio, OBSERVATION_BOUND)])
+    return gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 class UltrasoundScanGymEnv(gym.Env):
@@ -36,8 +48,7 @@ class UltrasoundScanGymEnv(gym.Env):
         self.reward_source = reward_source
         self.config = config
         self.episodes = ScanningEpisodes(self.config)
-        size = self.scorer.observation_dim(6) if self.scorer else 6
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
+        self.observation_space = observation_space(self.scorer)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
 
     def _observe(self, values: dict) -> tuple[np.ndarray, int | None]:
