@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs.task import OBSERVATION_BOUND
+from rus_coach.envs import NONFINITE_ACTIONS, OBSERVATION_BOUND
 from rus_coach.scanning import UltrasoundScanGymEnv, make_env
 
 NAN, INF = float("nan"), float("inf")
@@ -80,6 +80,7 @@ def test_action_repaired_is_a_key_only_when_zeroing_and_passes_check_env_specs()
 
 
 def test_nonfinite_actions_option_lists_the_allowed_values():
+    assert NONFINITE_ACTIONS == ("raise", "zero")
     with pytest.raises(ValueError, match=r"nonfinite_actions must be one of \('raise', 'zero'\), got 'clip'"):
         gt_env(nonfinite_actions="clip")
 
@@ -102,7 +103,8 @@ def test_wrong_action_shape_names_the_expected_shape(shape):
 def test_gymnasium_wrong_action_shape_names_the_expected_shape(shape):
     env = gt_gym_env()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"action has shape \(.*\); expected \(6,\): one \(x, y, roll, pitch, yaw, fz\)"):
+    expected = r"action has shape \(.*\); expected \(6,\): one \(x, y, roll, pitch, yaw, fz\) per cell"
+    with pytest.raises(ValueError, match=expected):
         env.step(np.zeros(shape, np.float32))
 
 

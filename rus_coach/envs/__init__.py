@@ -10,10 +10,11 @@ env of the plain simulator). ``rus_coach.scanning`` adds the quality network on 
 
 from rus_coach.envs.ground_truth import HQI, Q_MAX, ground_truth_quality, ground_truth_score
 from rus_coach.envs.phantoms import PHANTOMS, Phantom, get_phantom
-from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES, paper_reward
+from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES, NONFINITE_ACTIONS, OBSERVATION_BOUND, paper_reward
 from rus_coach.envs.ultrasound_env import EnvConfig, UltrasoundScanEnv
 
 __all__ = [
-    "ACTION_LIMITS", "ACTION_NAMES", "EnvConfig", "HQI", "PHANTOMS", "Phantom", "Q_MAX", "UltrasoundScanEnv",
+    "ACTION_LIMITS", "ACTION_NAMES", "EnvConfig", "HQI", "NONFINITE_ACTIONS", "OBSERVATION_BOUND", "PHANTOMS",
+    "Phantom", "Q_MAX", "UltrasoundScanEnv",
     "get_phantom", "ground_truth_quality", "ground_truth_score", "paper_reward",
 ]

@@ -89,9 +89,9 @@ def make_config(phantom: "str | Phantom" = "p0", batch_size: int = 1, seed: int 
 class UltrasoundScanEnv(EnvBase):
     """Robotic ultrasound scanning of a bladder phantom, batched over ``config.batch_size`` cells.
 
-    Keys (per cell): ``observation`` [6] (scaled measured pose and force, in +-OBSERVATION_BOUND), ``image`` [1, H, W] uint8 B-mode (unless
-    ``image_size=0``), ``probe_pose`` [6] (x, y, z, roll, pitch, yaw), ``force`` [1] (N),
-    ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll, pitch, yaw, fz),
+    Keys (per cell): ``observation`` [6] (measured pose and force scaled, in +-OBSERVATION_BOUND),
+    ``image`` [1, H, W] uint8 B-mode (unless ``image_size=0``), ``probe_pose`` [6] (x, y, z, roll, pitch,
+    yaw), ``force`` [1] (N), ``joint_pos`` [7], ``target_pose`` [6] (commanded x, y, roll, pitch, yaw, fz),
     ``quality_gt`` [1] (0..5), ``safety_violation`` [1], ``action_repaired`` [1] (only with
     ``nonfinite_actions='zero'``: whether the step's action had NaN/inf components, zeroed); action [6] in
     [-1, 1] (outside it clipped; NaN/inf refused with a ValueError by default); ``reward`` [1];
