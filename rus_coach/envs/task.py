@@ -29,6 +29,15 @@ ACTION_LIMITS = np.array([
 
 ACTION_MODES = ("increment", "absolute")
 
+OBSERVATION_BOUND = 2.0
+"""The proprioceptive observation (measured pose and force scaled by ACTION_LIMITS, so the limits map to -1 and +1)
+is clipped to [-2, 2]: x +-0.1 m, y +-0.06 m, roll and pitch +-0.4 rad, yaw +-1 rad, fz -7.5..42.5 N. That is
+twice the targets' range, beyond the 35 N force ceiling; tracking overshoot and contact transients stay inside
+(|value| < 1.5 in random rollouts), so the clip only makes the bound that the specs declare true."""
+
+NONFINITE_ACTIONS = ("raise", "zero")
+"""What the env does with a NaN or infinite action component: refuse the step, or zero the component."""
+
 
 @dataclass(frozen=True)
 class TaskConfig:
@@ -45,6 +54,10 @@ class TaskConfig:
     """End the episode once the ground-truth quality reaches this value (None: never)."""
     max_episode_steps: int = 50
     """Episode length limit (paper: 50 steps)."""
+    nonfinite_actions: str = "raise"
+    """'raise': a NaN/inf action component refuses the whole step with a ValueError and changes nothing;
+    'zero': such components become 0 (no move in increment mode, mid-range in absolute mode) and the step
+    reports ``action_repaired`` (a per-cell key of the TorchRL env, an ``info`` entry of the Gymnasium env)."""
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
@@ -58,6 +71,8 @@ class TaskConfig:
             raise ValueError(f"terminate_quality must be None or an int in 1..{Q_MAX}, got {self.terminate_quality!r}")
         if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps > 0):
             raise ValueError(f"max_episode_steps must be a positive int, got {self.max_episode_steps!r}")
+        if self.nonfinite_actions not in NONFINITE_ACTIONS:
+            raise ValueError(f"nonfinite_actions must be one of {NONFINITE_ACTIONS}, got {self.nonfinite_actions!r}")
 
 
 def paper_reward(quality, eta: float = 10.0, q_max: int = Q_MAX) -> np.ndarray:
@@ -74,6 +89,26 @@ class ScanningTask:
         self.config = config or TaskConfig()
         self._low, self._high = ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1]
         self._increment = np.asarray(self.config.max_increment, float)
+
+    def checked_action(self, action, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """``action`` of ``shape`` (``(..., 6)``) as a float array [B, 6] and which cells had non-finite components
+        zeroed [B] (``nonfinite_actions='zero'``); a wrong shape, or a NaN/inf under 'raise', is a ValueError."""
+        action = np.asarray(action, float)
+        if action.shape != tuple(shape):
+            raise ValueError(f"action has shape {action.shape}; expected {tuple(shape)}: "
+                             f"one ({', '.join(ACTION_NAMES)}) per cell")
+        action = action.reshape(-1, 6)
+        bad = ~np.isfinite(action)
+        if not bad.any():
+            return action, np.zeros(len(action), bool)
+        if self.config.nonfinite_actions == "raise":
+            cells = "; ".join(f"cell {row}: " + ", ".join(f"{ACTION_NAMES[c]}={action[row, c]}"
+                                                          for c in np.flatnonzero(bad[row]))
+                              for row in np.flatnonzero(bad.any(axis=1)))
+            raise ValueError(f"action is not finite ({cells}); the step was refused and nothing changed. "
+                             f"Actions must be finite (values outside [-1, 1] are clipped); "
+                             f"nonfinite_actions='zero' zeroes such components instead")
+        return np.where(bad, 0.0, action), bad.any(axis=1)
 
     def sample_target(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """Uniformly random initial targets [n, 6] within the limits (the paper's random start)."""
@@ -103,6 +138,8 @@ class ScanningTask:
         return np.asarray(quality) >= self.config.terminate_quality
 
     def observation(self, probe_pose: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """Proprioceptive state [B, 6]: measured (x, y, roll, pitch, yaw, fz) scaled to about [-1, 1]."""
+        """Proprioceptive state [B, 6]: measured (x, y, roll, pitch, yaw, fz) scaled to about [-1, 1] (the limits map
+        to -1 and +1), clipped to +-OBSERVATION_BOUND."""
         measured = np.concatenate([probe_pose[:, [0, 1, 3, 4, 5]], np.asarray(force)[:, None]], axis=-1)
-        return (measured - 0.5 * (self._low + self._high)) / (0.5 * (self._high - self._low))
+        scaled = (measured - 0.5 * (self._low + self._high)) / (0.5 * (self._high - self._low))
+        return np.clip(scaled, -OBSERVATION_BOUND, OBSERVATION_BOUND)
