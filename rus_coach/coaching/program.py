@@ -43,7 +43,7 @@ from rus_coach.envs.task import Q_MAX
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.sac import make_loss
 
-NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "collector", "loc", "scale")
+NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers."""
 
 
