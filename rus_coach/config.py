@@ -251,13 +251,9 @@ def saved_config(payload: dict) -> TrainConfig:
 
 
 def register_configs() -> None:
-    """Register the schemas in Hydra's ConfigStore (the yaml files under conf/ build on them)."""
-    store = ConfigStore.instance()
-    store.store(name="train_schema", node=TrainConfig)
-    store.store(group="env", name="schema", node=EnvSection)
-    store.store(group="agent", name="schema", node=AgentSection)
-    store.store(group="collector", name="schema", node=CollectorSection)
-    store.store(group="replay_buffer", name="schema", node=ReplayBufferSection)
-    store.store(group="optim", name="schema", node=OptimSection)
-    store.store(group="logger", name="schema", node=LoggerSection)
-    store.store(group="coaching", name="schema", node=CoachingConfig)
+    """Register the schema of ``python -m rus_coach.train`` in Hydra's ConfigStore (conf/train.yaml builds on it).
+
+    Only the primary config: it types every section, so the group options under conf/ (env=p0, coaching=paper,
+    ...) are checked against it when merged, and a group entry of a section's own would only show up as one
+    more choice (``env=schema``) in Hydra's list of options."""
+    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
