@@ -5,7 +5,9 @@ critics, target critics, temperature), the optimisers, the replay buffer, the ra
 states (torch, and the env's NumPy generator), the counters and the logger's
 position. It is written to a temporary file and renamed, so a crash never
 leaves a broken ``checkpoint.pt``; it is read with ``weights_only=True``, so
-opening one never runs code from it. This module is file I/O only: the config a
+opening one never runs code from it. A corrupt or foreign file (a checkpoint here, a
+quality dataset or network elsewhere: :func:`read_torch_file`) raises
+:class:`CheckpointError`, one line naming the file and the reason. This module is file I/O only: the config a
 checkpoint was trained with is ``rus_coach.config.saved_config``, its policy
 ``rus_coach.evaluate.load_policy``.
 """
@@ -13,11 +15,54 @@ checkpoint was trained with is ``rus_coach.config.saved_config``, its policy
 from __future__ import annotations
 
 import os
+import pickle
+import warnings
 from pathlib import Path
 
 import torch
 
 CHECKPOINT_NAME = "checkpoint.pt"
+CHECKPOINT_KEYS = ("config", "actor", "loss")
+"""What every training checkpoint holds, whatever else it does."""
+
+
+class CheckpointError(ValueError):
+    """A file that is not what rus_coach wrote there (a checkpoint, a dataset): one line naming it and why."""
+
+
+def _unreadable(path: Path, error: Exception) -> str:
+    """Why ``torch.load(path, weights_only=True)`` failed, in a few words (never its advice to lower
+    ``weights_only``: that would run code from the file)."""
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if not head:
+        return "empty file"
+    if isinstance(error, pickle.UnpicklingError) and "Unsupported global" in str(error):
+        return "it holds Python objects, and only tensors and plain containers are ever loaded"
+    if head == b"PK\x03\x04":  # the zip archive of torch.save
+        return "truncated or corrupt torch file"
+    return "not a torch file"
+
+
+def read_torch_file(path: Path, what: str, keys) -> dict:
+    """The dict saved at ``path`` by ``torch.save``, read with ``weights_only=True`` (never runs code from it).
+
+    Raises :class:`CheckpointError` "<path>: not a <what> (<reason>)" on a file that cannot be read, is not a
+    dict, or lacks any of ``keys``."""
+    try:
+        with warnings.catch_warnings():  # a foreign pickle's protocol warning is not the message
+            warnings.filterwarnings("ignore", message="Detected pickle protocol")
+            payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:
+        raise CheckpointError(f"{path}: not a {what} ({_unreadable(path, error)})") from None
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{path}: not a {what} (it holds a {type(payload).__name__}, not a dict)")
+    missing = [key for key in keys if key not in payload]
+    if missing:
+        held = sorted(map(str, payload))
+        raise CheckpointError(f"{path}: not a {what} (missing keys {missing}; it holds {held[:8]}"
+                              f"{' ...' if len(held) > 8 else ''})")
+    return payload
 
 
 def save_checkpoint(run_dir: Path, payload: dict) -> Path:
@@ -33,16 +78,15 @@ def save_checkpoint(run_dir: Path, payload: dict) -> Path:
 
 
 def load_checkpoint(path: Path) -> dict:
-    """Read a checkpoint (a file, or a run directory holding ``checkpoint.pt``) without executing code."""
+    """Read a checkpoint (a file, or a run directory holding ``checkpoint.pt``) without executing code.
+
+    A missing file raises ``FileNotFoundError``; a corrupt or foreign one :class:`CheckpointError`."""
     path = Path(path)
     if path.is_dir():
         path = path / CHECKPOINT_NAME
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
-    payload = torch.load(path, map_location="cpu", weights_only=True)
-    if not isinstance(payload, dict) or not {"config", "actor", "loss"} <= set(payload):
-        raise ValueError(f"{path} is not a rus_coach training checkpoint")
-    return payload
+    return read_torch_file(path, "rus_coach checkpoint", CHECKPOINT_KEYS)
 
 
 def buffer_contents(buffer) -> dict:

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from rus_coach.checkpoint import load_checkpoint
+from rus_coach.checkpoint import CheckpointError, load_checkpoint
 from rus_coach.config import EVAL_SEED, saved_config
 from rus_coach.envs import HQI, PHANTOMS, get_phantom
 from rus_coach.scanning import make_env
@@ -151,7 +151,10 @@ def main(argv: list[str] | None = None) -> None:
                                                   OmegaConf.from_dotlist(argv)))
     except Exception as error:
         raise SystemExit(f"invalid evaluation arguments: {error}") from None
-    policy, train_cfg = load_policy(cfg.checkpoint)
+    try:
+        policy, train_cfg = load_policy(cfg.checkpoint)
+    except CheckpointError as error:  # corrupt or foreign: one line naming the file and why
+        raise SystemExit(f"invalid evaluation arguments: {error}") from None
     result = evaluate_policy(policy, cfg.env, trials=cfg.trials, steps=cfg.steps,
                              eval_seed=train_cfg["eval_seed"] if cfg.eval_seed is None else cfg.eval_seed,
                              state=train_cfg["env"]["state"], reward_source=train_cfg["env"]["reward_source"],

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from rus_coach.checkpoint import read_torch_file
 from rus_coach.envs.ground_truth import Q_MAX, ground_truth_quality
 from rus_coach.envs.imaging import BModeSimulator, ImagingConfig
 from rus_coach.envs.phantoms import PHANTOMS, Acoustics, Layer, Phantom, get_phantom
@@ -33,6 +34,9 @@ from rus_coach.envs.task import ACTION_LIMITS
 
 RATINGS = tuple(range(1, Q_MAX + 1))
 """Ratings the classifier learns (0 comes from the force rule, not from images)."""
+
+DATASET_KEYS = ("images", "labels", "poses", "forces")
+"""What every dataset file holds (newer ones also ``offsets``, ``standoff_mm`` and ``meta``)."""
 
 _CANDIDATES = 20000
 
@@ -151,15 +155,11 @@ def save_dataset(data: dict[str, torch.Tensor], path: Path, meta: dict) -> None:
 
 
 def load_dataset(path: Path) -> dict:
-    """Read a dataset file without executing code from it."""
+    """Read a dataset file without executing code from it; a corrupt or foreign one raises ``CheckpointError``."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"dataset file {str(path)!r} does not exist")
-    data = torch.load(path, map_location="cpu", weights_only=True)
-    missing = {"images", "labels", "poses", "forces"} - set(data)
-    if missing:
-        raise ValueError(f"{path} is not a rus_coach quality dataset: missing {sorted(missing)}")
-    return data
+    return read_torch_file(path, "rus_coach quality dataset", DATASET_KEYS)
 
 
 def main(argv=None) -> None:

@@ -6,8 +6,7 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-import torch
-
+from rus_coach.checkpoint import read_torch_file
 from rus_coach.quality.model import QualityNet, QualityNetConfig
 
 PRETRAINED_FILE = "quality_net_p0.pt"
@@ -24,10 +23,7 @@ def _read(path: str) -> tuple[dict, dict]:
     file = Path(path)
     if not file.is_file():
         raise FileNotFoundError(f"quality checkpoint {path!r} does not exist")
-    # weights_only: a checkpoint never runs code when opened
-    checkpoint = torch.load(file, map_location="cpu", weights_only=True)
-    if not isinstance(checkpoint, dict) or not {"state_dict", "config"} <= set(checkpoint):
-        raise ValueError(f"{path} is not a rus_coach quality checkpoint (needs 'state_dict' and 'config')")
+    checkpoint = read_torch_file(file, "rus_coach quality checkpoint", ("state_dict", "config"))
     config = dict(checkpoint["config"])
     # checkpoints from before the spatial branch and the view head hold the architecture without them
     config.setdefault("spatial_channels", 0)

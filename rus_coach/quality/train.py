@@ -41,6 +41,7 @@ from omegaconf import OmegaConf
 from torch import nn
 from tqdm import tqdm
 
+from rus_coach.checkpoint import CheckpointError
 from rus_coach.envs.imaging import BModeSimulator, ImagingConfig
 from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.envs.task import ACTION_LIMITS
@@ -269,7 +270,10 @@ def main(raw) -> None:
         cfg = OmegaConf.to_object(raw)
     except Exception as error:  # a bad value: one clear message, no work done
         raise SystemExit(f"invalid quality-training config: {error}") from None
-    train(cfg)
+    try:
+        train(cfg)
+    except CheckpointError as error:  # dataset=FILE is corrupt or not a dataset: one line, not a traceback
+        raise SystemExit(f"invalid quality-training config: {error}") from None
 
 
 if __name__ == "__main__":
