@@ -29,6 +29,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.checkpoint import CheckpointError, load_checkpoint
+from rus_coach.cli_help import config_help, exit_with_help
 from rus_coach.config import EVAL_SEED, saved_config
 from rus_coach.envs import HQI, PHANTOMS, get_phantom
 from rus_coach.scanning import make_env
@@ -118,7 +119,7 @@ class EvaluateConfig:
     checkpoint: str = "???"
     """Checkpoint file of ``rus_coach.train`` (a run's ``checkpoint.pt``) or a run directory."""
     env: str = "p0"
-    """Phantom to evaluate on."""
+    """Phantom to evaluate on: 'p0' or 'p1'."""
     trials: int = 10
     """Trials (paper: 10)."""
     steps: int = 50
@@ -146,6 +147,10 @@ def main(argv: list[str] | None = None) -> None:
     from omegaconf import OmegaConf
 
     argv = sys.argv[1:] if argv is None else argv
+    exit_with_help(lambda: config_help("python -m rus_coach.evaluate checkpoint=PATH [KEY=VALUE ...]",
+                                       "The paper's evaluation protocol (Table I) of a trained policy on one "
+                                       "phantom: per-trial metrics, their mean and standard deviation, as JSON "
+                                       "(rus_coach/evaluate.py documents each metric).", EvaluateConfig), argv)
     try:
         cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(EvaluateConfig),
                                                   OmegaConf.from_dotlist(argv)))

@@ -180,4 +180,7 @@ def main(raw) -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli_help import exit_with_help, train_help
+
+    exit_with_help(train_help)  # before Hydra's own --help, which documents no field
     main()
