@@ -113,3 +113,11 @@ def test_evaluate_help_documents_every_field_and_its_default():
     assert f"checkpoint=required {docs['checkpoint']}" in out
     assert f"env=p0 {docs['env']}" in out and f"trials=10 {docs['trials']}" in out
     assert f"eval_seed=null {docs['eval_seed']}" in out
+
+
+def test_quality_train_help_documents_the_nested_model_fields():
+    from rus_coach.cli_help import field_docs
+    from rus_coach.quality.model import QualityNetConfig
+
+    out = _help("rus_coach.quality.train", "--help")
+    assert f"model.preset=light {field_docs(QualityNetConfig)['preset']}" in out and "epochs=16" in out

@@ -74,12 +74,15 @@ def test_valid_files_still_load(tmp_path):
     assert load_dataset(tmp_path / "data.pt")["meta"] == {"phantom": "p0"}
 
 
-def test_evaluate_cli_on_a_truncated_checkpoint_prints_one_line(tmp_path):
-    path = _truncated(tmp_path / "checkpoint_truncated.pt")
-    result = subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={path}"], cwd=ROOT,
-                            capture_output=True, text=True, timeout=300)
+@pytest.mark.parametrize("make, reason", BAD_FILES[:2], ids=["truncated", "random_bytes"])
+@pytest.mark.parametrize("command, prefix", [
+    ("rus_coach.evaluate checkpoint={path}", "invalid evaluation arguments"),
+    ("rus_coach.train resume={path} hydra.run.dir={run}", "invalid training config"),
+], ids=["evaluate", "train_resume"])
+def test_cli_on_a_bad_checkpoint_prints_one_line_and_fails(tmp_path, make, reason, command, prefix):
+    path = make(tmp_path / "checkpoint_bad.pt")
+    args = command.format(path=path, run=tmp_path / "run").split()
+    result = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode != 0
-    lines = result.stderr.strip().splitlines()
-    assert lines == [f"invalid evaluation arguments: {path}: not a rus_coach checkpoint "
-                     "(truncated or corrupt torch file)"]
+    assert result.stderr.strip().splitlines() == [f"{prefix}: {path}: not a rus_coach checkpoint ({reason})"]
     assert "weights_only=False" not in result.stderr

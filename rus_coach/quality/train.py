@@ -277,4 +277,9 @@ def main(raw) -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli_help import config_help, exit_with_help
+
+    exit_with_help(lambda: config_help("python -m rus_coach.quality.train [KEY=VALUE ...] [hydra options]",
+                                       "Train the image-quality network on simulated images (QualityTrainConfig, "
+                                       "conf/quality/train.yaml).", QualityTrainConfig))
     main()
