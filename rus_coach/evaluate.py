@@ -30,7 +30,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.checkpoint import CheckpointError, load_checkpoint
 from rus_coach.cli_help import config_help, exit_with_help
-from rus_coach.config import EVAL_SEED, saved_config
+from rus_coach.config import EVAL_SEED, ConfigError, saved_config
 from rus_coach.envs import HQI, PHANTOMS, get_phantom
 from rus_coach.scanning import make_env
 from rus_coach.envs.geometry import probe_rotation
@@ -158,8 +158,8 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"invalid evaluation arguments: {error}") from None
     try:
         policy, train_cfg = load_policy(cfg.checkpoint)
-    except CheckpointError as error:  # corrupt or foreign: one line naming the file and why
-        raise SystemExit(f"invalid evaluation arguments: {error}") from None
+    except (CheckpointError, ConfigError, FileNotFoundError) as error:  # missing, corrupt, foreign or of an older
+        raise SystemExit(f"invalid evaluation arguments: {error}") from None  # version: one line naming why
     result = evaluate_policy(policy, cfg.env, trials=cfg.trials, steps=cfg.steps,
                              eval_seed=train_cfg["eval_seed"] if cfg.eval_seed is None else cfg.eval_seed,
                              state=train_cfg["env"]["state"], reward_source=train_cfg["env"]["reward_source"],
