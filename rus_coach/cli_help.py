@@ -156,17 +156,6 @@ def config_help(usage: str, summary: str, cls: type, groups: str = "", epilog: s
     return "\n".join(parts + (["", epilog] if epilog else []))
 
 
-def train_help() -> str:
-    """``python -m rus_coach.train --help``: its config groups and every field of ``TrainConfig``."""
-    from rus_coach.config import TrainConfig
-
-    return config_help("python -m rus_coach.train [GROUP=OPTION ...] [KEY=VALUE ...] [-m] [hydra options]",
-                       f"{TrainConfig.__doc__} Schema: rus_coach/config.py.", TrainConfig,
-                       groups_help(config_groups(CONF_DIR, "train.yaml", exclude=("quality",))),
-                       "Hydra: -m/--multirun sweeps comma-separated values (seed=0,1,2); --cfg job prints the "
-                       "composed config;\n--hydra-help lists Hydra's own options.")
-
-
 def help_requested(argv: list[str] | None = None) -> bool:
     """Whether the command line asks for help (``--help`` or ``-h``)."""
     return any(arg in HELP_FLAGS for arg in (sys.argv[1:] if argv is None else argv))

@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from rus_coach.analysis import records
 from rus_coach.checkpoint import load_checkpoint, run_finished, save_checkpoint
+from rus_coach.cli_help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
@@ -230,8 +231,15 @@ def main(raw) -> None:
     train(cfg, run_dir, payload)
 
 
-if __name__ == "__main__":
-    from rus_coach.cli_help import exit_with_help, train_help
+def help_text() -> str:
+    """``python -m rus_coach.train --help``: its config groups and every field of ``TrainConfig``."""
+    return config_help("python -m rus_coach.train [GROUP=OPTION ...] [KEY=VALUE ...] [-m] [hydra options]",
+                       f"{TrainConfig.__doc__} Schema: rus_coach/config.py.", TrainConfig,
+                       groups_help(config_groups(CONF_DIR, "train.yaml", exclude=("quality",))),
+                       "Hydra: -m/--multirun sweeps comma-separated values (seed=0,1,2); --cfg job prints the "
+                       "composed config;\n--hydra-help lists Hydra's own options.")
 
-    exit_with_help(train_help)  # before Hydra's own --help, which documents no field
+
+if __name__ == "__main__":
+    exit_with_help(help_text)  # before Hydra's own --help, which documents no field
     main()
