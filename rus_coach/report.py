@@ -83,7 +83,8 @@ UNITS = {"n_hqi_gt": "images", "n_hqi_pred": "images", "first_hqi_step_gt": "ste
          "err_p": "m", "err_o": "rad", "err_f": "N"}
 """The unit of each evaluation metric (``rus_coach.evaluate.METRICS``)."""
 REFERENCE_LABELS = {"scripted": "scripted sonographer (knows the optimum: the ceiling)",
-                    "random": "random actions (the floor)"}
+                    "random": "random actions (the floor)",
+                    "expert": "approximate expert pi_hat (fitted to the coach's actions)"}
 
 
 def table_rows(evaluations: dict, references: dict | None = None) -> list[str]:

@@ -26,6 +26,7 @@ from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, storable
 from rus_coach.config import TrainConfig
 from rus_coach.envs import HQI
+from rus_coach.evaluate import evaluate_policy
 from rus_coach.scanning import make_env
 from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
@@ -43,9 +44,16 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     if cfg.coaching.every == 0:
         return NoCoaching()
     expert = make_expert_policy(actor, cfg.coaching.expert.min_scale)  # pi(a | s, theta_hat*), actor's form
+    short = cfg.coaching.expert
+
+    def judge_expert(policy) -> dict:  # the protocol in short, on the training phantom, from the expert's own seed
+        return evaluate_policy(policy, cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
+                               state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+
     return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
                                                           terminate_quality=None),
-                           expert, run_dir, cfg.seed, terminate_quality=cfg.env.terminate_quality)
+                           expert, run_dir, cfg.seed, terminate_quality=cfg.env.terminate_quality,
+                           judge_expert=judge_expert if short.eval_trials else None)
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:

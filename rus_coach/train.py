@@ -159,6 +159,9 @@ def evaluate_and_report(run: Run) -> dict:
     evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
     references = {name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
                   for name, make in REFERENCE_POLICIES.items()}
+    if run.coaching.sessions:  # pi_hat judged on its own, beside the actor it is meant to teach
+        references["expert"] = {phantom: evaluation(run_dir, cfg, run.coaching.expert, phantom, "expert")
+                                for phantom in EVAL_PHANTOMS}
     status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
               "train_wall_s": counters["wall_s"], "report": "report.md",  # relative: records hold no absolute paths
               "coaching": coaching_summary(cfg), "coaching_every": cfg.coaching.every,

@@ -6,7 +6,7 @@ import torch
 from tensordict import TensorDict
 
 from rus_coach.coaching.expert_policy import fit_expert_policy, make_expert_policy
-from rus_coach.coaching.reward import CoachReward, smoothness_reward
+from rus_coach.coaching.reward import MAX_AUX_WEIGHT, PRIOR_FRACTION, CoachReward, smoothness_reward
 from rus_coach.losses.testing import tiny_actor
 
 
@@ -85,6 +85,52 @@ def test_anchored_weight_learning_keeps_w_u_and_raises_the_coach_weight_within_i
     restored = CoachReward(width=1.0, max_aux_weight=0.2)
     restored.load_state_dict(reward.state_dict())
     assert torch.equal(restored.weights, after) and len(restored.pairs) == 10
+
+
+def _sessions(reward, coach_reward_needed: bool, sessions: int = 10):
+    """Pairs of 20-step trajectories: the coached one wins by r_c alone (a little less r_u), or by r_u alone."""
+    generator = torch.Generator().manual_seed(0)
+    for _ in range(sessions):
+        robot = torch.stack([torch.rand(20, generator=generator), 0.2 * torch.rand(20, generator=generator),
+                             -0.1 * torch.rand(20, generator=generator)], -1)
+        coach = robot.clone()
+        if coach_reward_needed:
+            coach[:, 0] -= 0.05
+            coach[:, 1] += 0.5
+        else:
+            coach[:, 0] += 0.5
+            coach[:, 1] = 0.2 * torch.rand(20, generator=generator)
+        reward.add_preference(coach, robot)
+
+
+def test_weights_move_off_their_prior_as_far_as_the_preferences_require():
+    """Preferences only r_c explains raise w_c towards its bound, more with more sessions; preferences r_u
+    explains leave it at its small prior (it used to stay near half its bound either way)."""
+    prior = CoachReward(width=1.0).weights
+    assert prior[1] == pytest.approx(PRIOR_FRACTION * MAX_AUX_WEIGHT)
+    one, ten = CoachReward(width=1.0), CoachReward(width=1.0)
+    _sessions(one, True, sessions=1)
+    _sessions(ten, True, sessions=10)
+    one.fit_weights()
+    ten.fit_weights()
+    assert 3 * prior[1] < one.weights[1] < ten.weights[1] < MAX_AUX_WEIGHT
+    assert ten.weights[1] > 0.9 * MAX_AUX_WEIGHT
+    explained = CoachReward(width=1.0)
+    _sessions(explained, False)
+    explained.fit_weights()
+    assert explained.weights[1] < 1.5 * prior[1] and explained.weights[2] < 1.5 * prior[2]
+    assert ten.margin(*ten.pairs[0]) > 0 and explained.margin(*explained.pairs[0]) > 0
+
+
+def test_coach_reward_of_a_no_contact_state_is_zero():
+    reward = CoachReward(width=1.0)
+    features = torch.randn(10, 8)
+    reward.add_segment(features, torch.full((10,), 4))
+    in_contact = reward.coach_reward(features, reward_u=torch.full((10,), 0.8))
+    lifted = reward.coach_reward(features, reward_u=torch.zeros(10))
+    assert torch.all(in_contact > 0.9) and torch.all(lifted == 0)
+    terms = reward.terms(torch.zeros(10), features, torch.zeros(10, 6))
+    assert torch.all(terms[:, 1] == 0)
 
 
 def test_combined_reward_is_the_weighted_sum_of_the_terms():

@@ -60,3 +60,36 @@ def test_span_grows_with_the_size_of_the_correction():
     increments = np.array([0.005, 0.003, 0.02, 0.02, 0.05, 1.25])
     spans = [correction_span(scale * increments, increments) for scale in (0.5, 2.0, 5.0)]
     assert spans[0] < spans[1] < spans[2]
+
+
+INCREMENTS = np.array([0.005, 0.003, 0.02, 0.02, 0.05, 1.25])
+"""The task's largest per-step change of each component (``TaskConfig.max_increment``)."""
+
+
+def _executed_targets(corrected: np.ndarray, start_target: np.ndarray) -> np.ndarray:
+    """What the controller is commanded when it follows ``corrected`` with clipped increment actions."""
+    from rus_coach.coaching.session import actions_along
+
+    return start_target + np.cumsum(actions_along(corrected, start_target, INCREMENTS) * INCREMENTS, axis=0)
+
+
+@pytest.mark.parametrize("increments_of_correction", [1, 3, 4, 6, 8, 10])
+@pytest.mark.parametrize("robot_speed", [0.0, 0.5])
+def test_the_largest_corrections_arrive_within_5_percent_at_pc(increments_of_correction, robot_speed):
+    """mu = 1: the commanded target reaches Pi^r + a^c at p^c (was 0.72-0.97 of a^c for 3-10 increments, clipped)."""
+    from rus_coach.coaching.session import followable_correction
+
+    centre = ACTION_LIMITS.mean(axis=1)
+    half_range = (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) / 2
+    for component in range(6):
+        for sign in (1.0, -1.0):
+            a_c = np.zeros(6)
+            a_c[component] = sign * min(increments_of_correction * INCREMENTS[component], half_range[component])
+            targets = np.repeat(centre[None] - 0.5 * a_c, 50, axis=0)  # room for the correction in the workspace
+            drift = np.zeros(6)
+            drift[component] = sign * robot_speed * INCREMENTS[component]  # the robot itself moving the same way
+            targets = targets + np.arange(1, 51)[:, None] * drift * 0.2
+            t_c, span, corrected = followable_correction(targets, 10, a_c, 1.0, targets[0] - drift * 0.2, INCREMENTS)
+            executed = _executed_targets(corrected, targets[0] - drift * 0.2)
+            arrived = (executed[t_c] - targets[t_c])[component] / a_c[component]
+            assert arrived == pytest.approx(1.0, abs=0.05), (component, sign, span)

@@ -193,6 +193,15 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
     sessions = (run / "coaching.csv").read_text().splitlines()
     assert sessions[0].startswith("env_steps,coach_sessions") and len(sessions) == 3
     assert "w_c" in sessions[0] and "expert_nll" in sessions[0]
+    header = sessions[0].split(",")
+    rows = [dict(zip(header, line.split(","))) for line in sessions[1:]]
+    for row in rows:  # what each session taught: the weights' margin, R^c's HQI share, pi_hat's own scanning
+        assert float(row["coach_preference_margin"]) == float(row["coach_preference_margin"])
+        assert 0.0 <= float(row["coach_buffer_hqi_share"]) <= 1.0
+        assert 0.0 <= float(row["expert_hqi_per_trial"]) <= 50.0
+    for phantom in ("p0", "p1"):  # the full protocol for pi_hat beside the actor
+        assert len(json.loads((run / f"eval_expert_{phantom}.json").read_text())["trials"]["n_hqi_gt"]) == 2
+    assert "| approximate expert pi_hat" in (run / "report.md").read_text()
     corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
     assert corrections and {"t_c", "a_c", "window", "mu", "quality_before", "quality_after"} <= set(corrections[0])
     assert "coach_step_loss_coach_kl" in (run / "metrics.csv").read_text().splitlines()[0]

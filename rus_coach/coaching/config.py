@@ -77,9 +77,17 @@ class ExpertSection:
     """Coach actions are clamped to +-edge for the fit (a tanh-Normal's density is infinite at +-1)."""
     min_scale: float = 0.3
     """Floor on the expert's pre-tanh standard deviation (MLE on a few coached steps collapses it)."""
+    eval_trials: int = 5
+    """Trials of the short evaluation of the expert after each session (its HQIs per trial go to coaching.csv;
+    0: none); the full protocol runs for it at the end of the run beside the actor."""
+    eval_seed: int = 515
+    """Seed of the initial poses of that short evaluation (its own: not the runs' eval seeds)."""
 
     def __post_init__(self) -> None:
         positive_int("coaching.expert.fit_steps", self.fit_steps)
+        positive_int("coaching.expert.eval_trials", self.eval_trials, minimum=0)
+        require(isinstance(self.eval_seed, int) and not isinstance(self.eval_seed, bool),
+                "coaching.expert.eval_seed", self.eval_seed, "an integer")
         require(isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,
                 "coaching.expert.action_edge", self.action_edge, "a number in (0, 1)")
         positive_number("coaching.expert.min_scale", self.min_scale)

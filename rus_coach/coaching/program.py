@@ -39,6 +39,7 @@ from rus_coach.coaching.expert_policy import fit_expert_policy
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
 from rus_coach.coaching.config import CoachingConfig
+from rus_coach.envs.ground_truth import HQI
 from rus_coach.envs.task import Q_MAX
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.sac import make_loss
@@ -60,6 +61,8 @@ class NoCoaching:
 
     sessions = 0
     wall_s = 0.0
+    expert = None
+    """No approximate expert policy without coaching."""
 
     def make_loss(self, actor, qvalue, agent, optim):
         """The SAC loss and its target updater (``rus_coach.sac.make_loss``)."""
@@ -100,10 +103,13 @@ class CoachingProgram:
         seed: seed of the coach and of the reward model.
         terminate_quality: the training task's termination rating, applied to the coach data
             (the coaching env itself never terminates, so the corrected trajectory runs its course).
+        judge_expert: runs a short form of the evaluation protocol for a policy and returns its result
+            (``rus_coach.evaluate.evaluate_policy``'s): pi_hat is judged on its own after each session
+            (None: not judged).
     """
 
     def __init__(self, config: CoachingConfig, make_coaching_env, expert_policy, run_dir: Path, seed: int,
-                 terminate_quality: int | None = Q_MAX) -> None:
+                 terminate_quality: int | None = Q_MAX, judge_expert=None) -> None:
         self.config = config
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
@@ -119,6 +125,7 @@ class CoachingProgram:
         self.wall_s = 0.0
         self.seed = seed
         self.terminate_quality = terminate_quality
+        self.judge_expert = judge_expert
         self.replay = None
         self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
 
@@ -172,6 +179,7 @@ class CoachingProgram:
         robot_data = storable(result.robot_segment(), is_coach=False)
         self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
         likelihood = self.reward.fit_weights()
+        margin = self.reward.margin(self._terms(coach_data), self._terms(robot_data))
         stored = self.buffer[: len(self.buffer)]
         nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
                                 steps=self.config.expert.fit_steps, seed=self.seed + self.sessions,
@@ -182,6 +190,9 @@ class CoachingProgram:
         self.sessions += 1
         self.next_session += self.config.every
         self._refresh_replay_coach_reward()
+        judged = {}
+        if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
+            judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
         elapsed = time.perf_counter() - start
         self.wall_s += elapsed
         weights = self.reward.weights
@@ -189,8 +200,11 @@ class CoachingProgram:
                 "coach_quality_before": result.corrections[0].quality_before,
                 "coach_quality_after": result.corrections[-1].quality_after,
                 "coach_segment_steps": len(coach_data),
-                "coach_preference_loglik": likelihood, "coach_bank_states": len(self.reward.bank),
-                "coach_reward_sigma": self.reward.sigma, "expert_nll": nll, "coach_session_s": elapsed,
+                "coach_buffer_rows": len(stored),
+                "coach_buffer_hqi_share": float((stored.get(("next", "quality_gt")) >= HQI).float().mean()),
+                "coach_preference_loglik": likelihood, "coach_preference_margin": margin,
+                "coach_bank_states": len(self.reward.bank),
+                "coach_reward_sigma": self.reward.sigma, "expert_nll": nll, **judged, "coach_session_s": elapsed,
                 **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
@@ -222,16 +236,18 @@ class CoachingProgram:
     def stored(self, indices: torch.Tensor, transitions: TensorDict) -> None:
         """r_c of transitions just written to R at ``indices`` (nothing to do before the first session)."""
         if self._caching and self.started:
-            self.replay_coach_reward[indices] = self.reward.coach_reward(transitions.get(("next", "observation")))
+            self.replay_coach_reward[indices] = self.reward.coach_reward(transitions.get(("next", "observation")),
+                                                                         transitions.get(("next", "reward_u")))
 
     def _refresh_replay_coach_reward(self, chunk: int = 8192) -> None:
         """Recompute r_c of every row of R (after the bank changed)."""
         if not self._caching or not len(self.replay):
             return
-        features = self.replay[: len(self.replay)].get(("next", "observation"))  # a view, no copy
+        rows = self.replay[: len(self.replay)]
+        features, reward_u = rows.get(("next", "observation")), rows.get(("next", "reward_u"))  # views, no copies
         for start in range(0, len(features), chunk):
-            part = features[start: start + chunk]
-            self.replay_coach_reward[start: start + len(part)] = self.reward.coach_reward(part)
+            part = slice(start, min(start + chunk, len(features)))
+            self.replay_coach_reward[part] = self.reward.coach_reward(features[part], reward_u[part])
 
     def coach_batch(self) -> TensorDict | None:
         """A batch from R^c (None while it is empty): ``update.batch_size`` rows for a coaching

@@ -35,6 +35,8 @@ from rus_coach.envs.ground_truth import Q_MAX
 TERMS = ("r_u", "r_c", "r_pi")
 MAX_AUX_WEIGHT = 1.0 / Q_MAX
 """Default bound of w_c and w_Pi: one rating step of eq. (2)."""
+PRIOR_FRACTION = 0.1
+"""w_c and w_Pi before any preference, and where the fit's L2 prior pulls them: a tenth of their bound."""
 
 
 def smoothness_reward(action: torch.Tensor) -> torch.Tensor:
@@ -62,7 +64,8 @@ class CoachReward:
         self.bank = torch.zeros(0, 0)
         self.step_distances = torch.zeros(0)
         self.sigma = 1.0
-        self.logits = torch.zeros(len(TERMS))
+        self.prior_logits = torch.full((len(TERMS),), float(torch.logit(torch.tensor(PRIOR_FRACTION))))
+        self.logits = self.prior_logits.clone()
         self.pairs: list[tuple[torch.Tensor, torch.Tensor]] = []
 
     def weights_of(self, logits: torch.Tensor) -> torch.Tensor:
@@ -91,18 +94,20 @@ class CoachReward:
         coached_step = float(self.step_distances.median()) if len(self.step_distances) else 1.0
         self.sigma = self.width * coached_step
 
-    def coach_reward(self, features: torch.Tensor) -> torch.Tensor:
-        """r_c [B] in [0, 1]: exp(-d^2 / (2 sigma^2)) with d the distance to the nearest coach state."""
+    def coach_reward(self, features: torch.Tensor, reward_u: torch.Tensor | None = None) -> torch.Tensor:
+        """r_c [B] in [0, 1]: exp(-d^2 / (2 sigma^2)) with d the distance to the nearest coach state, and 0 where
+        the probe has no contact (``reward_u`` = 0, eq. 2's no-contact reward), as for eq. (2) itself."""
         features = features.detach().float().reshape(len(features), -1)
         if self.bank.numel() == 0:
             return torch.zeros(len(features))
         nearest = torch.cdist(features, self.bank).min(dim=1).values
-        return torch.exp(-0.5 * (nearest / self.sigma) ** 2)
+        r_c = torch.exp(-0.5 * (nearest / self.sigma) ** 2)
+        return r_c if reward_u is None else r_c * (reward_u.detach().reshape(-1) > 0)
 
     def terms(self, reward_u: torch.Tensor, next_features: torch.Tensor, action: torch.Tensor,
               coach_reward: torch.Tensor | None = None) -> torch.Tensor:
         """[B, 3] (r_u, r_c, r_Pi) of transitions; ``coach_reward``: their r_c if already known (e.g. cached)."""
-        r_c = self.coach_reward(next_features) if coach_reward is None else coach_reward
+        r_c = self.coach_reward(next_features, reward_u) if coach_reward is None else coach_reward
         return torch.stack([reward_u.reshape(-1).float(), r_c, smoothness_reward(action.float())], dim=-1)
 
     def combined(self, terms: torch.Tensor) -> torch.Tensor:
@@ -113,22 +118,33 @@ class CoachReward:
         """Record that the trajectory with step terms ``preferred`` [T, 3] beat ``other`` [T', 3]."""
         self.pairs.append((preferred.detach().float(), other.detach().float()))
 
-    def fit_weights(self, steps: int = 300, lr: float = 0.05) -> float:
-        """Maximise sum log sigmoid(R_w(preferred) - R_w(other)) over the pairs; returns the final likelihood."""
+    def fit_weights(self, steps: int = 100) -> float:
+        """Maximise sum log sigmoid(R_w(preferred) - R_w(other)) over the pairs, minus a small L2 pull of the
+        logits towards the prior (``PRIOR_FRACTION``), to convergence (L-BFGS: two parameters, a smooth
+        objective); returns the final mean log-likelihood per pair. The evidence grows with the pairs, the
+        prior does not: preferences that r_u alone explains leave w_c and w_Pi near the prior, preferences only
+        the coach reward explains raise w_c towards its bound, the more so the more sessions agree."""
         if not self.pairs:
             return float("nan")
         gaps = torch.stack([p.sum(0) - o.sum(0) for p, o in self.pairs])   # [P, 3] return differences per term
         scale = gaps.abs().mean().clamp_min(1e-6)
         logits = self.logits.clone().requires_grad_(True)
-        optimiser = torch.optim.Adam([logits], lr=lr)
-        for _ in range(steps):
-            log_likelihood = torch.nn.functional.logsigmoid(gaps @ self.weights_of(logits) / scale).mean()
-            loss = -log_likelihood + self.prior * (logits**2).sum()
+        optimiser = torch.optim.LBFGS([logits], lr=1.0, max_iter=steps, line_search_fn="strong_wolfe")
+
+        def objective() -> torch.Tensor:
             optimiser.zero_grad()
+            log_likelihood = torch.nn.functional.logsigmoid(gaps @ self.weights_of(logits) / scale).sum()
+            loss = -log_likelihood + self.prior * ((logits - self.prior_logits) ** 2).sum()
             loss.backward()
-            optimiser.step()
+            return loss
+
+        optimiser.step(objective)
         self.logits = logits.detach()
-        return float(log_likelihood.detach())
+        return float(torch.nn.functional.logsigmoid(gaps @ self.weights / scale).mean())
+
+    def margin(self, preferred: torch.Tensor, other: torch.Tensor) -> float:
+        """R_w(preferred) - R_w(other) under the current weights: how clearly eq. (6) ranks a pair."""
+        return float((preferred.sum(0) - other.sum(0)) @ self.weights)
 
     def state_dict(self) -> dict:
         return {"bank": self.bank, "sigma": self.sigma, "logits": self.logits, "step_distances": self.step_distances,

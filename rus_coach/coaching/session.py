@@ -58,6 +58,27 @@ class SessionResult:
         return self.robot_transitions[self.segment[0]: self.segment[1]]
 
 
+def followable_correction(targets: np.ndarray, t_c: int, a_c: np.ndarray, mu: float, start_target: np.ndarray,
+                          increments: np.ndarray) -> tuple[int, int, np.ndarray]:
+    """(t_c, span, Pi^c) of a correction the controller can follow up to p^c, so that it arrives whole.
+
+    The span starts at the shortest the bump alone allows (``correction_span``) and grows while the robot's own
+    motion plus the bump would still need more than one increment per step before p^c; p^c is moved to at
+    least ``span`` steps into the episode, where the whole rising piece fits. Where no span would do (the
+    robot itself already moving at full speed the same way), the shortest is used.
+    """
+    steps = len(targets)
+    first = None
+    for span in range(min(correction_span(a_c, increments, mu), steps - 1), steps):
+        t = int(np.clip(t_c, span, steps - 1))
+        corrected = deform(targets, t, a_c, mu, span)
+        first = first or (t, span, corrected)
+        previous = np.vstack([start_target[None], corrected[:-1]])
+        if np.max(np.abs(corrected - previous)[: t + 1] / increments) <= 1.0 + 1e-9:
+            return t, span, corrected
+    return first
+
+
 def _rollout(env, start: TensorDict, actions=None, policy=None, steps: int = 50) -> TensorDict:
     """Step the (batch-1) env from ``start`` with fixed ``actions`` [T, 6] or a policy; returns [T] transitions."""
     td = step_mdp(start.clone().set("action", torch.zeros(1, 6)).set("next", start.clone()), keep_other=False)
@@ -107,11 +128,8 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
         t_c, a_c, group = coach.correct(targets, quality, focus)
-        span = correction_span(a_c, increments)
-        # the controller moves the target by at most one increment per step: a correction
-        # needs its whole rising half inside the episode to be reachable
-        t_c = focus = int(np.clip(t_c, span, steps - 1))
-        preferred = deform(targets, t_c, a_c, mu, span)
+        t_c, span, preferred = followable_correction(targets, t_c, a_c, mu, start_target, increments)
+        focus = t_c
         env.restore(initial, 0)
         executed = _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
                             steps=steps)

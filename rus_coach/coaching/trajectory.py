@@ -4,7 +4,8 @@ A coach's corrective action a^c at the point p^c of the robot's trajectory
 Pi^r is propagated to a local region: Pi^c = Pi^r + mu * Pi^o(a^c), where the
 offset Pi^o is a piecewise minimum-jerk trajectory with control points at
 p^c and at one point on either side, ``span`` steps away (a time distance
-that grows with the size of the correction, see :func:`correction_span`).
+that grows with the size of the correction, so that the controller can follow
+it: see :func:`correction_span`).
 Each piece is the quintic that minimises the integral of squared jerk between
 its end conditions (position, velocity, acceleration), here zero offset with
 zero velocity and acceleration at the window's ends and the full offset, at
@@ -52,15 +53,20 @@ def min_jerk(x0, v0, a0, x1, v1, a1, duration, t) -> np.ndarray:
     return np.tensordot(powers, k, axes=([-1], [0]))
 
 
-def correction_span(a_c, increments, base: int = 2, per_increment: float = 1.0, max_span: int = 10) -> int:
-    """Half-window (steps) of a correction: larger corrections deform a longer stretch.
+PEAK_SPEED = 15.0 / 8.0
+"""Peak speed of the minimum-jerk piece relative to its mean: d/ds (10 s^3 - 15 s^4 + 6 s^5) at s = 1/2."""
 
-    ``a_c`` [6] is the correction in physical units, ``increments`` [6] the
-    largest per-step change of each component: the span is ``base`` plus
-    ``per_increment`` steps for each step the largest component would need.
+
+def correction_span(a_c, increments, mu: float = 1.0, base: int = 2) -> int:
+    """Half-window (steps) of a correction: the shortest whose rising piece needs no more than one increment
+    per step (at least ``base``).
+
+    The controller moves the target by at most ``increments`` [6] per step, and the rising piece of
+    ``mu * a_c`` over ``span`` steps moves fastest, ``PEAK_SPEED * mu * a_c / span`` per step, at its middle:
+    a shorter span would be clipped and the executed correction would fall short of ``a_c``.
     """
-    steps_needed = float(np.max(np.abs(np.asarray(a_c, float)) / np.asarray(increments, float)))
-    return int(np.clip(round(base + per_increment * steps_needed), 1, max_span))
+    steps_needed = float(np.max(np.abs(mu * np.asarray(a_c, float)) / np.asarray(increments, float)))
+    return max(base, int(np.ceil(PEAK_SPEED * steps_needed - 1e-9)))
 
 
 def offset(length: int, t_c: int, a_c, span: int) -> np.ndarray:
