@@ -1,7 +1,12 @@
 """Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
 
-    python experiments/coaching_effect.py [--steps 20000] [--seeds 0 1 2] [--schedules none every_2k every_1k every_500]
-        [--report-only]
+    python experiments/coaching_effect.py [--scale quick|medium] [--steps N] [--seeds 0 1 2] [--schedules ...]
+        [--jobs 2] [--report-only]
+
+``--scale medium`` is the pre-registered comparison of ``benchmarks/results/medium/PLAN.md``: 50k env steps,
+none vs coaching every 5k / 2.5k / 1.25k, seeds 0-4, two runs at a time on one thread each, every run
+then evaluated with 50 trials on P0 and P1 from the plan's final eval seed (the policy and, for coached runs,
+its approximate expert), in ``benchmarks/results/medium/runs/<schedule>/seed<k>/``.
 
 Each (schedule, seed) is one ``python -m rus_coach.train`` run in
 ``benchmarks/results/quick/runs/<schedule>/seed<k>/``, the folders of the
@@ -18,8 +23,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -28,26 +35,48 @@ from rus_coach.analysis import records
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
+RESULTS = ROOT / "benchmarks" / "results"
+FINAL_EVAL_SEED = 60417
+"""The medium comparison's final evaluation seed (benchmarks/results/medium/PLAN.md): used for nothing else."""
+SCALES = {
+    "quick": {"steps": 20000, "seeds": [0, 1, 2], "schedules": ["none", "every_2k", "every_1k", "every_500"],
+              "runs": RESULTS / "quick" / "runs", "out": RESULTS / "coaching_effect", "final_trials": None},
+    "medium": {"steps": 50000, "seeds": [0, 1, 2, 3, 4], "schedules": ["none", "every_5k", "every_2500", "every_1250"],
+               "runs": RESULTS / "medium" / "runs", "out": RESULTS / "medium", "final_trials": 50},
+}
+"""Per scale: steps, seeds, schedules (conf/schedule/), run folders, report folder, final-evaluation trials."""
 
 
-def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str]) -> Path:
+def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], final_trials: int | None = None) -> Path:
+    """Train one run (resume=auto: a finished run is skipped, a killed one continued from its checkpoint) and,
+    with ``final_trials``, evaluate it and its expert on P0 and P1 from ``FINAL_EVAL_SEED``."""
     run_dir = out / schedule / f"seed{seed}"
-    # resume=auto: a finished run is skipped, a killed one continued from its checkpoint
     overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
                  "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={run_dir}", *extra]
-    subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True)
+    one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True, env=one_thread)
+    for phantom in ("p0", "p1") if final_trials else ():
+        which = {"trials": final_trials, "eval_seed": FINAL_EVAL_SEED}
+        path = records.evaluation_path(run_dir, phantom, **which)
+        if not path.is_file():
+            subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run_dir}", f"env={phantom}",
+                            f"trials={final_trials}", f"eval_seed={FINAL_EVAL_SEED}", f"out={path}"], cwd=ROOT,
+                           check=True, env=one_thread, stdout=subprocess.DEVNULL)
+        evaluate_expert(run_dir, phantom, **which)
     return run_dir
 
 
-def evaluate_expert(run_dir: Path) -> dict | None:
-    """The run's final approximate expert policy under the same protocol on P0 (None without coaching).
+def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = None,
+                    eval_seed: int | None = None) -> dict | None:
+    """The run's final approximate expert policy under the protocol (the run's own trials and eval seed unless
+    given; None without coaching).
 
     A diagnostic: if the expert scans better than the actor, the coach's knowledge reached
     pi(a | s, theta_hat*) but not the policy it is meant to pull.
     """
-    path = records.evaluation_path(run_dir, "p0", policy="expert")
+    path = records.evaluation_path(run_dir, phantom, trials=trials, eval_seed=eval_seed, policy="expert")
     if path.is_file():
-        return records.evaluation(run_dir, "p0", policy="expert")
+        return json.loads(path.read_text())
     if not records.coaching(run_dir):  # an uncoached run has no expert (and needs no checkpoint to say so)
         return None
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
@@ -63,7 +92,8 @@ def evaluate_expert(run_dir: Path) -> dict | None:
     cfg = saved_config(payload)
     expert = make_expert_policy(policy_from_checkpoint(payload), cfg.coaching.expert.min_scale)
     expert.load_state_dict(payload["coaching"]["expert"])
-    result = evaluate_policy(expert, "p0", trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
+    result = evaluate_policy(expert, phantom, trials=trials or cfg.logger.eval_trials,
+                             eval_seed=cfg.eval_seed if eval_seed is None else eval_seed,
                              state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
     path.write_text(json.dumps(result, indent=2))
     return result
@@ -89,25 +119,36 @@ def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--schedules", nargs="+", default=["none", "every_2k", "every_1k", "every_500"])
-    parser.add_argument("--runs", type=Path, default=ROOT / "benchmarks" / "results" / "quick" / "runs",
-                        help="where the run folders are (and go)")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "coaching_effect",
-                        help="where the summary goes")
+    parser.add_argument("--scale", choices=sorted(SCALES), default="quick", help="the presets of the options below")
+    parser.add_argument("--steps", type=int, default=None)
+    parser.add_argument("--seeds", type=int, nargs="+", default=None)
+    parser.add_argument("--schedules", nargs="+", default=None)
+    parser.add_argument("--runs", type=Path, default=None, help="where the run folders are (and go)")
+    parser.add_argument("--out", type=Path, default=None, help="where the summary goes")
+    parser.add_argument("--jobs", type=int, default=1, help="runs at a time, one thread each (at most one per core)")
     parser.add_argument("--report-only", action="store_true", help="rebuild the summary from the recorded runs")
     parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
     args = parser.parse_args()
+    preset = SCALES[args.scale]
+    for name in ("steps", "seeds", "schedules", "runs", "out"):
+        if getattr(args, name) is None:
+            setattr(args, name, preset[name])
     if args.steps < 1 or not args.seeds:
         parser.error("--steps must be >= 1 and --seeds non-empty")
+    if not 1 <= args.jobs <= (os.cpu_count() or 1):
+        parser.error(f"--jobs must be between 1 and the {os.cpu_count()} cores, got {args.jobs}")
     for schedule in args.schedules:
         if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
             parser.error(f"unknown schedule {schedule!r}; valid: "
                          f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
-    for schedule in args.schedules if not args.report_only else ():
-        for seed in args.seeds:
-            run_one(schedule, seed, args.steps, args.runs, args.overrides)
+    pending = [] if args.report_only else [(schedule, seed) for seed in args.seeds for schedule in args.schedules]
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:  # each job a subprocess on one thread
+        for done in [pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides,
+                                 preset["final_trials"]) for schedule, seed in pending]:
+            done.result()
+    if args.scale == "medium":  # its report (tests on seed means) is written once every run has finished
+        print(f"medium runs finished: {args.runs}")
+        return
     summary = summarise(args.runs, args.schedules, args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},

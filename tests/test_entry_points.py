@@ -1,5 +1,6 @@
 """Smoke runs of the command-line entry points in a subprocess, with tiny settings."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -154,3 +155,21 @@ def test_quality_accuracy_benchmark_scores_fresh_images_of_both_phantoms(tmp_pat
         assert results[phantom]["exact"] == pytest.approx(np.trace(confusion) / 20)
     bad = _run("benchmarks/quality_accuracy.py", "--n", "2", check=False)
     assert bad.returncode != 0 and "--n must be >= 5" in bad.stderr
+
+
+def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_final_seed(tmp_path):
+    """experiments/coaching_effect.py --scale medium at tiny size: a coached run, then 50-trial evaluations of
+    its policy and of its approximate expert on both phantoms from the plan's final eval seed."""
+    from conftest import TINY
+
+    runs = tmp_path / "runs"
+    result = _run("experiments/coaching_effect.py", "--scale", "medium", "--steps", "96", "--seeds", "0",
+                  "--schedules", "every_1250", "--runs", str(runs), "--out", str(tmp_path / "out"),
+                  *[o for o in TINY if not o.startswith("total_steps")], "coaching.every=48",
+                  "coaching.expert.fit_steps=5", "coaching.coach.max_corrections=2", check=False)
+    assert result.returncode == 0, result.stderr[-2000:]
+    run = runs / "every_1250" / "seed0"
+    for name in ("eval_p0_50trials_seed60417.json", "eval_p1_50trials_seed60417.json",
+                 "eval_expert_p0_50trials_seed60417.json", "eval_expert_p1_50trials_seed60417.json"):
+        evaluation = json.loads((run / name).read_text())
+        assert evaluation["eval_seed"] == 60417 and len(evaluation["trials"]["n_hqi_gt"]) == 50
