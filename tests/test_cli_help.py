@@ -100,7 +100,9 @@ def test_train_help_documents_every_field_its_default_and_the_groups():
     assert f"env.phantom=p0 {field_docs(EnvSection)['phantom']}" in out
     assert "env.terminate_quality=5" in out and "logger.wandb.mode=offline" in out
     assert "coaching: mixed_rows, paper (default: paper)" in out
-    assert "schedule: every_10k, every_1k" in out and "+schedule=OPTION" in out
+    schedules = out.split(" schedule: ", 1)[1].split("(", 1)[0]  # the help is already one line here
+    assert {"none", "every_5k", "every_10k", "every_20k", "every_1k"} <= set(schedules.replace(",", " ").split())
+    assert "+schedule=OPTION" in out
     assert "schema" not in out.replace("the schema's default", "")
 
 
