@@ -176,6 +176,9 @@ class LoggerSection:
     """Write an evaluation video at the end of the run."""
     eval_trials: int = 10
     """Trials of the final evaluation on each phantom (paper: 10)."""
+    eval_references: bool = True
+    """Also evaluate the scripted sonographer and random actions under the same protocol (the report's
+    ceiling and floor rows)."""
     wandb: WandbSection = field(default_factory=WandbSection)
     """Weights & Biases settings."""
 
@@ -183,6 +186,7 @@ class LoggerSection:
         positive_int("logger.log_every", self.log_every)
         positive_int("logger.checkpoint_every", self.checkpoint_every)
         positive_int("logger.eval_trials", self.eval_trials)
+        boolean("logger.eval_references", self.eval_references)
         if isinstance(self.wandb, dict):
             self.wandb = WandbSection(**self.wandb)
 

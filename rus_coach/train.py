@@ -158,7 +158,7 @@ def evaluate_and_report(run: Run) -> dict:
     cfg, run_dir, counters = run.cfg, run.run_dir, run.counters
     evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
     references = {name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
-                  for name, make in REFERENCE_POLICIES.items()}
+                  for name, make in REFERENCE_POLICIES.items() if cfg.logger.eval_references}
     if run.coaching.sessions:  # pi_hat judged on its own, beside the actor it is meant to teach
         references["expert"] = {phantom: evaluation(run_dir, cfg, run.coaching.expert, phantom, "expert")
                                 for phantom in EVAL_PHANTOMS}

@@ -84,7 +84,7 @@ def _kill_when(process: subprocess.Popen, ready, timeout: float = 300) -> None:
 
 def test_a_run_killed_during_its_evaluation_resumes_to_its_report(tmp_path):
     run = tmp_path / "run"
-    process = _start(run)
+    process = _start(run, "logger.eval_references=true")
     _kill_when(process, lambda: (run / "eval_p0.json").is_file())
     assert (run / "eval_p0.json").is_file() and not (run / "status.json").exists()
     assert load_checkpoint(run)["finished"]  # trained and checkpointed, not yet evaluated and reported
