@@ -99,6 +99,90 @@ def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = 
     return result
 
 
+MEDIUM_AS_PAPER = {"none": "none", "every_5k": "every_20k", "every_2500": "every_10k", "every_1250": "every_5k"}
+"""The medium arms as the paper's policies (its schedules at a quarter of its steps)."""
+MEDIUM_TARGET = ("every_1250", "none")
+"""The plan's primary comparison: coached every 1.25k against no coaching, on P0."""
+
+
+def _mean_sd(values: np.ndarray, digits: int = 3) -> str:
+    return f"{np.mean(values):.{digits}g} +- {np.std(values):.2g}"
+
+
+def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[int]) -> Path:
+    """``out/README.md`` and ``summary.json`` of the pre-registered medium comparison (PLAN.md): per arm and
+    phantom the seed means, each coached arm's difference to none with its exact permutation p and seed-bootstrap
+    CI, pi_hat's figures, the learning curves with seed bands, and the plan's target judged."""
+    from rus_coach.analysis.compare import MEASURES, seed_means, seed_statistics
+    from rus_coach.analysis.curves import plot_learning_curves
+
+    which = {"trials": SCALES["medium"]["final_trials"], "eval_seed": FINAL_EVAL_SEED}
+    runs = {arm: [runs_dir / arm / f"seed{k}" for k in seeds] for arm in schedules}
+    missing = [str(run) for group in runs.values() for run in group
+               if not records.evaluation_path(run, "p1", **which).is_file()]
+    if missing:
+        raise SystemExit(f"these runs have not finished their final evaluation (rerun the same command to "
+                         f"continue them): {missing}")
+    summary: dict = {"seeds": seeds, "eval_seed": FINAL_EVAL_SEED, "trials": which["trials"], "arms": {}}
+    lines = ["# Coaching at 50k env steps: the pre-registered comparison", "",
+             "Plan (written before the runs): [PLAN.md](PLAN.md). Command: "
+             "`python experiments/coaching_effect.py --scale medium --jobs 2`. "
+             f"{len(seeds)} seeds per arm; each run's {which['trials']} trials from eval seed {FINAL_EVAL_SEED} "
+             "reduced to their mean; differences to `none` tested on the seed means (one-sided exact permutation "
+             "p, seed-bootstrap 95 % CI).", ""]
+    for phantom in ("p0", "p1"):
+        lines += [f"## {phantom.upper()}", "", "| arm | HQIs per trial | trials with an HQI | first HQI step | "
+                  "err_p (m) | err_o (rad) | err_f (N) | HQIs - none [95 % CI], p | first HQI - none [95 % CI], p |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        baseline = {key: seed_means(runs["none"], phantom, key, **which) for key in MEASURES} if "none" in runs else {}
+        for arm in schedules:
+            means = {key: seed_means(runs[arm], phantom, key, **which) for key in
+                     ("n_hqi_gt", "first_hqi_step_gt", "err_p", "err_o", "err_f")}
+            with_hqi = sum(int((records.trials(run, phantom, "n_hqi_gt", **which) > 0).sum()) for run in runs[arm])
+            tests = {key: seed_statistics(means[key], baseline[key], alternative)
+                     for key, alternative in MEASURES.items() if arm != "none" and baseline}
+            summary["arms"].setdefault(arm, {})[phantom] = {
+                "seed_means": {k: v.tolist() for k, v in means.items()}, "trials_with_hqi": with_hqi, "tests": tests}
+            cells = [f"{t['difference']:+.3g} [{t['ci'][0]:+.3g}, {t['ci'][1]:+.3g}], p = {t['p']:.3g}"
+                     for t in tests.values()] or ["-", "-"]
+            lines.append(f"| {arm} | {_mean_sd(means['n_hqi_gt'])} | {with_hqi} / {len(seeds) * which['trials']} | "
+                         f"{_mean_sd(means['first_hqi_step_gt'])} | {_mean_sd(means['err_p'])} | "
+                         f"{_mean_sd(means['err_o'])} | {_mean_sd(means['err_f'])} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["## pi_hat, the approximate expert", "",
+              "| arm | pi_hat HQIs per trial on P0 (final protocol) | on P1 | mean of its per-session short "
+              "evaluations (5 trials) |", "|---|---|---|---|"]
+    for arm in (a for a in schedules if a != "none"):
+        expert = {p: np.array([records.trials(run, p, "n_hqi_gt", policy="expert", **which).mean()
+                               for run in runs[arm]]) for p in ("p0", "p1")}
+        short = [float(row["expert_hqi_per_trial"]) for run in runs[arm] for row in records.coaching(run)
+                 if row.get("expert_hqi_per_trial")]
+        summary["arms"][arm]["expert"] = {p: v.tolist() for p, v in expert.items()} | {"per_session": short}
+        lines.append(f"| {arm} | {_mean_sd(expert['p0'])} | {_mean_sd(expert['p1'])} | "
+                     f"{np.mean(short) if short else float('nan'):.3g} |")
+    curves = plot_learning_curves({MEDIUM_AS_PAPER[arm]: group for arm, group in runs.items()},
+                                  out / "learning_curves.png", step_scale=0.25,
+                                  title="50k steps on P0: normalised training reward, mean +- std over seeds")
+    summary["convergence_step"] = curves
+    lines += ["", "![learning curves](learning_curves.png)", "", "## The plan's target", ""]
+    coached, none = MEDIUM_TARGET
+    if coached in runs and none in runs:
+        p0 = summary["arms"][coached]["p0"]
+        ratio = np.mean(p0["seed_means"]["n_hqi_gt"]) / max(np.mean(summary["arms"][none]["p0"]["seed_means"]
+                                                                    ["n_hqi_gt"]), 1e-12)
+        order = [np.mean(summary["arms"][a]["p0"]["seed_means"]["n_hqi_gt"])
+                 for a in ("every_1250", "every_2500", "every_5k", "none") if a in runs]
+        checks = {"HQIs >= 2x none": bool(ratio >= 2), "HQIs p < 0.05": p0["tests"]["n_hqi_gt"]["p"] < 0.05,
+                  "first HQI earlier, p < 0.05": p0["tests"]["first_hqi_step_gt"]["p"] < 0.05,
+                  "means ordered 1.25k >= 2.5k >= 5k >= none": all(x >= y for x, y in zip(order, order[1:]))}
+        summary["target"] = {"ratio_to_none": float(ratio), **checks}
+        lines += [f"- {name}: {'met' if ok else 'missed'}" for name, ok in checks.items()]
+        lines.append(f"- every_1250 / none HQIs per trial on P0: {ratio:.2f}")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+    return out / "README.md"
+
+
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
     summary = {}
     for schedule in schedules:
@@ -146,8 +230,9 @@ def main() -> None:
         for done in [pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides,
                                  preset["final_trials"]) for schedule, seed in pending]:
             done.result()
-    if args.scale == "medium":  # its report (tests on seed means) is written once every run has finished
-        print(f"medium runs finished: {args.runs}")
+    if args.scale == "medium":  # its report: tests on seed means, once every run has finished
+        args.out.mkdir(parents=True, exist_ok=True)
+        print(f"report: {medium_report(args.runs, args.out, args.schedules, args.seeds)}")
         return
     summary = summarise(args.runs, args.schedules, args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -173,3 +173,4 @@ def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_
                  "eval_expert_p0_50trials_seed60417.json", "eval_expert_p1_50trials_seed60417.json"):
         evaluation = json.loads((run / name).read_text())
         assert evaluation["eval_seed"] == 60417 and len(evaluation["trials"]["n_hqi_gt"]) == 50
+    assert "## pi_hat, the approximate expert" in (tmp_path / "out" / "README.md").read_text()
