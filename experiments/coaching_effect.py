@@ -51,8 +51,11 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], f
     """Train one run (resume=auto: a finished run is skipped, a killed one continued from its checkpoint) and,
     with ``final_trials``, evaluate it and its expert on P0 and P1 from ``FINAL_EVAL_SEED``."""
     run_dir = out / schedule / f"seed{seed}"
+    inside = Path(os.path.relpath(run_dir, ROOT)) if run_dir.resolve().is_relative_to(ROOT) else run_dir
+    # the run folder as the run's own records name it: relative to the repository, no absolute paths
     overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
-                 "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={run_dir}", *extra]
+                 "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={inside}",
+                 "hydra.output_subdir=null", *extra]  # config.yaml is the run's config record; Hydra's copy holds cwd
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True, env=one_thread)
     for phantom in ("p0", "p1") if final_trials else ():

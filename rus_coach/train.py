@@ -33,6 +33,7 @@ from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from rus_coach.analysis import records
+from rus_coach.analysis.paths import portable
 from rus_coach.checkpoint import load_checkpoint, run_finished, save_checkpoint
 from rus_coach.cli_help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
@@ -75,8 +76,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     open_run_folder(run_dir, cfg)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
-    log.info("%s %s: %d env steps, %s, %d thread(s)", "resuming" if resume_payload else "training", run_dir,
-             cfg.total_steps, coaching_summary(cfg), threads)
+    log.info("%s %s: %d env steps, %s, %d thread(s)", "resuming" if resume_payload else "training",
+             portable(str(run_dir)), cfg.total_steps, coaching_summary(cfg), threads)  # records: no absolute paths
     if run.training_done:  # killed after its last checkpoint: only the evaluation and report are missing
         return evaluate_and_report(run)
     counters, coaching, timer = run.counters, run.coaching, run.timer
@@ -170,7 +171,7 @@ def evaluate_and_report(run: Run) -> dict:
     report = write_report(run_dir, cfg, run.logger.rows, evaluations, run.actor, references, status)
     run.logger.finish()
     write_json(run_dir / "status.json", status)
-    log.info("run finished: %s (report %s)", run_dir, report)
+    log.info("run finished: %s (report %s)", portable(str(run_dir)), report.name)
     return status
 
 
@@ -229,7 +230,7 @@ def main(raw) -> None:
     except Exception as error:  # OmegaConf validation errors wrap the ValueError
         raise SystemExit(f"invalid training config: {error}") from None
     if raw.resume == "auto" and run_finished(run_dir):
-        log.info("run %s already finished; skipped", run_dir)
+        log.info("run %s already finished; skipped", portable(str(run_dir)))
         return
     train(cfg, run_dir, payload)
 
