@@ -96,8 +96,7 @@ def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = 
     expert = make_expert_policy(policy_from_checkpoint(payload), cfg.coaching.expert.min_scale)
     expert.load_state_dict(payload["coaching"]["expert"])
     result = evaluate_policy(expert, phantom, trials=trials or cfg.logger.eval_trials,
-                             eval_seed=cfg.eval_seed if eval_seed is None else eval_seed,
-                             state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+                             eval_seed=cfg.eval_seed if eval_seed is None else eval_seed, env=cfg.env)
     path.write_text(json.dumps(result, indent=2))
     return result
 

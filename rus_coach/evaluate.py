@@ -80,10 +80,14 @@ def summarise(per_trial: dict[str, np.ndarray]) -> dict:
 
 def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
                     state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
-                    quality_checkpoint: str | None = None) -> dict:
+                    quality_checkpoint: str | None = None, env=None) -> dict:
     """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary.
 
-    ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one)."""
+    ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one).
+    ``env``: a training config's env section, whose state, reward source and eta replace the three arguments
+    (a run's policies are judged under the state and reward they were trained with)."""
+    if env is not None:
+        state, reward_source, eta = env.state, env.reward_source, env.eta
     env = make_env(phantom, batch_size=trials, seed=eval_seed, state=state, reward_source=reward_source, eta=eta,
                    terminate_quality=None, max_episode_steps=steps, quality_checkpoint=quality_checkpoint)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):

@@ -48,7 +48,7 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
 
     def judge_expert(policy) -> dict:  # the protocol in short, on the training phantom, from the expert's own seed
         return evaluate_policy(policy, cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
-                               state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+                               env=cfg.env)
 
     return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
                                                           terminate_quality=None),

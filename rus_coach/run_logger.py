@@ -19,7 +19,6 @@ from omegaconf import OmegaConf
 from rus_coach.analysis import records
 from rus_coach.config import LoggerSection
 
-METRICS_FILE = "metrics.csv"
 LOG_FILE = "train.log"
 LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
 """The line format of ``train.log`` (Hydra's own)."""

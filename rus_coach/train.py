@@ -143,8 +143,7 @@ def evaluation(run_dir: Path, cfg: TrainConfig, policy, phantom: str, name: str 
     path = records.evaluation_path(run_dir, phantom, policy=name)
     if path.is_file():
         return json.loads(path.read_text())
-    result = evaluate_policy(policy, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed,
-                             state=cfg.env.state, reward_source=cfg.env.reward_source, eta=cfg.env.eta)
+    result = evaluate_policy(policy, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed, env=cfg.env)
     write_json(path, result)
     log.info("evaluated %s on %s: %.2f HQIs per trial", name or "the policy", phantom, result["mean"]["n_hqi_gt"])
     return result
