@@ -7,6 +7,7 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
+from torchrl.data import Bounded
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss
 
@@ -181,3 +182,47 @@ def test_layer_norm_critics_from_the_config_normalise_every_hidden_layer_in_the_
     loss, _ = make_loss(actor, qvalue, agent, OptimSection())
     assert [step[0] for step in loss._q_plan] == ["linear", "norm", "act", "linear", "norm", "act", "linear"]
     env.close()
+
+
+def _relu_pair(layer_norm: bool):
+    """FusedSACLoss with ReLU networks (the training default's activation) twice: hand-written backward, autograd."""
+    pair = []
+    for hand_backward in (True, False):
+        torch.manual_seed(1)
+        net = nn.Sequential(MLP(in_features=OBS, out_features=2 * ACT, num_cells=[16, 16], activation_class=nn.ReLU),
+                            NormalParamExtractor())
+        actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+                                   in_keys=["loc", "scale"], spec=Bounded(-1.0, 1.0, shape=(ACT,)),
+                                   distribution_class=TanhNormal)
+        norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": 16}] * 2} if layer_norm else {}
+        qvalue = tiny_qvalue(OBS, ACT)
+        qvalue.module = MLP(in_features=OBS + ACT, out_features=1, num_cells=[16, 16], activation_class=nn.ReLU,
+                            **norm)
+        loss = CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT), alpha_init=0.7,
+                              hand_backward=hand_backward)
+        loss.make_value_estimator(gamma=0.9)
+        pair.append(loss)
+    return pair
+
+
+@pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
+def test_hand_written_backward_gives_autograds_values_and_gradients(layer_norm):
+    hand, autograd = _relu_pair(layer_norm)
+    assert hand._actor_stack and hand._q_stack
+    (values, grads), (ref_values, ref_grads) = (_values_and_grads(hand, _batch()), _values_and_grads(autograd, _batch()))
+    assert values.keys() == ref_values.keys() and grads.keys() == ref_grads.keys()
+    for key in ref_values:
+        torch.testing.assert_close(values[key], ref_values[key], rtol=1e-6, atol=1e-6, msg=key)
+    for name in ref_grads:
+        torch.testing.assert_close(grads[name], ref_grads[name], rtol=1e-5, atol=1e-6, msg=name)
+    # each term moves only its own parameters there too: the actor term none of the critics'
+    hand.zero_grad()
+    torch.manual_seed(2)
+    hand(_batch())["loss_actor"].backward()
+    assert all(p.grad is None or float(p.grad.abs().max()) == 0 for p in hand.qvalue_network_params.values(True, True))
+    assert hand.log_alpha.grad is None or float(hand.log_alpha.grad.abs()) == 0
+
+
+def test_hand_backward_must_be_a_bool():
+    with pytest.raises(ValueError, match="hand_backward must be True or False"):
+        FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), hand_backward="yes")

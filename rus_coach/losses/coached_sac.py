@@ -108,5 +108,5 @@ class CoachedSACLoss(FusedSACLoss):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._runs_fused():
             return super().forward(tensordict).update(self.policy_kl.terms(tensordict))
-        policy = self.policy_loc_scale(tensordict.get(self._actor_key))  # shared by the actor term and the KL
-        return self.sac_terms(tensordict, policy).update(self.policy_kl.terms(tensordict, policy))
+        policy, next_policy = self.policy_pair(tensordict)  # pi_theta(. | s): shared by the actor term and the KL
+        return self.sac_terms(tensordict, policy, next_policy).update(self.policy_kl.terms(tensordict, policy))

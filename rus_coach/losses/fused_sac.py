@@ -14,7 +14,11 @@ parameters with plain tensor operations (a whole update: 0.7x the time):
   by the same operations as TorchRL's ``TanhNormal.rsample_and_log_prob``;
 - the N critics (and their targets) run together, one ``baddbmm`` per layer on
   the stacked ``[N, out, in]`` weights the loss already holds;
-- the TD(0) target is SAC v2's ``r + gamma (1 - terminated) (min_i Q'_i - alpha log pi)``.
+- the TD(0) target is SAC v2's ``r + gamma (1 - terminated) (min_i Q'_i - alpha log pi)``;
+- with ``hand_backward`` (the default), each MLP runs once per update over both of its row sets
+  (the actor over s and s', the critics over (s, a) and (s, a~)) as one autograd node whose
+  backward is written out (``rus_coach.losses.mlp_stack``): weights learn from the rows whose
+  term owns them, a~ gets the actor term's gradient, nothing else goes back.
 
 Same random draws in the same order, same reductions, same ``out_keys`` and
 state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
@@ -38,6 +42,8 @@ from torchrl.modules.distributions.utils import safetanh_noeps
 from torchrl.objectives import SACLoss
 from torchrl.objectives.utils import distance_loss
 from torchrl.objectives.value import TD0Estimator
+
+from rus_coach.losses.mlp_stack import StackLayout, activations, layer_params, mlp_stack, supports
 
 
 def _mlp_plan(root: nn.Module, mlp: MLP, what: str) -> list:
@@ -152,6 +158,10 @@ class FusedSACLoss(SACLoss):
         fused: None (default): the direct computation where the networks and the value estimator
             allow it, TorchRL's ``SACLoss`` code otherwise; True: the direct computation or an error
             naming what stands in its way; False: TorchRL's code.
+        hand_backward: in the direct computation, run each MLP (the actor on s and s' together, the N
+            critics on (s, a) and (s, a~) together) as one node with a hand-written backward
+            (``rus_coach.losses.mlp_stack``) where it is Linear [LayerNorm] ReLU/Tanh layers (default
+            True); False: op by op through autograd (the same values, to float rounding).
         **sac_kwargs: any other ``SACLoss`` argument.
 
     Out keys: those of ``SACLoss`` (``loss_actor``, ``loss_qvalue``, ``loss_alpha``, and the
@@ -173,10 +183,14 @@ class FusedSACLoss(SACLoss):
         ['loss_actor', 'loss_alpha', 'loss_qvalue']
     """
 
-    def __init__(self, actor_network, qvalue_network, *, fused: bool | None = None, **sac_kwargs) -> None:
+    def __init__(self, actor_network, qvalue_network, *, fused: bool | None = None, hand_backward: bool = True,
+                 **sac_kwargs) -> None:
         if fused is not None and not isinstance(fused, bool):
             raise ValueError(f"fused must be True, False or None (fused where the networks allow), got {fused!r}")
+        if not isinstance(hand_backward, bool):
+            raise ValueError(f"hand_backward must be True or False, got {hand_backward!r}")
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
+        self.hand_backward = hand_backward
         self._fused_required = fused is True
         self.fused = fused is not False
         if self.fused:
@@ -202,6 +216,8 @@ class FusedSACLoss(SACLoss):
         if self.tensor_keys.action not in self._q_keys:
             raise ValueError(f"the critic's in_keys {self._q_keys} must include the action {self.tensor_keys.action!r}")
         self._q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
+        self._actor_stack = supports(self._actor.plan) and self._actor.plain_tanh_normal
+        self._q_stack = supports(self._q_plan)
 
     def _runs_fused(self) -> bool:
         """Whether this call takes the direct computation (the TD(0) estimator can be set after construction)."""
@@ -218,13 +234,32 @@ class FusedSACLoss(SACLoss):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._runs_fused():
             return super().forward(tensordict)
-        return self.sac_terms(tensordict, self.policy_loc_scale(tensordict.get(self._actor_key)))
+        return self.sac_terms(tensordict, *self.policy_pair(tensordict))
 
-    def sac_terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor]) -> TensorDictBase:
-        """``SACLoss.forward`` (v2) with (loc, scale) of pi_theta(. | s) on these rows given: the same terms, draws
-        (the target's next action first, then the actor's) and reductions."""
-        loss_qvalue, value_metadata = self.qvalue_v2_loss(tensordict)
-        loss_actor, metadata_actor = self._actor_loss_with(tensordict, policy)
+    def policy_pair(self, tensordict: TensorDictBase) -> tuple[tuple[torch.Tensor, torch.Tensor], tuple | None]:
+        """(loc, scale) of pi_theta(. | s) (differentiable) and, where one actor pass computes both, of
+        pi_theta(. | s') (detached; else None, computed with the target)."""
+        observation = tensordict.get(self._actor_key)
+        if not (self.hand_backward and self._actor_stack):
+            return self.policy_loc_scale(observation), None
+        rows = observation.shape[0]
+        both = torch.cat([observation, tensordict.get(("next", self._actor_key))]).detach()
+        out = mlp_stack(both, layer_params(self._actor.plan, self.actor_network_params),
+                        activations(self._actor.plan), StackLayout(weight_rows=slice(0, rows)))
+        loc, scale = self._actor.extractor(out)
+        return (loc[:rows], scale[:rows]), (loc[rows:].detach(), scale[rows:].detach())
+
+    def sac_terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor],
+                  next_policy: tuple[torch.Tensor, torch.Tensor] | None = None) -> TensorDictBase:
+        """``SACLoss.forward`` (v2) with (loc, scale) of pi_theta(. | s) on these rows given (and of
+        pi_theta(. | s'), else computed here): the same terms, draws (the target's next action first, then the
+        actor's) and reductions."""
+        if self.hand_backward and self._q_stack:
+            loss_qvalue, value_metadata, loss_actor, metadata_actor = self._critic_and_actor_terms(
+                tensordict, policy, next_policy)
+        else:
+            loss_qvalue, value_metadata = self._qvalue_loss_with(tensordict, next_policy)
+            loss_actor, metadata_actor = self._actor_loss_with(tensordict, policy)
         weights = self._maybe_get_priority_weight(tensordict)
         loss_alpha = self._reduce_loss(self._alpha_loss(log_prob=metadata_actor["log_prob"]), tensordict=tensordict,
                                        weights=weights)
@@ -254,13 +289,15 @@ class FusedSACLoss(SACLoss):
         x = x.expand(self.num_qvalue_nets, *x.shape)
         return _run_plan(x, self._q_plan, params, True).squeeze(-1)
 
-    def _target_value(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """SAC v2's TD(0) target r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a' | s')), [B]."""
+    def _target_value(self, tensordict: TensorDictBase, next_policy: tuple | None = None) -> torch.Tensor:
+        """SAC v2's TD(0) target r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a' | s')), [B];
+        ``next_policy``: (loc, scale) of pi(. | s') where already computed."""
         keys = self.value_estimator.tensor_keys
         with torch.no_grad():
             next_td = tensordict.get("next")
-            next_action, next_log_prob = self._actor.rsample_and_log_prob(
-                *self.policy_loc_scale(next_td.get(self._actor_key)))
+            if next_policy is None:
+                next_policy = self.policy_loc_scale(next_td.get(self._actor_key))
+            next_action, next_log_prob = self._actor.rsample_and_log_prob(*next_policy)
             next_q = self.qvalues(next_td, next_action, self.target_qvalue_network_params)
             next_value = (next_q - self._alpha * next_log_prob).min(0)[0]
             reward = next_td.get(keys.reward).squeeze(-1)
@@ -271,12 +308,45 @@ class FusedSACLoss(SACLoss):
     def qvalue_v2_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if not self._runs_fused():
             return super().qvalue_v2_loss(tensordict)
-        weights = self._maybe_get_priority_weight(tensordict)
-        target_value = self._target_value(tensordict)  # drawn first, as in SACLoss.forward
+        return self._qvalue_loss_with(tensordict)
+
+    def _qvalue_loss_with(self, tensordict: TensorDictBase, next_policy: tuple | None = None):
+        """The critic term, sum_i (Q_i(s, a) - target)^2 reduced over rows, and the rows' |TD error|."""
+        target_value = self._target_value(tensordict, next_policy)  # drawn first, as in SACLoss.forward
         pred_val = self.qvalues(tensordict, tensordict.get(self.tensor_keys.action), self.qvalue_network_params)
+        return self._critic_term(tensordict, pred_val, target_value)
+
+    def _critic_term(self, tensordict: TensorDictBase, pred_val: torch.Tensor, target_value: torch.Tensor):
+        weights = self._maybe_get_priority_weight(tensordict)
         loss_qval = distance_loss(pred_val, target_value.expand_as(pred_val), loss_function=self.loss_function).sum(0)
         loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
         return loss_qval, {"td_error": (pred_val - target_value).abs().detach().max(0)[0]}
+
+    def _critic_and_actor_terms(self, tensordict: TensorDictBase, policy: tuple, next_policy: tuple | None):
+        """Both terms with one pass of the N critics over (s, a) and (s, a~) (``mlp_stack``): the critic term's
+        gradient reaches the critics' weights from the (s, a) rows only, the actor term's reaches a~ only (the
+        critics detached there, as in ``SACLoss``). Draws as ``SACLoss``: the target's a' first, then a~."""
+        target_value = self._target_value(tensordict, next_policy)
+        action, log_prob = self._actor.rsample_and_log_prob(*policy)
+        rows = action.shape[0]
+        inputs, start, cols = [], 0, None
+        for key in self._q_keys:
+            if key == self.tensor_keys.action:
+                value = torch.cat([tensordict.get(key), action.detach()])
+                cols = slice(start, start + value.shape[-1])
+            else:
+                value = tensordict.get(key)
+                value = torch.cat([value, value])
+            inputs.append(value)
+            start += value.shape[-1]
+        layout = StackLayout(weight_rows=slice(0, rows), input_rows=slice(rows, 2 * rows), input_cols=cols)
+        q = mlp_stack(torch.cat(inputs, -1).detach(), layer_params(self._q_plan, self.qvalue_network_params),
+                      activations(self._q_plan), layout, input_port=action).squeeze(-1)
+        loss_qval, value_metadata = self._critic_term(tensordict, q[:, :rows], target_value)
+        weights = self._maybe_get_priority_weight(tensordict)
+        loss_actor = self._reduce_loss(self._alpha * log_prob - q[:, rows:].min(0)[0], tensordict=tensordict,
+                                       weights=weights)
+        return loss_qval, value_metadata, loss_actor, {"log_prob": log_prob.detach()}
 
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if not self._runs_fused():
