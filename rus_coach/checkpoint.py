@@ -98,15 +98,19 @@ def buffer_contents(buffer) -> dict:
     return buffer[: len(buffer)].clone().to_dict() if len(buffer) else {}
 
 
-def restore_buffer(buffer, contents: dict) -> None:
-    """Refill a replay buffer from :func:`buffer_contents`."""
+def restore_buffer(buffer, contents: dict, keys: list | None = None) -> None:
+    """Refill a replay buffer from :func:`buffer_contents`; ``keys``: only those (with ``reward_u`` and
+    ``is_coach``), as the buffer stores them now (a checkpoint of older code kept every key)."""
     if contents:
         from tensordict import TensorDict
 
         first = next(iter(contents.values()))
         while isinstance(first, dict):
             first = next(iter(first.values()))
-        buffer.extend(TensorDict.from_dict(contents, batch_size=[len(first)]))
+        rows = TensorDict.from_dict(contents, batch_size=[len(first)])
+        if keys is not None:
+            rows = rows.select(*keys, ("next", "reward_u"), "is_coach")
+        buffer.extend(rows)
 
 
 def run_finished(run_dir: Path) -> bool:

@@ -23,7 +23,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
-from rus_coach.coaching.program import CoachingProgram, NoCoaching, storable
+from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys, storable
 from rus_coach.config import TrainConfig
 from rus_coach.envs import HQI
 from rus_coach.evaluate import evaluate_policy
@@ -139,6 +139,7 @@ class Run:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.env, self.actor, self.loss, self.target_updater = env, actor, loss, target_updater
         self.optimizers, self.replay, self.coaching = optimizers, replay, coaching
+        self.stored_keys = replay_keys(loss)  # R keeps what the update reads
         self.counters = {"env_steps": 0, "updates": 0, "episodes": 0, "wall_s": 0.0, "phase_s": {}}
         self.config = OmegaConf.to_container(OmegaConf.structured(cfg))
         self.logger: RunLogger | None = None
@@ -174,7 +175,7 @@ class Run:
     def store(self, batch: TensorDict) -> None:
         """Collected transitions into R (without images), and coaching's note of them."""
         self.episodes.update(batch)
-        transitions = storable(batch, is_coach=False)
+        transitions = storable(batch, is_coach=False, keys=self.stored_keys)
         self.coaching.stored(self.replay.extend(transitions), transitions)
         self.counters["env_steps"] += batch.numel()
 
@@ -218,7 +219,7 @@ class Run:
         self.actor.load_state_dict(state["actor"])
         for name, opt in self.optimizers.items():
             opt.load_state_dict(state["optimizers"][name])
-        restore_buffer(self.replay, state["replay_buffer"])
+        restore_buffer(self.replay, state["replay_buffer"], self.stored_keys)
         torch.set_rng_state(state["rng"]["torch"])
         self.env.set_rng_state(state["rng"]["env"])
         self.counters = dict(state["counters"])

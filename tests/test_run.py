@@ -98,3 +98,21 @@ def test_the_thread_count_the_environment_asks_for_is_kept(monkeypatch):
         assert threads.use_threads(None) == threads.machine_cores()
     finally:
         torch.set_num_threads(before)
+
+
+def test_replay_rows_keep_what_the_update_reads_and_old_checkpoints_restore_into_them(tmp_path):
+    run = Run.from_config(tiny_config(every=16), tmp_path / "a")
+    _collect_and_update(run)
+    stored = set(run.replay[:1].keys(True, True)) - {"index"}
+    expected = {*run.loss.in_keys, ("next", "reward_u"), ("next", "quality_gt")}
+    assert stored == expected, stored ^ expected
+    assert run.coaching.stored_keys == run.stored_keys  # R^c's rows keep the same keys
+    # a checkpoint of the code that kept every key (probe pose, force, truncated...) restores into these rows
+    state = run.state_dict()
+    rows = state["replay_buffer"]
+    rows["probe_pose"] = torch.zeros(len(run.replay), 7)
+    rows["next"]["truncated"] = torch.zeros(len(run.replay), 1, dtype=torch.bool)
+    again = Run.from_config(tiny_config(every=16), tmp_path / "b", resume=state)
+    assert set(again.replay[:1].keys(True, True)) - {"index"} == expected
+    _collect_and_update(again, batches=1)  # and new rows join them
+    assert len(again.replay) == len(run.replay) + 8

@@ -45,14 +45,30 @@ from rus_coach.losses import CoachedSACLoss
 from rus_coach.sac import make_loss
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
-"""Per-step keys the updates never read, kept out of the replay buffers."""
+"""Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
+
+IS_COACH = "is_coach"
+REWARD_U = ("next", "reward_u")
+GROUND_TRUTH = ("next", "quality_gt")
 
 
-def storable(batch: TensorDict, is_coach: bool) -> TensorDict:
-    """Flattened transitions for a replay buffer: no images, ``reward_u`` kept beside the reward, ``is_coach`` set."""
-    flat = batch.reshape(-1).exclude(*NOT_STORED, *[("next", k) for k in NOT_STORED])
-    flat.set(("next", "reward_u"), flat.get(("next", "reward")).clone())
-    flat.set("is_coach", torch.full((flat.shape[0], 1), is_coach, dtype=torch.bool))
+def replay_keys(loss) -> list:
+    """The keys a replay row keeps: what the loss reads (its ``in_keys``), the ground-truth rating of the next
+    image (the coach's bank, the coach buffer's HQI share and the value diagnostics read it); ``storable``
+    adds eq. (2)'s reward ``reward_u`` (eq. 6 relabels from it) and ``is_coach``."""
+    return list(dict.fromkeys([key for key in loss.in_keys if key != IS_COACH] + [GROUND_TRUTH]))
+
+
+def storable(batch: TensorDict, is_coach: bool, keys: list | None = None) -> TensorDict:
+    """Flattened transitions for a replay buffer: ``keys`` (``replay_keys``; without them everything but
+    images and actuation details), ``reward_u`` kept beside the reward, ``is_coach`` set."""
+    flat = batch.reshape(-1)
+    if keys is None:
+        flat = flat.exclude(*NOT_STORED, *[("next", k) for k in NOT_STORED])
+    else:
+        flat = flat.select(*keys)
+    flat.set(REWARD_U, flat.get(("next", "reward")).clone())
+    flat.set(IS_COACH, torch.full((flat.shape[0], 1), is_coach, dtype=torch.bool))
     return flat
 
 
@@ -127,6 +143,7 @@ class CoachingProgram:
         self.terminate_quality = terminate_quality
         self.judge_expert = judge_expert
         self.replay = None
+        self.stored_keys: list | None = None  # set with the loss (make_loss): what R^c's rows keep
         self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
 
     @property
@@ -144,8 +161,10 @@ class CoachingProgram:
 
     def make_loss(self, actor, qvalue, agent, optim):
         """SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)."""
-        return make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
-                         kl_coef=self.config.update.kl_coef)
+        loss, updater = make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
+                                  kl_coef=self.config.update.kl_coef)
+        self.stored_keys = replay_keys(loss)  # R^c keeps what R keeps
+        return loss, updater
 
     def sac_batch(self, sample: TensorDict) -> TensorDict:
         """A batch from R as a SAC update sees it: eq. (6) once coaching has started and, under
@@ -172,11 +191,11 @@ class CoachingProgram:
                              max_corrections=self.config.coach.max_corrections,
                              steps=self.env.config.task.max_episode_steps,
                              terminate_quality=self.terminate_quality)
-        coach_data = storable(result.preferred_segment(), is_coach=True)
+        coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
         self.buffer.extend(coach_data)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
         self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
-        robot_data = storable(result.robot_segment(), is_coach=False)
+        robot_data = storable(result.robot_segment(), is_coach=False, keys=self.stored_keys)
         self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
         likelihood = self.reward.fit_weights()
         margin = self.reward.margin(self._terms(coach_data), self._terms(robot_data))
@@ -265,7 +284,7 @@ class CoachingProgram:
                 else torch.zeros(0)}
 
     def load_state_dict(self, state: dict) -> None:
-        restore_buffer(self.buffer, state["buffer"])
+        restore_buffer(self.buffer, state["buffer"], self.stored_keys)
         self.reward.load_state_dict(state["reward"])
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
         self.wall_s = float(state["wall_s"])
