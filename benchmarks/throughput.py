@@ -10,7 +10,8 @@ so that the ratios hold on a noisy machine:
 1. env steps/s of the paper's env (physics, B-mode imaging, quality encoder) at batch 1 and 16;
 2. SAC updates/s of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
    coach batch of 128): TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
-   optim.fused_adam=false``, "before") and the defaults ("after"); the update's FLOPs over the
+   optim.fused_adam=false``), the fused terms through autograd op by op (``hand_backward=False``,
+   the default until issue 20) and the defaults (hand-written MLP backward); the update's FLOPs over the
    dense matmul rate measured here at the update's own layer shape (256 x 256 x 256): the
    fraction of this CPU's matmul speed the update reaches;
 3. end-to-end ``rus_coach.train`` at UTD 1 (defaults: 8 cells, 16 updates per 16 env steps,
@@ -63,8 +64,9 @@ from rus_coach.run import Run, make_train_env
 from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
-TARGETS = {"ratio_vs_sb3": (">=", 1.3), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
-           "update_matmul_fraction": (">=", 0.40)}
+TARGETS = {"ratio_vs_sb3": (">=", 1.6), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
+           "update_matmul_fraction": (">=", 0.50), "coached_run_minutes": ("<=", 40.0)}
+"""Issue 20's targets, judged on the projected 200k-step run (the update's fraction on its own timing)."""
 
 
 # SB3's critics are plain MLPs and its SAC does not clip gradients: our side runs plain critics too (the default
@@ -130,14 +132,17 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
     coach_rows = data[:128].clone()
     coach_rows.set("is_coach", torch.ones(128, 1, dtype=torch.bool))
-    variants = {"torchrl": (False, False), "fused": (True, True)}
+    # (fused loss, fused Adam, hand-written MLP backward): TorchRL's code; the fused terms through autograd
+    # op by op (the default until issue 20); the defaults
+    variants = {"torchrl": (False, False, False), "fused_autograd": (True, True, False), "fused": (True, True, True)}
     setups = {}
-    for name, (fused_loss, fused_adam) in variants.items():
+    for name, (fused_loss, fused_adam, hand_backward) in variants.items():
         torch.manual_seed(1)
         actor, qvalue = make_sac_models(env, cfg.agent)
         loss, updater = make_loss(actor, qvalue, AgentSection(fused_loss=fused_loss, **SAME_AS_SB3["agent"]),
-                                  cfg.optim, loss_class=CoachedSACLoss, coach_policy=make_expert_policy(actor, ExpertSection().min_scale),
-                                  kl_coef=1.0)
+                                  cfg.optim, loss_class=CoachedSACLoss,
+                                  coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0,
+                                  **({} if name == "torchrl" else {"hand_backward": hand_backward}))
         setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])),
                         updater)
     generator = torch.Generator().manual_seed(2)
@@ -178,6 +183,8 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
     result["fused_over_torchrl"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
+    result["fused_over_fused_autograd"] = statistics.median(
+        f / t for f, t in zip(times["fused", "regular"], times["fused_autograd", "regular"]))
     result["fused_over_sb3"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["sb3", "regular"]))
     result.update(flops_per_update=flops, matmul_flops_per_s=rate, matmul_shape=[256, 256, 256],
@@ -185,8 +192,10 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                   updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
     result["update_matmul_fraction"] = flops / rate / (result["fused_regular_ms"] / 1e3)
     result["torchrl_update_matmul_fraction"] = flops / rate / (result["torchrl_regular_ms"] / 1e3)
+    result["fused_autograd_update_matmul_fraction"] = flops / rate / (result["fused_autograd_regular_ms"] / 1e3)
     result["sb3_update_matmul_fraction"] = flops / rate / (result["sb3_regular_ms"] / 1e3)
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
+    result["profile_before"] = update_profile(*setups["fused_autograd"], batches["regular"])
     return result
 
 
@@ -374,11 +383,12 @@ def markdown(result: dict, command: str) -> str:
         "| metric | 200k-step run | target | met | benchmark runs |", "|---|---|---|---|---|"]
     measured = {"ratio_vs_sb3": result["ratio_vs_sb3_measured"],
                 "coached_over_uncoached": result["coached_over_uncoached_measured"],
-                "env_share": result["env_share_measured"], "update_matmul_fraction": result["update_matmul_fraction"]}
+                "env_share": result["env_share_measured"], "update_matmul_fraction": result["update_matmul_fraction"],
+                "coached_run_minutes": float("nan")}
     for key, target in TARGETS.items():
         value = result[key]
         lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
-                     f"| {measured[key]:.3f} |")
+                     f"| {'-' if measured[key] != measured[key] else f'{measured[key]:.3f}'} |")
     lines += ["", "## 1. Env steps/s (physics, imaging, quality encoder)", "", "| batch | steps/s |", "|---|---|"]
     lines += [f"| {b} | {r:.0f} |" for b, r in result["env"].items()]
     lines += ["", "## 2. One SAC update (`CoachedSACLoss`, default sizes)", "",
@@ -386,11 +396,15 @@ def markdown(result: dict, command: str) -> str:
               "|---|---|---|---|",
               f"| TorchRL `SACLoss` code, foreach Adam (before) | {u['torchrl_regular_ms']:.2f} | "
               f"{u['torchrl_coach_ms']:.2f} | {u['torchrl_update_matmul_fraction']:.2f} |",
-              f"| `FusedSACLoss`, fused Adam (defaults, after) | {u['fused_regular_ms']:.2f} | "
+              f"| `FusedSACLoss` through autograd op by op, fused Adam (`hand_backward=False`) | "
+              f"{u['fused_autograd_regular_ms']:.2f} | {u['fused_autograd_coach_ms']:.2f} | "
+              f"{u['fused_autograd_update_matmul_fraction']:.2f} |",
+              f"| `FusedSACLoss`, hand-written MLP backward, fused Adam (defaults) | {u['fused_regular_ms']:.2f} | "
               f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |",
               f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
               f"{u['sb3_update_matmul_fraction']:.2f} |", "",
               f"Time per regular update, medians of per-round ratios: fused / TorchRL {u['fused_over_torchrl']:.2f}, "
+              f"hand-written backward / autograd {u['fused_over_fused_autograd']:.2f}, "
               f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape "
@@ -457,13 +471,17 @@ def main() -> None:
             runs["sb3_1_env"].append(sb3(args.steps, args.warmup, 1, args.seed))
             for name, values in runs.items():
                 print(f"round {round_}: {name} {values[-1]['env_steps_per_s']:.1f} env-steps/s", flush=True)
-    result = summarise(runs, env, {k: v for k, v in update.items() if k != "profile"}, args.steps, args.warmup,
+    result = summarise(runs, env, {k: v for k, v in update.items() if not k.startswith("profile")}, args.steps,
+                       args.warmup,
                        date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()), machine=machine())
     command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
     (out / "throughput_profile.txt").write_text(
-        "# Default SAC update (FusedSACLoss, fused Adam), torch.profiler\n\n" + update["profile"]
+        "# Default SAC update (FusedSACLoss, hand-written MLP backward, fused Adam), torch.profiler\n\n"
+        + update["profile"]
+        + "\n\n# Before: the fused terms through autograd op by op (hand_backward=False), torch.profiler\n\n"
+        + update["profile_before"]
         + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
     print((out / "throughput.md").read_text())
 
@@ -499,6 +517,7 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
         "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
                                                 for r in range(rounds)),
         "update_matmul_fraction": update["update_matmul_fraction"],
+        "coached_run_minutes": 60 * statistics.median(full["ours_coached"][r]["hours"] for r in range(rounds)),
         "env": env, "update": update,
         "end_to_end": {name: runs[name][median_round] for name in runs},
         "full_run": {name: full[name][median_round] for name in runs},

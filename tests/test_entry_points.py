@@ -38,6 +38,15 @@ def test_env_throughput_benchmark_runs(tmp_path):
     assert "| p0 | 1 |" in out and out_json.exists()
 
 
+def test_replay_sampling_benchmark_compares_the_two_key_sets(tmp_path):
+    _run("benchmarks/replay_sampling.py", "--rows", "512", "--rounds", "1", "--out", str(tmp_path))
+    result = json.loads((tmp_path / "replay_sampling.json").read_text())
+    assert result["replay_keys"]["keys"] < result["every_key"]["keys"]
+    assert result["replay_keys"]["sample_ms"] > 0 and result["every_key"]["sample_ms"] > 0
+    bad = _run("benchmarks/replay_sampling.py", "--rows", "100", check=False)
+    assert bad.returncode != 0 and "--rows must be a positive multiple of 512" in bad.stderr
+
+
 def test_imaging_throughput_benchmark_runs():
     out = _run("benchmarks/imaging_throughput.py", "--repeats", "1", "--trials", "1", "--batch-sizes", "2").stdout
     assert "| p1 | 2 |" in out

@@ -1,0 +1,76 @@
+"""Replay sampling: ms per SAC batch with every per-step key stored vs the keys the update reads.
+
+    python benchmarks/replay_sampling.py [--rows 20480] [--rounds 15] [--out benchmarks/results]
+
+Fills two buffers of the training default's size (200k rows, batch 256) with the
+same rollout of the paper's env (8 cells): one stores what ``storable`` kept
+before issue 20 (everything but images and actuation details), the other
+``replay_keys`` of the default loss. Rounds of 50 draws from each in turn; medians.
+Writes ``<out>/replay_sampling.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+
+import torch
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from rus_coach.coaching.program import replay_keys, storable
+from rus_coach.config import TrainConfig
+from rus_coach.run import make_train_env
+from rus_coach.sac import make_loss, make_sac_models
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="Replay sampling time, every key vs the keys the update reads")
+    parser.add_argument("--rows", type=int, default=20480, help="rows in each buffer (a multiple of 512)")
+    parser.add_argument("--rounds", type=int, default=15, help="rounds of 50 draws from each buffer in turn")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON")
+    args = parser.parse_args()
+    if args.rows < 512 or args.rows % 512 or args.rounds < 1:
+        parser.error(f"--rows must be a positive multiple of 512 and --rounds >= 1, got {args.rows}, {args.rounds}")
+    cfg = TrainConfig()
+    torch.manual_seed(0)
+    env = make_train_env(cfg)
+    rollout = env.rollout(64, break_when_any_done=False)  # 8 cells x 64 steps = 512 rows
+    actor, qvalue = make_sac_models(env, cfg.agent)
+    loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim)
+    variants = {"every_key": None, "replay_keys": replay_keys(loss)}
+    buffers, rows = {}, {}
+    for name, keys in variants.items():
+        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.replay_buffer.size),
+                                        batch_size=cfg.replay_buffer.batch_size)
+        stored = storable(rollout, is_coach=False, keys=keys)
+        for _ in range(args.rows // 512):
+            buffer.extend(stored)
+        buffer.sample()
+        buffers[name] = buffer
+        rows[name] = {"keys": len(list(stored.keys(True, True))),
+                      "bytes_per_row": sum(v[0].numel() * v.element_size() for v in stored.values(True, True))}
+    times = {name: [] for name in buffers}
+    for _ in range(args.rounds):
+        for name, buffer in buffers.items():
+            start = time.perf_counter()
+            for _ in range(50):
+                buffer.sample()
+            times[name].append((time.perf_counter() - start) / 50 * 1e3)
+    result = {name: {**rows[name], "sample_ms": statistics.median(times[name])} for name in buffers}
+    result["replay_keys_over_every_key"] = statistics.median(
+        a / b for a, b in zip(times["replay_keys"], times["every_key"]))
+    result.update(rows_per_buffer=args.rows, batch_size=cfg.replay_buffer.batch_size, rounds=args.rounds,
+                  torch_threads=torch.get_num_threads(), date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "replay_sampling.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
