@@ -223,7 +223,9 @@ def env_profile(steps: int = 50) -> str:
     profile.disable()
     text = io.StringIO()
     pstats.Stats(profile, stream=text).sort_stats("tottime").print_stats(15)
-    return text.getvalue()
+    # records hold no absolute paths: the repository's and the installed packages' files by their short names
+    root, site = str(Path(__file__).resolve().parents[1]) + "/", str(Path(np.__file__).resolve().parents[1]) + "/"
+    return text.getvalue().replace(root, "").replace(site, "")
 
 
 # ---------------------------------------------------------------- 3. our end-to-end training
