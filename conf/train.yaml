@@ -10,6 +10,7 @@ defaults:
   - optim: adam
   - logger: default
   - coaching: paper
+  - coach: synthetic      # who coaches: conf/coach/ (coach=replay coaching.coach.path=RUN/corrections.jsonl)
   - _self_
 
 total_steps: 200000   # paper: 200k env steps

@@ -35,6 +35,7 @@ from tqdm import tqdm
 from rus_coach.analysis import records
 from rus_coach.analysis.paths import portable
 from rus_coach.checkpoint import load_checkpoint, run_finished, save_checkpoint
+from rus_coach.coaching.replay_coach import check_source
 from rus_coach.cli_help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
 from rus_coach.evaluate import evaluate_policy
@@ -224,6 +225,8 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
 def main(raw) -> None:
     try:
         cfg, run_dir, payload = resolve_run(raw)
+        if cfg.coaching.coach.kind == "replay":
+            check_source(cfg.coaching.coach.path, run_dir)
     except (ValueError, FileNotFoundError) as error:  # bad values: one message, nothing written
         raise SystemExit(f"invalid training config: {error}") from None
     except Exception as error:  # OmegaConf validation errors wrap the ValueError

@@ -43,6 +43,9 @@ class Correction:
     """Best ground-truth quality of the trajectory before the correction."""
     quality_after: int = 0
     """Best ground-truth quality of the executed corrected trajectory."""
+    t_c_asked: int | None = None
+    """The correction point the coach gave, before the session moved it to where the controller can follow
+    (``t_c``); a replay gives this one back."""
 
 
 class Coach(abc.ABC):
@@ -56,6 +59,16 @@ class Coach(abc.ABC):
         ``t_c`` given: refine at that point (a session's follow-up corrections);
         otherwise the coach picks the correction point.
         """
+
+    def start_session(self, training_step: int) -> None:
+        """A session begins at ``training_step`` env steps of training (a coach may keep track; default: no-op)."""
+
+    def state_dict(self) -> dict:
+        """What a checkpoint keeps of the coach (its random state, a replay's position)."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict`."""
 
 
 @dataclass
@@ -88,6 +101,12 @@ class SyntheticCoach(Coach):
             raise ValueError("SyntheticCoach needs noise >= 0, max_magnitude > 0 and reaction_delay >= 0")
         self.rng = np.random.default_rng(self.seed)
         self._half = (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) / 2
+
+    def state_dict(self) -> dict:
+        return {"rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rng.bit_generator.state = state["rng"]
 
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:

@@ -12,11 +12,16 @@ Choices the paper leaves open are argued in ``docs/coaching.md``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.expert_policy import ACTION_EDGE
+from rus_coach.coaching.replay_coach import read_corrections
 from rus_coach.coaching.reward import MAX_AUX_WEIGHT
 from rus_coach.validation import boolean, positive_int, positive_number, require
+
+COACH_KINDS = ("synthetic", "replay")
+"""Who coaches (``coaching.coach.kind``): the scripted sonographer, or a replay of a run's corrections.jsonl."""
 
 UPDATE_MODES = ("sac", "mixed")
 """How coach data reaches the SAC updates (``coaching.update.mode``)."""
@@ -24,8 +29,12 @@ UPDATE_MODES = ("sac", "mixed")
 
 @dataclass
 class CoachSection:
-    """The synthetic sonographer and its sessions (``rus_coach/coaching/coach.py``, ``session.py``)."""
+    """The coach and its sessions (``rus_coach/coaching/coach.py``, ``replay_coach.py``, ``session.py``)."""
 
+    kind: str = "synthetic"
+    """Who coaches: ``synthetic`` (the scripted sonographer below) or ``replay`` (the corrections of ``path``)."""
+    path: str | None = None
+    """With ``kind=replay``: the corrections.jsonl of the run to replay (``coach=replay`` sets the kind)."""
     max_corrections: int = 8
     """Corrections per session at most (the coach stops earlier once an HQI is reached)."""
     mu: float = 1.0
@@ -40,6 +49,13 @@ class CoachSection:
     """Steps between noticing and correcting."""
 
     def __post_init__(self) -> None:
+        require(self.kind in COACH_KINDS, "coaching.coach.kind", self.kind, f"one of {', '.join(COACH_KINDS)}")
+        if self.kind == "replay":
+            require(isinstance(self.path, str) and Path(self.path).is_file(), "coaching.coach.path", self.path,
+                    "an existing corrections.jsonl of a coached run (coach=replay replays it)")
+            read_corrections(Path(self.path))  # every line checked before any work starts
+        else:
+            require(self.path is None, "coaching.coach.path", self.path, "unset unless coaching.coach.kind=replay")
         positive_int("coaching.coach.max_corrections", self.max_corrections)
         positive_number("coaching.coach.mu", self.mu)
         require(isinstance(self.noise, (int, float)) and self.noise >= 0, "coaching.coach.noise", self.noise,
@@ -135,7 +151,7 @@ class CoachingConfig:
     every: int = 0
     """Env steps between coaching sessions; 0 means no coaching (set by ``+schedule=every_10k`` etc.)."""
     coach: CoachSection = field(default_factory=CoachSection)
-    """The synthetic sonographer."""
+    """Who coaches (the synthetic sonographer, or a replay of a run's corrections: coach=replay) and the sessions."""
     reward: CoachRewardSection = field(default_factory=CoachRewardSection)
     """Eq. (6)."""
     expert: ExpertSection = field(default_factory=ExpertSection)

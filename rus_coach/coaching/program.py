@@ -34,8 +34,10 @@ from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.checkpoint import buffer_contents, restore_buffer
-from rus_coach.coaching.coach import SyntheticCoach
+from rus_coach.coaching.coach import Coach, SyntheticCoach
+from rus_coach.coaching.config import COACH_KINDS
 from rus_coach.coaching.expert_policy import fit_expert_policy
+from rus_coach.coaching.replay_coach import ReplayCoach, check_source
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
 from rus_coach.coaching.config import CoachingConfig
@@ -46,6 +48,18 @@ from rus_coach.sac import make_loss
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
+
+def make_coach(section, phantom, seed: int, run_dir: Path) -> Coach:
+    """The coach of ``coaching.coach`` (``kind``: ``COACH_KINDS``): the synthetic sonographer, or a replay of a
+    run's ``corrections.jsonl`` (not the run's own: it is written to as the run goes)."""
+    if section.kind == "synthetic":
+        return SyntheticCoach(phantom, noise=section.noise, bias=section.bias, max_magnitude=section.max_magnitude,
+                              reaction_delay=section.reaction_delay, seed=seed)
+    if section.kind == "replay":
+        check_source(section.path, run_dir)
+        return ReplayCoach(section.path)
+    raise ValueError(f"coaching.coach.kind={section.kind!r}: expected one of {', '.join(COACH_KINDS)}")
+
 
 IS_COACH = "is_coach"
 REWARD_U = ("next", "reward_u")
@@ -129,8 +143,7 @@ class CoachingProgram:
         self.config = config
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
-        self.coach = SyntheticCoach(self.env.phantom, noise=coach.noise, bias=coach.bias,
-                                    max_magnitude=coach.max_magnitude, reaction_delay=coach.reaction_delay, seed=seed)
+        self.coach = make_coach(coach, self.env.phantom, seed, Path(run_dir))
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(update.buffer_size),
                                              batch_size=update.rows if self.mixes else update.batch_size)
         self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)
@@ -276,7 +289,7 @@ class CoachingProgram:
     def state_dict(self) -> dict:
         return {"buffer": buffer_contents(self.buffer),
                 "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
-                "wall_s": self.wall_s, "coach_rng": self.coach.rng.bit_generator.state,
+                "wall_s": self.wall_s, "coach": self.coach.state_dict(),
                 "env_rng": self.env.rng_state(),
                 "expert": self.expert.state_dict(),
                 # the cache is saved, not recomputed on resume, so that a resumed run is the same run
@@ -288,7 +301,10 @@ class CoachingProgram:
         self.reward.load_state_dict(state["reward"])
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
         self.wall_s = float(state["wall_s"])
-        self.coach.rng.bit_generator.state = state["coach_rng"]
+        if "coach" in state:
+            self.coach.load_state_dict(state["coach"])
+        else:  # checkpoints before the coach kinds: the synthetic coach's random state
+            self.coach.load_state_dict({"rng": state["coach_rng"]})
         self.env.set_rng_state(state["env_rng"])
         self.expert.load_state_dict(state["expert"])
         if self._caching:

@@ -124,11 +124,12 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
     executed = robot
     corrections: list[Correction] = []
     focus = None
+    coach.start_session(training_step)
     for _ in range(max_corrections):
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
-        t_c, a_c, group = coach.correct(targets, quality, focus)
-        t_c, span, preferred = followable_correction(targets, t_c, a_c, mu, start_target, increments)
+        asked, a_c, group = coach.correct(targets, quality, focus)
+        t_c, span, preferred = followable_correction(targets, asked, a_c, mu, start_target, increments)
         focus = t_c
         env.restore(initial, 0)
         executed = _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
@@ -136,7 +137,7 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         after = executed["next", "quality_gt"][:, 0, 0].numpy()
         corrections.append(Correction(training_step=training_step, t_c=t_c, a_c=a_c.tolist(), group=group,
                                       window=span, mu=mu, quality_before=int(quality.max()),
-                                      quality_after=int(after.max())))
+                                      quality_after=int(after.max()), t_c_asked=int(asked)))
         if after.max() >= HQI:
             break
     executed, robot = executed.squeeze(1), robot.squeeze(1)

@@ -1,0 +1,129 @@
+"""A coach that gives, session by session, the corrections a run logged (``corrections.jsonl``).
+
+A coached run writes every correction it executed to its ``corrections.jsonl``.
+``ReplayCoach`` reads such a file and answers each of a new run's sessions with
+the same corrections in the same order, so that a coached run (by the synthetic
+coach, or later by a person) can be reproduced and shared: with the same config
+and seed, the replayed run is the logged run (``tests/test_replay_coach.py``).
+
+It checks that the runs stay together: each session must be the logged one's
+(same training step) and ask for no more corrections than were logged there.
+A mismatch (another config, seed or code version) stops the run with a message
+saying where the two part.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rus_coach.coaching.coach import GROUPS, Coach
+
+
+class ReplayError(ValueError):
+    """A corrections file that cannot be replayed, or a run that parts from the one it replays."""
+
+
+def read_corrections(path: Path) -> list[dict]:
+    """The corrections of a ``corrections.jsonl``, each checked: training_step, t_c (or t_c_asked) >= 0,
+    a_c six finite numbers, group one of ``GROUPS``. Errors name the file and line."""
+    path = Path(path)
+    if not path.is_file():
+        raise ReplayError(f"coaching.coach.path={str(path)!r}: no such file (a run's corrections.jsonl)")
+    corrections = []
+    with open(path) as lines:
+        for number, line in enumerate(lines, 1):
+            if not line.strip():
+                continue
+            where = f"{path.name}, line {number}"
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError as error:
+                raise ReplayError(f"{where}: not JSON ({error.msg})") from None
+            if not isinstance(entry, dict):
+                raise ReplayError(f"{where}: expected an object with training_step, t_c, a_c, group")
+            t_c = entry.get("t_c_asked", entry.get("t_c"))
+            a_c = entry.get("a_c")
+            for key, ok in (("training_step", _int(entry.get("training_step"))), ("t_c", _int(t_c)),
+                            ("a_c", isinstance(a_c, list) and len(a_c) == 6
+                             and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                     for v in a_c)),
+                            ("group", entry.get("group") in GROUPS)):
+                if not ok:
+                    allowed = {"training_step": "an integer >= 0", "t_c": "an integer >= 0",
+                               "a_c": "a list of 6 finite numbers", "group": f"one of {', '.join(GROUPS)}"}[key]
+                    raise ReplayError(f"{where}: {key} must be {allowed}")
+            corrections.append({"training_step": entry["training_step"], "t_c": t_c,
+                                "a_c": [float(v) for v in a_c], "group": entry["group"]})
+    if not corrections:
+        raise ReplayError(f"coaching.coach.path={str(path)!r} holds no corrections")
+    return corrections
+
+
+def check_source(path: str | Path, run_dir: Path) -> None:
+    """A replayed file must not be the run's own ``corrections.jsonl``, which the run appends to."""
+    if Path(path).resolve() == (Path(run_dir) / "corrections.jsonl").resolve():
+        raise ReplayError(f"coaching.coach.path={str(path)!r} is this run's own corrections.jsonl, which the run "
+                          "appends to: replay another run's file (copy it first to replay into this folder)")
+
+
+def _int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+class ReplayCoach(Coach):
+    """Gives the logged corrections of a run, session by session (``coaching.coach.kind=replay``).
+
+    Args:
+        path: the ``corrections.jsonl`` of the run to replay.
+
+    The correction point returned is the one the logged coach gave (``t_c_asked``; files
+    written before it was logged hold only the executed ``t_c``, which the session may move
+    again, so that such a replay can part from its run: it then stops with a ``ReplayError``).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.corrections = read_corrections(self.path)
+        self.cursor = 0
+        """Index of the next correction to give."""
+        self.session_step: int | None = None
+
+    def start_session(self, training_step: int) -> None:
+        """A session begins at ``training_step``: the logged session there must be next."""
+        if self.session_step is not None and self._at(self.session_step):
+            raise ReplayError(f"the session at step {self.session_step} ended before all its logged corrections "
+                              f"were given ({self.path.name}): this run parts from the logged one")
+        if self.cursor == len(self.corrections):
+            raise ReplayError(f"{self.path.name} has no session at step {training_step}: its "
+                              f"{len(self.corrections)} corrections are all given")
+        logged = self.corrections[self.cursor]["training_step"]
+        if logged != training_step:
+            raise ReplayError(f"a session at step {training_step}, but the next logged one in {self.path.name} is at "
+                              f"step {logged}: replay with the logged run's config and seed")
+        self.session_step = training_step
+
+    def _at(self, training_step: int) -> bool:
+        return self.cursor < len(self.corrections) and self.corrections[self.cursor]["training_step"] == training_step
+
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
+                ) -> tuple[int, np.ndarray, str]:
+        if self.session_step is None or not self._at(self.session_step):
+            raise ReplayError(f"the session at step {self.session_step} asks for more corrections than "
+                              f"{self.path.name} logged there: this run parts from the logged one")
+        entry = self.corrections[self.cursor]
+        if entry["t_c"] >= len(targets):
+            raise ReplayError(f"{self.path.name}: t_c={entry['t_c']} lies outside this session's "
+                              f"{len(targets)}-step trajectory")
+        self.cursor += 1
+        return entry["t_c"], np.asarray(entry["a_c"], float), entry["group"]
+
+    def state_dict(self) -> dict:
+        return {"cursor": self.cursor, "session_step": -1 if self.session_step is None else self.session_step}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.cursor = int(state["cursor"])
+        self.session_step = None if int(state["session_step"]) < 0 else int(state["session_step"])
