@@ -98,3 +98,14 @@ def test_a_coached_checkpoint_of_the_schedule_era_stops_with_the_version_that_re
         saved_config({"config": {**config, "schedule": {"every": 1000, "coach_states": "preferred"}}})
     coached = OmegaConf.to_container(OmegaConf.structured(TrainConfig(coaching=CoachingConfig(every=1000))))
     assert saved_config({"config": coached}).coaching == CoachingConfig(every=1000)
+
+
+def test_a_checkpoint_of_older_code_restores_the_synthetic_coachs_random_state(tmp_path):
+    program, _ = _program(tmp_path, cache=False)
+    program.coach.rng.standard_normal(3)  # the coach's noise moved on
+    state = program.state_dict()
+    state["coach_rng"] = state.pop("coach")["rng"]  # how checkpoints before the coach kinds kept it
+    (tmp_path / "b").mkdir()
+    again, _ = _program(tmp_path / "b", cache=False)
+    again.load_state_dict(state)
+    assert again.coach.rng.standard_normal() == program.coach.rng.standard_normal()
