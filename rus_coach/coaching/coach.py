@@ -21,6 +21,16 @@ from rus_coach.envs.task import ACTION_LIMITS
 
 GROUPS = {"position": (0, 1), "orientation": (2, 3, 4), "force": (5,)}
 """Components a correction adjusts together: the coach moves the probe, tilts it, or presses."""
+CORRECTION_GROUPS = (*GROUPS, "mixed")
+"""A logged correction's ``group``: one of ``GROUPS``, or ``mixed`` (a person's correction of several)."""
+
+
+class SessionSkipped(Exception):
+    """Raised by a coach to skip the session (no coach data; the reason is logged)."""
+
+
+class SessionEnded(Exception):
+    """Raised by a coach to end the session with the corrections made so far."""
 
 
 @dataclass
@@ -62,6 +72,10 @@ class Coach(abc.ABC):
 
     def start_session(self, training_step: int) -> None:
         """A session begins at ``training_step`` env steps of training (a coach may keep track; default: no-op)."""
+
+    def observe(self, rollout) -> None:
+        """The executed trajectory (batch-1 transitions [T, 1], images included) the next ``correct`` is about
+        (a coach that looks at images keeps them; default: no-op)."""
 
     def state_dict(self) -> dict:
         """What a checkpoint keeps of the coach (its random state, a replay's position)."""

@@ -20,8 +20,9 @@ from rus_coach.coaching.replay_coach import read_corrections
 from rus_coach.coaching.reward import MAX_AUX_WEIGHT
 from rus_coach.validation import boolean, positive_int, positive_number, require
 
-COACH_KINDS = ("synthetic", "replay")
-"""Who coaches (``coaching.coach.kind``): the scripted sonographer, or a replay of a run's corrections.jsonl."""
+COACH_KINDS = ("synthetic", "human", "replay")
+"""Who coaches (``coaching.coach.kind``): the scripted sonographer, a person at the coaching console, or a replay
+of a run's corrections.jsonl."""
 
 UPDATE_MODES = ("sac", "mixed")
 """How coach data reaches the SAC updates (``coaching.update.mode``)."""
@@ -32,9 +33,16 @@ class CoachSection:
     """The coach and its sessions (``rus_coach/coaching/coach.py``, ``replay_coach.py``, ``session.py``)."""
 
     kind: str = "synthetic"
-    """Who coaches: ``synthetic`` (the scripted sonographer below) or ``replay`` (the corrections of ``path``)."""
+    """Who coaches: ``synthetic`` (the scripted sonographer below), ``human`` (a person at the coaching console,
+    ``coach=human``) or ``replay`` (the corrections of ``path``, ``coach=replay``)."""
     path: str | None = None
-    """With ``kind=replay``: the corrections.jsonl of the run to replay (``coach=replay`` sets the kind)."""
+    """With ``kind=replay``: the corrections.jsonl of the run to replay."""
+    host: str = "127.0.0.1"
+    """With ``kind=human``: the interface the console listens on (127.0.0.1: this machine only)."""
+    port: int = 0
+    """With ``kind=human``: the console's port (0: a free one; the URL is printed when a session waits)."""
+    timeout_s: float = 600.0
+    """With ``kind=human``: seconds to wait for each answer before the session is skipped (and logged)."""
     max_corrections: int = 8
     """Corrections per session at most (the coach stops earlier once an HQI is reached)."""
     mu: float = 1.0
@@ -56,6 +64,11 @@ class CoachSection:
             read_corrections(Path(self.path))  # every line checked before any work starts
         else:
             require(self.path is None, "coaching.coach.path", self.path, "unset unless coaching.coach.kind=replay")
+        require(isinstance(self.host, str) and bool(self.host.strip()), "coaching.coach.host", self.host,
+                "an interface name or address, e.g. 127.0.0.1")
+        require(isinstance(self.port, int) and not isinstance(self.port, bool) and 0 <= self.port <= 65535,
+                "coaching.coach.port", self.port, "an integer 0..65535 (0: a free port)")
+        positive_number("coaching.coach.timeout_s", self.timeout_s)
         positive_int("coaching.coach.max_corrections", self.max_corrections)
         positive_number("coaching.coach.mu", self.mu)
         require(isinstance(self.noise, (int, float)) and self.noise >= 0, "coaching.coach.noise", self.noise,

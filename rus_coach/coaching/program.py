@@ -24,6 +24,7 @@ not for each of the ~200k sampled batches.
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections.abc import Iterator
 from dataclasses import asdict
@@ -34,9 +35,11 @@ from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.checkpoint import buffer_contents, restore_buffer
-from rus_coach.coaching.coach import Coach, SyntheticCoach
+from rus_coach.coaching.coach import Coach, SessionSkipped, SyntheticCoach
 from rus_coach.coaching.config import COACH_KINDS
+from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.coaching.expert_policy import fit_expert_policy
+from rus_coach.coaching.human_coach import HumanCoach
 from rus_coach.coaching.replay_coach import ReplayCoach, check_source
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
@@ -50,16 +53,24 @@ NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_r
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
 
 def make_coach(section, phantom, seed: int, run_dir: Path) -> Coach:
-    """The coach of ``coaching.coach`` (``kind``: ``COACH_KINDS``): the synthetic sonographer, or a replay of a
-    run's ``corrections.jsonl`` (not the run's own: it is written to as the run goes)."""
+    """The coach of ``coaching.coach`` (``kind``: ``COACH_KINDS``): the synthetic sonographer, a person at the
+    coaching console (its server started here), or a replay of a run's ``corrections.jsonl`` (not the run's own:
+    it is written to as the run goes)."""
     if section.kind == "synthetic":
         return SyntheticCoach(phantom, noise=section.noise, bias=section.bias, max_magnitude=section.max_magnitude,
                               reaction_delay=section.reaction_delay, seed=seed)
     if section.kind == "replay":
         check_source(section.path, run_dir)
         return ReplayCoach(section.path)
+    if section.kind == "human":
+        server = ConsoleServer(section.host, section.port)
+        log.info("coaching console: %s", server.url)
+        return HumanCoach(server, section.timeout_s, section.max_magnitude,
+                          announce=lambda text: (print(text, flush=True), log.info(text)))
     raise ValueError(f"coaching.coach.kind={section.kind!r}: expected one of {', '.join(COACH_KINDS)}")
 
+
+log = logging.getLogger(__name__)
 
 IS_COACH = "is_coach"
 REWARD_U = ("next", "reward_u")
@@ -151,6 +162,8 @@ class CoachingProgram:
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
         self.next_session = config.every
         self.sessions = 0
+        self.skipped = 0
+        """Sessions the coach skipped (or left unanswered), logged in coaching.csv."""
         self.wall_s = 0.0
         self.seed = seed
         self.terminate_quality = terminate_quality
@@ -200,10 +213,18 @@ class CoachingProgram:
     def session(self, policy, env_steps: int) -> dict[str, float]:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
         start = time.perf_counter()
-        result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.config.coach.mu,
-                             max_corrections=self.config.coach.max_corrections,
-                             steps=self.env.config.task.max_episode_steps,
-                             terminate_quality=self.terminate_quality)
+        try:
+            result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.config.coach.mu,
+                                 max_corrections=self.config.coach.max_corrections,
+                                 steps=self.env.config.task.max_episode_steps,
+                                 terminate_quality=self.terminate_quality)
+        except SessionSkipped as reason:  # no coach data: the next session comes at the usual step
+            self.skipped += 1
+            self.next_session += self.config.every
+            elapsed = time.perf_counter() - start
+            self.wall_s += elapsed
+            log.warning("coaching session at step %d skipped: %s", env_steps, reason)
+            return {"coach_sessions": self.sessions, "coach_skipped": self.skipped, "coach_session_s": elapsed}
         coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
         self.buffer.extend(coach_data)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
@@ -289,6 +310,7 @@ class CoachingProgram:
     def state_dict(self) -> dict:
         return {"buffer": buffer_contents(self.buffer),
                 "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
+                "skipped": self.skipped,
                 "wall_s": self.wall_s, "coach": self.coach.state_dict(),
                 "env_rng": self.env.rng_state(),
                 "expert": self.expert.state_dict(),
@@ -300,6 +322,7 @@ class CoachingProgram:
         restore_buffer(self.buffer, state["buffer"], self.stored_keys)
         self.reward.load_state_dict(state["reward"])
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
+        self.skipped = int(state.get("skipped", 0))
         self.wall_s = float(state["wall_s"])
         if "coach" in state:
             self.coach.load_state_dict(state["coach"])

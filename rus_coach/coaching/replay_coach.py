@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rus_coach.coaching.coach import GROUPS, Coach
+from rus_coach.coaching.coach import CORRECTION_GROUPS, Coach
 
 
 class ReplayError(ValueError):
@@ -29,7 +29,7 @@ class ReplayError(ValueError):
 
 def read_corrections(path: Path) -> list[dict]:
     """The corrections of a ``corrections.jsonl``, each checked: training_step, t_c (or t_c_asked) >= 0,
-    a_c six finite numbers, group one of ``GROUPS``. Errors name the file and line."""
+    a_c six finite numbers, group one of ``CORRECTION_GROUPS``. Errors name the file and line."""
     path = Path(path)
     if not path.is_file():
         raise ReplayError(f"coaching.coach.path={str(path)!r}: no such file (a run's corrections.jsonl)")
@@ -51,10 +51,10 @@ def read_corrections(path: Path) -> list[dict]:
                             ("a_c", isinstance(a_c, list) and len(a_c) == 6
                              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                                      for v in a_c)),
-                            ("group", entry.get("group") in GROUPS)):
+                            ("group", entry.get("group") in CORRECTION_GROUPS)):
                 if not ok:
                     allowed = {"training_step": "an integer >= 0", "t_c": "an integer >= 0",
-                               "a_c": "a list of 6 finite numbers", "group": f"one of {', '.join(GROUPS)}"}[key]
+                               "a_c": "a list of 6 finite numbers", "group": f"one of {', '.join(CORRECTION_GROUPS)}"}[key]
                     raise ReplayError(f"{where}: {key} must be {allowed}")
             corrections.append({"training_step": entry["training_step"], "t_c": t_c,
                                 "a_c": [float(v) for v in a_c], "group": entry["group"]})

@@ -31,7 +31,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from rus_coach.coaching.coach import Coach, Correction
+from rus_coach.coaching.coach import Coach, Correction, SessionEnded, SessionSkipped
 from rus_coach.coaching.trajectory import correction_span, deform
 from rus_coach.envs.ground_truth import HQI
 from rus_coach.quality.state import reward_rating
@@ -115,6 +115,9 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
 
     ``terminate_quality``: the training task's termination rating (None: episodes are never
     terminated); it is applied to the reward source's rating (``quality``, else ``quality_gt``).
+
+    Raises:
+        SessionSkipped: the coach skipped the session (or ended it before any correction).
     """
     increments = np.asarray(env.config.task.max_increment, float)
     start = env.reset()
@@ -128,7 +131,13 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
     for _ in range(max_corrections):
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
-        asked, a_c, group = coach.correct(targets, quality, focus)
+        coach.observe(executed)
+        try:
+            asked, a_c, group = coach.correct(targets, quality, focus)
+        except SessionEnded:  # a SessionSkipped goes to the caller, which logs it
+            if corrections:
+                break
+            raise SessionSkipped("ended before any correction") from None
         t_c, span, preferred = followable_correction(targets, asked, a_c, mu, start_target, increments)
         focus = t_c
         env.restore(initial, 0)

@@ -1,0 +1,173 @@
+"""The coaching console's web server: a page and a websocket, served from a thread of the training process.
+
+``ConsoleServer`` binds to ``host:port`` (127.0.0.1 and a free port by default)
+and answers only requests that carry its random token (``?token=...``, as
+Jupyter does): the page, the rollout's frames and the websocket. The trainer
+publishes what the person should see (``publish``: the rollout's ratings and
+frames, the correction limits); the person's messages arrive on the websocket,
+are checked (``check_message``) and, when valid, queued for the trainer
+(``answers``); an invalid one gets an error message back and never reaches it.
+
+Messages from the page (JSON):
+    {"type": "correct", "t_c": int, "a_c": [6 numbers]}   a correction at step t_c
+    {"type": "done"}                                      end the session (keep its corrections)
+    {"type": "skip"}                                      skip the session (no coach data)
+Messages to the page: {"type": "rollout", ...} (``publish``), {"type": "error", "message": str},
+{"type": "ack", "kind": str}.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import queue
+import secrets
+import threading
+from importlib import resources
+
+from aiohttp import WSMsgType, web
+
+MESSAGE_TYPES = ("correct", "done", "skip")
+"""What the page may send."""
+
+
+def check_message(raw: str, view: dict | None) -> dict:
+    """The page's message ``raw`` as a checked dict, or ``ValueError`` saying what is wrong and what is allowed.
+
+    ``view``: the rollout on show (its ``steps`` and the correction ``limits`` [6][lo, hi]); a correction
+    needs one."""
+    try:
+        message = json.loads(raw)
+    except json.JSONDecodeError:
+        raise ValueError("not JSON: send {\"type\": \"correct\" | \"done\" | \"skip\", ...}") from None
+    if not isinstance(message, dict) or message.get("type") not in MESSAGE_TYPES:
+        raise ValueError(f"type must be one of {', '.join(MESSAGE_TYPES)}")
+    if view is None:
+        raise ValueError("no session is waiting for a coach")
+    if message.get("session") not in (None, view["session"]):
+        raise ValueError(f"session {message.get('session')} is over; the session on show is {view['session']}")
+    if message["type"] != "correct":
+        return {"type": message["type"]}
+    t_c, a_c = message.get("t_c"), message.get("a_c")
+    if not (isinstance(t_c, int) and not isinstance(t_c, bool) and 0 <= t_c < view["steps"]):
+        raise ValueError(f"t_c={t_c!r}: the correction point must be a step of the rollout, 0..{view['steps'] - 1}")
+    if not (isinstance(a_c, list) and len(a_c) == 6 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in a_c)):
+        raise ValueError("a_c must be six finite numbers (x, y, roll, pitch, yaw, fz)")
+    names = ("x", "y", "roll", "pitch", "yaw", "fz")
+    for name, value, (low, high) in zip(names, a_c, view["limits"]):
+        if not low <= value <= high:
+            raise ValueError(f"a_c {name}={value}: outside the correction limits [{low}, {high}]")
+    if not any(a_c):
+        raise ValueError("a_c is all zero: move at least one component, or send done / skip")
+    return {"type": "correct", "t_c": t_c, "a_c": [float(v) for v in a_c]}
+
+
+class ConsoleServer:
+    """The console's server, running in a daemon thread; ``url`` is what the person opens.
+
+    Args:
+        host: the interface to bind (127.0.0.1: this machine only).
+        port: the port (0: a free one, see ``port`` after start).
+        token: the URL token (default: a fresh random one).
+    """
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0, token: str | None = None) -> None:
+        self.host, self.token = host, token or secrets.token_urlsafe(16)
+        self.answers: queue.Queue = queue.Queue()
+        """Checked messages for the trainer, in order."""
+        self.view: dict | None = None
+        self.frames: list[bytes] = []
+        self._sockets: set = set()
+        self._loop = asyncio.new_event_loop()
+        started = threading.Event()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._serve, args=(port, started), daemon=True,
+                                        name="coaching-console")
+        self._thread.start()
+        started.wait()
+        if self._error is not None:
+            raise OSError(f"the coaching console cannot listen on {host}:{port}: {self._error}") from self._error
+
+    @property
+    def url(self) -> str:
+        """The page's address, token included."""
+        return f"http://{self.host}:{self.port}/?token={self.token}"
+
+    def _serve(self, port: int, started: threading.Event) -> None:
+        asyncio.set_event_loop(self._loop)
+        app = web.Application()
+        app.add_routes([web.get("/", self._page), web.get("/frame/{index}.png", self._frame),
+                        web.get("/ws", self._socket)])
+        self._runner = web.AppRunner(app, access_log=None)
+        try:
+            self._loop.run_until_complete(self._runner.setup())
+            site = web.TCPSite(self._runner, self.host, port)
+            self._loop.run_until_complete(site.start())
+            self.port = int(self._runner.addresses[0][1])
+        except OSError as error:
+            self._error = error
+            started.set()
+            return
+        started.set()
+        self._loop.run_forever()
+
+    def _authorised(self, request: web.Request) -> bool:
+        return secrets.compare_digest(request.query.get("token", ""), self.token)
+
+    async def _page(self, request: web.Request) -> web.StreamResponse:
+        if not self._authorised(request):
+            raise web.HTTPForbidden(text="wrong or missing token: open the URL the training printed")
+        page = resources.files("rus_coach.coaching.console").joinpath("page.html").read_text()
+        return web.Response(text=page, content_type="text/html")
+
+    async def _frame(self, request: web.Request) -> web.StreamResponse:
+        if not self._authorised(request):
+            raise web.HTTPForbidden(text="wrong or missing token")
+        index = request.match_info["index"]
+        if not index.isdigit() or int(index) >= len(self.frames):
+            raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(self.frames)}")
+        return web.Response(body=self.frames[int(index)], content_type="image/png")
+
+    async def _socket(self, request: web.Request) -> web.StreamResponse:
+        if not self._authorised(request):
+            raise web.HTTPForbidden(text="wrong or missing token")
+        socket = web.WebSocketResponse()
+        await socket.prepare(request)
+        self._sockets.add(socket)
+        try:
+            if self.view is not None:
+                await socket.send_json(self.view)
+            async for message in socket:
+                if message.type != WSMsgType.TEXT:
+                    continue
+                try:
+                    checked = check_message(message.data, self.view)
+                except ValueError as error:
+                    await socket.send_json({"type": "error", "message": str(error)})
+                    continue
+                self.answers.put(checked)
+                await socket.send_json({"type": "ack", "kind": checked["type"]})
+        finally:
+            self._sockets.discard(socket)
+        return socket
+
+    def publish(self, view: dict | None, frames: list[bytes] | None = None) -> None:
+        """Show ``view`` (None: no session waiting) with its PNG ``frames`` to every open page."""
+        self.frames = list(frames or [])
+        self.view = view
+        while not self.answers.empty():  # answers to an older view are void
+            self.answers.get_nowait()
+
+        async def broadcast():
+            for socket in list(self._sockets):
+                await socket.send_json(view if view is not None else {"type": "idle"})
+        asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
+
+    def close(self) -> None:
+        """Stop serving (the thread ends)."""
+        if self._loop.is_running():
+            asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self._loop).result(timeout=10)
+            self._loop.call_soon_threadsafe(self._loop.stop)
+            self._thread.join(timeout=10)

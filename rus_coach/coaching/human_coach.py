@@ -1,0 +1,99 @@
+"""A person as the coach (``coach=human``): the rollout on the coaching console, the person's correction back.
+
+``HumanCoach`` implements ``Coach`` through a ``ConsoleServer``: before each
+correction the session shows it the trajectory so far (``observe``: B-mode
+frames, the network's and the ground truth's rating per step), the coach
+publishes that to the console and waits for the person's answer. A correction
+goes back to the session like the synthetic coach's; "done" ends the session
+with the corrections made so far, "skip" (or no answer within ``timeout_s``)
+skips it. Corrections are limited as the synthetic coach's are (a fraction
+``max_magnitude`` of each component's half-range), checked by the server.
+"""
+
+from __future__ import annotations
+
+import queue
+import time
+
+import cv2
+import numpy as np
+
+from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped
+from rus_coach.coaching.console.server import ConsoleServer
+from rus_coach.envs.task import ACTION_LIMITS
+
+
+def correction_group(a_c: np.ndarray) -> str:
+    """The ``GROUPS`` name of the components a correction moves, or ``mixed`` when it moves several groups."""
+    moved = [name for name, idx in GROUPS.items() if np.any(np.asarray(a_c)[list(idx)] != 0)]
+    return moved[0] if len(moved) == 1 else "mixed"
+
+
+def png(image: np.ndarray) -> bytes:
+    """A B-mode image ([H, W], floats in [0, 1] or uint8) as PNG bytes."""
+    image = np.squeeze(np.asarray(image))  # [H, W] whatever channel axes the env keeps
+    if image.ndim != 2:
+        raise ValueError(f"a B-mode frame must be one grey image, got shape {np.shape(image)}")
+    if image.dtype != np.uint8:
+        image = np.clip(image * 255.0, 0, 255).astype(np.uint8)
+    ok, encoded = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError("the frame could not be encoded as PNG")
+    return encoded.tobytes()
+
+
+class HumanCoach(Coach):
+    """The person at the coaching console.
+
+    Args:
+        server: the console server the person has open.
+        timeout_s: seconds to wait for each answer before the session is skipped.
+        max_magnitude: largest correction of a component, a fraction of its half-range.
+        announce: called with the console's URL when a session waits (default: print it).
+    """
+
+    def __init__(self, server: ConsoleServer, timeout_s: float, max_magnitude: float = 1.0, announce=print) -> None:
+        self.server, self.timeout_s, self.announce = server, float(timeout_s), announce
+        half = (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) / 2 * max_magnitude
+        self.limits = [[-float(h), float(h)] for h in half]
+        self.session = 0
+        self.training_step = 0
+        self.rollout: dict = {}
+        self.frames: list[bytes] = []
+        self.round_trip_s: list[float] = []
+        """Seconds from showing a rollout to the person's answer, per answer."""
+
+    def start_session(self, training_step: int) -> None:
+        self.session += 1
+        self.training_step = training_step
+        self.announce(f"coaching session {self.session} at step {training_step}: open {self.server.url}")
+
+    def observe(self, rollout) -> None:
+        """The trajectory the next correction is about: its frames and ratings per step."""
+        next_ = rollout.get("next")
+        images = next_.get("image")[:, 0].numpy() if "image" in next_.keys() else None
+        self.frames = [png(frame) for frame in images] if images is not None else []
+        self.rollout = {"quality": next_.get("quality")[:, 0, 0].tolist() if "quality" in next_.keys() else None,
+                        "quality_gt": next_.get("quality_gt")[:, 0, 0].tolist()}
+
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
+                ) -> tuple[int, np.ndarray, str]:
+        view = {"type": "rollout", "session": self.session, "training_step": self.training_step,
+                "steps": len(targets), "focus": t_c, "frames": len(self.frames), "limits": self.limits,
+                "targets": np.asarray(targets, float).tolist(), **self.rollout}
+        shown = time.perf_counter()
+        self.server.publish(view, self.frames)
+        try:
+            answer = self.server.answers.get(timeout=self.timeout_s)
+        except queue.Empty:
+            self.server.publish(None)
+            raise SessionSkipped(f"no answer within coaching.coach.timeout_s={self.timeout_s:g} s") from None
+        self.round_trip_s.append(time.perf_counter() - shown)
+        if answer["type"] == "skip":
+            self.server.publish(None)
+            raise SessionSkipped("skipped by the coach")
+        if answer["type"] == "done":
+            self.server.publish(None)
+            raise SessionEnded("ended by the coach")
+        a_c = np.asarray(answer["a_c"], float)
+        return answer["t_c"], a_c, correction_group(a_c)

@@ -1,0 +1,176 @@
+"""coach=human: the console's server, its checks of what a person sends, and a run coached through its websocket."""
+
+import asyncio
+import json
+import subprocess
+import sys
+import threading
+
+import aiohttp
+import numpy as np
+import pytest
+
+from conftest import COACHED, ROOT, TINY
+from rus_coach.coaching.coach import SessionSkipped
+from rus_coach.coaching.console.server import ConsoleServer, check_message
+from rus_coach.coaching.human_coach import HumanCoach, correction_group
+from rus_coach.coaching.session import run_session
+from rus_coach.scanning import make_env
+
+LIMITS = [[-0.05, 0.05], [-0.03, 0.03], [-0.2, 0.2], [-0.2, 0.2], [-0.5, 0.5], [-12.5, 12.5]]
+VIEW = {"type": "rollout", "session": 1, "steps": 50, "limits": LIMITS}
+
+
+def _correction(t_c=10, a_c=(0.01, 0, 0, 0, 0, 0), **extra):
+    return json.dumps({"type": "correct", "t_c": t_c, "a_c": list(a_c), **extra})
+
+
+def test_a_valid_correction_passes_the_check():
+    assert check_message(_correction(), VIEW) == {"type": "correct", "t_c": 10, "a_c": [0.01, 0, 0, 0, 0, 0]}
+    assert check_message('{"type": "done", "session": 1}', VIEW) == {"type": "done"}
+
+
+@pytest.mark.parametrize("raw, view, message", [
+    ("{oops", VIEW, "not JSON"),
+    ('{"type": "jump"}', VIEW, "type must be one of correct, done, skip"),
+    (_correction(), None, "no session is waiting"),
+    (_correction(session=0), VIEW, "session 0 is over"),
+    (_correction(t_c=50), VIEW, r"t_c=50: the correction point must be a step of the rollout, 0..49"),
+    (_correction(t_c=True), VIEW, "t_c=True"),
+    (_correction(a_c=(0, 0, 0)), VIEW, "a_c must be six finite numbers"),
+    (_correction(a_c=(0.2, 0, 0, 0, 0, 0)), VIEW, r"a_c x=0.2: outside the correction limits \[-0.05, 0.05\]"),
+    (_correction(a_c=(0, 0, 0, 0, 0, 40)), VIEW, r"a_c fz=40: outside the correction limits"),
+    (_correction(a_c=(0,) * 6), VIEW, "a_c is all zero"),
+])
+def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, message):
+    with pytest.raises(ValueError, match=message):
+        check_message(raw, view)
+
+
+def test_a_correction_is_grouped_by_the_components_it_moves():
+    assert correction_group(np.array([0.01, 0, 0, 0, 0, 0])) == "position"
+    assert correction_group(np.array([0, 0, 0, 0, 0, 2.0])) == "force"
+    assert correction_group(np.array([0.01, 0, 0.1, 0, 0, 0])) == "mixed"
+
+
+async def _get(url):
+    async with aiohttp.ClientSession() as session, session.get(url) as response:
+        return response.status, await response.text()
+
+
+def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
+    server = ConsoleServer()
+    try:
+        base = f"http://127.0.0.1:{server.port}"
+        assert asyncio.run(_get(f"{base}/?token=wrong"))[0] == 403
+        assert asyncio.run(_get(f"{base}/"))[0] == 403
+        assert asyncio.run(_get(f"{base}/frame/0.png?token=wrong"))[0] == 403
+        status, page = asyncio.run(_get(server.url))
+        assert status == 200 and "Coaching console" in page
+
+        async def talk():
+            async with aiohttp.ClientSession() as session:
+                with pytest.raises(aiohttp.WSServerHandshakeError):
+                    await session.ws_connect(f"{base}/ws?token=wrong")
+                async with session.ws_connect(f"{base}/ws?token={server.token}") as socket:
+                    await asyncio.get_running_loop().run_in_executor(None, server.publish, VIEW, [b"png"])
+                    assert (await socket.receive_json())["type"] == "rollout"
+                    await socket.send_str(_correction(a_c=(1.0, 0, 0, 0, 0, 0), session=1))
+                    refused = await socket.receive_json()
+                    assert refused["type"] == "error" and "outside the correction limits" in refused["message"]
+                    assert server.answers.empty()  # never reaches the trainer
+                    await socket.send_str(_correction(session=1))
+                    assert (await socket.receive_json()) == {"type": "ack", "kind": "correct"}
+        asyncio.run(talk())
+        assert server.answers.get_nowait()["t_c"] == 10
+    finally:
+        server.close()
+
+
+def _person(server, answers, seen, sessions=1):
+    """A person at the console (a websocket client in its own thread): on each rollout, the next answer."""
+    async def run():
+        async with aiohttp.ClientSession() as session:
+            async with session.ws_connect(f"http://127.0.0.1:{server.port}/ws?token={server.token}") as socket:
+                pending = list(answers)
+                while pending:
+                    message = await socket.receive_json()
+                    if message.get("type") != "rollout":
+                        continue
+                    seen.append(message)
+                    await socket.send_str(json.dumps({**pending.pop(0), "session": message["session"]}))
+    thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
+    thread.start()
+    return thread
+
+
+def test_a_session_executes_the_persons_correction_and_ends_when_they_say_done():
+    env = make_env("p0", batch_size=1, seed=0)
+    server = ConsoleServer()
+    try:
+        coach = HumanCoach(server, timeout_s=60, announce=lambda text: None)
+        seen = []
+        person = _person(server, [{"type": "correct", "t_c": 20, "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 3.0]},
+                                  {"type": "done"}], seen)
+        result = run_session(env, _still_policy(), coach, training_step=100, mu=1.0,
+                             max_corrections=5, steps=30)
+        person.join(timeout=30)
+        assert len(result.corrections) == 1
+        logged = result.corrections[0]
+        assert logged.a_c == [0.0, 0.0, 0.0, 0.0, 0.0, 3.0] and logged.group == "force" and logged.t_c_asked == 20
+        assert seen[0]["steps"] == 30 and len(seen[0]["quality_gt"]) == 30 and seen[0]["frames"] == 30
+        assert coach.round_trip_s and all(t > 0 for t in coach.round_trip_s)
+    finally:
+        server.close()
+
+
+def test_no_answer_within_the_timeout_skips_the_session():
+    env = make_env("p0", batch_size=1, seed=0)
+    server = ConsoleServer()
+    try:
+        coach = HumanCoach(server, timeout_s=0.2, announce=lambda text: None)
+        with pytest.raises(SessionSkipped, match="no answer within coaching.coach.timeout_s=0.2 s"):
+            run_session(env, _still_policy(), coach, training_step=100, mu=1.0, max_corrections=5, steps=10)
+        assert server.view is None  # the page is told the session is over
+    finally:
+        server.close()
+
+
+def _still_policy():
+    """A policy that keeps the probe where it is (zero increments)."""
+    import torch
+
+    def policy(td):
+        return td.set("action", torch.zeros(1, 6))
+    return policy
+
+
+def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
+    run = tmp_path / "human"
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=60",
+            "logger.video=false", f"hydra.run.dir={run}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        for line in process.stdout:  # the run prints the console's URL when a session waits
+            if "open http://" in line:
+                url = line.split("open ", 1)[1].strip()
+                break
+        assert url is not None, process.stderr.read()
+        port, token = url.split(":")[2].split("/")[0], url.split("token=")[1]
+        server = type("Server", (), {"port": port, "token": token})
+        seen = []
+        person = _person(server, [{"type": "correct", "t_c": 25, "a_c": [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]},
+                                  {"type": "done"}, {"type": "skip"}], seen)
+        person.join(timeout=300)
+        assert process.wait(timeout=300) == 0, process.stderr.read()
+    finally:
+        process.kill()
+    rows = (run / "coaching.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    first, second = (dict(zip(header, r.split(","))) for r in rows[1:3])
+    assert first["coach_corrections"] == "1" and int(first["coach_buffer_rows"]) > 0  # R^c grew
+    assert second["coach_skipped"] == "1" and second["coach_sessions"] == "1"
+    corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
+    assert [c["a_c"] for c in corrections] == [[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]] and corrections[0]["t_c_asked"] == 25
+    assert (run / "status.json").is_file()  # the run went on to the end
