@@ -47,6 +47,19 @@ def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, 
         check_message(raw, view)
 
 
+@pytest.mark.parametrize("field, value, message", [
+    ("port", 70000, "coaching.coach.port=70000 is not allowed: an integer 0..65535"),
+    ("timeout_s", 0, "coaching.coach.timeout_s=0"),
+    ("host", " ", "coaching.coach.host"),
+])
+def test_the_console_settings_are_checked_before_any_work(field, value, message):
+    from rus_coach.coaching.config import CoachSection
+    from rus_coach.validation import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        CoachSection(kind="human", **{field: value})
+
+
 def test_a_correction_is_grouped_by_the_components_it_moves():
     assert correction_group(np.array([0.01, 0, 0, 0, 0, 0])) == "position"
     assert correction_group(np.array([0, 0, 0, 0, 0, 2.0])) == "force"

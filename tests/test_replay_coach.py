@@ -71,8 +71,8 @@ def test_a_bad_corrections_file_is_refused_naming_the_line(tmp_path, line, messa
 
 
 def test_the_coach_section_checks_the_kind_and_the_replayed_file(tmp_path):
-    with pytest.raises(ConfigError, match="coaching.coach.kind='human'.*one of synthetic, replay"):
-        CoachSection(kind="human")
+    with pytest.raises(ConfigError, match="coaching.coach.kind='robot'.*one of synthetic, human, replay"):
+        CoachSection(kind="robot")
     with pytest.raises(ConfigError, match="coaching.coach.path=.*an existing corrections.jsonl"):
         CoachSection(kind="replay", path=str(tmp_path / "missing.jsonl"))
     with pytest.raises(ConfigError, match="unset unless coaching.coach.kind=replay"):

@@ -168,6 +168,10 @@ class ConsoleServer:
     def close(self) -> None:
         """Stop serving (the thread ends)."""
         if self._loop.is_running():
-            asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self._loop).result(timeout=10)
+            async def shutdown():
+                for socket in list(self._sockets):  # open pages first: the runner waits for their connections
+                    await socket.close(message=b"training ended")
+                await self._runner.cleanup()
+            asyncio.run_coroutine_threadsafe(shutdown(), self._loop).result(timeout=30)
             self._loop.call_soon_threadsafe(self._loop.stop)
             self._thread.join(timeout=10)

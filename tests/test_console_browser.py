@@ -1,0 +1,140 @@
+"""The coaching console in a real Chromium (Debian's package, driven by Selenium through its chromedriver).
+
+A tiny coached run with ``coach=human`` prints the console's URL; the browser opens it, sees the rollout's
+frames, makes a correction with a slider and with keys, applies it, ends the session, skips the next one,
+and the run finishes with that correction executed and logged. ``.ci/run`` installs the browser and sets
+``RUS_COACH_REQUIRE_BROWSER=1``, so that CI fails rather than skips without one;
+``RUS_COACH_SCREENSHOT_DIR=docs/images`` saves the console's screenshots there (the README's pictures).
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import COACHED, ROOT, TINY
+
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+if not (CHROMIUM and DRIVER):
+    if os.environ.get("RUS_COACH_REQUIRE_BROWSER"):
+        raise RuntimeError("the browser tests need Debian's chromium and chromium-driver (apt-get install chromium "
+                           "chromium-driver): not found")
+    pytest.skip("no chromium / chromedriver (apt-get install chromium chromium-driver)", allow_module_level=True)
+
+from selenium import webdriver  # noqa: E402
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.common.keys import Keys  # noqa: E402
+from selenium.webdriver.support import expected_conditions as ready  # noqa: E402
+from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+
+
+@pytest.fixture
+def browser():
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1100,800"):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=options)  # no driver download: Debian's
+    yield driver
+    driver.quit()
+
+
+def _console_url(process) -> str:
+    for line in process.stdout:
+        if "open http://" in line:
+            return line.split("open ", 1)[1].strip()
+    raise AssertionError(f"the run printed no console URL: {process.stderr.read()}")
+
+
+def _shot(driver, name: str, tmp_path: Path) -> None:
+    folder = Path(os.environ.get("RUS_COACH_SCREENSHOT_DIR", tmp_path))
+    folder = folder if folder.is_absolute() else ROOT / folder
+    folder.mkdir(parents=True, exist_ok=True)
+    driver.save_screenshot(str(folder / name))
+
+
+def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
+    run = tmp_path / "human"
+    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=120",
+            "logger.video=false", f"hydra.run.dir={run}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = _console_url(process)
+        start = time.perf_counter()
+        browser.get(url)
+        wait = WebDriverWait(browser, 60)
+        wait.until(lambda d: d.execute_script(
+            "const f = document.getElementById('frame'); return f.complete && f.naturalWidth > 0"))
+        shown_s = time.perf_counter() - start
+        assert "session 1" in browser.find_element(By.ID, "session").text
+
+        # a correction point with the keys, x with its slider (arrow keys on the focused range), roll with a key
+        for _ in range(3):
+            browser.find_element(By.TAG_NAME, "body").send_keys("]")
+        slider = browser.find_element(By.ID, "a_x")
+        slider.send_keys(Keys.ARROW_RIGHT * 5)
+        browser.find_element(By.TAG_NAME, "body").send_keys("e")
+        x, roll = (float(browser.find_element(By.ID, f"a_{n}").get_attribute("value")) for n in ("x", "roll"))
+        assert x > 0 and roll > 0
+        t_c = int(browser.find_element(By.ID, "tc").get_attribute("value"))
+        _shot(browser, "coaching_console.png", tmp_path)
+        browser.find_element(By.ID, "apply").click()
+        wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "sent: correct"))
+        # next: the executed correction as the session's next rollout (end the session there with done), or,
+        # where it reached a high-quality image, the next session
+        wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+        if "session 1" in browser.find_element(By.ID, "session").text:
+            browser.save_screenshot(str(tmp_path / "after_the_correction.png"))
+            browser.find_element(By.ID, "done").click()
+            wait.until(ready.text_to_be_present_in_element((By.ID, "session"), "session 2"))
+        browser.find_element(By.ID, "skip").click()  # the second session: skipped
+        assert process.wait(timeout=300) == 0, process.stderr.read()
+    finally:
+        process.kill()
+    corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
+    assert len(corrections) == 1 and corrections[0]["t_c_asked"] == t_c
+    assert corrections[0]["a_c"][0] == pytest.approx(x) and corrections[0]["a_c"][2] == pytest.approx(roll)
+    assert corrections[0]["group"] == "mixed"
+    rows = (run / "coaching.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    first, second = (dict(zip(header, r.split(","))) for r in rows[1:3])
+    assert int(first["coach_buffer_rows"]) > 0 and second["coach_skipped"] == "1"
+    assert (run / "status.json").is_file()
+    print(f"page showed the rollout {shown_s:.2f} s after opening")
+
+
+def test_a_wrong_token_gets_no_console(browser, tmp_path):
+    from rus_coach.coaching.console.server import ConsoleServer
+
+    server = ConsoleServer()
+    try:
+        browser.get(f"http://127.0.0.1:{server.port}/?token=guess")
+        assert "wrong or missing token" in browser.find_element(By.TAG_NAME, "body").text
+    finally:
+        server.close()
+
+
+def test_a_correction_outside_the_limits_is_refused_on_the_page(browser):
+    from rus_coach.coaching.console.server import ConsoleServer
+
+    server = ConsoleServer()
+    try:
+        browser.get(server.url)
+        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
+        server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
+                        "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
+        WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+        browser.execute_script("socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0],"
+                               " session: 1}))")  # what a tampered page could send
+        WebDriverWait(browser, 30).until(
+            ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits"))
+        assert "error" in browser.find_element(By.ID, "status").get_attribute("class")
+        assert server.answers.empty()
+    finally:
+        server.close()
