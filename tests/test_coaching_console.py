@@ -32,7 +32,7 @@ def test_a_valid_correction_passes_the_check():
 
 @pytest.mark.parametrize("raw, view, message", [
     ("{oops", VIEW, "not JSON"),
-    ('{"type": "jump"}', VIEW, "type must be one of correct, done, skip"),
+    ('{"type": "jump"}', VIEW, "type must be one of correct, preview, undo, done, skip"),
     (_correction(), None, "no session is waiting"),
     (_correction(session=0), VIEW, "session 0 is over"),
     (_correction(t_c=50), VIEW, r"t_c=50: the correction point must be a step of the rollout, 0..49"),
@@ -187,3 +187,96 @@ def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
     corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
     assert [c["a_c"] for c in corrections] == [[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]] and corrections[0]["t_c_asked"] == 25
     assert (run / "status.json").is_file()  # the run went on to the end
+
+
+def _session(coach, max_corrections=5, seed=0):
+    return run_session(make_env("p0", batch_size=1, seed=seed), _still_policy(), coach, training_step=100, mu=1.0,
+                       max_corrections=max_corrections, steps=30)
+
+
+def test_the_synthetic_coachs_correction_given_at_the_console_makes_the_same_coach_rows():
+    from rus_coach.coaching.coach import SyntheticCoach
+    from rus_coach.coaching.program import storable
+
+    env = make_env("p0", batch_size=1, seed=0)
+    synthetic = run_session(env, _still_policy(), SyntheticCoach(env.phantom, seed=1), training_step=100, mu=1.0,
+                            max_corrections=1, steps=30)
+    (correction,) = synthetic.corrections
+    server = ConsoleServer()
+    try:
+        person = _person(server, [{"type": "correct", "t_c": correction.t_c_asked, "a_c": correction.a_c}], [])
+        human = _session(HumanCoach(server, timeout_s=60, announce=lambda text: None), max_corrections=1)
+        person.join(timeout=30)
+    finally:
+        server.close()
+    assert human.corrections[0].t_c == correction.t_c and human.corrections[0].window == correction.window
+    ours, theirs = (storable(r.preferred_segment(), is_coach=True) for r in (human, synthetic))
+    assert ours.keys() == theirs.keys() and all((ours[k] == theirs[k]).all() for k in ours.keys(True, True))
+
+
+class _Scripted:
+    """A coach that gives one correction and then ends the session (the reference for previews and undo)."""
+
+    def __init__(self, t_c, a_c):
+        self.answers = [(t_c, np.asarray(a_c, float), "force")]
+
+    def start_session(self, training_step, preview=None):
+        pass
+
+    def observe(self, rollout):
+        pass
+
+    def seen(self):
+        return None
+
+    def correct(self, targets, quality, t_c=None):
+        from rus_coach.coaching.coach import SessionEnded
+
+        if not self.answers:
+            raise SessionEnded("done")
+        return self.answers.pop(0)
+
+
+def test_previews_and_an_undo_leave_no_trace_in_the_session():
+    kept = {"type": "correct", "t_c": 22, "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 4.0]}
+    server = ConsoleServer()
+    seen = []
+    try:
+        answers = [{"type": "undo"},  # nothing to undo yet: an error on the page, the session waits on
+                   {"type": "preview", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
+                   {"type": "correct", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
+                   {"type": "undo"}, kept, {"type": "done"}]
+        messages = []
+        person = _person_logging(server, answers, seen, messages)
+        result = _session(HumanCoach(server, timeout_s=60, announce=lambda text: None))
+        person.join(timeout=60)
+    finally:
+        server.close()
+    assert any(m["type"] == "error" and "nothing to undo" in m["message"] for m in messages)
+    previews = [m for m in messages if m["type"] == "preview"]
+    assert len(previews) == 1 and previews[0]["frames"] == 30 and len(previews[0]["quality_gt"]) == 30
+    assert [c.a_c for c in result.corrections] == [kept["a_c"]]
+    assert result.corrections[0].seen["previews"] == 0 and len(result.corrections[0].seen["quality_gt"]) == 30
+    reference = _session(_Scripted(kept["t_c"], kept["a_c"]))
+    for key in ("target_pose", "quality_gt", "force"):
+        assert (result.coach_transitions["next", key] == reference.coach_transitions["next", key]).all(), key
+
+
+def _person_logging(server, answers, seen, messages):
+    """Like ``_person``, answering after each rollout, preview or error, and keeping every message it got."""
+    async def run():
+        async with aiohttp.ClientSession() as session:
+            async with session.ws_connect(f"http://127.0.0.1:{server.port}/ws?token={server.token}") as socket:
+                pending, current = list(answers), None
+                while pending:
+                    message = await socket.receive_json()
+                    messages.append(message)
+                    if message.get("type") == "rollout":
+                        current = message["session"]
+                        seen.append(message)
+                    elif message.get("type") not in ("preview", "error") or current is None:
+                        continue
+                    await socket.send_str(json.dumps({**pending.pop(0), "session": current}))
+    thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
+    thread.start()
+    return thread

@@ -1,7 +1,7 @@
 """The coaching console in a real Chromium (Debian's package, driven by Selenium through its chromedriver).
 
 A tiny coached run with ``coach=human`` prints the console's URL; the browser opens it, sees the rollout's
-frames, makes a correction with a slider and with keys, applies it, ends the session, skips the next one,
+frames, makes a correction with a slider and with keys, previews it, applies it, ends the session, skips the next one,
 and the run finishes with that correction executed and logged. ``.ci/run`` installs the browser and sets
 ``RUS_COACH_REQUIRE_BROWSER=1``, so that CI fails rather than skips without one;
 ``RUS_COACH_SCREENSHOT_DIR=docs/images`` saves the console's screenshots there (the README's pictures).
@@ -83,6 +83,12 @@ def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
         x, roll = (float(browser.find_element(By.ID, f"a_{n}").get_attribute("value")) for n in ("x", "roll"))
         assert x > 0 and roll > 0
         t_c = int(browser.find_element(By.ID, "tc").get_attribute("value"))
+        # preview it: the corrected trajectory's frames and ratings, before anything is executed
+        browser.find_element(By.ID, "preview").click()
+        wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "preview: the corrected trajectory"))
+        wait.until(lambda d: d.execute_script(
+            "const f = document.getElementById('frame');"
+            " return f.src.includes('/preview/') && f.complete && f.naturalWidth > 0"))
         _shot(browser, "coaching_console.png", tmp_path)
         browser.find_element(By.ID, "apply").click()
         wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "sent: correct"))

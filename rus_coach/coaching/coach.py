@@ -33,6 +33,10 @@ class SessionEnded(Exception):
     """Raised by a coach to end the session with the corrections made so far."""
 
 
+class UndoCorrection(Exception):
+    """Raised by a coach to take the session's last correction back (its trajectory becomes the one before)."""
+
+
 @dataclass
 class Correction:
     """One coaching correction, as recorded and logged."""
@@ -56,6 +60,9 @@ class Correction:
     t_c_asked: int | None = None
     """The correction point the coach gave, before the session moved it to where the controller can follow
     (``t_c``); a replay gives this one back."""
+    seen: dict | None = None
+    """What the coach saw when it gave the correction (a person's: the ratings along the rollout, the previews
+    tried, the seconds to answer); None for the synthetic coach."""
 
 
 class Coach(abc.ABC):
@@ -70,8 +77,14 @@ class Coach(abc.ABC):
         otherwise the coach picks the correction point.
         """
 
-    def start_session(self, training_step: int) -> None:
-        """A session begins at ``training_step`` env steps of training (a coach may keep track; default: no-op)."""
+    def start_session(self, training_step: int, preview=None) -> None:
+        """A session begins at ``training_step`` env steps of training (default: no-op). ``preview(t_c, a_c)``
+        gives the rollout executing that correction on the trajectory on show would give, leaving the session as
+        it was (for a coach who looks before applying)."""
+
+    def seen(self) -> dict | None:
+        """What the coach looked at for its last correction, logged with it (default: None)."""
+        return None
 
     def observe(self, rollout) -> None:
         """The executed trajectory (batch-1 transitions [T, 1], images included) the next ``correct`` is about

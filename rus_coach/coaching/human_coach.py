@@ -18,7 +18,7 @@ import time
 import cv2
 import numpy as np
 
-from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped
+from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.envs.task import ACTION_LIMITS
 
@@ -60,21 +60,32 @@ class HumanCoach(Coach):
         self.training_step = 0
         self.rollout: dict = {}
         self.frames: list[bytes] = []
+        self.preview = None
+        self.applied = 0
+        """Corrections applied (and not undone) in this session."""
+        self._seen: dict | None = None
         self.round_trip_s: list[float] = []
         """Seconds from showing a rollout to the person's answer, per answer."""
 
-    def start_session(self, training_step: int) -> None:
+    def start_session(self, training_step: int, preview=None) -> None:
         self.session += 1
-        self.training_step = training_step
+        self.training_step, self.preview, self.applied = training_step, preview, 0
         self.announce(f"coaching session {self.session} at step {training_step}: open {self.server.url}")
 
     def observe(self, rollout) -> None:
         """The trajectory the next correction is about: its frames and ratings per step."""
+        self.frames, self.rollout = self._show(rollout)
+
+    @staticmethod
+    def _show(rollout) -> tuple[list[bytes], dict]:
+        """A rollout's PNG frames and its ratings per step (the network's where the env rates, the ground truth's)."""
         next_ = rollout.get("next")
-        images = next_.get("image")[:, 0].numpy() if "image" in next_.keys() else None
-        self.frames = [png(frame) for frame in images] if images is not None else []
-        self.rollout = {"quality": next_.get("quality")[:, 0, 0].tolist() if "quality" in next_.keys() else None,
+        frames = [png(frame) for frame in next_.get("image")[:, 0].numpy()] if "image" in next_.keys() else []
+        return frames, {"quality": next_.get("quality")[:, 0, 0].tolist() if "quality" in next_.keys() else None,
                         "quality_gt": next_.get("quality_gt")[:, 0, 0].tolist()}
+
+    def seen(self) -> dict | None:
+        return self._seen
 
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:
@@ -83,17 +94,35 @@ class HumanCoach(Coach):
                 "targets": np.asarray(targets, float).tolist(), **self.rollout}
         shown = time.perf_counter()
         self.server.publish(view, self.frames)
-        try:
-            answer = self.server.answers.get(timeout=self.timeout_s)
-        except queue.Empty:
-            self.server.publish(None)
-            raise SessionSkipped(f"no answer within coaching.coach.timeout_s={self.timeout_s:g} s") from None
+        previews = 0
+        while True:
+            try:
+                answer = self.server.answers.get(timeout=self.timeout_s)
+            except queue.Empty:
+                self.server.publish(None)
+                raise SessionSkipped(f"no answer within coaching.coach.timeout_s={self.timeout_s:g} s") from None
+            if answer["type"] == "preview":  # executed from the session's start, shown, nothing kept
+                frames, ratings = self._show(self.preview(answer["t_c"], answer["a_c"]))
+                self.server.send({"type": "preview", "session": self.session, "t_c": answer["t_c"],
+                                  "a_c": answer["a_c"], "frames": len(frames), **ratings}, frames)
+                previews += 1
+                continue
+            if answer["type"] == "undo" and self.applied == 0:
+                self.server.send({"type": "error", "message": "nothing to undo: no correction applied in this session"})
+                continue
+            break
         self.round_trip_s.append(time.perf_counter() - shown)
-        if answer["type"] == "skip":
+        if answer["type"] in ("skip", "done", "undo"):
             self.server.publish(None)
+        if answer["type"] == "skip":
             raise SessionSkipped("skipped by the coach")
         if answer["type"] == "done":
-            self.server.publish(None)
             raise SessionEnded("ended by the coach")
+        if answer["type"] == "undo":
+            self.applied -= 1
+            raise UndoCorrection()
+        self.applied += 1
+        self._seen = {"quality": self.rollout["quality"], "quality_gt": self.rollout["quality_gt"], "focus": t_c,
+                      "previews": previews, "answer_s": round(self.round_trip_s[-1], 3)}
         a_c = np.asarray(answer["a_c"], float)
         return answer["t_c"], a_c, correction_group(a_c)

@@ -92,7 +92,7 @@ class ReplayCoach(Coach):
         """Index of the next correction to give."""
         self.session_step: int | None = None
 
-    def start_session(self, training_step: int) -> None:
+    def start_session(self, training_step: int, preview=None) -> None:
         """A session begins at ``training_step``: the logged session there must be next."""
         if self.session_step is not None and self._at(self.session_step):
             raise ReplayError(f"the session at step {self.session_step} ended before all its logged corrections "

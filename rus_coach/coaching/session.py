@@ -31,7 +31,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from rus_coach.coaching.coach import Coach, Correction, SessionEnded, SessionSkipped
+from rus_coach.coaching.coach import Coach, Correction, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.trajectory import correction_span, deform
 from rus_coach.envs.ground_truth import HQI
 from rus_coach.quality.state import reward_rating
@@ -124,11 +124,29 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
     initial = env.snapshot(0)
     start_target = start["target_pose"][0].double().numpy()
     robot = _rollout(env, start, policy=policy, steps=steps)
-    executed = robot
+    # each trajectory the session has executed, with the env's random state after it: an undo goes back one
+    history = [(robot, env.rng_state())]
     corrections: list[Correction] = []
     focus = None
-    coach.start_session(training_step)
-    for _ in range(max_corrections):
+
+    def execute(asked: int, a_c: np.ndarray, base) -> tuple[int, int, TensorDict]:
+        """(t_c, span, rollout) of the correction (asked, a_c) on trajectory ``base``, from the session's start."""
+        targets = base["next", "target_pose"][:, 0].double().numpy()
+        t_c, span, preferred = followable_correction(targets, asked, a_c, mu, start_target, increments)
+        env.restore(initial, 0)
+        return t_c, span, _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
+                                   steps=steps)
+
+    def preview(asked: int, a_c) -> TensorDict:
+        """What executing (asked, a_c) on the trajectory on show would give; the env's random state is kept."""
+        rng = env.rng_state()
+        rollout = execute(int(asked), np.asarray(a_c, float), history[-1][0])[2]
+        env.set_rng_state(rng)
+        return rollout
+
+    coach.start_session(training_step, preview=preview)
+    while len(corrections) < max_corrections:
+        executed = history[-1][0]
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
         coach.observe(executed)
@@ -138,17 +156,23 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
             if corrections:
                 break
             raise SessionSkipped("ended before any correction") from None
-        t_c, span, preferred = followable_correction(targets, asked, a_c, mu, start_target, increments)
+        except UndoCorrection:
+            if corrections:
+                corrections.pop()
+                history.pop()
+                env.set_rng_state(history[-1][1])
+                focus = corrections[-1].t_c if corrections else None
+            continue
+        t_c, span, executed = execute(asked, a_c, executed)
         focus = t_c
-        env.restore(initial, 0)
-        executed = _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
-                            steps=steps)
         after = executed["next", "quality_gt"][:, 0, 0].numpy()
         corrections.append(Correction(training_step=training_step, t_c=t_c, a_c=a_c.tolist(), group=group,
                                       window=span, mu=mu, quality_before=int(quality.max()),
-                                      quality_after=int(after.max()), t_c_asked=int(asked)))
+                                      quality_after=int(after.max()), t_c_asked=int(asked), seen=coach.seen()))
+        history.append((executed, env.rng_state()))
         if after.max() >= HQI:
             break
+    executed = history[-1][0]
     executed, robot = executed.squeeze(1), robot.squeeze(1)
     terminal = np.zeros(steps, bool)
     if terminate_quality is not None:

@@ -8,12 +8,14 @@ frames, the correction limits); the person's messages arrive on the websocket,
 are checked (``check_message``) and, when valid, queued for the trainer
 (``answers``); an invalid one gets an error message back and never reaches it.
 
-Messages from the page (JSON):
-    {"type": "correct", "t_c": int, "a_c": [6 numbers]}   a correction at step t_c
+Messages from the page (JSON), each with the ``session`` on show:
+    {"type": "correct", "t_c": int, "a_c": [6 numbers]}   apply a correction at step t_c
+    {"type": "preview", "t_c": int, "a_c": [6 numbers]}   show what it would give, without applying it
+    {"type": "undo"}                                      take the session's last correction back
     {"type": "done"}                                      end the session (keep its corrections)
     {"type": "skip"}                                      skip the session (no coach data)
-Messages to the page: {"type": "rollout", ...} (``publish``), {"type": "error", "message": str},
-{"type": "ack", "kind": str}.
+Messages to the page: {"type": "rollout", ...} (``publish``), {"type": "preview", ...} (``send``, its frames
+at /preview/K.png), {"type": "idle"}, {"type": "error", "message": str}, {"type": "ack", "kind": str}.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from importlib import resources
 
 from aiohttp import WSMsgType, web
 
-MESSAGE_TYPES = ("correct", "done", "skip")
+MESSAGE_TYPES = ("correct", "preview", "undo", "done", "skip")
 """What the page may send."""
 
 
@@ -40,14 +42,14 @@ def check_message(raw: str, view: dict | None) -> dict:
     try:
         message = json.loads(raw)
     except json.JSONDecodeError:
-        raise ValueError("not JSON: send {\"type\": \"correct\" | \"done\" | \"skip\", ...}") from None
+        raise ValueError(f"not JSON: send {{\"type\": {' | '.join(MESSAGE_TYPES)}, ...}}") from None
     if not isinstance(message, dict) or message.get("type") not in MESSAGE_TYPES:
         raise ValueError(f"type must be one of {', '.join(MESSAGE_TYPES)}")
     if view is None:
         raise ValueError("no session is waiting for a coach")
     if message.get("session") not in (None, view["session"]):
         raise ValueError(f"session {message.get('session')} is over; the session on show is {view['session']}")
-    if message["type"] != "correct":
+    if message["type"] not in ("correct", "preview"):
         return {"type": message["type"]}
     t_c, a_c = message.get("t_c"), message.get("a_c")
     if not (isinstance(t_c, int) and not isinstance(t_c, bool) and 0 <= t_c < view["steps"]):
@@ -61,7 +63,7 @@ def check_message(raw: str, view: dict | None) -> dict:
             raise ValueError(f"a_c {name}={value}: outside the correction limits [{low}, {high}]")
     if not any(a_c):
         raise ValueError("a_c is all zero: move at least one component, or send done / skip")
-    return {"type": "correct", "t_c": t_c, "a_c": [float(v) for v in a_c]}
+    return {"type": message["type"], "t_c": t_c, "a_c": [float(v) for v in a_c]}
 
 
 class ConsoleServer:
@@ -79,6 +81,7 @@ class ConsoleServer:
         """Checked messages for the trainer, in order."""
         self.view: dict | None = None
         self.frames: list[bytes] = []
+        self.preview_frames: list[bytes] = []
         self._sockets: set = set()
         self._loop = asyncio.new_event_loop()
         started = threading.Event()
@@ -99,7 +102,7 @@ class ConsoleServer:
         asyncio.set_event_loop(self._loop)
         app = web.Application()
         app.add_routes([web.get("/", self._page), web.get("/frame/{index}.png", self._frame),
-                        web.get("/ws", self._socket)])
+                        web.get("/preview/{index}.png", self._frame), web.get("/ws", self._socket)])
         self._runner = web.AppRunner(app, access_log=None)
         try:
             self._loop.run_until_complete(self._runner.setup())
@@ -126,9 +129,10 @@ class ConsoleServer:
         if not self._authorised(request):
             raise web.HTTPForbidden(text="wrong or missing token")
         index = request.match_info["index"]
-        if not index.isdigit() or int(index) >= len(self.frames):
-            raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(self.frames)}")
-        return web.Response(body=self.frames[int(index)], content_type="image/png")
+        frames = self.preview_frames if request.path.startswith("/preview/") else self.frames
+        if not index.isdigit() or int(index) >= len(frames):
+            raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(frames)}")
+        return web.Response(body=frames[int(index)], content_type="image/png")
 
     async def _socket(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
@@ -155,14 +159,20 @@ class ConsoleServer:
 
     def publish(self, view: dict | None, frames: list[bytes] | None = None) -> None:
         """Show ``view`` (None: no session waiting) with its PNG ``frames`` to every open page."""
-        self.frames = list(frames or [])
+        self.frames, self.preview_frames = list(frames or []), []
         self.view = view
         while not self.answers.empty():  # answers to an older view are void
             self.answers.get_nowait()
+        self.send(view if view is not None else {"type": "idle"})
+
+    def send(self, message: dict, preview_frames: list[bytes] | None = None) -> None:
+        """Send ``message`` to every open page (with ``preview_frames``: a preview's frames to serve)."""
+        if preview_frames is not None:
+            self.preview_frames = list(preview_frames)
 
         async def broadcast():
             for socket in list(self._sockets):
-                await socket.send_json(view if view is not None else {"type": "idle"})
+                await socket.send_json(message)
         asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
 
     def close(self) -> None:
