@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from conftest import COACHED, ROOT, TINY
 
@@ -142,5 +143,27 @@ def test_a_correction_outside_the_limits_is_refused_on_the_page(browser):
             ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits"))
         assert "error" in browser.find_element(By.ID, "status").get_attribute("class")
         assert server.answers.empty()
+    finally:
+        server.close()
+
+
+def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
+    from rus_coach.coaching.coach import SessionSkipped
+    from rus_coach.coaching.console.server import ConsoleServer
+    from rus_coach.coaching.human_coach import HumanCoach
+    from rus_coach.coaching.session import run_session
+    from rus_coach.scanning import make_env
+
+    server = ConsoleServer()
+    try:
+        browser.get(server.url)
+        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
+        env = make_env("p0", batch_size=1, seed=0)
+        coach = HumanCoach(server, timeout_s=2.0, announce=lambda text: None)
+        with pytest.raises(SessionSkipped, match="no answer within"):
+            run_session(env, lambda td: td.set("action", torch.zeros(1, 6)), coach, training_step=0, mu=1.0,
+                        max_corrections=2, steps=10)
+        WebDriverWait(browser, 30).until(
+            ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session"))
     finally:
         server.close()
