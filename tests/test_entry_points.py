@@ -47,6 +47,14 @@ def test_replay_sampling_benchmark_compares_the_two_key_sets(tmp_path):
     assert bad.returncode != 0 and "--rows must be a positive multiple of 512" in bad.stderr
 
 
+def test_console_latency_benchmark_times_a_scripted_person(tmp_path):
+    _run("benchmarks/console_latency.py", "--sessions", "1", "--steps", "6", "--out", str(tmp_path))
+    result = json.loads((tmp_path / "console_latency.json").read_text())
+    assert result["round_trip"]["n"] == 1 and result["preview"]["n"] == 1 and result["round_trip"]["median_ms"] > 0
+    bad = _run("benchmarks/console_latency.py", "--sessions", "0", check=False)
+    assert bad.returncode != 0 and "--sessions must be >= 1" in bad.stderr
+
+
 def test_imaging_throughput_benchmark_runs():
     out = _run("benchmarks/imaging_throughput.py", "--repeats", "1", "--trials", "1", "--batch-sizes", "2").stdout
     assert "| p1 | 2 |" in out
