@@ -280,3 +280,23 @@ def _person_logging(server, answers, seen, messages):
     thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
     thread.start()
     return thread
+
+
+def test_the_robot_view_renders_each_step_where_offscreen_gl_works_and_is_left_out_elsewhere():
+    import warnings
+
+    from rus_coach.coaching.human_coach import RobotView
+
+    env = make_env("p0", batch_size=1, seed=0)
+    joint_pos = env.rollout(3)["next", "joint_pos"][0].numpy()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        view = RobotView(env.physics(0))
+    frames = view.frames(joint_pos)
+    if view.renderer is None:  # this machine has no offscreen GL: said once, no frames, nothing else changes
+        assert frames == [] and any("no offscreen GL" in str(w.message) for w in caught)
+    else:
+        assert len(frames) == 3 and all(f.startswith(b"\x89PNG") for f in frames)
+    before = env.physics(0).data.qpos.copy()
+    posed = env.physics(0).posed_copy(joint_pos[0] + 0.1)
+    assert (env.physics(0).data.qpos == before).all() and not (posed.qpos == before).all()

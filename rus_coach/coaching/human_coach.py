@@ -15,7 +15,10 @@ from __future__ import annotations
 import queue
 import time
 
+import warnings
+
 import cv2
+import mujoco
 import numpy as np
 
 from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
@@ -42,6 +45,30 @@ def png(image: np.ndarray) -> bytes:
     return encoded.tobytes()
 
 
+class RobotView:
+    """Renders the recorded steps of a rollout (the robot over the phantom, the ``overview`` camera) where offscreen
+    GL works; elsewhere (no GL) it warns once and gives no frames, and the console shows the B-mode alone."""
+
+    def __init__(self, physics, height: int = 240, width: int = 320) -> None:
+        self.physics = physics
+        try:
+            self.renderer = mujoco.Renderer(physics.model, height, width)
+        except Exception as error:  # no offscreen GL context on this machine
+            warnings.warn(f"no offscreen GL for the console's robot view ({error}); it shows the B-mode only")
+            self.renderer = None
+
+    def frames(self, joint_pos: np.ndarray) -> list[bytes]:
+        """PNG frames of the arm at each row of ``joint_pos`` [T, 7] (none without GL)."""
+        if self.renderer is None:
+            return []
+        frames = []
+        for q in np.asarray(joint_pos, float):
+            self.renderer.update_scene(self.physics.posed_copy(q), camera="overview")
+            ok, encoded = cv2.imencode(".png", cv2.cvtColor(self.renderer.render(), cv2.COLOR_RGB2BGR))
+            frames.append(encoded.tobytes())
+        return frames
+
+
 class HumanCoach(Coach):
     """The person at the coaching console.
 
@@ -50,10 +77,13 @@ class HumanCoach(Coach):
         timeout_s: seconds to wait for each answer before the session is skipped.
         max_magnitude: largest correction of a component, a fraction of its half-range.
         announce: called with the console's URL when a session waits (default: print it).
+        robot_view: renders the robot at each step (``RobotView``; None: the B-mode only).
     """
 
-    def __init__(self, server: ConsoleServer, timeout_s: float, max_magnitude: float = 1.0, announce=print) -> None:
+    def __init__(self, server: ConsoleServer, timeout_s: float, max_magnitude: float = 1.0, announce=print,
+                 robot_view: RobotView | None = None) -> None:
         self.server, self.timeout_s, self.announce = server, float(timeout_s), announce
+        self.robot_view = robot_view
         half = (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) / 2 * max_magnitude
         self.limits = [[-float(h), float(h)] for h in half]
         self.session = 0
@@ -75,6 +105,9 @@ class HumanCoach(Coach):
     def observe(self, rollout) -> None:
         """The trajectory the next correction is about: its frames and ratings per step."""
         self.frames, self.rollout = self._show(rollout)
+        robot = self.robot_view.frames(rollout.get(("next", "joint_pos"))[:, 0].numpy()) if self.robot_view else []
+        self.server.robot_frames = robot
+        self.rollout["robot_frames"] = len(robot)
 
     @staticmethod
     def _show(rollout) -> tuple[list[bytes], dict]:

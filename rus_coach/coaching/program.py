@@ -39,7 +39,7 @@ from rus_coach.coaching.coach import Coach, SessionSkipped, SyntheticCoach
 from rus_coach.coaching.config import COACH_KINDS
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.coaching.expert_policy import fit_expert_policy
-from rus_coach.coaching.human_coach import HumanCoach
+from rus_coach.coaching.human_coach import HumanCoach, RobotView
 from rus_coach.coaching.replay_coach import ReplayCoach, check_source
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
@@ -52,13 +52,13 @@ from rus_coach.sac import make_loss
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
 
-def make_coach(section, phantom, seed: int, run_dir: Path) -> Coach:
+def make_coach(section, env, seed: int, run_dir: Path) -> Coach:
     """The coach of ``coaching.coach`` (``kind``: ``COACH_KINDS``): the synthetic sonographer, a person at the
     coaching console (its server started here), or a replay of a run's ``corrections.jsonl`` (not the run's own:
     it is written to as the run goes)."""
     if section.kind == "synthetic":
-        return SyntheticCoach(phantom, noise=section.noise, bias=section.bias, max_magnitude=section.max_magnitude,
-                              reaction_delay=section.reaction_delay, seed=seed)
+        return SyntheticCoach(env.phantom, noise=section.noise, bias=section.bias,
+                              max_magnitude=section.max_magnitude, reaction_delay=section.reaction_delay, seed=seed)
     if section.kind == "replay":
         check_source(section.path, run_dir)
         return ReplayCoach(section.path)
@@ -66,7 +66,8 @@ def make_coach(section, phantom, seed: int, run_dir: Path) -> Coach:
         server = ConsoleServer(section.host, section.port)
         log.info("coaching console: %s", server.url)
         return HumanCoach(server, section.timeout_s, section.max_magnitude,
-                          announce=lambda text: (print(text, flush=True), log.info(text)))
+                          announce=lambda text: (print(text, flush=True), log.info(text)),
+                          robot_view=RobotView(env.physics(0)))
     raise ValueError(f"coaching.coach.kind={section.kind!r}: expected one of {', '.join(COACH_KINDS)}")
 
 
@@ -154,7 +155,7 @@ class CoachingProgram:
         self.config = config
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
-        self.coach = make_coach(coach, self.env.phantom, seed, Path(run_dir))
+        self.coach = make_coach(coach, self.env, seed, Path(run_dir))
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(update.buffer_size),
                                              batch_size=update.rows if self.mixes else update.batch_size)
         self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)

@@ -8,6 +8,8 @@ the task (``task.py``) reads it.
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -70,6 +72,14 @@ class ScannerPhysics:
     def joint_pos(self) -> np.ndarray:
         """Arm joint angles [7] (rad)."""
         return self.data.qpos[self._arm_qpos].copy()
+
+    def posed_copy(self, joint_pos) -> mujoco.MjData:
+        """A copy of the cell's state with the arm at ``joint_pos`` [7] (rad), kinematics updated: a recorded
+        step, to render without touching the simulation."""
+        data = copy.copy(self.data)
+        data.qpos[self._arm_qpos] = np.asarray(joint_pos, float)
+        mujoco.mj_kinematics(self.model, data)
+        return data
 
     def joint_vel(self) -> np.ndarray:
         """Arm joint velocities [7] (rad/s)."""

@@ -82,6 +82,8 @@ class ConsoleServer:
         self.view: dict | None = None
         self.frames: list[bytes] = []
         self.preview_frames: list[bytes] = []
+        self.robot_frames: list[bytes] = []
+        """The robot view of the rollout on show (none where offscreen GL is missing)."""
         self._sockets: set = set()
         self._loop = asyncio.new_event_loop()
         started = threading.Event()
@@ -102,7 +104,8 @@ class ConsoleServer:
         asyncio.set_event_loop(self._loop)
         app = web.Application()
         app.add_routes([web.get("/", self._page), web.get("/frame/{index}.png", self._frame),
-                        web.get("/preview/{index}.png", self._frame), web.get("/ws", self._socket)])
+                        web.get("/preview/{index}.png", self._frame), web.get("/robot/{index}.png", self._frame),
+                        web.get("/ws", self._socket)])
         self._runner = web.AppRunner(app, access_log=None)
         try:
             self._loop.run_until_complete(self._runner.setup())
@@ -129,7 +132,8 @@ class ConsoleServer:
         if not self._authorised(request):
             raise web.HTTPForbidden(text="wrong or missing token")
         index = request.match_info["index"]
-        frames = self.preview_frames if request.path.startswith("/preview/") else self.frames
+        frames = {"preview": self.preview_frames, "robot": self.robot_frames}.get(request.path.split("/")[1],
+                                                                                  self.frames)
         if not index.isdigit() or int(index) >= len(frames):
             raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(frames)}")
         return web.Response(body=frames[int(index)], content_type="image/png")
