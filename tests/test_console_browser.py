@@ -167,3 +167,22 @@ def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
             ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session"))
     finally:
         server.close()
+
+
+def test_a_gamepads_left_stick_moves_the_position_sliders(browser):
+    from rus_coach.coaching.console.server import ConsoleServer
+
+    server = ConsoleServer()
+    try:
+        browser.get(server.url)
+        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
+        server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
+                        "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
+        WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+        # a pad through the Gamepad API: the left stick pushed right and up (headless Chromium has no device)
+        browser.execute_script("navigator.getGamepads = () => [{axes: [0.9, -0.9, 0, 0], buttons: []}]")
+        WebDriverWait(browser, 30).until(lambda d: float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01
+                                         and float(d.find_element(By.ID, "a_y").get_attribute("value")) > 0.01)
+        assert float(browser.find_element(By.ID, "a_roll").get_attribute("value")) == 0
+    finally:
+        server.close()
