@@ -2,8 +2,8 @@
 
 A tiny coached run with ``coach=human`` prints the console's URL; the browser opens it, sees the rollout's
 frames, makes a correction with a slider and with keys, previews it, applies it, ends the session, skips the next one,
-and the run finishes with that correction executed and logged. ``.ci/run`` installs the browser and sets
-``RUS_COACH_REQUIRE_BROWSER=1``, so that CI fails rather than skips without one;
+and the run finishes with that correction executed and logged. ``.ci/run`` installs the browser; without one
+these tests are skipped, unless ``RUS_COACH_REQUIRE_BROWSER=1`` makes that an error (for setups that promise one);
 ``RUS_COACH_SCREENSHOT_DIR=docs/images`` saves the console's screenshots there (the README's pictures).
 """
 
