@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import COACHED, ROOT, TINY
-from rus_coach.coaching.coach import SessionSkipped
+from rus_coach.coaching.coach import Coach, SessionSkipped
 from rus_coach.coaching.console.server import ConsoleServer, check_message
 from rus_coach.coaching.human_coach import HumanCoach, correction_group
 from rus_coach.coaching.session import run_session
@@ -71,6 +71,14 @@ async def _get(url):
         return response.status, await response.text()
 
 
+async def _next(socket, kind):
+    """The next message of type ``kind`` (a page that connects as a rollout is published may get it twice)."""
+    while True:
+        message = await socket.receive_json()
+        if message["type"] == kind:
+            return message
+
+
 def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
     server = ConsoleServer()
     try:
@@ -89,11 +97,11 @@ def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
                     await asyncio.get_running_loop().run_in_executor(None, server.publish, VIEW, [b"png"])
                     assert (await socket.receive_json())["type"] == "rollout"
                     await socket.send_str(_correction(a_c=(1.0, 0, 0, 0, 0, 0), session=1))
-                    refused = await socket.receive_json()
-                    assert refused["type"] == "error" and "outside the correction limits" in refused["message"]
+                    refused = await _next(socket, "error")
+                    assert "outside the correction limits" in refused["message"]
                     assert server.answers.empty()  # never reaches the trainer
                     await socket.send_str(_correction(session=1))
-                    assert (await socket.receive_json()) == {"type": "ack", "kind": "correct"}
+                    assert (await _next(socket, "ack")) == {"type": "ack", "kind": "correct"}
         asyncio.run(talk())
         assert server.answers.get_nowait()["t_c"] == 10
     finally:
@@ -207,6 +215,7 @@ def test_the_synthetic_coachs_correction_given_at_the_console_makes_the_same_coa
         person = _person(server, [{"type": "correct", "t_c": correction.t_c_asked, "a_c": correction.a_c}], [])
         human = _session(HumanCoach(server, timeout_s=60, announce=lambda text: None), max_corrections=1)
         person.join(timeout=30)
+        assert server.view is None  # the session is over (its one correction): the page is told so
     finally:
         server.close()
     assert human.corrections[0].t_c == correction.t_c and human.corrections[0].window == correction.window
@@ -214,20 +223,11 @@ def test_the_synthetic_coachs_correction_given_at_the_console_makes_the_same_coa
     assert ours.keys() == theirs.keys() and all((ours[k] == theirs[k]).all() for k in ours.keys(True, True))
 
 
-class _Scripted:
+class _Scripted(Coach):
     """A coach that gives one correction and then ends the session (the reference for previews and undo)."""
 
     def __init__(self, t_c, a_c):
         self.answers = [(t_c, np.asarray(a_c, float), "force")]
-
-    def start_session(self, training_step, preview=None):
-        pass
-
-    def observe(self, rollout):
-        pass
-
-    def seen(self):
-        return None
 
     def correct(self, targets, quality, t_c=None):
         from rus_coach.coaching.coach import SessionEnded

@@ -86,6 +86,9 @@ class Coach(abc.ABC):
         """What the coach looked at for its last correction, logged with it (default: None)."""
         return None
 
+    def end_session(self) -> None:
+        """The session is over with its corrections (default: no-op)."""
+
     def observe(self, rollout) -> None:
         """The executed trajectory (batch-1 transitions [T, 1], images included) the next ``correct`` is about
         (a coach that looks at images keeps them; default: no-op)."""

@@ -120,11 +120,15 @@ class HumanCoach(Coach):
     def seen(self) -> dict | None:
         return self._seen
 
+    def end_session(self) -> None:
+        """The session is over (its corrections reached a high-quality image, or their number): the page waits."""
+        self.server.publish(None)
+
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:
         view = {"type": "rollout", "session": self.session, "training_step": self.training_step,
                 "steps": len(targets), "focus": t_c, "frames": len(self.frames), "limits": self.limits,
-                "targets": np.asarray(targets, float).tolist(), **self.rollout}
+                **self.rollout}
         shown = time.perf_counter()
         self.server.publish(view, self.frames)
         previews = 0
@@ -134,6 +138,9 @@ class HumanCoach(Coach):
             except queue.Empty:
                 self.server.publish(None)
                 raise SessionSkipped(f"no answer within coaching.coach.timeout_s={self.timeout_s:g} s") from None
+            if answer["type"] == "preview" and self.preview is None:
+                self.server.send({"type": "error", "message": "this session offers no preview"})
+                continue
             if answer["type"] == "preview":  # executed from the session's start, shown, nothing kept
                 frames, ratings = self._show(self.preview(answer["t_c"], answer["a_c"]))
                 self.server.send({"type": "preview", "session": self.session, "t_c": answer["t_c"],

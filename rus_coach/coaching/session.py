@@ -172,6 +172,7 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         history.append((executed, env.rng_state()))
         if after.max() >= HQI:
             break
+    coach.end_session()
     executed = history[-1][0]
     executed, robot = executed.squeeze(1), robot.squeeze(1)
     terminal = np.zeros(steps, bool)

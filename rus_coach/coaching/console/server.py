@@ -85,6 +85,7 @@ class ConsoleServer:
         self.robot_frames: list[bytes] = []
         """The robot view of the rollout on show (none where offscreen GL is missing)."""
         self._sockets: set = set()
+        self._shown: dict = {}  # per page, the view last sent to it
         self._loop = asyncio.new_event_loop()
         started = threading.Event()
         self._error: BaseException | None = None
@@ -146,7 +147,7 @@ class ConsoleServer:
         self._sockets.add(socket)
         try:
             if self.view is not None:
-                await socket.send_json(self.view)
+                await self._show(socket, self.view)
             async for message in socket:
                 if message.type != WSMsgType.TEXT:
                     continue
@@ -159,7 +160,14 @@ class ConsoleServer:
                 await socket.send_json({"type": "ack", "kind": checked["type"]})
         finally:
             self._sockets.discard(socket)
+            self._shown.pop(socket, None)
         return socket
+
+    async def _show(self, socket, view: dict) -> None:
+        """Send a view to a page once (a page connecting while a view is published would get it twice)."""
+        if self._shown.get(socket) is not view:
+            self._shown[socket] = view
+            await socket.send_json(view)
 
     def publish(self, view: dict | None, frames: list[bytes] | None = None) -> None:
         """Show ``view`` (None: no session waiting) with its PNG ``frames`` to every open page."""
@@ -167,16 +175,20 @@ class ConsoleServer:
         self.view = view
         while not self.answers.empty():  # answers to an older view are void
             self.answers.get_nowait()
-        self.send(view if view is not None else {"type": "idle"})
+        self.send(view if view is not None else {"type": "idle"}, view=view is not None)
 
-    def send(self, message: dict, preview_frames: list[bytes] | None = None) -> None:
-        """Send ``message`` to every open page (with ``preview_frames``: a preview's frames to serve)."""
+    def send(self, message: dict, preview_frames: list[bytes] | None = None, view: bool = False) -> None:
+        """Send ``message`` to every open page (with ``preview_frames``: a preview's frames to serve; ``view``:
+        it is the view on show, sent once per page)."""
         if preview_frames is not None:
             self.preview_frames = list(preview_frames)
 
         async def broadcast():
             for socket in list(self._sockets):
-                await socket.send_json(message)
+                if view:
+                    await self._show(socket, message)
+                else:
+                    await socket.send_json(message)
         asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
 
     def close(self) -> None:
