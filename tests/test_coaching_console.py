@@ -26,8 +26,9 @@ def _correction(t_c=10, a_c=(0.01, 0, 0, 0, 0, 0), **extra):
 
 
 def test_a_valid_correction_passes_the_check():
-    assert check_message(_correction(), VIEW) == {"type": "correct", "t_c": 10, "a_c": [0.01, 0, 0, 0, 0, 0]}
-    assert check_message('{"type": "done", "session": 1}', VIEW) == {"type": "done"}
+    assert check_message(_correction(), VIEW) == {"type": "correct", "t_c": 10, "a_c": [0.01, 0, 0, 0, 0, 0],
+                                                  "serial": None}
+    assert check_message('{"type": "done", "session": 1}', VIEW) == {"type": "done", "serial": None}
 
 
 @pytest.mark.parametrize("raw, view, message", [
@@ -41,6 +42,9 @@ def test_a_valid_correction_passes_the_check():
     (_correction(a_c=(0.2, 0, 0, 0, 0, 0)), VIEW, r"a_c x=0.2: outside the correction limits \[-0.05, 0.05\]"),
     (_correction(a_c=(0, 0, 0, 0, 0, 40)), VIEW, r"a_c fz=40: outside the correction limits"),
     (_correction(a_c=(0,) * 6), VIEW, "a_c is all zero"),
+    ('{"type": "correct", "t_c": 1, "a_c": [1' + "0" * 400 + ', 0, 0, 0, 0, 0]}', VIEW, "six finite numbers"),
+    ("[" * 100000 + "]" * 100000, VIEW, "not JSON"),
+    (_correction(serial=3), {**VIEW, "serial": 4}, "the rollout on show has changed"),
 ])
 def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, message):
     with pytest.raises(ValueError, match=message):
@@ -51,6 +55,7 @@ def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, 
     ("port", 70000, "coaching.coach.port=70000 is not allowed: an integer 0..65535"),
     ("timeout_s", 0, "coaching.coach.timeout_s=0"),
     ("host", " ", "coaching.coach.host"),
+    ("timeout_s", float("inf"), "a finite number of seconds"),
 ])
 def test_the_console_settings_are_checked_before_any_work(field, value, message):
     from rus_coach.coaching.config import CoachSection
@@ -86,6 +91,8 @@ def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
         assert asyncio.run(_get(f"{base}/?token=wrong"))[0] == 403
         assert asyncio.run(_get(f"{base}/"))[0] == 403
         assert asyncio.run(_get(f"{base}/frame/0.png?token=wrong"))[0] == 403
+        assert asyncio.run(_get(f"{base}/?token=%C3%A9t%C3%A9"))[0] == 403  # not ASCII: refused, no error
+        assert asyncio.run(_get(f"{base}/frame/%C2%B2.png?token={server.token}"))[0] == 404
         status, page = asyncio.run(_get(server.url))
         assert status == 200 and "Coaching console" in page
 
@@ -94,7 +101,7 @@ def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
                 with pytest.raises(aiohttp.WSServerHandshakeError):
                     await session.ws_connect(f"{base}/ws?token=wrong")
                 async with session.ws_connect(f"{base}/ws?token={server.token}") as socket:
-                    await asyncio.get_running_loop().run_in_executor(None, server.publish, VIEW, [b"png"])
+                    await asyncio.get_running_loop().run_in_executor(None, server.publish, dict(VIEW), [b"png"])
                     assert (await socket.receive_json())["type"] == "rollout"
                     await socket.send_str(_correction(a_c=(1.0, 0, 0, 0, 0, 0), session=1))
                     refused = await _next(socket, "error")
@@ -195,6 +202,15 @@ def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
     corrections = [json.loads(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
     assert [c["a_c"] for c in corrections] == [[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]] and corrections[0]["t_c_asked"] == 25
     assert (run / "status.json").is_file()  # the run went on to the end
+    # the person's run replays: their correction, their "done", their skip
+    from conftest import train_tiny
+    from test_replay_coach import _rows
+
+    source = tmp_path / "person.jsonl"
+    source.write_text((run / "corrections.jsonl").read_text())
+    train_tiny(tmp_path / "replayed", *COACHED, "logger.video=false", "coach=replay", f"coaching.coach.path={source}")
+    for table in ("coaching.csv", "metrics.csv"):
+        assert _rows(tmp_path / "replayed" / table) == _rows(run / table), table
 
 
 def _session(coach, max_corrections=5, seed=0):

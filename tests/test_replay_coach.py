@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import COACHED_RUN, train_tiny
+from rus_coach.coaching.coach import SessionEnded, SessionSkipped
 from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.replay_coach import ReplayCoach, ReplayError, read_corrections
 from rus_coach.validation import ConfigError
@@ -38,18 +39,32 @@ def test_replay_gives_the_asked_points_and_corrections_session_by_session(tmp_pa
 def test_a_run_that_parts_from_the_logged_one_is_stopped_with_where(tmp_path):
     path = _write(tmp_path / "c.jsonl", LOGGED)
     coach = ReplayCoach(path)
-    with pytest.raises(ReplayError, match="session at step 40, but the next logged one .* is at step 48"):
-        coach.start_session(40)
     coach.start_session(48)
     coach.correct(np.zeros((50, 6)), np.zeros(50))
     with pytest.raises(ReplayError, match="ended before all its logged corrections"):
         coach.start_session(96)
     coach = ReplayCoach(path)
+    with pytest.raises(ReplayError, match="corrections at step 48, which this run had no session at"):
+        coach.start_session(60)
+
+
+def test_a_logged_session_ends_where_its_corrections_end_and_one_not_logged_is_skipped(tmp_path):
+    """A person's run: "done" after the logged corrections; a session they skipped is not in the file."""
+    path = _write(tmp_path / "c.jsonl", LOGGED)
+    coach = ReplayCoach(path)
+    with pytest.raises(SessionSkipped, match="no session at step 24"):
+        coach.start_session(24)  # before the first logged session: skipped there
     coach.start_session(48)
     for _ in range(2):
         coach.correct(np.zeros((50, 6)), np.zeros(50))
-    with pytest.raises(ReplayError, match="asks for more corrections than"):
+    with pytest.raises(SessionEnded):
         coach.correct(np.zeros((50, 6)), np.zeros(50))
+    with pytest.raises(SessionSkipped, match="no session at step 72"):
+        coach.start_session(72)
+    coach.start_session(96)
+    coach.correct(np.zeros((50, 6)), np.zeros(50))
+    with pytest.raises(SessionSkipped, match="all given"):
+        coach.start_session(144)
     coach = ReplayCoach(path)
     coach.start_session(48)
     with pytest.raises(ReplayError, match="t_c=9 lies outside this session's 5-step trajectory"):

@@ -11,6 +11,7 @@ Choices the paper leaves open are argued in ``docs/coaching.md``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +70,8 @@ class CoachSection:
         require(isinstance(self.port, int) and not isinstance(self.port, bool) and 0 <= self.port <= 65535,
                 "coaching.coach.port", self.port, "an integer 0..65535 (0: a free port)")
         positive_number("coaching.coach.timeout_s", self.timeout_s)
+        require(math.isfinite(self.timeout_s), "coaching.coach.timeout_s", self.timeout_s,
+                "a finite number of seconds (a long one waits long)")
         positive_int("coaching.coach.max_corrections", self.max_corrections)
         positive_number("coaching.coach.mu", self.mu)
         require(isinstance(self.noise, (int, float)) and self.noise >= 0, "coaching.coach.noise", self.noise,

@@ -138,6 +138,8 @@ class HumanCoach(Coach):
             except queue.Empty:
                 self.server.publish(None)
                 raise SessionSkipped(f"no answer within coaching.coach.timeout_s={self.timeout_s:g} s") from None
+            if answer.get("serial") != view["serial"]:  # checked against the view before this one
+                continue
             if answer["type"] == "preview" and self.preview is None:
                 self.server.send({"type": "error", "message": "this session offers no preview"})
                 continue

@@ -6,10 +6,13 @@ the same corrections in the same order, so that a coached run (by the synthetic
 coach, or later by a person) can be reproduced and shared: with the same config
 and seed, the replayed run is the logged run (``tests/test_replay_coach.py``).
 
-It checks that the runs stay together: each session must be the logged one's
-(same training step) and ask for no more corrections than were logged there.
-A mismatch (another config, seed or code version) stops the run with a message
-saying where the two part.
+A logged session ends where its corrections end (a person may have said
+"done"); a session the logged run does not have (it was skipped there: the
+person skipped it or did not answer) is skipped too. It checks that the runs
+stay together: a session that ends before all of its logged corrections were
+given, or logged corrections of a session step the replay has passed, stop the
+run with a message saying where the two part (another config, seed or code
+version).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rus_coach.coaching.coach import CORRECTION_GROUPS, Coach
+from rus_coach.coaching.coach import CORRECTION_GROUPS, Coach, SessionEnded, SessionSkipped
 
 
 class ReplayError(ValueError):
@@ -93,17 +96,22 @@ class ReplayCoach(Coach):
         self.session_step: int | None = None
 
     def start_session(self, training_step: int, preview=None) -> None:
-        """A session begins at ``training_step``: the logged session there must be next."""
+        """A session begins at ``training_step``: the logged session there is given, or, where the logged run has
+        none at that step (skipped there), this one is skipped."""
         if self.session_step is not None and self._at(self.session_step):
             raise ReplayError(f"the session at step {self.session_step} ended before all its logged corrections "
                               f"were given ({self.path.name}): this run parts from the logged one")
+        self.session_step = None
         if self.cursor == len(self.corrections):
-            raise ReplayError(f"{self.path.name} has no session at step {training_step}: its "
-                              f"{len(self.corrections)} corrections are all given")
+            raise SessionSkipped(f"{self.path.name} has no session at step {training_step} (its "
+                                 f"{len(self.corrections)} corrections are all given)")
         logged = self.corrections[self.cursor]["training_step"]
-        if logged != training_step:
-            raise ReplayError(f"a session at step {training_step}, but the next logged one in {self.path.name} is at "
-                              f"step {logged}: replay with the logged run's config and seed")
+        if logged < training_step:
+            raise ReplayError(f"a session at step {training_step}, but {self.path.name} has corrections at step "
+                              f"{logged}, which this run had no session at: replay with the logged run's config "
+                              "and seed")
+        if logged > training_step:
+            raise SessionSkipped(f"{self.path.name} has no session at step {training_step} (skipped in the logged run)")
         self.session_step = training_step
 
     def _at(self, training_step: int) -> bool:
@@ -112,8 +120,7 @@ class ReplayCoach(Coach):
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:
         if self.session_step is None or not self._at(self.session_step):
-            raise ReplayError(f"the session at step {self.session_step} asks for more corrections than "
-                              f"{self.path.name} logged there: this run parts from the logged one")
+            raise SessionEnded(f"the logged session at step {self.session_step} ends here")
         entry = self.corrections[self.cursor]
         if entry["t_c"] >= len(targets):
             raise ReplayError(f"{self.path.name}: t_c={entry['t_c']} lies outside this session's "

@@ -41,7 +41,7 @@ def check_message(raw: str, view: dict | None) -> dict:
     needs one."""
     try:
         message = json.loads(raw)
-    except json.JSONDecodeError:
+    except (json.JSONDecodeError, RecursionError):
         raise ValueError(f"not JSON: send {{\"type\": {' | '.join(MESSAGE_TYPES)}, ...}}") from None
     if not isinstance(message, dict) or message.get("type") not in MESSAGE_TYPES:
         raise ValueError(f"type must be one of {', '.join(MESSAGE_TYPES)}")
@@ -49,13 +49,15 @@ def check_message(raw: str, view: dict | None) -> dict:
         raise ValueError("no session is waiting for a coach")
     if message.get("session") not in (None, view["session"]):
         raise ValueError(f"session {message.get('session')} is over; the session on show is {view['session']}")
+    if message.get("serial") not in (None, view.get("serial")):
+        raise ValueError("the rollout on show has changed: look at it again before answering")
+    serial = {"serial": view.get("serial")}
     if message["type"] not in ("correct", "preview"):
-        return {"type": message["type"]}
+        return {"type": message["type"], **serial}
     t_c, a_c = message.get("t_c"), message.get("a_c")
     if not (isinstance(t_c, int) and not isinstance(t_c, bool) and 0 <= t_c < view["steps"]):
         raise ValueError(f"t_c={t_c!r}: the correction point must be a step of the rollout, 0..{view['steps'] - 1}")
-    if not (isinstance(a_c, list) and len(a_c) == 6 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in a_c)):
+    if not (isinstance(a_c, list) and len(a_c) == 6 and all(_finite(v) for v in a_c)):
         raise ValueError("a_c must be six finite numbers (x, y, roll, pitch, yaw, fz)")
     names = ("x", "y", "roll", "pitch", "yaw", "fz")
     for name, value, (low, high) in zip(names, a_c, view["limits"]):
@@ -63,7 +65,17 @@ def check_message(raw: str, view: dict | None) -> dict:
             raise ValueError(f"a_c {name}={value}: outside the correction limits [{low}, {high}]")
     if not any(a_c):
         raise ValueError("a_c is all zero: move at least one component, or send done / skip")
-    return {"type": message["type"], "t_c": t_c, "a_c": [float(v) for v in a_c]}
+    return {"type": message["type"], "t_c": t_c, "a_c": [float(v) for v in a_c], **serial}
+
+
+def _finite(value) -> bool:
+    """A JSON number that is finite as a float (huge integers are not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 class ConsoleServer:
@@ -86,6 +98,8 @@ class ConsoleServer:
         """The robot view of the rollout on show (none where offscreen GL is missing)."""
         self._sockets: set = set()
         self._shown: dict = {}  # per page, the view last sent to it
+        self.serial = 0
+        """Number of the view on show (each ``publish`` a new one)."""
         self._loop = asyncio.new_event_loop()
         started = threading.Event()
         self._error: BaseException | None = None
@@ -94,7 +108,8 @@ class ConsoleServer:
         self._thread.start()
         started.wait()
         if self._error is not None:
-            raise OSError(f"the coaching console cannot listen on {host}:{port}: {self._error}") from self._error
+            raise OSError(f"the coaching console cannot listen on {host}:{port} (coaching.coach.host / port): "
+                          f"{self._error}") from self._error
 
     @property
     def url(self) -> str:
@@ -113,15 +128,15 @@ class ConsoleServer:
             site = web.TCPSite(self._runner, self.host, port)
             self._loop.run_until_complete(site.start())
             self.port = int(self._runner.addresses[0][1])
-        except OSError as error:
+        except Exception as error:  # a taken port, an unknown host...: said by the constructor
             self._error = error
-            started.set()
             return
-        started.set()
+        finally:
+            started.set()
         self._loop.run_forever()
 
     def _authorised(self, request: web.Request) -> bool:
-        return secrets.compare_digest(request.query.get("token", ""), self.token)
+        return secrets.compare_digest(request.query.get("token", "").encode(), self.token.encode())
 
     async def _page(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
@@ -135,9 +150,10 @@ class ConsoleServer:
         index = request.match_info["index"]
         frames = {"preview": self.preview_frames, "robot": self.robot_frames}.get(request.path.split("/")[1],
                                                                                   self.frames)
-        if not index.isdigit() or int(index) >= len(frames):
+        if not (index.isascii() and index.isdecimal()) or int(index) >= len(frames):
             raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(frames)}")
-        return web.Response(body=frames[int(index)], content_type="image/png")
+        # the same address shows another rollout's frame later: never cached
+        return web.Response(body=frames[int(index)], content_type="image/png", headers={"Cache-Control": "no-store"})
 
     async def _socket(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
@@ -172,6 +188,9 @@ class ConsoleServer:
     def publish(self, view: dict | None, frames: list[bytes] | None = None) -> None:
         """Show ``view`` (None: no session waiting) with its PNG ``frames`` to every open page."""
         self.frames, self.preview_frames = list(frames or []), []
+        self.serial += 1
+        if view is not None:
+            view["serial"] = self.serial  # answers carry it: one to an older view is refused or ignored
         self.view = view
         while not self.answers.empty():  # answers to an older view are void
             self.answers.get_nowait()
@@ -185,11 +204,17 @@ class ConsoleServer:
 
         async def broadcast():
             for socket in list(self._sockets):
-                if view:
-                    await self._show(socket, message)
-                else:
-                    await socket.send_json(message)
-        asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
+                try:
+                    if view:
+                        await self._show(socket, message)
+                    else:
+                        await socket.send_json(message)
+                except (ConnectionError, RuntimeError):  # a page closed meanwhile: it is dropped, training goes on
+                    self._sockets.discard(socket)
+        try:
+            asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
+        except TimeoutError:  # a page too slow to take it: the others have it, training goes on
+            pass
 
     def close(self) -> None:
         """Stop serving (the thread ends)."""
