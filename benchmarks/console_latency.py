@@ -32,6 +32,7 @@ import torch
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.coaching.human_coach import HumanCoach
 from rus_coach.coaching.session import run_session
+from rus_coach.run_logger import write_json
 from rus_coach.scanning import make_env
 
 
@@ -98,7 +99,7 @@ def main() -> None:
               "torch_threads": torch.get_num_threads(), "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "console_latency.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_json(out / "console_latency.json", result)
     print(json.dumps(result, indent=2))
 
 

@@ -25,6 +25,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from rus_coach.coaching.program import replay_keys, storable
 from rus_coach.config import TrainConfig
 from rus_coach.run import make_train_env
+from rus_coach.run_logger import write_json
 from rus_coach.sac import make_loss, make_sac_models
 
 
@@ -68,7 +69,7 @@ def main() -> None:
                   torch_threads=torch.get_num_threads(), date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "replay_sampling.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_json(out / "replay_sampling.json", result)
     print(json.dumps(result, indent=2))
 
 

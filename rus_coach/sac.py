@@ -67,24 +67,7 @@ def make_loss(actor, qvalue, agent, optim, loss_class=FusedSACLoss, **loss_kwarg
         kwargs["target_entropy"] = agent.target_entropy
     loss = loss_class(actor, qvalue, **kwargs, **loss_kwargs)
     loss.make_value_estimator(gamma=agent.gamma)
-    return loss, ForeachSoftUpdate(loss, eps=optim.target_update_polyak)
-
-
-class ForeachSoftUpdate(SoftUpdate):
-    """TorchRL's ``SoftUpdate`` (theta' <- eps theta' + (1 - eps) theta) with all targets moved by one
-    ``torch._foreach_lerp_`` instead of a lerp per tensor: the same arithmetic, one kernel call."""
-
-    def step(self) -> None:
-        if not self.initialized:
-            raise RuntimeError(f"{type(self).__name__} must be initialized (init_()) before step()")
-        sources, targets = [], []
-        for key, source in self._sources.items(True, True):  # read each time: a loaded or moved loss re-binds them
-            target = self._targets.get(("target_" + key[0], *key[1:]))
-            if target.requires_grad:
-                raise RuntimeError("the target parameter is part of a graph.")
-            targets.append(target.data)
-            sources.append(source.data)
-        torch._foreach_lerp_(targets, sources, 1 - self.eps)
+    return loss, SoftUpdate(loss, eps=optim.target_update_polyak)
 
 
 def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
@@ -116,10 +99,8 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     total.backward()
     params = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
               for name, opt in optimizers.items()}
-    # each group's norm is the norm of its tensors' norms (as get_total_norm): one foreach call for all of them
-    tensor_norms = iter(torch._foreach_norm([p.grad for group in params.values() for p in group]))
-    norms = {name: torch.linalg.vector_norm(torch.stack([next(tensor_norms) for _ in group])) if group
-             else torch.zeros(()) for name, group in params.items()}
+    norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) if group else torch.zeros(())
+             for name, group in params.items()}
     if grad_clip == "joint":
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
         torch.nn.utils.clip_grads_with_norm_([p for group in params.values() for p in group], max_grad_norm,

@@ -60,6 +60,20 @@ def _shot(driver, name: str, tmp_path: Path) -> None:
     driver.save_screenshot(str(folder / name))
 
 
+def _connect(browser, server) -> None:
+    """Open the console and wait for its websocket."""
+    browser.get(server.url)
+    WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
+
+
+def _show_rollout(browser, server) -> None:
+    """Open the console on a published 5-step rollout without frames."""
+    _connect(browser, server)
+    server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
+                    "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
+    WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+
+
 def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
     run = tmp_path / "human"
     args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=120",
@@ -132,11 +146,7 @@ def test_a_correction_outside_the_limits_is_refused_on_the_page(browser):
 
     server = ConsoleServer()
     try:
-        browser.get(server.url)
-        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
-        server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
-                        "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
-        WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+        _show_rollout(browser, server)
         browser.execute_script("socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0],"
                                " session: 1}))")  # what a tampered page could send
         WebDriverWait(browser, 30).until(
@@ -156,8 +166,7 @@ def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
 
     server = ConsoleServer()
     try:
-        browser.get(server.url)
-        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
+        _connect(browser, server)
         env = make_env("p0", batch_size=1, seed=0)
         coach = HumanCoach(server, timeout_s=2.0, announce=lambda text: None)
         with pytest.raises(SessionSkipped, match="no answer within"):
@@ -174,11 +183,7 @@ def test_a_gamepads_left_stick_moves_the_position_sliders(browser):
 
     server = ConsoleServer()
     try:
-        browser.get(server.url)
-        WebDriverWait(browser, 30).until(lambda d: d.execute_script("return socket && socket.readyState === 1"))
-        server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
-                        "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
-        WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
+        _show_rollout(browser, server)
         # a pad through the Gamepad API: the left stick pushed right and up (headless Chromium has no device)
         browser.execute_script("navigator.getGamepads = () => [{axes: [0.9, -0.9, 0, 0], buttons: []}]")
         WebDriverWait(browser, 30).until(lambda d: float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01

@@ -6,9 +6,8 @@ from tensordict import TensorDict
 from torchrl.objectives import SoftUpdate
 
 from rus_coach.config import AgentSection, OptimSection
-from rus_coach.losses import FusedSACLoss
 from rus_coach.losses.testing import tiny_actor, tiny_qvalue
-from rus_coach.sac import ForeachSoftUpdate, gradient_step, make_loss, make_optimizers
+from rus_coach.sac import gradient_step, make_loss, make_optimizers
 
 OBS, ACT = 5, 3
 MAX_NORM = 1.0
@@ -60,20 +59,3 @@ def test_unknown_grad_clip_is_refused_before_any_step():
     with pytest.raises(ValueError, match="grad_clip='both'.*joint, per_optimizer"):
         gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip="both")
     assert all(torch.equal(b, p) for b, p in zip(before, loss.parameters()))
-
-
-def test_foreach_soft_update_moves_the_targets_as_torchrl_soft_update():
-    moved = {}
-    for updater_class in (SoftUpdate, ForeachSoftUpdate):
-        torch.manual_seed(0)
-        loss = FusedSACLoss(tiny_actor(4, 2), tiny_qvalue(4, 2, layer_norm=True))
-        updater = updater_class(loss, eps=0.9)  # its construction copies the critics into the targets
-        start = loss.target_qvalue_network_params.detach().clone()
-        with torch.no_grad():  # sources away from the targets, so that each step moves them
-            for value in loss.qvalue_network_params.values(True, True):
-                value.add_(torch.randn(value.shape))
-        for _ in range(3):
-            updater.step()
-        moved[updater_class] = loss.target_qvalue_network_params.detach().clone()
-        assert not (moved[updater_class] == start).all()
-    assert (moved[SoftUpdate] == moved[ForeachSoftUpdate]).all()
