@@ -5,15 +5,17 @@
 
 Everything runs in one process, one measurement after another, and comparisons
 are interleaved (rounds of each variant in turn, medians of per-round ratios),
-so that the ratios hold on a noisy machine:
+so that the ratios hold on a noisy machine. Every measurement, ours and SB3's, runs on
+``--threads`` torch and numba threads (default: all cores, what a lone run takes on an
+idle machine):
 
 1. env steps/s of the paper's env (physics, B-mode imaging, quality encoder) at batch 1 and 16;
 2. SAC updates/s of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
    coach batch of 128): TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
    optim.fused_adam=false``), the fused terms through autograd op by op (``hand_backward=False``,
    the default until issue 20) and the defaults (hand-written MLP backward); the update's FLOPs over the
-   dense matmul rate measured here at the update's own layer shape (256 x 256 x 256): the
-   fraction of this CPU's matmul speed the update reaches;
+   dense matmul rate measured beside each round at the update's own layer shape (256 x 256 x 256):
+   the fraction of this CPU's matmul speed the update reaches (the median of the rounds' fractions);
 3. end-to-end ``rus_coach.train`` at UTD 1 (defaults: 8 cells, 16 updates per 16 env steps,
    batch 256) without coaching and with coaching from the first update on (a session every
    ``--warmup`` steps), with the time shares of env (+ encoder), updates, coaching and
@@ -62,6 +64,7 @@ from rus_coach.config import (AgentSection, CollectorSection, EnvSection, Logger
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
 from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
+from rus_coach.threads import machine_cores, use_threads
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
 TARGETS = {"ratio_vs_sb3": (">=", 1.6), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
@@ -171,7 +174,9 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         for name in kind_names:
             run(name, kind)
     times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
+    rates = []  # the matmul rate beside each round: this machine's speed drifts by up to 2x within an hour
     for _ in range(rounds):
+        rates.append(matmul_rate(seconds=0.2))
         for kind, kind_names in names.items():
             for name in kind_names:
                 times[name, kind].append(run(name, kind))
@@ -179,7 +184,11 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     with CountFlops() as counter:
         gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
     flops = counter.flops
-    rate = matmul_rate()
+
+    def fraction(name: str) -> float:
+        """The update's FLOPs over the matmul rate of its round, per round; the median."""
+        return statistics.median(flops / rate / t for rate, t in zip(rates, times[name, "regular"]))
+
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
     result["fused_over_torchrl"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
@@ -187,13 +196,14 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         f / t for f, t in zip(times["fused", "regular"], times["fused_autograd", "regular"]))
     result["fused_over_sb3"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["sb3", "regular"]))
-    result.update(flops_per_update=flops, matmul_flops_per_s=rate, matmul_shape=[256, 256, 256],
+    result.update(flops_per_update=flops, matmul_flops_per_s=statistics.median(rates),
+                  matmul_flops_per_s_rounds=rates, matmul_shape=[256, 256, 256],
                   matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
                   updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
-    result["update_matmul_fraction"] = flops / rate / (result["fused_regular_ms"] / 1e3)
-    result["torchrl_update_matmul_fraction"] = flops / rate / (result["torchrl_regular_ms"] / 1e3)
-    result["fused_autograd_update_matmul_fraction"] = flops / rate / (result["fused_autograd_regular_ms"] / 1e3)
-    result["sb3_update_matmul_fraction"] = flops / rate / (result["sb3_regular_ms"] / 1e3)
+    result["update_matmul_fraction"] = fraction("fused")
+    result["torchrl_update_matmul_fraction"] = fraction("torchrl")
+    result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
+    result["sb3_update_matmul_fraction"] = fraction("sb3")
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
     result["profile_before"] = update_profile(*setups["fused_autograd"], batches["regular"])
     return result
@@ -246,7 +256,9 @@ def time_env_steps(env, totals: dict) -> None:
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
     coaching = CoachingConfig(every=warmup if coached else 0)
-    return TrainConfig(total_steps=steps, seed=seed, env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
+    # the benchmark's thread count (--threads), not the load-based choice: inside this process the benchmark
+    # itself is the load, and a run would take one core of an idle machine
+    return TrainConfig(total_steps=steps, seed=seed, num_threads=torch.get_num_threads(), env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
                        collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
                        optim=OptimSection(**SAME_AS_SB3["optim"]), coaching=coaching,
                        logger=LoggerSection(video=False, eval_trials=1, checkpoint_every=10 * steps,
@@ -368,6 +380,15 @@ def judge(value: float, target: tuple[str, float]) -> bool:
     return value >= bound if op == ">=" else value <= bound
 
 
+def rate_rounds(update: dict) -> str:
+    """The per-round matmul rates' range, where the record has them (the fraction is taken round by round)."""
+    rates = update.get("matmul_flops_per_s_rounds")
+    if not rates:
+        return ""
+    return (f", the median of one measurement beside each round ({min(rates) / 1e9:.0f}-{max(rates) / 1e9:.0f} "
+            "GFLOP/s), each round's update against its own")
+
+
 def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
@@ -410,7 +431,7 @@ def markdown(result: dict, command: str) -> str:
               f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape "
-              f"({u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3).", "",
+              f"({u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3){rate_rounds(u)}.", "",
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
               "|---|---|---|---|---|---|---|---|"]
@@ -440,6 +461,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="rounds of the four end-to-end runs")
     parser.add_argument("--update-rounds", type=int, default=20, help="interleaved rounds of the update timing")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=machine_cores(),
+                        help="torch and numba threads of every measurement, ours and SB3's (default: all cores, "
+                             "as a lone run takes them on an idle machine)")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON and md")
     args = parser.parse_args()
     if args.warmup < 256 or args.steps < 2 * args.warmup or args.steps % 16 or args.warmup % 16:
@@ -447,12 +471,15 @@ def main() -> None:
                      f"got --steps {args.steps} --warmup {args.warmup}")
     if args.rounds < 1 or args.update_rounds < 1:
         parser.error(f"--rounds and --update-rounds must be >= 1, got {args.rounds} and {args.update_rounds}")
+    if args.threads < 1:
+        parser.error(f"--threads must be >= 1, got {args.threads}")
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
         parser.error("Stable-Baselines3 is missing: pip install -e '.[bench]'")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    use_threads(args.threads)
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
 
