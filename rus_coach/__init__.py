@@ -11,4 +11,6 @@ Subpackages and entry points:
     python -m rus_coach.train / rus_coach.evaluate / rus_coach.demo
 """
 
+from rus_coach import rendering as _rendering  # noqa: F401  (first: MuJoCo reads its GL backend once, at import)
+
 __version__ = "0.1.0"

@@ -77,6 +77,14 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     open_run_folder(run_dir, cfg)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
+    try:
+        return train_and_evaluate(run, cfg, run_dir, resume_payload, threads)
+    finally:
+        run.coaching.close()  # a person's console stops serving when the run ends, however it ends
+
+
+def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload: dict | None, threads: int) -> dict:
+    """Algorithm 1's loop, the final checkpoint and the evaluation of a built ``run``."""
     log.info("%s %s: %d env steps, %s, %d thread(s)", "resuming" if resume_payload else "training",
              portable(str(run_dir)), cfg.total_steps, coaching_summary(cfg), threads)  # records: no absolute paths
     if run.training_done:  # killed after its last checkpoint: only the evaluation and report are missing

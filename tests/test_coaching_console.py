@@ -192,6 +192,8 @@ def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
                                   {"type": "done"}, {"type": "skip"}], seen)
         person.join(timeout=300)
         assert process.wait(timeout=300) == 0, process.stderr.read()
+        # the console and the robot view's GL context were closed with the run, not torn down at exit
+        assert "Exception ignored" not in process.stderr.read()
     finally:
         process.kill()
     rows = (run / "coaching.csv").read_text().splitlines()
@@ -296,6 +298,24 @@ def _person_logging(server, answers, seen, messages):
     thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
     thread.start()
     return thread
+
+
+def test_closing_the_human_coach_stops_its_console_and_frees_the_robot_view():
+    import urllib.error
+    import urllib.request
+
+    from rus_coach.coaching.human_coach import RobotView
+
+    server = ConsoleServer()
+    coach = HumanCoach(server, timeout_s=1, announce=lambda text: None,
+                       robot_view=RobotView(make_env("p0", batch_size=1, seed=0).physics(0)))
+    with urllib.request.urlopen(server.url, timeout=10) as page:
+        assert page.status == 200
+    coach.close()
+    with pytest.raises(urllib.error.URLError):
+        urllib.request.urlopen(server.url, timeout=5)
+    assert coach.robot_view.renderer is None and coach.robot_view.frames(np.zeros((2, 7))) == []
+    coach.close()  # twice is harmless
 
 
 def test_the_robot_view_renders_each_step_where_offscreen_gl_works_and_is_left_out_elsewhere():

@@ -93,6 +93,9 @@ class Coach(abc.ABC):
         """The executed trajectory (batch-1 transitions [T, 1], images included) the next ``correct`` is about
         (a coach that looks at images keeps them; default: no-op)."""
 
+    def close(self) -> None:
+        """Release what the coach holds while training runs (a console's server and renderer; default: nothing)."""
+
     def state_dict(self) -> dict:
         """What a checkpoint keeps of the coach (its random state, a replay's position)."""
         return {}

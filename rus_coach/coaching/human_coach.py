@@ -68,6 +68,12 @@ class RobotView:
             frames.append(encoded.tobytes())
         return frames
 
+    def close(self) -> None:
+        """Free the GL context (where there is one); later ``frames`` give none."""
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
 
 class HumanCoach(Coach):
     """The person at the coaching console.
@@ -123,6 +129,12 @@ class HumanCoach(Coach):
     def end_session(self) -> None:
         """The session is over (its corrections reached a high-quality image, or their number): the page waits."""
         self.server.publish(None)
+
+    def close(self) -> None:
+        """Training is over: the console stops serving (open pages are told) and the robot view's GL context goes."""
+        self.server.close()
+        if self.robot_view is not None:
+            self.robot_view.close()
 
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:

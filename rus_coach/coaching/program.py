@@ -127,6 +127,9 @@ class NoCoaching:
     def due(self, env_steps: int) -> bool:
         return False
 
+    def close(self) -> None:
+        """Nothing held."""
+
     def state_dict(self) -> dict:
         return {}
 
@@ -302,6 +305,10 @@ class CoachingProgram:
         for start in range(0, len(features), chunk):
             part = slice(start, min(start + chunk, len(features)))
             self.replay_coach_reward[part] = self.reward.coach_reward(features[part], reward_u[part])
+
+    def close(self) -> None:
+        """Training is over: the coach releases what it holds (a person's console, its renderer)."""
+        self.coach.close()
 
     def coach_batch(self) -> TensorDict | None:
         """A batch from R^c (None while it is empty): ``update.batch_size`` rows for a coaching
