@@ -22,4 +22,18 @@ def choose_gl_backend() -> str | None:
     return os.environ.get("MUJOCO_GL")
 
 
+def offscreen_gl() -> bool:
+    """Whether MuJoCo may open an offscreen GL context here: its backend is OSMesa or EGL, or GLFW with a display.
+
+    GLFW without a display (MuJoCo imported before this module could choose) fails to open one, and a
+    second try aborts the process, so callers skip the robot view instead of trying.
+    """
+    import mujoco
+
+    backend = getattr(getattr(mujoco, "GLContext", None), "__module__", "")  # mujoco.osmesa, .egl or .glfw
+    if backend.endswith(("osmesa", "egl")):
+        return True
+    return backend.endswith("glfw") and bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 choose_gl_backend()

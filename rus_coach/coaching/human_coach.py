@@ -24,6 +24,7 @@ import numpy as np
 from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.rendering import offscreen_gl
 
 
 def correction_group(a_c: np.ndarray) -> str:
@@ -51,11 +52,16 @@ class RobotView:
 
     def __init__(self, physics, height: int = 240, width: int = 320) -> None:
         self.physics = physics
+        self.renderer = None
+        if not offscreen_gl():
+            warnings.warn("no offscreen GL for the console's robot view (MuJoCo's backend is GLFW without a "
+                          "display: install libosmesa6, or set MUJOCO_GL before importing mujoco); it shows the "
+                          "B-mode only")
+            return
         try:
             self.renderer = mujoco.Renderer(physics.model, height, width)
         except Exception as error:  # no offscreen GL context on this machine
             warnings.warn(f"no offscreen GL for the console's robot view ({error}); it shows the B-mode only")
-            self.renderer = None
 
     def frames(self, joint_pos: np.ndarray) -> list[bytes]:
         """PNG frames of the arm at each row of ``joint_pos`` [T, 7] (none without GL)."""
