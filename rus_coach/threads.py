@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from pathlib import Path
 
 
 def machine_cores() -> int:
@@ -23,12 +24,30 @@ def machine_cores() -> int:
         return os.cpu_count() or 1
 
 
-def machine_load() -> float:
-    """Runnable processes, averaged over the last minute (0 where the OS does not say)."""
+def others_running() -> int | None:
+    """Threads running or runnable right now besides this process's own (Linux: ``/proc/loadavg``'s runnable
+    count less this process's threads in state R); None where the OS does not say."""
     try:
-        return os.getloadavg()[0]
+        runnable = int(Path("/proc/loadavg").read_text().split()[3].split("/")[0])
+        own = sum(stat.read_text().rsplit(")", 1)[1].split()[0] == "R" for stat in Path("/proc/self/task").glob("*/stat"))
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(0, runnable - own)
+
+
+def machine_load() -> float:
+    """The other processes' load: runnable processes averaged over the last minute (0 where the OS does not
+    say), at most the threads running right now besides this process's own.
+
+    The average also counts this process's past work: a run started inside a Python process that has been
+    busy (a benchmark, a notebook) would otherwise take its own load for somebody else's and one core less.
+    """
+    try:
+        load = os.getloadavg()[0]
     except (AttributeError, OSError):
-        return 0.0
+        load = 0.0
+    now = others_running()
+    return load if now is None else min(load, float(now))
 
 
 def cores_to_itself(cores: int | None = None, load: float | None = None) -> int:

@@ -72,6 +72,25 @@ def test_a_run_takes_the_cores_the_load_leaves_free(cores, load, expected):
     assert threads.cores_to_itself(cores, load) == expected
 
 
+def test_the_load_a_run_leaves_to_others_does_not_count_its_own_process(monkeypatch):
+    # the last minute's average says 1.6 (this process was busy); right now nothing else runs: both cores are free
+    monkeypatch.setattr(threads.os, "getloadavg", lambda: (1.6, 1.0, 0.5))
+    monkeypatch.setattr(threads, "others_running", lambda: 0)
+    assert threads.machine_load() == 0.0 and threads.cores_to_itself(2, threads.machine_load()) == 2
+    # two other jobs running now and over the last minute: one core for this run
+    monkeypatch.setattr(threads, "others_running", lambda: 3)
+    assert threads.machine_load() == 1.6 and threads.cores_to_itself(2, threads.machine_load()) == 1
+    monkeypatch.setattr(threads, "others_running", lambda: None)  # not Linux: the average alone
+    assert threads.machine_load() == 1.6
+
+
+def test_threads_running_besides_this_process_are_counted_on_linux():
+    import sys
+
+    now = threads.others_running()
+    assert now is None if not sys.platform.startswith("linux") else isinstance(now, int) and now >= 0
+
+
 def test_a_busy_machine_is_warned_about_and_a_requested_count_is_kept(monkeypatch):
     before = torch.get_num_threads()
     try:
