@@ -174,7 +174,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         for name in kind_names:
             run(name, kind)
     times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
-    rates = []  # the matmul rate beside each round: this machine's speed drifts by up to 2x within an hour
+    rates = []  # the matmul rate beside each round: the rate and the update under the same conditions
     for _ in range(rounds):
         rates.append(matmul_rate(seconds=0.2))
         for kind, kind_names in names.items():
