@@ -256,9 +256,10 @@ def time_env_steps(env, totals: dict) -> None:
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
     coaching = CoachingConfig(every=warmup if coached else 0)
-    # the benchmark's thread count (--threads), not the load-based choice: inside this process the benchmark
-    # itself is the load, and a run would take one core of an idle machine
-    return TrainConfig(total_steps=steps, seed=seed, num_threads=torch.get_num_threads(), env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
+    # every run on the benchmark's thread count (--threads), as SB3 and the update timing: not the load-based
+    # choice, which before threads.machine_load left out the caller took the benchmark's own load for another's
+    return TrainConfig(total_steps=steps, seed=seed, num_threads=torch.get_num_threads(),
+                       env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
                        collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
                        optim=OptimSection(**SAME_AS_SB3["optim"]), coaching=coaching,
                        logger=LoggerSection(video=False, eval_trials=1, checkpoint_every=10 * steps,

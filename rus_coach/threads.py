@@ -29,7 +29,8 @@ def others_running() -> int | None:
     count less this process's threads in state R); None where the OS does not say."""
     try:
         runnable = int(Path("/proc/loadavg").read_text().split()[3].split("/")[0])
-        own = sum(stat.read_text().rsplit(")", 1)[1].split()[0] == "R" for stat in Path("/proc/self/task").glob("*/stat"))
+        own = sum(stat.read_text().rsplit(")", 1)[1].split()[0] == "R"  # the state after "(name)"
+                  for stat in Path("/proc/self/task").glob("*/stat"))
     except (OSError, ValueError, IndexError):
         return None
     return max(0, runnable - own)
