@@ -256,8 +256,8 @@ def time_env_steps(env, totals: dict) -> None:
 
 def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConfig:
     coaching = CoachingConfig(every=warmup if coached else 0)
-    # every run on the benchmark's thread count (--threads), as SB3 and the update timing: not the load-based
-    # choice, which before threads.machine_load left out the caller took the benchmark's own load for another's
+    # every run on the benchmark's thread count (--threads), like SB3 and the update timing, rather than the
+    # load-based choice (which once took the benchmark's own load for another job's and gave its runs one core)
     return TrainConfig(total_steps=steps, seed=seed, num_threads=torch.get_num_threads(),
                        env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
                        collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
