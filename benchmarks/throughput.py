@@ -64,7 +64,7 @@ from rus_coach.config import (AgentSection, CollectorSection, EnvSection, Logger
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
 from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
-from rus_coach.threads import machine_cores, use_threads
+from rus_coach.threads import cores_to_itself, machine_cores, machine_load, use_threads
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
 TARGETS = {"ratio_vs_sb3": (">=", 1.6), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
@@ -80,8 +80,11 @@ SAME_AS_SB3 = {"agent": {"critic_layer_norm": False}, "optim": {"grad_clip": "jo
 def machine() -> dict:
     import os
 
+    import numba
+
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+            "cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+            "numba_threads": numba.get_num_threads(), "torch": torch.__version__,
             "python": platform.python_version()}
 
 
@@ -90,7 +93,8 @@ def machine() -> dict:
 def matmul_rate(size: tuple[int, int, int] = (256, 256, 256), seconds: float = 1.0) -> float:
     """Dense FLOP/s of ``torch.matmul`` on [m, k] x [k, n] (the best of five timed loops)."""
     m, k, n = size
-    a, b = torch.randn(m, k), torch.randn(k, n)
+    generator = torch.Generator().manual_seed(0)  # not the global stream: the update timing's draws stay put
+    a, b = torch.randn(m, k, generator=generator), torch.randn(k, n, generator=generator)
     for _ in range(20):
         a @ b
     start = time.perf_counter()
@@ -431,8 +435,8 @@ def markdown(result: dict, command: str) -> str:
               f"hand-written backward / autograd {u['fused_over_fused_autograd']:.2f}, "
               f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
-              f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape "
-              f"({u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3){rate_rounds(u)}.", "",
+              f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
+              f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once.", "",
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
               "|---|---|---|---|---|---|---|---|"]
@@ -472,14 +476,17 @@ def main() -> None:
                      f"got --steps {args.steps} --warmup {args.warmup}")
     if args.rounds < 1 or args.update_rounds < 1:
         parser.error(f"--rounds and --update-rounds must be >= 1, got {args.rounds} and {args.update_rounds}")
-    if args.threads < 1:
-        parser.error(f"--threads must be >= 1, got {args.threads}")
+    if not 1 <= args.threads <= machine_cores():
+        parser.error(f"--threads must be between 1 and this machine's {machine_cores()} cores, got {args.threads}")
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
         parser.error("Stable-Baselines3 is missing: pip install -e '.[bench]'")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if cores_to_itself() < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
+        print(f"warning: other processes are using this machine's cores (load {machine_load():.1f}); the figures "
+              f"will be slower than on an idle machine", file=sys.stderr)
     use_threads(args.threads)
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)

@@ -12,6 +12,7 @@ schedulers and the test suite set it), that count is kept.
 from __future__ import annotations
 
 import os
+import time
 import warnings
 from pathlib import Path
 
@@ -24,21 +25,37 @@ def machine_cores() -> int:
         return os.cpu_count() or 1
 
 
-def others_running() -> int | None:
-    """Threads running or runnable right now besides this process's own (Linux: ``/proc/loadavg``'s runnable
-    count less this process's threads in state R); None where the OS does not say."""
-    try:
-        runnable = int(Path("/proc/loadavg").read_text().split()[3].split("/")[0])
-        own = sum(stat.read_text().rsplit(")", 1)[1].split()[0] == "R"  # the state after "(name)"
-                  for stat in Path("/proc/self/task").glob("*/stat"))
-    except (OSError, ValueError, IndexError):
-        return None
-    return max(0, runnable - own)
+def _own_running(tasks: Path) -> int:
+    """This process's threads in state R (``tasks``: ``/proc/self/task``); a thread gone meanwhile is skipped."""
+    running = 0
+    for stat in tasks.glob("*/stat"):
+        try:
+            running += stat.read_text().rsplit(")", 1)[1].split()[0] == "R"  # the state after "(name)"
+        except (OSError, IndexError):
+            continue
+    return running
+
+
+def others_running(samples: int = 5, interval_s: float = 0.01, proc: Path = Path("/proc")) -> int | None:
+    """Threads running or runnable besides this process's own: the most over ``samples`` looks ``interval_s``
+    apart (a job idle for a moment still counts), from ``/proc/loadavg``'s runnable count less this process's
+    threads in state R; None where the OS does not say (not Linux)."""
+    most = None
+    for sample in range(samples):
+        if sample:
+            time.sleep(interval_s)
+        try:
+            runnable = int((proc / "loadavg").read_text().split()[3].split("/")[0])
+        except (OSError, ValueError, IndexError):
+            return None
+        others = max(0, runnable - _own_running(proc / "self" / "task"))
+        most = others if most is None else max(most, others)
+    return most
 
 
 def machine_load() -> float:
     """The other processes' load: runnable processes averaged over the last minute (0 where the OS does not
-    say), at most the threads running right now besides this process's own.
+    say), at most the threads running besides this process's own over the next 40 ms (``others_running``).
 
     The average also counts this process's past work: a run started inside a Python process that has been
     busy (a benchmark, a notebook) would otherwise take its own load for somebody else's and one core less.

@@ -72,15 +72,19 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     """Algorithm 1 (collect, store, update, coach when due, log, checkpoint), then evaluate and report.
 
     ``run``: an already built :class:`Run` of ``cfg`` (benchmarks that instrument it); by default it is built
-    here, continued from ``resume_payload``. Returns the summary written to ``status.json``.
+    here, continued from ``resume_payload``. Either way its coaching is closed at the end (a person's console
+    stops serving). Returns the summary written to ``status.json``.
     """
     open_run_folder(run_dir, cfg)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
     try:
         return train_and_evaluate(run, cfg, run_dir, resume_payload, threads)
-    finally:
-        run.coaching.close()  # a person's console stops serving when the run ends, however it ends
+    finally:  # a person's console stops serving when the run ends, however it ends
+        try:
+            run.coaching.close()
+        except Exception as error:  # never hides the run's own error, nor fails a finished run
+            log.warning("closing the coach failed: %s", error)
 
 
 def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload: dict | None, threads: int) -> dict:

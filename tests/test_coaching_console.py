@@ -2,6 +2,7 @@
 
 import asyncio
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -302,19 +303,17 @@ def _person_logging(server, answers, seen, messages):
 
 def test_without_a_display_glfw_is_not_tried_and_the_robot_view_is_left_out(tmp_path):
     """MuJoCo imported before rus_coach could choose its backend falls back to GLFW, which without a display
-    fails to open a context and aborts the process at the second try: the robot view is then skipped, said once."""
-    import os
-
+    fails to open a context and aborts the process at the second try: the robot view is then skipped, said each time."""
     script = ("import warnings, mujoco\n"  # mujoco first: rus_coach cannot choose any more
-              "from rus_coach.rendering import offscreen_gl\n"
+              "from rus_coach.rendering import why_no_offscreen_gl\n"
               "from rus_coach.scanning import make_env\n"
               "from rus_coach.coaching.human_coach import RobotView\n"
               "physics = make_env('p0', batch_size=1, seed=0).physics(0)\n"
               "with warnings.catch_warnings(record=True) as caught:\n"
               "    warnings.simplefilter('always')\n"
               "    views = [RobotView(physics), RobotView(physics)]\n"
-              "print(offscreen_gl(), [v.renderer for v in views], sum('no offscreen GL' in str(w.message) "
-              "for w in caught))\n")
+              "print(why_no_offscreen_gl() is None, [v.renderer for v in views], "
+              "sum('GLFW without a display' in str(w.message) for w in caught))\n")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY",
                                                             "PYOPENGL_PLATFORM")}
     done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True,

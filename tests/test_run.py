@@ -84,6 +84,19 @@ def test_the_load_a_run_leaves_to_others_does_not_count_its_own_process(monkeypa
     assert threads.machine_load() == 1.6
 
 
+def test_threads_running_besides_this_process_are_the_runnable_count_less_its_own(tmp_path):
+    proc = tmp_path / "proc"
+    (proc / "self" / "task").mkdir(parents=True)
+    (proc / "loadavg").write_text("2.10 1.50 0.90 5/212 4242\n")
+    for tid, state in ((1, "R"), (2, "S"), (3, "R"), (4, "D")):  # this process: two threads running
+        (proc / "self" / "task" / str(tid)).mkdir()
+        (proc / "self" / "task" / str(tid) / "stat").write_text(f"{tid} (py thread (x)) {state} 1 2 3\n")
+    (proc / "self" / "task" / "5").mkdir()  # a thread that ended before its stat could be read
+    assert threads.others_running(samples=2, interval_s=0.0, proc=proc) == 3
+    (proc / "loadavg").write_text("garbled")
+    assert threads.others_running(samples=1, proc=proc) is None
+
+
 def test_threads_running_besides_this_process_are_counted_on_linux():
     import sys
 

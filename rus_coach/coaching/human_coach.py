@@ -24,7 +24,7 @@ import numpy as np
 from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.envs.task import ACTION_LIMITS
-from rus_coach.rendering import offscreen_gl
+from rus_coach.rendering import why_no_offscreen_gl
 
 
 def correction_group(a_c: np.ndarray) -> str:
@@ -53,12 +53,10 @@ class RobotView:
     def __init__(self, physics, height: int = 240, width: int = 320) -> None:
         self.physics = physics
         self.renderer = None
-        if not offscreen_gl():
-            warnings.warn("no offscreen GL for the console's robot view (MuJoCo's backend is GLFW without a "
-                          "display: install libosmesa6, or set MUJOCO_GL before importing mujoco); it shows the "
-                          "B-mode only")
-            return
         try:
+            reason = why_no_offscreen_gl()
+            if reason:
+                raise RuntimeError(reason)
             self.renderer = mujoco.Renderer(physics.model, height, width)
         except Exception as error:  # no offscreen GL context on this machine
             warnings.warn(f"no offscreen GL for the console's robot view ({error}); it shows the B-mode only")
@@ -138,9 +136,11 @@ class HumanCoach(Coach):
 
     def close(self) -> None:
         """Training is over: the console stops serving (open pages are told) and the robot view's GL context goes."""
-        self.server.close()
-        if self.robot_view is not None:
-            self.robot_view.close()
+        try:
+            self.server.close()
+        finally:
+            if self.robot_view is not None:
+                self.robot_view.close()
 
     def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
                 ) -> tuple[int, np.ndarray, str]:
