@@ -68,7 +68,8 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [(["--steps", "100"], "--steps"), (["--warmup", "100"], "--warmup"),
-                                           (["--rounds", "0"], "--rounds"), (["--threads", "0"], "--threads")])
+                                           (["--rounds", "0"], "--rounds"), (["--threads", "0"], "--threads"),
+                                           (["--threads", "4096"], "--threads")])
 def test_throughput_script_rejects_bad_arguments_before_any_work(tmp_path, monkeypatch, capsys, args, message):
     out = tmp_path / "out"
     monkeypatch.setattr(sys, "argv", ["benchmarks/throughput.py", *args, "--out", str(out)])
