@@ -1,6 +1,6 @@
 """Pictures for the README: the scanning cell and the ground-truth quality landscape.
 
-    MUJOCO_GL=osmesa python experiments/render_scene.py --out docs/images
+    python experiments/render_scene.py --out docs/images        # OSMesa where installed (rus_coach.rendering)
 
 Writes ``scanner.png`` (the arm holding the probe at each phantom's optimum,
 rendered offscreen by MuJoCo; needs a GL backend, e.g. Debian's libosmesa6) and
@@ -11,7 +11,6 @@ optimum, for P0 and P1; needs only OpenCV).
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 import cv2
@@ -88,8 +87,6 @@ def main() -> None:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     print("wrote", quality_map(args.out))
-    if os.environ.get("MUJOCO_GL") is None:
-        os.environ["MUJOCO_GL"] = "osmesa"
     print("wrote", scanner_picture(args.out))
 
 
