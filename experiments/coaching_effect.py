@@ -177,9 +177,16 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
         checks = {"HQIs >= 2x none": bool(ratio >= 2), "HQIs p < 0.05": p0["tests"]["n_hqi_gt"]["p"] < 0.05,
                   "first HQI earlier, p < 0.05": p0["tests"]["first_hqi_step_gt"]["p"] < 0.05,
                   "means ordered 1.25k >= 2.5k >= 5k >= none": all(x >= y for x, y in zip(order, order[1:]))}
-        summary["target"] = {"ratio_to_none": float(ratio), **checks}
+        # a trial holds one image per step: 2x none's mean beyond that is out of reach whatever coaching does
+        trial_steps = json.loads(records.evaluation_path(runs[none][0], "p0", **which).read_text())["steps"]
+        none_mean = float(np.mean(summary["arms"][none]["p0"]["seed_means"]["n_hqi_gt"]))
+        summary["target"] = {"ratio_to_none": float(ratio), "trial_steps": trial_steps,
+                             "two_x_none_reachable": bool(2 * none_mean <= trial_steps), **checks}
         lines += [f"- {name}: {'met' if ok else 'missed'}" for name, ok in checks.items()]
         lines.append(f"- every_1250 / none HQIs per trial on P0: {ratio:.2f}")
+        lines.append(f"- a trial has {trial_steps} steps, one image each, so at most {trial_steps} HQIs: 2x none's "
+                     f"{none_mean:.3g} is {2 * none_mean:.3g}, "
+                     + ("within reach" if 2 * none_mean <= trial_steps else "beyond any policy at this scale"))
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
