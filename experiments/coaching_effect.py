@@ -187,9 +187,30 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
         lines.append(f"- a trial has {trial_steps} steps, one image each, so at most {trial_steps} HQIs: 2x none's "
                      f"{none_mean:.3g} is {2 * none_mean:.3g}, "
                      + ("within reach" if 2 * none_mean <= trial_steps else "beyond any policy at this scale"))
+    lines += ["", *configurations_run(runs_dir)]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
+
+
+def configurations_run(runs_dir: Path) -> list[str]:
+    """The report's section listing every run folder under ``runs_dir`` (any arm, planned or not): finished or
+    not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
+    lines = ["## Every configuration run for this comparison", "",
+             "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
+             "started again after each session that ended it: a run killed mid-way continued from its last "
+             "checkpoint (`resume=auto`; one killed before its first checkpoint started over), a finished one only "
+             "re-checked its evaluation.", "",
+             "| arm | run | finished | started again | training wall time (h) |", "|---|---|---|---|---|"]
+    for arm in sorted(path for path in runs_dir.iterdir() if path.is_dir()):
+        for run in sorted(path for path in arm.iterdir() if path.is_dir()):
+            log_file = run / "train.log"
+            text = log_file.read_text() if log_file.is_file() else ""
+            again = max(0, text.count("] - training ") + text.count("] - resuming ") - 1)  # a line per start
+            done = (run / "status.json").is_file()
+            wall = f"{records.status(run)['train_wall_s'] / 3600:.2f}" if done else "-"
+            lines.append(f"| {arm.name} | {run.name} | {'yes' if done else 'no'} | {again}x | {wall} |")
+    return lines
 
 
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:

@@ -20,7 +20,7 @@ HQIS = {"none": [0.5, 1.0, 1.5], "every_5k": [1.0, 1.5, 2.0], "every_2500": [2.0
 
 def _evaluation(hqi: float, trials: int = 50) -> dict:
     first = 51.0 - 5 * hqi
-    return {"trials": {"n_hqi_gt": [hqi] * trials, "first_hqi_step_gt": [first] * trials, "err_p": [0.01] * trials,
+    return {"steps": 50, "trials": {"n_hqi_gt": [hqi] * trials, "first_hqi_step_gt": [first] * trials, "err_p": [0.01] * trials,
                        "err_o": [0.1] * trials, "err_f": [1.0] * trials}}
 
 
@@ -38,6 +38,10 @@ def _records(root: Path) -> Path:
                                              + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi}\n" for k in range(1, 11)))
             if arm != "none":
                 (run / "coaching.csv").write_text("env_steps,expert_hqi_per_trial\n1250,0.4\n2500,0.6\n")
+            (run / "status.json").write_text(json.dumps({"finished": True, "train_wall_s": 1800.0}))
+            (run / "train.log").write_text(f"[t][rus_coach.train][INFO] - training {arm}/seed{seed}: ...\n")
+    with (runs / "none" / "seed2" / "train.log").open("a") as log:  # killed once, continued from its checkpoint
+        log.write("[t][rus_coach.train][INFO] - resuming none/seed2: ...\n")
     return runs
 
 
@@ -54,6 +58,21 @@ def test_medium_report_tests_each_arm_on_seed_means_and_judges_the_target(tmp_pa
     assert "| every_1250 | 4 +- 0.82 | 150 / 150 |" in text and "- HQIs >= 2x none: met" in text
     assert summary["arms"]["every_5k"]["expert"]["per_session"] == [0.4, 0.6] * 3
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
+    # 2x none's 1.0 HQIs fits in a 50-step trial; every run folder is listed, the one started twice with it
+    assert summary["target"]["trial_steps"] == 50 and summary["target"]["two_x_none_reachable"]
+    assert "2x none's 1 is 2, within reach" in text
+    assert "| none | seed2 | yes | 1x | 0.50 |" in text and "| every_1250 | seed0 | yes | 0x | 0.50 |" in text
+
+
+def test_medium_report_says_when_twice_none_is_beyond_a_trial(tmp_path):
+    runs = _records(tmp_path)
+    for seed in range(3):  # none finds 30 HQIs in its 50 steps: 2x that cannot be had
+        (runs / "none" / f"seed{seed}" / "eval_p0_50trials_seed60417.json").write_text(
+            json.dumps(_evaluation(30.0)))
+    text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert not summary["target"]["two_x_none_reachable"] and "- HQIs >= 2x none: missed" in text
+    assert "2x none's 30 is 60, beyond any policy at this scale" in text
 
 
 def test_medium_report_waits_for_every_run(tmp_path):
