@@ -45,4 +45,14 @@ def why_no_offscreen_gl() -> str | None:
             f"{backend or 'no GL context class'})")
 
 
+def offscreen_renderer(model, height: int, width: int):
+    """A ``mujoco.Renderer`` of ``model``, or a RuntimeError saying why this machine cannot open one."""
+    import mujoco
+
+    reason = why_no_offscreen_gl()
+    if reason:
+        raise RuntimeError(reason)
+    return mujoco.Renderer(model, height, width)
+
+
 choose_gl_backend()

@@ -11,7 +11,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.evaluate import METRICS
-from rus_coach.rendering import why_no_offscreen_gl
+from rus_coach.rendering import offscreen_renderer
 
 
 def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
@@ -50,12 +50,7 @@ def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 
     cell = env.physics(0)
     renderer = None
     try:
-        import mujoco
-
-        reason = why_no_offscreen_gl()
-        if reason:
-            raise RuntimeError(reason)
-        renderer = mujoco.Renderer(cell.model, 256, 320)
+        renderer = offscreen_renderer(cell.model, 256, 320)
     except Exception as error:  # no GL context on this machine
         warnings.warn(f"no offscreen GL for the robot view ({error}); the video shows the ultrasound only")
     frames = []

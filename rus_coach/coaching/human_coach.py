@@ -18,13 +18,12 @@ import time
 import warnings
 
 import cv2
-import mujoco
 import numpy as np
 
 from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.envs.task import ACTION_LIMITS
-from rus_coach.rendering import why_no_offscreen_gl
+from rus_coach.rendering import offscreen_renderer
 
 
 def correction_group(a_c: np.ndarray) -> str:
@@ -54,10 +53,7 @@ class RobotView:
         self.physics = physics
         self.renderer = None
         try:
-            reason = why_no_offscreen_gl()
-            if reason:
-                raise RuntimeError(reason)
-            self.renderer = mujoco.Renderer(physics.model, height, width)
+            self.renderer = offscreen_renderer(physics.model, height, width)
         except Exception as error:  # no offscreen GL context on this machine
             warnings.warn(f"no offscreen GL for the console's robot view ({error}); it shows the B-mode only")
 
