@@ -127,7 +127,7 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                          f"continue them): {missing}")
     summary: dict = {"seeds": seeds, "eval_seed": FINAL_EVAL_SEED, "trials": which["trials"], "arms": {}}
     lines = ["# Coaching at 50k env steps: the pre-registered comparison", "",
-             "Plan (written before the runs): [PLAN.md](PLAN.md). Command: "
+             "Plan (written before the runs): [PLAN.md](PLAN.md), copied at the end of this page. Command: "
              "`python experiments/coaching_effect.py --scale medium --jobs 2`. "
              f"{len(seeds)} seeds per arm; each run's {which['trials']} trials from eval seed {FINAL_EVAL_SEED} "
              "reduced to their mean; differences to `none` tested on the seed means (one-sided exact permutation "
@@ -151,7 +151,13 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                          f"{_mean_sd(means['first_hqi_step_gt'])} | {_mean_sd(means['err_p'])} | "
                          f"{_mean_sd(means['err_o'])} | {_mean_sd(means['err_f'])} | " + " | ".join(cells) + " |")
         lines.append("")
-    lines += ["## pi_hat, the approximate expert", "",
+    lines += ["## Each seed's HQIs per trial", "", "The seed means the tests above are run on.", "",
+              "| arm | P0 | P1 |", "|---|---|---|"]
+    for arm in schedules:
+        lines.append(f"| {arm} | " + " | ".join(
+            ", ".join(f"{v:.3g}" for v in summary["arms"][arm][p]["seed_means"]["n_hqi_gt"]) for p in ("p0", "p1"))
+            + " |")
+    lines += ["", "## pi_hat, the approximate expert", "",
               "| arm | pi_hat HQIs per trial on P0 (final protocol) | on P1 | mean of its per-session short "
               "evaluations (5 trials) |", "|---|---|---|---|"]
     for arm in (a for a in schedules if a != "none"):
@@ -188,6 +194,12 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                      f"{none_mean:.3g} is {2 * none_mean:.3g}, "
                      + ("within reach" if 2 * none_mean <= trial_steps else "beyond any policy at this scale"))
     lines += ["", *configurations_run(runs_dir)]
+    discussion, plan = out / "discussion.md", out / "PLAN.md"
+    if discussion.is_file():  # written by hand once the numbers are in: why they came out as they did
+        lines += ["", "## Discussion", "", discussion.read_text()]
+    if plan.is_file():  # the plan itself, as written before the runs, its headings one level down
+        lines += ["", "## The plan, as written before the runs", "",
+                  *(f"##{line}" if line.startswith("#") else line for line in plan.read_text().splitlines())]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
@@ -200,7 +212,11 @@ def configurations_run(runs_dir: Path) -> list[str]:
              "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
              "started again after each session that ended it: a run killed mid-way continued from its last "
              "checkpoint (`resume=auto`; one killed before its first checkpoint started over), a finished one only "
-             "re-checked its evaluation.", "",
+             "re-checked its evaluation. No other configuration was trained for this comparison: every arm is the "
+             "shipped default but for its schedule, and nothing was tuned on these runs (the plan, below). The "
+             "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
+             "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
+             "state's in [../informative_state/README.md](../informative_state/README.md).", "",
              "| arm | run | finished | started again | training wall time (h) |", "|---|---|---|---|---|"]
     for arm in sorted(path for path in runs_dir.iterdir() if path.is_dir()):
         for run in sorted(path for path in arm.iterdir() if path.is_dir()):

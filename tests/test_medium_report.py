@@ -85,3 +85,20 @@ def test_medium_report_waits_for_every_run(tmp_path):
     else:
         raise AssertionError("a report from unfinished runs")
     assert not (tmp_path / "README.md").exists()
+
+
+def test_medium_report_holds_the_plan_the_seed_means_and_the_hand_written_discussion(tmp_path):
+    runs = _records(tmp_path)
+    (tmp_path / "PLAN.md").write_text("# Pre-registered: a plan\n\n## Tests\n- one-sided exact permutation\n")
+    (tmp_path / "discussion.md").write_text("None is near its ceiling on P0.\n")
+    text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    assert "| every_1250 | 3, 4, 5 | 3, 4, 5 |" in text and "| none | 0.5, 1, 1.5 | 0.5, 1, 1.5 |" in text
+    assert "## Discussion\n\nNone is near its ceiling on P0." in text
+    plan = text[text.index("## The plan, as written before the runs"):]
+    assert "### Pre-registered: a plan" in plan and "#### Tests\n- one-sided exact permutation" in plan
+    assert text.index("## Discussion") < text.index("## The plan, as written")
+
+
+def test_medium_report_without_a_discussion_leaves_the_section_out(tmp_path):
+    text = coaching_effect.medium_report(_records(tmp_path), tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    assert "## Discussion" not in text and "## The plan, as written" not in text
