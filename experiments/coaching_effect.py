@@ -172,7 +172,8 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                                   out / "learning_curves.png", step_scale=0.25,
                                   title="50k steps on P0: normalised training reward, mean +- std over seeds")
     summary["convergence_step"] = curves
-    lines += ["", "![learning curves](learning_curves.png)", "", "## The plan's target", ""]
+    lines += ["", "![learning curves](learning_curves.png)", "", *training_hqi_windows(runs, summary),
+              *reference_policies(runs), "## The plan's target", ""]
     coached, none = MEDIUM_TARGET
     if coached in runs and none in runs:
         p0 = summary["arms"][coached]["p0"]
@@ -203,6 +204,50 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
+
+
+HQI_WINDOW = 5000
+"""Env steps per window of the report's training HQI rates."""
+
+
+def training_hqi_windows(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+    """The report's table of each arm's training HQI rate (``metrics.csv``'s ``hqi_rate_gt``: the share of
+    collected steps rated q >= 4 by the ground truth) per ``HQI_WINDOW`` env steps, seed mean +- sd; the seed
+    means also go into ``summary``. It shows when each arm learnt to scan, not only where it ended."""
+    from rus_coach.analysis.summary import reward_windows
+
+    lines = ["## Training HQI rate per 5k env steps", "",
+             "The share of the collected steps with ground-truth q >= 4 (`metrics.csv`'s `hqi_rate_gt`), mean per "
+             f"{HQI_WINDOW}-step window, seed mean +- sd.", ""]
+    for arm, group in runs.items():
+        per_seed = np.array([reward_windows(*records.curve(run, "hqi_rate_gt"), window=HQI_WINDOW) for run in group])
+        if len(lines) == 4:
+            lines += ["| arm | " + " | ".join(f"{k * HQI_WINDOW // 1000}-{(k + 1) * HQI_WINDOW // 1000}k"
+                                                for k in range(per_seed.shape[1])) + " |",
+                      "|---|" + "---|" * per_seed.shape[1]]
+        summary["arms"][arm]["training_hqi_rate"] = per_seed.mean(axis=0).tolist()
+        lines.append(f"| {arm} | " + " | ".join(_mean_sd(column, 2) for column in per_seed.T) + " |")
+    return lines + [""]
+
+
+def reference_policies(runs: dict[str, list[Path]]) -> list[str]:
+    """The report's lines on the fixed policies each run evaluates beside its own at the end of training (its
+    default protocol, ``eval_scripted_<p>.json`` and ``eval_random_<p>.json``): the scripted coach scanning on its
+    own, the skill the corrections come from, and random actions. Left out where no run has them."""
+    lines = []
+    for policy, what in (("scripted", "the scripted coach scanning on its own (the expert whose corrections the "
+                                      "coached arms get)"), ("random", "random actions")):
+        found = [run for group in runs.values() for run in group
+                 if records.evaluation_path(run, "p1", policy=policy).is_file()]
+        if not found:
+            continue
+        first = records.evaluation(found[0], "p0", policy=policy)
+        hqis = {p: np.mean([records.evaluation(run, p, policy=policy)["mean"]["n_hqi_gt"] for run in found])
+                for p in ("p0", "p1")}
+        lines.append(f"- {what}: {hqis['p0']:.3g} HQIs per trial on P0, {hqis['p1']:.3g} on P1 ({first['trials_n']} "
+                     f"trials from eval seed {first['eval_seed']}, each run's end-of-training evaluation, mean over "
+                     f"{len(found)} runs)")
+    return ["## Reference policies", "", *lines, ""] if lines else []
 
 
 def configurations_run(runs_dir: Path) -> list[str]:

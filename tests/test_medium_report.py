@@ -34,8 +34,8 @@ def _records(root: Path) -> Path:
                 (run / f"eval_{phantom}_50trials_seed60417.json").write_text(json.dumps(_evaluation(hqi)))
                 if arm != "none":
                     (run / f"eval_expert_{phantom}_50trials_seed60417.json").write_text(json.dumps(_evaluation(1.0)))
-            (run / "metrics.csv").write_text("env_steps,normalized_avg_reward\n"
-                                             + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi}\n" for k in range(1, 11)))
+            (run / "metrics.csv").write_text("env_steps,normalized_avg_reward,hqi_rate_gt\n"
+                                             + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi},0.1\n" for k in range(1, 11)))
             if arm != "none":
                 (run / "coaching.csv").write_text("env_steps,expert_hqi_per_trial\n1250,0.4\n2500,0.6\n")
             (run / "status.json").write_text(json.dumps({"finished": True, "train_wall_s": 1800.0}))
@@ -102,3 +102,23 @@ def test_medium_report_holds_the_plan_the_seed_means_and_the_hand_written_discus
 def test_medium_report_without_a_discussion_leaves_the_section_out(tmp_path):
     text = coaching_effect.medium_report(_records(tmp_path), tmp_path, list(HQIS), [0, 1, 2]).read_text()
     assert "## Discussion" not in text and "## The plan, as written" not in text
+
+
+def test_medium_report_shows_when_each_arm_learnt_and_what_the_reference_policies_score(tmp_path):
+    runs = _records(tmp_path)
+    for arm in HQIS:
+        for seed in range(3):
+            run = runs / arm / f"seed{seed}"
+            rate = 0.25 if arm == "none" else 0.5  # the same in every logged step
+            (run / "metrics.csv").write_text("env_steps,normalized_avg_reward,hqi_rate_gt\n"
+                                             + "".join(f"{k * 2500},0.03,{rate * (k > 2)}\n" for k in range(1, 5)))
+            for phantom, hqis in (("p0", 44.0), ("p1", 40.0)):
+                (run / f"eval_scripted_{phantom}.json").write_text(json.dumps(
+                    {"trials_n": 10, "eval_seed": 2024, "mean": {"n_hqi_gt": hqis}}))
+    text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    assert "| arm | 0-5k | 5-10k |" in text
+    assert "| none | 0 +- 0 | 0.25 +- 0 |" in text and "| every_1250 | 0 +- 0 | 0.5 +- 0 |" in text
+    assert ("- the scripted coach scanning on its own (the expert whose corrections the coached arms get): 44 HQIs "
+            "per trial on P0, 40 on P1 (10 trials from eval seed 2024") in text and "random actions" not in text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["arms"]["every_5k"]["training_hqi_rate"] == [0.0, 0.5]
