@@ -172,7 +172,8 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                                   out / "learning_curves.png", step_scale=0.25,
                                   title="50k steps on P0: normalised training reward, mean +- std over seeds")
     summary["convergence_step"] = curves
-    lines += ["", "![learning curves](learning_curves.png)", "", *training_hqi_windows(runs, summary),
+    lines += ["", *coaching_sessions(runs, summary), "![learning curves](learning_curves.png)", "",
+              *training_hqi_windows(runs, summary),
               *reference_policies(runs), "## The plan's target", ""]
     coached, none = MEDIUM_TARGET
     if coached in runs and none in runs:
@@ -204,6 +205,32 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
+
+
+def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+    """The report's table of each coached arm's sessions from ``coaching.csv``: how many, the share that ended
+    at q >= 4, and at the last session R^c's rows and their q >= 4 share, the learnt weights w_c and w_pi of
+    eq. 6 (seed mean +- sd), and a session's wall time; also into ``summary``."""
+    lines = ["## Coaching sessions", "",
+             "From each run's `coaching.csv`: sessions ending at the coach's q >= 4, and at the last session R^c's "
+             "rows, their share at q >= 4 and the learnt weights of eq. 6 (seed mean +- sd); a session's wall time is "
+             "the median over all sessions (a few sessions ran while the sweep was paused for timings).", "",
+             "| arm | sessions | ending at q >= 4 | R^c rows | R^c q >= 4 share | w_c | w_pi | session (s, median) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for arm, group in runs.items():
+        sessions = [records.coaching(run) for run in group]
+        if not all(sessions):
+            continue
+        after = np.array([float(row["coach_quality_after"]) for rows in sessions for row in rows])
+        last = {key: np.array([float(rows[-1][key]) for rows in sessions])
+                for key in ("coach_buffer_rows", "coach_buffer_hqi_share", "w_c", "w_pi")}
+        seconds = np.array([float(row["coach_session_s"]) for rows in sessions for row in rows])
+        summary["arms"][arm]["sessions"] = {"count": int(after.size), "ending_q4": float((after >= 4).mean()),
+                                            **{k: v.tolist() for k, v in last.items()}}
+        lines.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'])} | "
+                     f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 2)} | "
+                     f"{_mean_sd(last['w_pi'], 2)} | {np.median(seconds):.2g} |")
+    return lines + [""] if len(lines) > 5 else []
 
 
 HQI_WINDOW = 5000

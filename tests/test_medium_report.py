@@ -36,8 +36,10 @@ def _records(root: Path) -> Path:
                     (run / f"eval_expert_{phantom}_50trials_seed60417.json").write_text(json.dumps(_evaluation(1.0)))
             (run / "metrics.csv").write_text("env_steps,normalized_avg_reward,hqi_rate_gt\n"
                                              + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi},0.1\n" for k in range(1, 11)))
-            if arm != "none":
-                (run / "coaching.csv").write_text("env_steps,expert_hqi_per_trial\n1250,0.4\n2500,0.6\n")
+            if arm != "none":  # two sessions, the second ending at q = 3
+                (run / "coaching.csv").write_text(
+                    "env_steps,expert_hqi_per_trial,coach_quality_after,coach_buffer_rows,coach_buffer_hqi_share,"
+                    f"w_c,w_pi,coach_session_s\n1250,0.4,4,10,0.5,0.125,0.02,2.0\n2500,0.6,3,{20 + seed},0.25,0.25,0.02,3.0\n")
             (run / "status.json").write_text(json.dumps({"finished": True, "train_wall_s": 1800.0}))
             (run / "train.log").write_text(f"[t][rus_coach.train][INFO] - training {arm}/seed{seed}: ...\n")
     with (runs / "none" / "seed2" / "train.log").open("a") as log:  # killed once, continued from its checkpoint
@@ -122,3 +124,12 @@ def test_medium_report_shows_when_each_arm_learnt_and_what_the_reference_policie
             "per trial on P0, 40 on P1 (10 trials from eval seed 2024") in text and "random actions" not in text
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["arms"]["every_5k"]["training_hqi_rate"] == [0.0, 0.5]
+
+
+def test_medium_report_sums_up_each_coached_arms_sessions(tmp_path):
+    text = coaching_effect.medium_report(_records(tmp_path), tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    assert "| every_2500 | 6 | 50.0% | 21 +- 0.82 | 0.25 +- 0 | 0.25 +- 0 | 0.02 +- 0 | 2.5 |" in text
+    assert "| none | 0 |" not in text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["arms"]["every_5k"]["sessions"]["ending_q4"] == 0.5
+    assert summary["arms"]["every_5k"]["sessions"]["coach_buffer_rows"] == [20.0, 21.0, 22.0]
