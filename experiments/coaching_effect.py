@@ -103,6 +103,9 @@ def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = 
 
 MEDIUM_AS_PAPER = {"none": "none", "every_5k": "every_20k", "every_2500": "every_10k", "every_1250": "every_5k"}
 """The medium arms as the paper's policies (its schedules at a quarter of its steps)."""
+MEDIUM_LABELS = {"none": "No coaching", "every_20k": "Coached every 5k (the paper's 20k)",
+                 "every_10k": "Coached every 2.5k (the paper's 10k)", "every_5k": "Coached every 1.25k (the paper's 5k)"}
+"""The figure's legend: each medium arm's own schedule, the paper's policy it stands for."""
 MEDIUM_TARGET = ("every_1250", "none")
 """The plan's primary comparison: coached every 1.25k against no coaching, on P0."""
 
@@ -169,10 +172,15 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
         lines.append(f"| {arm} | {_mean_sd(expert['p0'])} | {_mean_sd(expert['p1'])} | "
                      f"{np.mean(short) if short else float('nan'):.3g} |")
     curves = plot_learning_curves({MEDIUM_AS_PAPER[arm]: group for arm, group in runs.items()},
-                                  out / "learning_curves.png", step_scale=0.25,
-                                  title="50k steps on P0: normalised training reward, mean +- std over seeds")
+                                  out / "learning_curves.png", step_scale=0.25, labels=MEDIUM_LABELS,
+                                  title="50k steps on P0, mean +- std over seeds\n(dashed: the paper's "
+                                        "convergence steps at a quarter)")
     summary["convergence_step"] = curves
+    steps = ", ".join(f"{arm} {'not converged' if curves[MEDIUM_AS_PAPER[arm]] is None else curves[MEDIUM_AS_PAPER[arm]]}"
+                      for arm in runs)
     lines += ["", *coaching_sessions(runs, summary), "![learning curves](learning_curves.png)", "",
+              f"Convergence step by the rule of `rus_coach/analysis/curves.py` (made for the quick scale: the "
+              f"plateau must lie 0.05 above the start; solid lines in the figure): {steps}.", "",
               *training_hqi_windows(runs, summary),
               *reference_policies(runs), "## The plan's target", ""]
     coached, none = MEDIUM_TARGET

@@ -60,6 +60,7 @@ def test_medium_report_tests_each_arm_on_seed_means_and_judges_the_target(tmp_pa
     assert "| every_1250 | 4 +- 0.82 | 150 / 150 |" in text and "- HQIs >= 2x none: met" in text
     assert summary["arms"]["every_5k"]["expert"]["per_session"] == [0.4, 0.6] * 3
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
+    assert "Convergence step by the rule of `rus_coach/analysis/curves.py`" in text and "none not converged" in text
     # 2x none's 1.0 HQIs fits in a 50-step trial; every run folder is listed, the one started twice with it
     assert summary["target"]["trial_steps"] == 50 and summary["target"]["two_x_none_reachable"]
     assert "2x none's 1 is 2, within reach" in text

@@ -59,11 +59,11 @@ def convergence_step(steps: np.ndarray, values: np.ndarray, *, window: int = 5, 
 
 
 def plot_learning_curves(runs: dict[str, list[Path]], path: Path, *, title: str = "",
-                         step_scale: float = 1.0) -> dict[str, int | None]:
+                         step_scale: float = 1.0, labels: dict[str, str] | None = None) -> dict[str, int | None]:
     """The figure at ``path``; returns each policy's convergence step.
 
     ``step_scale`` maps the paper's convergence steps onto this scale (quick: 0.1) for the
-    dashed markers of the paper's values.
+    dashed markers of the paper's values; ``labels``: legend names by policy (default: the paper's).
     """
     import matplotlib
 
@@ -75,7 +75,7 @@ def plot_learning_curves(runs: dict[str, list[Path]], path: Path, *, title: str 
     for i, policy in enumerate(p for p in POLICIES if p in runs):
         steps, mean, std = seed_band(runs[policy])
         color = f"C{i}"
-        ax.plot(steps, mean, color=color, label=f"{LABELS[policy]} ({len(runs[policy])} seeds)")
+        ax.plot(steps, mean, color=color, label=f"{(labels or LABELS)[policy]} ({len(runs[policy])} seeds)")
         ax.fill_between(steps, mean - std, mean + std, color=color, alpha=0.2)
         converged[policy] = convergence_step(steps, mean)
         if converged[policy] is not None:
