@@ -51,6 +51,27 @@ def test_seed_test_is_exact_and_one_sided_on_seed_means():
     assert 0.3 < seed_statistics(same, same.copy(), "greater")["p"] <= 1.0
 
 
+def test_assignments_with_equal_differences_tie_whatever_the_float_rounding():
+    # the medium comparison's every_2500 and none seed means on P0 (HQIs per trial, multiples of 1/50): three of
+    # the 252 assignments give the observed difference, 40 give at least it; rounding near 40 hid one of them
+    every_2500, none = np.array([40.82, 41.1, 40.1, 40.84, 41.28]), np.array([40.16, 41.06, 40.56, 40.64, 40.34])
+    assert seed_statistics(every_2500, none, "greater")["p"] == 40 / 252
+
+
+def test_paired_seed_test_flips_each_seeds_difference():
+    expert, actor = np.array([10.0, 12.0, 14.0, 16.0, 18.0]), np.array([38.0, 40.0, 39.0, 41.0, 40.0])
+    result = seed_statistics(expert, actor, "two-sided", paired=True)
+    assert result["assignments"] == 32 and result["exact"]
+    assert result["p"] == 2 / 32  # all five differences negative: only that sign pattern and its mirror
+    assert result["difference"] == -25.6 and result["ci"][1] < 0
+    try:
+        seed_statistics(expert, actor[:4], "two-sided", paired=True)
+    except ValueError as refused:
+        assert "one value per seed" in str(refused)
+    else:
+        raise AssertionError("a paired test of unequal groups")
+
+
 def test_compare_tests_seed_means_not_pooled_trials(tmp_path):
     # two seeds each: one seed with many HQIs in a single trial must not count as many independent trials
     a = [_run(tmp_path, "a0", [0, 1.0], n_hqi=[40] + [0] * 49), _run(tmp_path, "a1", [0, 1.0], n_hqi=[0] * 50)]

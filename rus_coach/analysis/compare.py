@@ -27,22 +27,39 @@ def seed_means(runs: list[Path], phantom: str, key: str, **which) -> np.ndarray:
     return np.array([records.trials(run, phantom, key, **which).mean() for run in runs])
 
 
+STATISTIC_DECIMALS = 9
+"""Decimals the test statistic is rounded to, so that assignments whose differences are equal in exact arithmetic
+tie: scipy's tolerance is relative to the observed difference (100 eps of it), which float rounding of means
+near 40 exceeds when the difference is small (an every_2500 - none p came out 39/252 instead of 40/252)."""
+
+
 def _difference(a, b, axis=-1):
-    return np.mean(a, axis=axis) - np.mean(b, axis=axis)
+    return np.round(np.mean(a, axis=axis) - np.mean(b, axis=axis), STATISTIC_DECIMALS)
+
+
+def _paired_difference(a, b, axis=-1):
+    return np.round(np.mean(a - b, axis=axis), STATISTIC_DECIMALS)
 
 
 def seed_statistics(a: np.ndarray, b: np.ndarray, alternative: str, *, resamples: int = 9999,
-                    confidence: float = 0.95, seed: int = 0) -> dict:
-    """Difference of seed means, its one-sided permutation p and a bootstrap CI."""
+                    confidence: float = 0.95, seed: int = 0, paired: bool = False) -> dict:
+    """Difference of seed means, its permutation p (``alternative``: "greater", "less", "two-sided") and a
+    bootstrap CI. ``paired``: a[i] and b[i] come from the same seed (pi_hat and the actor of one run): the test
+    flips the sign of each seed's difference (2^n assignments) and the bootstrap resamples seeds whole."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assignments = comb(len(a) + len(b), len(a))
-    test = stats.permutation_test((a, b), _difference, permutation_type="independent", alternative=alternative,
-                                  n_resamples=resamples, vectorized=True, rng=np.random.default_rng(seed))
-    result = {"difference": float(_difference(a, b)), "p": float(test.pvalue), "exact": assignments <= resamples,
+    if paired and a.shape != b.shape:
+        raise ValueError(f"a paired comparison needs one value per seed in both groups; got {a.shape} and {b.shape}")
+    statistic = _paired_difference if paired else _difference
+    assignments = 2 ** len(a) if paired else comb(len(a) + len(b), len(a))
+    test = stats.permutation_test((a, b), statistic, permutation_type="samples" if paired else "independent",
+                                  alternative=alternative, n_resamples=resamples, vectorized=True,
+                                  rng=np.random.default_rng(seed))
+    result = {"difference": float(statistic(a, b)), "p": float(test.pvalue), "exact": assignments <= resamples,
               "assignments": assignments}
     if len(a) > 1 and len(b) > 1:
-        ci = stats.bootstrap((a, b), _difference, method="percentile", n_resamples=resamples, vectorized=True,
-                             confidence_level=confidence, rng=np.random.default_rng(seed)).confidence_interval
+        ci = stats.bootstrap((a, b), statistic, method="percentile", n_resamples=resamples, vectorized=True,
+                             paired=paired, confidence_level=confidence,
+                             rng=np.random.default_rng(seed)).confidence_interval
         result["ci"] = [float(ci.low), float(ci.high)]
     else:
         result["ci"] = [float("nan"), float("nan")]
