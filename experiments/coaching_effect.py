@@ -110,15 +110,31 @@ MEDIUM_TARGET = ("every_1250", "none")
 """The plan's primary comparison: coached every 1.25k against no coaching, on P0."""
 
 
-def _mean_sd(values: np.ndarray, digits: int = 3) -> str:
-    return f"{np.mean(values):.{digits}g} +- {np.std(values):.2g}"
+COLUMNS = {"n_hqi_gt": ("HQIs per trial", 1.0, 1), "first_hqi_step_gt": ("first HQI step (51: none)", 1.0, 1),
+           "err_p": ("err_p (mm)", 1e3, 2), "err_o": ("err_o (rad)", 1.0, 3), "err_f": ("err_f (N)", 1.0, 2)}
+"""Per-trial measure -> (column title, unit scale, decimals) of the report's tables."""
+ERRORS = ("err_p", "err_o", "err_f")
+LATE_TRAINING = 20000
+"""Env steps after which the seed table's training HQI rate is averaged (past every arm's rise)."""
+
+
+def _mean_sd(values, decimals: int, scale: float = 1.0) -> str:
+    """Mean +- the sample sd (n - 1) over seeds, in fixed decimals."""
+    values = np.asarray(values, dtype=float) * scale
+    sd = float(np.std(values, ddof=1)) if values.size > 1 else 0.0
+    return f"{np.mean(values):.{decimals}f} +- {sd:.{decimals}f}"
+
+
+def _test_cell(test: dict, decimals: int, scale: float = 1.0) -> str:
+    low, high = (scale * x for x in test["ci"])
+    return f"{scale * test['difference']:+.{decimals}f} [{low:+.{decimals}f}, {high:+.{decimals}f}], p = {test['p']:.3f}"
 
 
 def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[int]) -> Path:
     """``out/README.md`` and ``summary.json`` of the pre-registered medium comparison (PLAN.md): per arm and
     phantom the seed means, each coached arm's difference to none with its exact permutation p and seed-bootstrap
-    CI, pi_hat's figures, the learning curves with seed bands, and the plan's target judged."""
-    from rus_coach.analysis.compare import MEASURES, seed_means, seed_statistics
+    CI, the secondary tests, pi_hat's figures, the sessions, the learning curves with seed bands, and the plan's
+    target judged."""
     from rus_coach.analysis.curves import plot_learning_curves
 
     which = {"trials": SCALES["medium"]["final_trials"], "eval_seed": FINAL_EVAL_SEED}
@@ -133,54 +149,18 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
              "Plan (written before the runs): [PLAN.md](PLAN.md), copied at the end of this page. Command: "
              "`python experiments/coaching_effect.py --scale medium --jobs 2`. "
              f"{len(seeds)} seeds per arm; each run's {which['trials']} trials from eval seed {FINAL_EVAL_SEED} "
-             "reduced to their mean; differences to `none` tested on the seed means (one-sided exact permutation "
-             "p, seed-bootstrap 95 % CI).", ""]
-    for phantom in ("p0", "p1"):
-        lines += [f"## {phantom.upper()}", "", "| arm | HQIs per trial | trials with an HQI | first HQI step | "
-                  "err_p (m) | err_o (rad) | err_f (N) | HQIs - none [95 % CI], p | first HQI - none [95 % CI], p |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-        baseline = {key: seed_means(runs["none"], phantom, key, **which) for key in MEASURES} if "none" in runs else {}
-        for arm in schedules:
-            means = {key: seed_means(runs[arm], phantom, key, **which) for key in
-                     ("n_hqi_gt", "first_hqi_step_gt", "err_p", "err_o", "err_f")}
-            with_hqi = sum(int((records.trials(run, phantom, "n_hqi_gt", **which) > 0).sum()) for run in runs[arm])
-            tests = {key: seed_statistics(means[key], baseline[key], alternative)
-                     for key, alternative in MEASURES.items() if arm != "none" and baseline}
-            summary["arms"].setdefault(arm, {})[phantom] = {
-                "seed_means": {k: v.tolist() for k, v in means.items()}, "trials_with_hqi": with_hqi, "tests": tests}
-            cells = [f"{t['difference']:+.3g} [{t['ci'][0]:+.3g}, {t['ci'][1]:+.3g}], p = {t['p']:.3g}"
-                     for t in tests.values()] or ["-", "-"]
-            lines.append(f"| {arm} | {_mean_sd(means['n_hqi_gt'])} | {with_hqi} / {len(seeds) * which['trials']} | "
-                         f"{_mean_sd(means['first_hqi_step_gt'])} | {_mean_sd(means['err_p'])} | "
-                         f"{_mean_sd(means['err_o'])} | {_mean_sd(means['err_f'])} | " + " | ".join(cells) + " |")
-        lines.append("")
-    lines += ["## Each seed's HQIs per trial", "", "The seed means the tests above are run on.", "",
-              "| arm | P0 | P1 |", "|---|---|---|"]
-    for arm in schedules:
-        lines.append(f"| {arm} | " + " | ".join(
-            ", ".join(f"{v:.3g}" for v in summary["arms"][arm][p]["seed_means"]["n_hqi_gt"]) for p in ("p0", "p1"))
-            + " |")
-    lines += ["", "## pi_hat, the approximate expert", "",
-              "| arm | pi_hat HQIs per trial on P0 (final protocol) | on P1 | mean of its per-session short "
-              "evaluations (5 trials) |", "|---|---|---|---|"]
-    for arm in (a for a in schedules if a != "none"):
-        expert = {p: np.array([records.trials(run, p, "n_hqi_gt", policy="expert", **which).mean()
-                               for run in runs[arm]]) for p in ("p0", "p1")}
-        short = [float(row["expert_hqi_per_trial"]) for run in runs[arm] for row in records.coaching(run)
-                 if row.get("expert_hqi_per_trial")]
-        summary["arms"][arm]["expert"] = {p: v.tolist() for p, v in expert.items()} | {"per_session": short}
-        lines.append(f"| {arm} | {_mean_sd(expert['p0'])} | {_mean_sd(expert['p1'])} | "
-                     f"{np.mean(short) if short else float('nan'):.3g} |")
+             "reduced to their mean; a cell is the mean +- sd (n - 1) of the seed means. Differences to `none` are "
+             "tested on the seed means: one-sided exact permutation p in the direction that favours coaching (more "
+             "HQIs, an earlier first HQI, smaller errors) and a seed-bootstrap 95 % CI of the difference.", ""]
+    lines += arm_tables(runs, which, summary)
+    lines += seed_table(runs, summary)
+    lines += expert_section(runs, which, summary)
     curves = plot_learning_curves({MEDIUM_AS_PAPER[arm]: group for arm, group in runs.items()},
                                   out / "learning_curves.png", step_scale=0.25, labels=MEDIUM_LABELS,
                                   title="50k steps on P0, mean +- std over seeds\n(dashed: the paper's "
                                         "convergence steps at a quarter)")
     summary["convergence_step"] = curves
-    steps = ", ".join(f"{arm} {'not converged' if curves[MEDIUM_AS_PAPER[arm]] is None else curves[MEDIUM_AS_PAPER[arm]]}"
-                      for arm in runs)
-    lines += ["", *coaching_sessions(runs, summary), "![learning curves](learning_curves.png)", "",
-              f"Convergence step by the rule of `rus_coach/analysis/curves.py` (made for the quick scale: the "
-              f"plateau must lie 0.05 above the start; solid lines in the figure): {steps}.", "",
+    lines += [*coaching_sessions(runs, summary), "## Learning curves", "", "![learning curves](learning_curves.png)", "",
               *training_hqi_windows(runs, summary),
               *reference_policies(runs), "## The plan's target", ""]
     coached, none = MEDIUM_TARGET
@@ -215,13 +195,121 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     return out / "README.md"
 
 
+def arm_tables(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[str]:
+    """The report's P0 and P1 tables (every arm's seed means, the primary tests against none) and the secondary
+    table of the errors against none; the seed means and tests also go into ``summary``."""
+    from rus_coach.analysis.compare import MEASURES, seed_means, seed_statistics
+
+    alternatives = {**MEASURES, **{key: "less" for key in ERRORS}}  # the direction that favours coaching
+    trials_per_arm = {arm: len(group) * which["trials"] for arm, group in runs.items()}
+    lines, errors = [], ["## Secondary: the errors against none", "",
+                         "The pose and force errors at each trial's best-reward step, coached arm - none on the seed "
+                         "means, [95 % CI], one-sided p (smaller errors); named secondary in the plan, not corrected "
+                         "for multiplicity.", "",
+                         "| arm | phantom | " + " | ".join(f"{COLUMNS[key][0]} - none" for key in ERRORS) + " |",
+                         "|---|---|---|---|---|"]
+    for phantom in ("p0", "p1"):
+        lines += [f"## {phantom.upper()}", "",
+                  "| arm | " + " | ".join(title for title, _, _ in COLUMNS.values()) + " | trials with an HQI | "
+                  "HQIs - none [95 % CI], p (more) | first HQI - none [95 % CI], p (earlier) |",
+                  "|---|" + "---|" * (len(COLUMNS) + 3)]
+        baseline = {key: seed_means(runs["none"], phantom, key, **which) for key in COLUMNS} if "none" in runs else {}
+        for arm, group in runs.items():
+            means = {key: seed_means(group, phantom, key, **which) for key in COLUMNS}
+            with_hqi = sum(int((records.trials(run, phantom, "n_hqi_gt", **which) > 0).sum()) for run in group)
+            tests = {key: seed_statistics(means[key], baseline[key], alternative)
+                     for key, alternative in alternatives.items() if arm != "none" and baseline}
+            summary["arms"].setdefault(arm, {})[phantom] = {
+                "seed_means": {k: v.tolist() for k, v in means.items()}, "trials_with_hqi": with_hqi, "tests": tests}
+            primary = [_test_cell(tests[key], 2) for key in MEASURES] if tests else ["-", "-"]
+            lines.append(f"| {arm} | " + " | ".join(_mean_sd(means[key], decimals, scale)
+                                                    for key, (_, scale, decimals) in COLUMNS.items())
+                         + f" | {with_hqi} / {trials_per_arm[arm]} | " + " | ".join(primary) + " |")
+            if tests:
+                errors.append(f"| {arm} | {phantom.upper()} | " + " | ".join(
+                    _test_cell(tests[key], COLUMNS[key][2], COLUMNS[key][1]) for key in ERRORS) + " |")
+        lines.append("")
+    return lines + (errors + [""] if len(errors) > 5 else [])
+
+
+def seed_table(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+    """The report's table of each seed's HQIs per trial (the values the tests run on) and its training HQI rate
+    past ``LATE_TRAINING`` env steps (``metrics.csv``'s ground-truth ``hqi_rate_gt``)."""
+    lines = ["## Each seed", "",
+             "HQIs per trial of each seed (seed 0 first), the values the tests above run on, and each seed's "
+             f"training HQI rate after {LATE_TRAINING // 1000}k env steps (the share of its collected steps at "
+             "ground-truth q >= 4, `metrics.csv`).", "",
+             "| arm | P0 | P1 | training HQI rate after 20k |", "|---|---|---|---|"]
+    for arm, group in runs.items():
+        late = []
+        for run in group:
+            steps, rate = records.curve(run, "hqi_rate_gt")
+            late.append(float(rate[steps > LATE_TRAINING].mean()) if (steps > LATE_TRAINING).any() else None)
+        summary["arms"][arm]["training_hqi_rate_late"] = late
+        hqis = [", ".join(f"{v:.1f}" for v in summary["arms"][arm][p]["seed_means"]["n_hqi_gt"]) for p in ("p0", "p1")]
+        lines.append(f"| {arm} | {hqis[0]} | {hqis[1]} | " + ", ".join("-" if v is None else f"{v:.2f}" for v in late) + " |")
+    return lines + [""]
+
+
+EXPERT_WINDOW = 10000
+"""Env steps per window of pi_hat's short evaluations in the report."""
+
+
+def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[str]:
+    """The report's pi_hat figures: under the final protocol on P0 and P1, against its own run's actor (paired
+    by seed, two-sided), and its per-session short evaluation (``coaching.csv``) per ``EXPERT_WINDOW``."""
+    from rus_coach.analysis.compare import seed_means, seed_statistics
+
+    coached = {arm: group for arm, group in runs.items() if all(records.coaching(run) for run in group)}
+    if not coached:
+        return []
+    lines = ["## pi_hat, the approximate expert", "",
+             "pi_hat after the last session under the final protocol, and against the actor of the same run "
+             "(pi_hat - actor on P0, paired by seed: exact sign-flip permutation test, two-sided, and a seed "
+             f"bootstrap; with {len(next(iter(coached.values())))} seeds the smallest two-sided p is "
+             f"{2 / 2 ** len(next(iter(coached.values()))):.3f}); its short evaluation after each session (5 trials x "
+             "50 steps, its own eval seed).", "",
+             "| arm | HQIs per trial, P0 | first HQI step, P0 | HQIs per trial, P1 | pi_hat - actor, P0 HQIs "
+             "[95 % CI], p | short evaluation, mean over sessions | at the last session |",
+             "|---|---|---|---|---|---|---|"]
+    windows = []
+    for arm, group in coached.items():
+        expert = {(p, key): seed_means(group, p, key, policy="expert", **which)
+                  for p in ("p0", "p1") for key in ("n_hqi_gt", "first_hqi_step_gt")}
+        actor = np.array(summary["arms"][arm]["p0"]["seed_means"]["n_hqi_gt"])
+        against = seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True)
+        sessions = [records.column(records.coaching(run), "expert_hqi_per_trial") for run in group]
+        last = np.array([hqis[-1] for _, hqis in sessions])
+        per_window = np.array([[hqis[(steps > lo) & (steps <= lo + EXPERT_WINDOW)].mean()
+                                for lo in range(0, int(max(s.max() for s, _ in sessions)), EXPERT_WINDOW)]
+                               for steps, hqis in sessions])
+        summary["arms"][arm]["expert"] = {
+            "p0": expert["p0", "n_hqi_gt"].tolist(), "p1": expert["p1", "n_hqi_gt"].tolist(),
+            "first_hqi_step_p0": expert["p0", "first_hqi_step_gt"].tolist(), "against_actor_p0": against,
+            "per_session": [float(v) for _, hqis in sessions for v in hqis], "last_session": last.tolist(),
+            "per_window": per_window.mean(axis=0).tolist()}
+        lines.append(f"| {arm} | {_mean_sd(expert['p0', 'n_hqi_gt'], 1)} | {_mean_sd(expert['p0', 'first_hqi_step_gt'], 1)}"
+                     f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1)} | "
+                     f"{np.mean(np.concatenate([h for _, h in sessions])):.1f} | {_mean_sd(last, 1)} |")
+        windows.append((arm, per_window))
+    width = max(w.shape[1] for _, w in windows)
+    lines += ["", f"pi_hat's short evaluation per {EXPERT_WINDOW // 1000}k env steps (the sessions after lo and "
+              "up to hi env steps), HQIs per trial, seed mean +- sd:", "",
+              "| arm | " + " | ".join(f"{k * EXPERT_WINDOW // 1000}-{(k + 1) * EXPERT_WINDOW // 1000}k"
+                                     for k in range(width)) + " |", "|---|" + "---|" * width]
+    for arm, per_window in windows:
+        lines.append(f"| {arm} | " + " | ".join(_mean_sd(column, 1) for column in per_window.T) + " |")
+    return lines + [""]
+
+
 def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
     """The report's table of each coached arm's sessions from ``coaching.csv``: how many, the share that ended
     at q >= 4, and at the last session R^c's rows and their q >= 4 share, the learnt weights w_c and w_pi of
     eq. 6 (seed mean +- sd), and a session's wall time; also into ``summary``."""
     lines = ["## Coaching sessions", "",
              "From each run's `coaching.csv`: sessions ending at the coach's q >= 4, and at the last session R^c's "
-             "rows, their share at q >= 4 and the learnt weights of eq. 6 (seed mean +- sd); a session's wall time is "
+             "rows, their share at q >= 4 and the learnt weights of eq. 6 (seed mean +- sd; w_c and w_pi start at their "
+             "prior 0.02 and are bounded by 0.2, `rus_coach/coaching/reward.py`); a session's wall time is "
              "the median over all sessions (a few sessions ran while the sweep was paused for timings).", "",
              "| arm | sessions | ending at q >= 4 | R^c rows | R^c q >= 4 share | w_c | w_pi | session (s, median) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -235,9 +323,9 @@ def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
         seconds = np.array([float(row["coach_session_s"]) for rows in sessions for row in rows])
         summary["arms"][arm]["sessions"] = {"count": int(after.size), "ending_q4": float((after >= 4).mean()),
                                             **{k: v.tolist() for k, v in last.items()}}
-        lines.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'])} | "
-                     f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 2)} | "
-                     f"{_mean_sd(last['w_pi'], 2)} | {np.median(seconds):.2g} |")
+        lines.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'], 0)} | "
+                     f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 3)} | "
+                     f"{_mean_sd(last['w_pi'], 3)} | {np.median(seconds):.1f} |")
     return lines + [""] if len(lines) > 5 else []
 
 
@@ -277,11 +365,13 @@ def reference_policies(runs: dict[str, list[Path]]) -> list[str]:
         if not found:
             continue
         first = records.evaluation(found[0], "p0", policy=policy)
-        hqis = {p: np.mean([records.evaluation(run, p, policy=policy)["mean"]["n_hqi_gt"] for run in found])
-                for p in ("p0", "p1")}
+        figures = [tuple(records.evaluation(run, p, policy=policy)["mean"]["n_hqi_gt"] for p in ("p0", "p1"))
+                   for run in found]
+        hqis = {p: float(np.mean([f[i] for f in figures])) for i, p in enumerate(("p0", "p1"))}
         lines.append(f"- {what}: {hqis['p0']:.3g} HQIs per trial on P0, {hqis['p1']:.3g} on P1 ({first['trials_n']} "
-                     f"trials from eval seed {first['eval_seed']}, each run's end-of-training evaluation, mean over "
-                     f"{len(found)} runs)")
+                     f"trials from eval seed {first['eval_seed']}, each run's end-of-training evaluation; "
+                     + (f"the same figure in all {len(found)} runs)" if len(set(figures)) == 1
+                        else f"mean over {len(found)} runs)"))
     return ["## Reference policies", "", *lines, ""] if lines else []
 
 
@@ -290,22 +380,24 @@ def configurations_run(runs_dir: Path) -> list[str]:
     not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
     lines = ["## Every configuration run for this comparison", "",
              "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
-             "started again after each session that ended it: a run killed mid-way continued from its last "
-             "checkpoint (`resume=auto`; one killed before its first checkpoint started over), a finished one only "
-             "re-checked its evaluation. No other configuration was trained for this comparison: every arm is the "
+             "started again after each working session that ended it (a session's end kills its jobs): a run killed "
+             "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
+             "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). No other configuration was trained for this comparison: every arm is the "
              "shipped default but for its schedule, and nothing was tuned on these runs (the plan, below). The "
              "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
              "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
              "state's in [../informative_state/README.md](../informative_state/README.md).", "",
-             "| arm | run | finished | started again | training wall time (h) |", "|---|---|---|---|---|"]
+             "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
+             "|---|---|---|---|---|---|"]
     for arm in sorted(path for path in runs_dir.iterdir() if path.is_dir()):
         for run in sorted(path for path in arm.iterdir() if path.is_dir()):
             log_file = run / "train.log"
             text = log_file.read_text() if log_file.is_file() else ""
-            again = max(0, text.count("] - training ") + text.count("] - resuming ") - 1)  # a line per start
+            resumed = text.count("] - resuming ")  # a line per start from a checkpoint
+            over = max(0, text.count("] - training ") - 1)  # a line per start from nothing, after the first
             done = (run / "status.json").is_file()
             wall = f"{records.status(run)['train_wall_s'] / 3600:.2f}" if done else "-"
-            lines.append(f"| {arm.name} | {run.name} | {'yes' if done else 'no'} | {again}x | {wall} |")
+            lines.append(f"| {arm.name} | {run.name} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} |")
     return lines
 
 

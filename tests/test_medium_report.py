@@ -57,14 +57,14 @@ def test_medium_report_tests_each_arm_on_seed_means_and_judges_the_target(tmp_pa
     assert summary["target"]["ratio_to_none"] == 4.0 and summary["target"]["means ordered 1.25k >= 2.5k >= 5k >= none"]
     assert not summary["target"]["HQIs p < 0.05"]  # p = 0.05 is not below 0.05: three seeds cannot show it
     text = readme.read_text()
-    assert "| every_1250 | 4 +- 0.82 | 150 / 150 |" in text and "- HQIs >= 2x none: met" in text
+    assert ("| every_1250 | 4.0 +- 1.0 | 31.0 +- 5.0 | 10.00 +- 0.00 | 0.100 +- 0.000 | 1.00 +- 0.00 | 150 / 150 | "
+            "+3.00 [") in text and "- HQIs >= 2x none: met" in text
     assert summary["arms"]["every_5k"]["expert"]["per_session"] == [0.4, 0.6] * 3
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
-    assert "Convergence step by the rule of `rus_coach/analysis/curves.py`" in text and "none not converged" in text
     # 2x none's 1.0 HQIs fits in a 50-step trial; every run folder is listed, the one started twice with it
     assert summary["target"]["trial_steps"] == 50 and summary["target"]["two_x_none_reachable"]
     assert "2x none's 1 is 2, within reach" in text
-    assert "| none | seed2 | yes | 1x | 0.50 |" in text and "| every_1250 | seed0 | yes | 0x | 0.50 |" in text
+    assert "| none | seed2 | yes | 1x | 0x | 0.50 |" in text and "| every_1250 | seed0 | yes | 0x | 0x | 0.50 |" in text
 
 
 def test_medium_report_says_when_twice_none_is_beyond_a_trial(tmp_path):
@@ -95,7 +95,8 @@ def test_medium_report_holds_the_plan_the_seed_means_and_the_hand_written_discus
     (tmp_path / "PLAN.md").write_text("# Pre-registered: a plan\n\n## Tests\n- one-sided exact permutation\n")
     (tmp_path / "discussion.md").write_text("None is near its ceiling on P0.\n")
     text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
-    assert "| every_1250 | 3, 4, 5 | 3, 4, 5 |" in text and "| none | 0.5, 1, 1.5 | 0.5, 1, 1.5 |" in text
+    assert "| every_1250 | 3.0, 4.0, 5.0 | 3.0, 4.0, 5.0 | -, -, - |" in text
+    assert "| none | 0.5, 1.0, 1.5 | 0.5, 1.0, 1.5 | -, -, - |" in text
     assert "## Discussion\n\nNone is near its ceiling on P0." in text
     plan = text[text.index("## The plan, as written before the runs"):]
     assert "### Pre-registered: a plan" in plan and "#### Tests\n- one-sided exact permutation" in plan
@@ -120,7 +121,7 @@ def test_medium_report_shows_when_each_arm_learnt_and_what_the_reference_policie
                     {"trials_n": 10, "eval_seed": 2024, "mean": {"n_hqi_gt": hqis}}))
     text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
     assert "| arm | 0-5k | 5-10k |" in text
-    assert "| none | 0 +- 0 | 0.25 +- 0 |" in text and "| every_1250 | 0 +- 0 | 0.5 +- 0 |" in text
+    assert "| none | 0.00 +- 0.00 | 0.25 +- 0.00 |" in text and "| every_1250 | 0.00 +- 0.00 | 0.50 +- 0.00 |" in text
     assert ("- the scripted coach scanning on its own (the expert whose corrections the coached arms get): 44 HQIs "
             "per trial on P0, 40 on P1 (10 trials from eval seed 2024") in text and "random actions" not in text
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -129,8 +130,26 @@ def test_medium_report_shows_when_each_arm_learnt_and_what_the_reference_policie
 
 def test_medium_report_sums_up_each_coached_arms_sessions(tmp_path):
     text = coaching_effect.medium_report(_records(tmp_path), tmp_path, list(HQIS), [0, 1, 2]).read_text()
-    assert "| every_2500 | 6 | 50.0% | 21 +- 0.82 | 0.25 +- 0 | 0.25 +- 0 | 0.02 +- 0 | 2.5 |" in text
+    assert "| every_2500 | 6 | 50.0% | 21 +- 1 | 0.25 +- 0.00 | 0.250 +- 0.000 | 0.020 +- 0.000 | 2.5 |" in text
     assert "| none | 0 |" not in text
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["arms"]["every_5k"]["sessions"]["ending_q4"] == 0.5
     assert summary["arms"]["every_5k"]["sessions"]["coach_buffer_rows"] == [20.0, 21.0, 22.0]
+
+
+def test_medium_report_tests_the_errors_and_pi_hat_against_its_own_actor(tmp_path):
+    runs = _records(tmp_path)
+    for seed in range(3):  # every_5k's force error smaller than none's on P0 in every seed
+        path = runs / "every_5k" / f"seed{seed}" / "eval_p0_50trials_seed60417.json"
+        record = json.loads(path.read_text())
+        record["trials"]["err_f"] = [0.5] * 50
+        path.write_text(json.dumps(record))
+    text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    force = summary["arms"]["every_5k"]["p0"]["tests"]["err_f"]
+    assert force["difference"] == -0.5 and force["p"] == 0.05  # one-sided, smaller errors: the best of 20
+    assert "## Secondary: the errors against none" in text and "| every_5k | P0 | +0.00 [" in text
+    expert = summary["arms"]["every_1250"]["expert"]
+    assert expert["against_actor_p0"]["assignments"] == 8 and expert["against_actor_p0"]["difference"] == -3.0
+    assert expert["last_session"] == [0.6, 0.6, 0.6] and expert["per_window"] == [0.5]
+    assert "with 3 seeds the smallest two-sided p is 0.250" in text
