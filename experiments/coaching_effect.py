@@ -277,7 +277,8 @@ def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> l
         expert = {(p, key): seed_means(group, p, key, policy="expert", **which)
                   for p in ("p0", "p1") for key in ("n_hqi_gt", "first_hqi_step_gt")}
         actor = np.array(summary["arms"][arm]["p0"]["seed_means"]["n_hqi_gt"])
-        against = seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True)
+        against = (seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True) if len(group) > 1
+                   else None)  # one seed: nothing to permute
         sessions = [records.column(records.coaching(run), "expert_hqi_per_trial") for run in group]
         last = np.array([hqis[-1] for _, hqis in sessions])
         per_window = np.array([[hqis[(steps > lo) & (steps <= lo + EXPERT_WINDOW)].mean()
@@ -289,7 +290,7 @@ def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> l
             "per_session": [float(v) for _, hqis in sessions for v in hqis], "last_session": last.tolist(),
             "per_window": per_window.mean(axis=0).tolist()}
         lines.append(f"| {arm} | {_mean_sd(expert['p0', 'n_hqi_gt'], 1)} | {_mean_sd(expert['p0', 'first_hqi_step_gt'], 1)}"
-                     f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1)} | "
+                     f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1) if against else '-'} | "
                      f"{np.mean(np.concatenate([h for _, h in sessions])):.1f} | {_mean_sd(last, 1)} |")
         windows.append((arm, per_window))
     width = max(w.shape[1] for _, w in windows)

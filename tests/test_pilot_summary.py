@@ -70,6 +70,12 @@ def test_paired_seed_test_flips_each_seeds_difference():
         assert "one value per seed" in str(refused)
     else:
         raise AssertionError("a paired test of unequal groups")
+    try:
+        seed_statistics(expert[:1], actor[:1], "two-sided", paired=True)
+    except ValueError as refused:
+        assert "at least two seeds" in str(refused)
+    else:
+        raise AssertionError("a paired test of one seed")
 
 
 def test_compare_tests_seed_means_not_pooled_trials(tmp_path):

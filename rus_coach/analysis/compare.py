@@ -47,8 +47,9 @@ def seed_statistics(a: np.ndarray, b: np.ndarray, alternative: str, *, resamples
     bootstrap CI. ``paired``: a[i] and b[i] come from the same seed (pi_hat and the actor of one run): the test
     flips the sign of each seed's difference (2^n assignments) and the bootstrap resamples seeds whole."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if paired and a.shape != b.shape:
-        raise ValueError(f"a paired comparison needs one value per seed in both groups; got {a.shape} and {b.shape}")
+    if paired and (a.shape != b.shape or a.size < 2):
+        raise ValueError(f"a paired comparison needs one value per seed in both groups and at least two seeds; "
+                         f"got {a.shape} and {b.shape}")
     statistic = _paired_difference if paired else _difference
     assignments = 2 ** len(a) if paired else comb(len(a) + len(b), len(a))
     test = stats.permutation_test((a, b), statistic, permutation_type="samples" if paired else "independent",
