@@ -247,7 +247,8 @@ def seed_table(runs: dict[str, list[Path]], summary: dict) -> list[str]:
             late.append(float(rate[steps > LATE_TRAINING].mean()) if (steps > LATE_TRAINING).any() else None)
         summary["arms"][arm]["training_hqi_rate_late"] = late
         hqis = [", ".join(f"{v:.1f}" for v in summary["arms"][arm][p]["seed_means"]["n_hqi_gt"]) for p in ("p0", "p1")]
-        lines.append(f"| {arm} | {hqis[0]} | {hqis[1]} | " + ", ".join("-" if v is None else f"{v:.2f}" for v in late) + " |")
+        rates = ", ".join("-" if v is None else f"{v:.2f}" for v in late)
+        lines.append(f"| {arm} | {hqis[0]} | {hqis[1]} | {rates} |")
     return lines + [""]
 
 
@@ -255,51 +256,54 @@ EXPERT_WINDOW = 10000
 """Env steps per window of pi_hat's short evaluations in the report."""
 
 
+def _window_table(per_arm: dict[str, np.ndarray], window: int, decimals: int) -> list[str]:
+    """A markdown table of per-window values ([seeds, windows] per arm): a column per window, seed mean +- sd."""
+    width = max(values.shape[1] for values in per_arm.values())
+    return ["| arm | " + " | ".join(f"{k * window // 1000}-{(k + 1) * window // 1000}k" for k in range(width)) + " |",
+            "|---|" + "---|" * width,
+            *(f"| {arm} | " + " | ".join(_mean_sd(column, decimals) for column in values.T) + " |"
+              for arm, values in per_arm.items())]
+
+
 def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[str]:
     """The report's pi_hat figures: under the final protocol on P0 and P1, against its own run's actor (paired
     by seed, two-sided), and its per-session short evaluation (``coaching.csv``) per ``EXPERT_WINDOW``."""
     from rus_coach.analysis.compare import seed_means, seed_statistics
+    from rus_coach.analysis.summary import reward_windows
 
-    coached = {arm: group for arm, group in runs.items() if all(records.coaching(run) for run in group)}
+    logs = {arm: [records.coaching(run) for run in group] for arm, group in runs.items()}
+    coached = {arm: group for arm, group in runs.items() if all(logs[arm])}
     if not coached:
         return []
+    seeds = len(next(iter(coached.values())))
     lines = ["## pi_hat, the approximate expert", "",
              "pi_hat after the last session under the final protocol, and against the actor of the same run "
              "(pi_hat - actor on P0, paired by seed: exact sign-flip permutation test, two-sided, and a seed "
-             f"bootstrap; with {len(next(iter(coached.values())))} seeds the smallest two-sided p is "
-             f"{2 / 2 ** len(next(iter(coached.values()))):.3f}); its short evaluation after each session (5 trials x "
-             "50 steps, its own eval seed).", "",
+             f"bootstrap; with {seeds} seeds the smallest two-sided p is {2 / 2 ** seeds:.3f}); its short "
+             "evaluation after each session (5 trials x 50 steps, its own eval seed).", "",
              "| arm | HQIs per trial, P0 | first HQI step, P0 | HQIs per trial, P1 | pi_hat - actor, P0 HQIs "
              "[95 % CI], p | short evaluation, mean over sessions | at the last session |",
              "|---|---|---|---|---|---|---|"]
-    windows = []
+    windows = {}
     for arm, group in coached.items():
         expert = {(p, key): seed_means(group, p, key, policy="expert", **which)
                   for p in ("p0", "p1") for key in ("n_hqi_gt", "first_hqi_step_gt")}
         actor = np.array(summary["arms"][arm]["p0"]["seed_means"]["n_hqi_gt"])
         against = (seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True) if len(group) > 1
                    else None)  # one seed: nothing to permute
-        sessions = [records.column(records.coaching(run), "expert_hqi_per_trial") for run in group]
+        sessions = [records.column(rows, "expert_hqi_per_trial") for rows in logs[arm]]
         last = np.array([hqis[-1] for _, hqis in sessions])
-        per_window = np.array([[hqis[(steps > lo) & (steps <= lo + EXPERT_WINDOW)].mean()
-                                for lo in range(0, int(max(s.max() for s, _ in sessions)), EXPERT_WINDOW)]
-                               for steps, hqis in sessions])
+        windows[arm] = np.array([reward_windows(steps, hqis, window=EXPERT_WINDOW) for steps, hqis in sessions])
         summary["arms"][arm]["expert"] = {
             "p0": expert["p0", "n_hqi_gt"].tolist(), "p1": expert["p1", "n_hqi_gt"].tolist(),
             "first_hqi_step_p0": expert["p0", "first_hqi_step_gt"].tolist(), "against_actor_p0": against,
             "per_session": [float(v) for _, hqis in sessions for v in hqis], "last_session": last.tolist(),
-            "per_window": per_window.mean(axis=0).tolist()}
+            "per_window": windows[arm].mean(axis=0).tolist()}
         lines.append(f"| {arm} | {_mean_sd(expert['p0', 'n_hqi_gt'], 1)} | {_mean_sd(expert['p0', 'first_hqi_step_gt'], 1)}"
                      f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1) if against else '-'} | "
                      f"{np.mean(np.concatenate([h for _, h in sessions])):.1f} | {_mean_sd(last, 1)} |")
-        windows.append((arm, per_window))
-    width = max(w.shape[1] for _, w in windows)
     lines += ["", f"pi_hat's short evaluation per {EXPERT_WINDOW // 1000}k env steps (the sessions after lo and "
-              "up to hi env steps), HQIs per trial, seed mean +- sd:", "",
-              "| arm | " + " | ".join(f"{k * EXPERT_WINDOW // 1000}-{(k + 1) * EXPERT_WINDOW // 1000}k"
-                                     for k in range(width)) + " |", "|---|" + "---|" * width]
-    for arm, per_window in windows:
-        lines.append(f"| {arm} | " + " | ".join(_mean_sd(column, 1) for column in per_window.T) + " |")
+              "up to hi env steps), HQIs per trial, seed mean +- sd:", "", *_window_table(windows, EXPERT_WINDOW, 1)]
     return lines + [""]
 
 
@@ -340,18 +344,13 @@ def training_hqi_windows(runs: dict[str, list[Path]], summary: dict) -> list[str
     means also go into ``summary``. It shows when each arm learnt to scan, not only where it ended."""
     from rus_coach.analysis.summary import reward_windows
 
-    lines = ["## Training HQI rate per 5k env steps", "",
-             "The share of the collected steps with ground-truth q >= 4 (`metrics.csv`'s `hqi_rate_gt`), mean per "
-             f"{HQI_WINDOW}-step window, seed mean +- sd.", ""]
-    for arm, group in runs.items():
-        per_seed = np.array([reward_windows(*records.curve(run, "hqi_rate_gt"), window=HQI_WINDOW) for run in group])
-        if len(lines) == 4:
-            lines += ["| arm | " + " | ".join(f"{k * HQI_WINDOW // 1000}-{(k + 1) * HQI_WINDOW // 1000}k"
-                                                for k in range(per_seed.shape[1])) + " |",
-                      "|---|" + "---|" * per_seed.shape[1]]
+    per_arm = {arm: np.array([reward_windows(*records.curve(run, "hqi_rate_gt"), window=HQI_WINDOW) for run in group])
+               for arm, group in runs.items()}
+    for arm, per_seed in per_arm.items():
         summary["arms"][arm]["training_hqi_rate"] = per_seed.mean(axis=0).tolist()
-        lines.append(f"| {arm} | " + " | ".join(_mean_sd(column, 2) for column in per_seed.T) + " |")
-    return lines + [""]
+    return ["## Training HQI rate per 5k env steps", "",
+            "The share of the collected steps with ground-truth q >= 4 (`metrics.csv`'s `hqi_rate_gt`), mean per "
+            f"{HQI_WINDOW}-step window, seed mean +- sd.", "", *_window_table(per_arm, HQI_WINDOW, 2), ""]
 
 
 def reference_policies(runs: dict[str, list[Path]]) -> list[str]:
@@ -383,8 +382,8 @@ def configurations_run(runs_dir: Path) -> list[str]:
              "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
              "started again after each working session that ended it (a session's end kills its jobs): a run killed "
              "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
-             "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). No other configuration was trained for this comparison: every arm is the "
-             "shipped default but for its schedule, and nothing was tuned on these runs (the plan, below). The "
+             "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). "
+             "No other configuration was trained for this comparison: every arm is the shipped default but for its schedule, and nothing was tuned on these runs (the plan, below). The "
              "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
              "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
              "state's in [../informative_state/README.md](../informative_state/README.md).", "",
