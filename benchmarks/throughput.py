@@ -289,14 +289,18 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
 def make_sb3(vec_env, warmup: int, seed: int):
     """SB3 SAC with our networks, batch, buffer, learning rate, Polyak rate, entropy tuning and UTD 1."""
     from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import Logger
 
     # our schedule with 8 cells: per collection 2 steps of each, then 16 updates (UTD 1)
     train_freq, gradient_steps = (2, 16) if vec_env.num_envs == 8 else (1, vec_env.num_envs)
-    return SAC("MlpPolicy", vec_env, learning_rate=OptimSection().lr, buffer_size=ReplayBufferSection().size,
-               learning_starts=warmup, batch_size=ReplayBufferSection().batch_size, tau=0.005, gamma=0.99,
-               train_freq=train_freq, gradient_steps=gradient_steps, ent_coef="auto",
-               policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
-               seed=seed, device="cpu", verbose=0)
+    model = SAC("MlpPolicy", vec_env, learning_rate=OptimSection().lr, buffer_size=ReplayBufferSection().size,
+                learning_starts=warmup, batch_size=ReplayBufferSection().batch_size, tau=0.005, gamma=0.99,
+                train_freq=train_freq, gradient_steps=gradient_steps, ent_coef="auto",
+                policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
+                seed=seed, device="cpu", verbose=0)
+    # a logger of its own: without one, every learn() leaves an empty SB3-<date> folder in the temp directory
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:

@@ -2,6 +2,7 @@
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -55,8 +56,12 @@ def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
         assert f"| `{key}` | {rebuilt[key]:.3f} |" in table
 
 
-def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path):
-    """One round's pieces at the smallest settings: our coached run, SB3's, and the update timing with its profile."""
+def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monkeypatch):
+    """One round's pieces at the smallest settings: our coached run, SB3's, and the update timing with its profile;
+    SB3's runs leave nothing in the temp directory (its default logger makes a folder there per run)."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     ours = throughput.ours(512, 256, True, 0, tmp_path)
     assert ours["sessions"] == 2 and 0 < ours["env_s"] < ours["wall_s"] and ours["env_steps_per_s"] > 0
     assert {"collect", "update", "coach_update", "coaching"} <= set(ours["phase_s"])
@@ -65,6 +70,7 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path):
     update = throughput.update_benchmark(1)
     assert update["flops_per_update"] > 1e8 and 0 < update["update_matmul_fraction"] < 1
     assert "baddbmm" in update["profile"]
+    assert not list(scratch.glob("SB3-*"))
 
 
 @pytest.mark.parametrize("args, message", [(["--steps", "100"], "--steps"), (["--warmup", "100"], "--warmup"),
