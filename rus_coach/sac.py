@@ -82,6 +82,56 @@ def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
     }
 
 
+def _adam_settings(group: dict) -> tuple:
+    return (group["lr"], group["betas"], group["eps"], group["weight_decay"], group["amsgrad"], group["maximize"],
+            group["fused"], group["capturable"], group["differentiable"], group.get("decoupled_weight_decay", False))
+
+
+def fused_adam_step(optimizers) -> bool:
+    """Step fused Adam optimisers with one kernel call over all their parameters; False (nothing done) where that
+    would not be what each ``opt.step()`` does, which the caller then calls.
+
+    Each ``torch.optim.Adam(fused=True)`` step is a round of Python, a profiler scope and one
+    ``_fused_adam_`` call over its own tensors; the kernel updates each tensor from its own state
+    only, so one call over the union gives the same values (``tests/test_gradient_step.py``
+    checks them bit for bit). It applies where every group is fused with the same settings, a float
+    ``lr`` and no AMSGrad, every parameter with a gradient is real and has its state (the first
+    ``opt.step()`` creates it) and no step hooks are registered. ``_fused_adam`` is the function
+    behind ``Adam.step`` in torch 2.13, the pinned version.
+    """
+    from torch.optim.adam import _fused_adam
+    from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
+
+    optimizers = list(optimizers)
+    if not optimizers or _global_optimizer_pre_hooks or _global_optimizer_post_hooks:
+        return False
+    settings, tensors = None, ([], [], [], [], [])
+    for opt in optimizers:
+        if type(opt) is not torch.optim.Adam or opt._optimizer_step_pre_hooks or opt._optimizer_step_post_hooks:
+            return False
+        for group in opt.param_groups:
+            settings = settings or _adam_settings(group)
+            if _adam_settings(group) != settings or not group["fused"] or group["amsgrad"] \
+                    or isinstance(group["lr"], torch.Tensor) or group["capturable"] or group["differentiable"]:
+                return False
+            for p in group["params"]:
+                if p.grad is None:
+                    continue
+                state = opt.state.get(p)
+                if not state or torch.is_complex(p):
+                    return False
+                for bucket, value in zip(tensors, (p, p.grad, state["exp_avg"], state["exp_avg_sq"], state["step"])):
+                    bucket.append(value)
+    if not tensors[0]:
+        return True
+    lr, (beta1, beta2), eps, weight_decay, _, maximize, _, _, _, decoupled = settings
+    params, grads, exp_avgs, exp_avg_sqs, steps = tensors
+    _fused_adam(params, grads, exp_avgs, exp_avg_sqs, [], steps, None, None, amsgrad=False, has_complex=False,
+                beta1=beta1, beta2=beta2, lr=lr, weight_decay=weight_decay, eps=eps, maximize=maximize,
+                capturable=False, differentiable=False, decoupled_weight_decay=decoupled)
+    return True
+
+
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
                   max_grad_norm: float, grad_clip: str) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
@@ -89,28 +139,35 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     ``grad_clip``: ``joint`` rescales all gradients by one norm, so a critic's large gradient also shrinks the
     actor's and the temperature's; ``per_optimizer`` clips each optimiser's parameters by their own norm.
     The returned diagnostics include ``grad_norm_<optimiser>``, each group's norm before clipping.
+
+    The gradients are cleared (``set_to_none``) and their norms taken for all optimisers at once, one
+    ``_foreach_norm`` over every gradient: the same per-tensor norms, stacked per optimiser as
+    ``get_total_norm`` stacks them, without three rounds of Python and profiler scopes per update.
     """
     if grad_clip not in GRAD_CLIPS:
         raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
     loss_td = loss(batch)
     total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
-    for opt in optimizers.values():
-        opt.zero_grad(set_to_none=True)
+    groups = {name: [p for group in opt.param_groups for p in group["params"]] for name, opt in optimizers.items()}
+    for group in groups.values():
+        for p in group:
+            p.grad = None
     total.backward()
-    params = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
-              for name, opt in optimizers.items()}
-    norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) if group else torch.zeros(())
-             for name, group in params.items()}
+    params = {name: [p for p in group if p.grad is not None] for name, group in groups.items()}
+    stepped = [p for group in params.values() for p in group]
+    tensor_norms = iter(torch._foreach_norm([p.grad for p in stepped]) if stepped else [])
+    norms = {name: torch.linalg.vector_norm(torch.stack([next(tensor_norms) for _ in group])) if group
+             else torch.zeros(()) for name, group in params.items()}
     if grad_clip == "joint":
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
-        torch.nn.utils.clip_grads_with_norm_([p for group in params.values() for p in group], max_grad_norm,
-                                             joint_norm)
+        torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)
     else:
         for name, group in params.items():
             if group:
                 torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
-    for opt in optimizers.values():
-        opt.step()
+    if not fused_adam_step(optimizers.values()):
+        for opt in optimizers.values():
+            opt.step()
     target_updater.step()
     out = {k: float(v.detach()) for k, v in loss_td.items()}
     out.update({f"grad_norm_{name}": float(norm) for name, norm in norms.items()})
