@@ -72,3 +72,45 @@ def test_without_an_input_port_only_the_weight_rows_go_back():
 def test_other_activations_are_left_to_autograd():
     module = _mlp(nn.ELU, False)
     assert not supports(_mlp_plan(module, module, "test"))
+
+
+@pytest.mark.parametrize("layer_norm", [False, True], ids=["plain", "layer_norm"])
+@pytest.mark.parametrize("stacked", [None, 2], ids=["one_mlp", "two_stacked"])
+def test_input_rows_that_repeat_the_weight_rows_give_the_values_and_gradients_of_the_rows_written_out(layer_norm,
+                                                                                                      stacked):
+    """The critics' layout: x holds the (s, a) rows only and the (s, a~) rows are made in the first layer."""
+    generator = torch.Generator().manual_seed(2)
+    mlp = _mlp(nn.ReLU, layer_norm)
+    plan = _mlp_plan(mlp, mlp, "test")
+    params = _params(mlp, stacked, generator)
+    rows, cols = 5, slice(4, 7)
+    x = torch.randn(rows, 7, generator=generator, dtype=torch.float64)
+    port = torch.randn(rows, 3, generator=generator, dtype=torch.float64, requires_grad=True)
+    upstream = torch.randn((stacked,) * bool(stacked) + (2 * rows, 3), generator=generator, dtype=torch.float64)
+
+    written_out = StackLayout(weight_rows=slice(0, rows), input_rows=slice(rows, 2 * rows), input_cols=cols)
+    ref_params = params.detach().clone().apply(lambda p: p.requires_grad_())
+    ref_port = port.detach().clone().requires_grad_()
+    both = torch.cat([x, torch.cat([x[:, :4], ref_port.detach()], -1)])
+    ref = mlp_stack(both, layer_params(plan, ref_params), activations(plan), written_out, input_port=ref_port)
+    (ref * upstream).sum().backward()
+
+    repeated = StackLayout(weight_rows=slice(0, rows), input_rows=slice(rows, 2 * rows), input_cols=cols,
+                           input_repeats_weight_rows=True)
+    out = mlp_stack(x, layer_params(plan, params), activations(plan), repeated, input_port=port)
+    torch.testing.assert_close(out, ref.detach())
+    (out * upstream).sum().backward()
+    torch.testing.assert_close(port.grad, ref_port.grad)
+    for key, value in params.flatten_keys(".").items():
+        torch.testing.assert_close(value.grad, ref_params.flatten_keys(".")[key].grad, msg=key)
+
+
+def test_repeated_input_rows_need_a_port_of_as_many_rows_as_x():
+    mlp = _mlp(nn.ReLU, False)
+    plan = _mlp_plan(mlp, mlp, "test")
+    params = _params(mlp, None, torch.Generator().manual_seed(3))
+    x = torch.randn(4, 7, dtype=torch.float64)
+    layout = StackLayout(weight_rows=slice(0, 4), input_rows=slice(4, 8), input_cols=slice(4, 7),
+                         input_repeats_weight_rows=True)
+    with pytest.raises(ValueError, match="input_repeats_weight_rows needs x's 4 rows"):
+        mlp_stack(x, layer_params(plan, params), activations(plan), layout, input_port=torch.zeros(3, 3))

@@ -331,15 +331,14 @@ class FusedSACLoss(SACLoss):
         rows = action.shape[0]
         inputs, start, cols = [], 0, None
         for key in self._q_keys:
+            value = tensordict.get(key)
             if key == self.tensor_keys.action:
-                value = torch.cat([tensordict.get(key), action.detach()])
                 cols = slice(start, start + value.shape[-1])
-            else:
-                value = tensordict.get(key)
-                value = torch.cat([value, value])
             inputs.append(value)
             start += value.shape[-1]
-        layout = StackLayout(weight_rows=slice(0, rows), input_rows=slice(rows, 2 * rows), input_cols=cols)
+        # the (s, a~) rows are the (s, a) rows with a~ in the action's columns: the state is multiplied once
+        layout = StackLayout(weight_rows=slice(0, rows), input_rows=slice(rows, 2 * rows), input_cols=cols,
+                             input_repeats_weight_rows=True)
         q = mlp_stack(torch.cat(inputs, -1).detach(), layer_params(self._q_plan, self.qvalue_network_params),
                       activations(self._q_plan), layout, input_port=action).squeeze(-1)
         loss_qval, value_metadata = self._critic_term(tensordict, q[:, :rows], target_value)

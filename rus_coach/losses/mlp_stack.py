@@ -39,6 +39,12 @@ class StackLayout:
     """Rows whose gradient reaches the ``input_port`` tensor (None: no input gradient)."""
     input_cols: slice | None = None
     """Columns of the input that ``input_port`` holds (its values are those of the input there)."""
+    input_repeats_weight_rows: bool = False
+    """Whether the input rows are the weight rows again with ``input_cols`` replaced by ``input_port`` (the
+    critics' (s, a~) rows after their (s, a) rows): ``x`` then holds the R weight rows only, ``weight_rows`` is
+    rows 0..R-1 and ``input_rows`` R..2R-1 of the output, and the first layer gives the input rows as the
+    weight rows' product plus (port - x[:, input_cols]) W[:, input_cols]^T, so the other columns (the state)
+    are multiplied once for both row sets."""
 
 
 ACTIVATIONS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
@@ -100,6 +106,13 @@ class _MLPStack(torch.autograd.Function):
                 y = torch.baddbmm(bias.unsqueeze(-2), h, weight.transpose(-1, -2))
             else:
                 y = torch.addmm(bias, h, weight.t())
+            if i == 0 and layout.input_repeats_weight_rows:  # the input rows: the change in the port's columns
+                delta = input_port - x[..., layout.input_cols]
+                port_weight = weight[..., layout.input_cols].transpose(-1, -2)
+                if stacked and delta.dim() == 2:
+                    delta = delta.expand(weight.shape[0], *delta.shape)
+                port_rows = torch.baddbmm(y, delta, port_weight) if stacked else torch.addmm(y, delta, port_weight)
+                y = torch.cat([y, port_rows], -2)
             if i == len(weights) - 1:
                 break
             if norms[i] is not None:
@@ -169,8 +182,18 @@ def mlp_stack(x: torch.Tensor, layers: list[tuple], acts: tuple[str, ...], layou
 
     ``layout`` says which rows' gradient reaches the weights and which reach ``input_port``, a
     tensor equal to ``x[input_rows, input_cols]`` through which that gradient flows (``x`` itself
-    gets none). The output is [R, out] ([N, R, out] stacked).
+    gets none; with ``input_repeats_weight_rows``, the input rows are x's rows with the port in
+    those columns). The output is [R, out] ([N, R, out] stacked; 2R rows with ``input_repeats_weight_rows``).
     """
+    if layout.input_repeats_weight_rows:
+        rows = x.shape[-2]
+        if input_port is None or layout.input_cols is None or input_port.shape[-2] != rows \
+                or layout.weight_rows.indices(2 * rows)[:2] != (0, rows) \
+                or layout.input_rows is None or layout.input_rows.indices(2 * rows)[:2] != (rows, 2 * rows):
+            raise ValueError(f"input_repeats_weight_rows needs x's {rows} rows as the weight rows 0..{rows - 1}, "
+                             f"the input rows {rows}..{2 * rows - 1}, input_cols and an input_port of {rows} rows; "
+                             f"got {layout} and a port of shape "
+                             f"{None if input_port is None else tuple(input_port.shape)}")
     norms = tuple(eps if norm_weight is not None else None for _, _, norm_weight, _, eps in layers)
     flat = []
     for weight, bias, norm_weight, norm_bias, _ in layers:
