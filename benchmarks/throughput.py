@@ -30,8 +30,9 @@ The targets are judged on a 200k-step run projected from the measured per-step, 
 and per-session costs (``full_run``), since the benchmark's short runs overweight the
 warm-up and coach 10x more often than the paper's fastest schedule; the measured ratios of
 the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
-``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, the raw figures and the
-machine), ``<out>/throughput.md`` and ``<out>/throughput_profile.txt`` (torch.profiler of the
+``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
+update at trivial sizes: its Python, dispatch and autograd time) with ``overhead_free_matmul_fraction``
+(what the kernels alone would reach), the raw figures and the machine), ``<out>/throughput.md`` and ``<out>/throughput_profile.txt`` (torch.profiler of the
 update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
 """
 
@@ -75,6 +76,8 @@ TARGETS = {"ratio_vs_sb3": (">=", 1.6), "coached_over_uncoached": ("<=", 1.10), 
 # SB3's critics are plain MLPs and its SAC does not clip gradients: our side runs plain critics too (the default
 # since issue 16 is LayerNorm critics with per-optimiser clipping), with the joint clip the recorded tables used.
 SAME_AS_SB3 = {"agent": {"critic_layer_norm": False}, "optim": {"grad_clip": "joint"}}
+TINY_UPDATE = {"hidden_sizes": (8, 8), "batch": 4}
+"""The update timed at trivial sizes for its overhead (``update_overhead_ms``)."""
 
 
 def machine() -> dict:
@@ -152,9 +155,19 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                                   **({} if name == "torchrl" else {"hand_backward": hand_backward}))
         setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])),
                         updater)
+    # the defaults at trivial sizes (hidden 8, batch 4): the same calls, kernels of a few microseconds, so its time
+    # is the update's Python, dispatch and autograd overhead (an upper estimate: tiny kernels still cost a little)
+    tiny_agent = AgentSection(**{**SAME_AS_SB3["agent"], "hidden_sizes": list(TINY_UPDATE["hidden_sizes"])})
+    torch.manual_seed(1)
+    actor, qvalue = make_sac_models(env, tiny_agent)
+    loss, updater = make_loss(actor, qvalue, tiny_agent, cfg.optim, loss_class=CoachedSACLoss,
+                              coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0)
+    setups["fused_tiny"] = (loss, make_optimizers(loss, OptimSection(**SAME_AS_SB3["optim"])), updater)
     generator = torch.Generator().manual_seed(2)
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
-               "coach": [coach_rows] * chunk}
+               "coach": [coach_rows] * chunk,
+               "tiny": [data[torch.randint(len(data), (TINY_UPDATE["batch"],), generator=generator)]
+                        for _ in range(chunk)]}
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -173,7 +186,8 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                 gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
         return (time.perf_counter() - start) / chunk
 
-    names = {"regular": [*setups, "sb3"], "coach": list(setups)}
+    full_size = [name for name in setups if name != "fused_tiny"]
+    names = {"regular": [*full_size, "sb3"], "coach": full_size, "tiny": ["fused_tiny"]}
     for kind, kind_names in names.items():  # warm-up
         for name in kind_names:
             run(name, kind)
@@ -208,6 +222,13 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result["torchrl_update_matmul_fraction"] = fraction("torchrl")
     result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
     result["sb3_update_matmul_fraction"] = fraction("sb3")
+    result["update_overhead_ms"] = 1e3 * statistics.median(times["fused_tiny", "tiny"])
+    # the fraction the default update's kernels would reach with none of that overhead around them: an upper
+    # bound on what removing Python and dispatch alone (a compiled update) could give
+    result["overhead_free_matmul_fraction"] = statistics.median(
+        flops / rate / (t - tiny)
+        for rate, t, tiny in zip(rates, times["fused", "regular"], times["fused_tiny", "tiny"]))
+    result["tiny_update"] = dict(TINY_UPDATE)
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
     result["profile_before"] = update_profile(*setups["fused_autograd"], batches["regular"])
     return result
@@ -398,6 +419,17 @@ def rate_rounds(update: dict) -> str:
             "GFLOP/s), each round's update against its own")
 
 
+def overhead_lines(u: dict) -> list[str]:
+    """The overhead paragraph, where the record has the tiny update (records before it do not)."""
+    if "update_overhead_ms" not in u:
+        return []
+    tiny = u["tiny_update"]
+    return [f"Overhead: the same update at hidden {tiny['hidden_sizes'][0]}, batch {tiny['batch']} (the same calls, "
+            f"trivial kernels) takes {u['update_overhead_ms']:.2f} ms; without it the default update's kernels "
+            f"would reach at most {u['overhead_free_matmul_fraction']:.2f} of the matmul rate (median of the "
+            "per-round figures): the most a compiled update that leaves the kernels as they are could give.", ""]
+
+
 def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
@@ -441,6 +473,7 @@ def markdown(result: dict, command: str) -> str:
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
               f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once.", "",
+              *overhead_lines(u),
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
               "|---|---|---|---|---|---|---|---|"]

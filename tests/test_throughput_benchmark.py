@@ -70,6 +70,8 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     update = throughput.update_benchmark(1)
     assert update["flops_per_update"] > 1e8 and 0 < update["update_matmul_fraction"] < 1
     assert "baddbmm" in update["profile"]
+    assert 0 < update["update_overhead_ms"] < update["fused_regular_ms"]
+    assert update["update_matmul_fraction"] < update["overhead_free_matmul_fraction"]
     assert not list(scratch.glob("SB3-*"))
 
 
