@@ -123,7 +123,7 @@ class _MLPStack(torch.autograd.Function):
             else:
                 normed.append(None)
                 stats.append(None)
-            h = torch.relu(y) if acts[i] == "relu" else torch.tanh(y)
+            h = y.relu_() if acts[i] == "relu" else y.tanh_()  # y is this layer's own and not needed again
             act_out.append(h)
         ctx.layout, ctx.norms, ctx.acts, ctx.stacked = layout, norms, acts, stacked
         ctx.has_port = input_port is not None
