@@ -94,20 +94,27 @@ def fused_adam_step(optimizers) -> bool:
     Each ``torch.optim.Adam(fused=True)`` step is a round of Python, a profiler scope and one
     ``_fused_adam_`` call over its own tensors; the kernel updates each tensor from its own state
     only, so one call over the union gives the same values (``tests/test_gradient_step.py``
-    checks them bit for bit). It applies where every group is fused with the same settings, a float
-    ``lr`` and no AMSGrad, every parameter with a gradient is real and has its state (the first
-    ``opt.step()`` creates it) and no step hooks are registered. ``_fused_adam`` is the function
-    behind ``Adam.step`` in torch 2.13, the pinned version.
+    checks them bit for bit, with other settings too). It applies where every group is fused with
+    the same settings, a float ``lr`` and no AMSGrad; every parameter with a gradient is real,
+    dense, in one optimiser only and has its state (the first ``opt.step()`` creates it); no step
+    hooks are registered, ``step`` is not replaced on the instance (an LR scheduler wraps it), no
+    gradient scaler has set ``grad_scale``/``found_inf`` and no CUDA graph is being captured. What it
+    leaves out of ``Adam.step``: the ``Optimizer.step`` profiler scope and the profiler's
+    labelling of the optimiser's state. ``_fused_adam`` is the function behind ``Adam.step`` in
+    torch 2.13, the pinned version.
     """
     from torch.optim.adam import _fused_adam
     from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 
     optimizers = list(optimizers)
-    if not optimizers or _global_optimizer_pre_hooks or _global_optimizer_post_hooks:
+    if not optimizers or _global_optimizer_pre_hooks or _global_optimizer_post_hooks \
+            or (torch.cuda.is_available() and torch.cuda.is_current_stream_capturing()):
         return False
-    settings, tensors = None, ([], [], [], [], [])
+    settings, tensors, seen = None, ([], [], [], [], []), set()
     for opt in optimizers:
-        if type(opt) is not torch.optim.Adam or opt._optimizer_step_pre_hooks or opt._optimizer_step_post_hooks:
+        if type(opt) is not torch.optim.Adam or opt._optimizer_step_pre_hooks or opt._optimizer_step_post_hooks \
+                or "step" in vars(opt) or getattr(opt, "grad_scale", None) is not None \
+                or getattr(opt, "found_inf", None) is not None:
             return False
         for group in opt.param_groups:
             settings = settings or _adam_settings(group)
@@ -118,18 +125,32 @@ def fused_adam_step(optimizers) -> bool:
                 if p.grad is None:
                     continue
                 state = opt.state.get(p)
-                if not state or torch.is_complex(p):
+                if not state or torch.is_complex(p) or p.grad.is_sparse or id(p) in seen:
                     return False
+                seen.add(id(p))
                 for bucket, value in zip(tensors, (p, p.grad, state["exp_avg"], state["exp_avg_sq"], state["step"])):
                     bucket.append(value)
     if not tensors[0]:
         return True
     lr, (beta1, beta2), eps, weight_decay, _, maximize, _, _, _, decoupled = settings
     params, grads, exp_avgs, exp_avg_sqs, steps = tensors
-    _fused_adam(params, grads, exp_avgs, exp_avg_sqs, [], steps, None, None, amsgrad=False, has_complex=False,
-                beta1=beta1, beta2=beta2, lr=lr, weight_decay=weight_decay, eps=eps, maximize=maximize,
-                capturable=False, differentiable=False, decoupled_weight_decay=decoupled)
+    with torch.no_grad():  # as Adam.step runs it
+        _fused_adam(params, grads, exp_avgs, exp_avg_sqs, [], steps, None, None, amsgrad=False, has_complex=False,
+                    beta1=beta1, beta2=beta2, lr=lr, weight_decay=weight_decay, eps=eps, maximize=maximize,
+                    capturable=False, differentiable=False, decoupled_weight_decay=decoupled)
     return True
+
+
+def _group_norms(params: dict[str, list]) -> dict[str, torch.Tensor]:
+    """Each optimiser's gradient norm, as ``get_total_norm`` takes it: one ``_foreach_norm`` over every gradient
+    where they share one device and dtype (the norms of the norms, stacked per optimiser), else its own."""
+    grads = [p.grad for group in params.values() for p in group]
+    if not grads or len({(g.device, g.dtype) for g in grads}) > 1 or any(g.is_sparse for g in grads):
+        return {name: torch.nn.utils.get_total_norm([p.grad for p in group]) if group else torch.zeros(())
+                for name, group in params.items()}
+    tensor_norms = iter(torch._foreach_norm(grads))
+    return {name: torch.linalg.vector_norm(torch.stack([next(tensor_norms) for _ in group])) if group
+            else torch.zeros(()) for name, group in params.items()}
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
@@ -140,9 +161,10 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     actor's and the temperature's; ``per_optimizer`` clips each optimiser's parameters by their own norm.
     The returned diagnostics include ``grad_norm_<optimiser>``, each group's norm before clipping.
 
-    The gradients are cleared (``set_to_none``) and their norms taken for all optimisers at once, one
-    ``_foreach_norm`` over every gradient: the same per-tensor norms, stacked per optimiser as
-    ``get_total_norm`` stacks them, without three rounds of Python and profiler scopes per update.
+    The gradients are cleared (``set_to_none``), their norms taken (``_group_norms``) and Adam stepped
+    (``fused_adam_step``, else each optimiser's ``step()``) for all optimisers at once: the same values as
+    ``zero_grad``, ``get_total_norm`` and ``step()`` per optimiser, without three rounds of Python and
+    profiler scopes of each per update.
     """
     if grad_clip not in GRAD_CLIPS:
         raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
@@ -155,9 +177,7 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     total.backward()
     params = {name: [p for p in group if p.grad is not None] for name, group in groups.items()}
     stepped = [p for group in params.values() for p in group]
-    tensor_norms = iter(torch._foreach_norm([p.grad for p in stepped]) if stepped else [])
-    norms = {name: torch.linalg.vector_norm(torch.stack([next(tensor_norms) for _ in group])) if group
-             else torch.zeros(()) for name, group in params.items()}
+    norms = _group_norms(params)
     if grad_clip == "joint":
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
         torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)

@@ -75,9 +75,22 @@ def _gradients(loss, optimizers, batch):
     sum(v for k, v in loss_td.items() if k.startswith("loss_")).backward()
 
 
-def test_one_fused_adam_call_gives_each_optimisers_own_step_bit_for_bit():
+def _other_adams(loss, **settings):
+    """Three fused Adams as make_optimizers makes them, with other settings."""
+    return {"actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), fused=True, **settings),
+            "qvalue": torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), fused=True, **settings),
+            "alpha": torch.optim.Adam([loss.log_alpha], fused=True, **settings)}
+
+
+OTHER_SETTINGS = {"defaults": {}, "others": dict(lr=1e-2, betas=(0.8, 0.9), eps=1e-6, weight_decay=0.1, maximize=True),
+                  "decoupled": dict(lr=3e-3, weight_decay=0.05, decoupled_weight_decay=True)}
+
+
+@pytest.mark.parametrize("settings", OTHER_SETTINGS.values(), ids=OTHER_SETTINGS.keys())
+def test_one_fused_adam_call_gives_each_optimisers_own_step_bit_for_bit(settings):
     joint_loss, joint = _seeded_setup()
     own_loss, own = _seeded_setup()
+    joint, own = _other_adams(joint_loss, **settings), _other_adams(own_loss, **settings)
     batch = _exploding_critic_batch()
     for step in range(4):
         _gradients(joint_loss, joint, batch)
@@ -97,9 +110,34 @@ def test_one_fused_adam_call_gives_each_optimisers_own_step_bit_for_bit():
     assert any(not torch.equal(a, b) for a, b in zip(joint_loss.parameters(), _seeded_setup()[0].parameters()))
 
 
-@pytest.mark.parametrize("case", ["foreach", "another_lr", "step_hook"])
+def test_gradient_steps_take_the_joint_adam_call_and_give_each_optimisers_own_steps():
+    """gradient_step from its second update on (the fused call) against zero_grad, get_total_norm and step() per
+    optimiser: the same returned norms and the same parameters, bit for bit."""
+    joint_loss, joint = _seeded_setup()
+    own_loss, own = _seeded_setup()
+    joint_updater, own_updater = SoftUpdate(joint_loss, eps=0.9), SoftUpdate(own_loss, eps=0.9)
+    batch = _exploding_critic_batch()
+    for _ in range(3):
+        torch.manual_seed(7)
+        out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "per_optimizer")
+        _gradients(own_loss, own, batch)
+        for name, opt in own.items():
+            params = [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
+            norm = torch.nn.utils.get_total_norm([p.grad for p in params])
+            assert out[f"grad_norm_{name}"] == float(norm)
+            torch.nn.utils.clip_grads_with_norm_(params, MAX_NORM, norm)
+            opt.step()
+        own_updater.step()
+        for a, b in zip(joint_loss.parameters(), own_loss.parameters()):
+            assert torch.equal(a, b)
+    assert fused_adam_step(joint.values())  # the path the updates after the first took
+
+
+@pytest.mark.parametrize("case", ["foreach", "another_lr", "step_hook", "scheduler", "amsgrad", "tensor_lr"])
 def test_fused_adam_step_leaves_what_it_cannot_reproduce_to_each_optimisers_step(case):
     loss, optimizers = _seeded_setup(fused_adam=case != "foreach")
+    if case in ("amsgrad", "tensor_lr"):
+        optimizers = _other_adams(loss, **({"amsgrad": True} if case == "amsgrad" else {"lr": torch.tensor(1e-3)}))
     batch = _exploding_critic_batch()
     _gradients(loss, optimizers, batch)
     for opt in optimizers.values():
@@ -109,6 +147,8 @@ def test_fused_adam_step_leaves_what_it_cannot_reproduce_to_each_optimisers_step
         optimizers["alpha"].param_groups[0]["lr"] *= 2
     if case == "step_hook":
         optimizers["actor"].register_step_post_hook(lambda *args: None)
+    if case == "scheduler":  # wraps the optimiser's step on the instance: that wrapper must run
+        torch.optim.lr_scheduler.StepLR(optimizers["qvalue"], step_size=10)
     before = [p.detach().clone() for p in loss.parameters()]
     assert fused_adam_step(optimizers.values()) is False
     assert all(torch.equal(b, p) for b, p in zip(before, loss.parameters()))
