@@ -105,12 +105,16 @@ def test_input_rows_that_repeat_the_weight_rows_give_the_values_and_gradients_of
         torch.testing.assert_close(value.grad, ref_params.flatten_keys(".")[key].grad, msg=key)
 
 
-def test_repeated_input_rows_need_a_port_of_as_many_rows_as_x():
+@pytest.mark.parametrize("case", ["port_rows", "port_cols", "port_1d", "strided_rows", "no_port"])
+def test_repeated_input_rows_need_a_port_of_the_weight_rows_and_the_port_columns(case):
     mlp = _mlp(nn.ReLU, False)
     plan = _mlp_plan(mlp, mlp, "test")
     params = _params(mlp, None, torch.Generator().manual_seed(3))
     x = torch.randn(4, 7, dtype=torch.float64)
-    layout = StackLayout(weight_rows=slice(0, 4), input_rows=slice(4, 8), input_cols=slice(4, 7),
+    port = {"port_rows": torch.zeros(3, 3), "port_cols": torch.zeros(4, 1), "port_1d": torch.zeros(3),
+            "strided_rows": torch.zeros(4, 3), "no_port": None}[case]
+    weight_rows = slice(0, 4, 2) if case == "strided_rows" else slice(0, 4)
+    layout = StackLayout(weight_rows=weight_rows, input_rows=slice(4, 8), input_cols=slice(4, 7),
                          input_repeats_weight_rows=True)
     with pytest.raises(ValueError, match="input_repeats_weight_rows needs x's 4 rows"):
-        mlp_stack(x, layer_params(plan, params), activations(plan), layout, input_port=torch.zeros(3, 3))
+        mlp_stack(x, layer_params(plan, params), activations(plan), layout, input_port=port)

@@ -14,7 +14,10 @@ Op by op, autograd records ~10 nodes and a dozen small kernels per layer and
 network; here a layer is one product forward and two backward (plus the activation's
 mask and the LayerNorm's kernel), for all N critics at once, and rows whose
 gradient nobody asked for are never propagated. The arithmetic is autograd's
-(``tests/test_mlp_stack.py`` checks values and gradients against it).
+(``tests/test_mlp_stack.py`` checks values and gradients against it), except
+where the input rows repeat the weight rows (``input_repeats_weight_rows``): their
+first layer is the weight rows' product plus a product over the port's columns,
+equal to the rows written out to float rounding.
 
 A layer is ``Linear``, then for hidden layers an optional ``LayerNorm`` over the
 last dimension and a ``ReLU`` or ``Tanh``; ``supports(plan)`` tells whether a plan of
@@ -38,7 +41,7 @@ class StackLayout:
     input_rows: slice | None = None
     """Rows whose gradient reaches the ``input_port`` tensor (None: no input gradient)."""
     input_cols: slice | None = None
-    """Columns of the input that ``input_port`` holds (its values are those of the input there)."""
+    """Columns of the input that ``input_port`` holds (its values are those of the input rows there)."""
     input_repeats_weight_rows: bool = False
     """Whether the input rows are the weight rows again with ``input_cols`` replaced by ``input_port`` (the
     critics' (s, a~) rows after their (s, a) rows): ``x`` then holds the R weight rows only, ``weight_rows`` is
@@ -187,11 +190,14 @@ def mlp_stack(x: torch.Tensor, layers: list[tuple], acts: tuple[str, ...], layou
     """
     if layout.input_repeats_weight_rows:
         rows = x.shape[-2]
-        if input_port is None or layout.input_cols is None or input_port.shape[-2] != rows \
-                or layout.weight_rows.indices(2 * rows)[:2] != (0, rows) \
-                or layout.input_rows is None or layout.input_rows.indices(2 * rows)[:2] != (rows, 2 * rows):
+        port_cols = None if layout.input_cols is None else len(range(*layout.input_cols.indices(x.shape[-1])))
+        if input_port is None or port_cols is None or input_port.dim() < 2 or input_port.shape[-2] != rows \
+                or input_port.shape[-1] != port_cols or layout.input_cols.indices(x.shape[-1])[2] != 1 \
+                or layout.weight_rows.indices(2 * rows) != (0, rows, 1) \
+                or layout.input_rows is None or layout.input_rows.indices(2 * rows) != (rows, 2 * rows, 1):
             raise ValueError(f"input_repeats_weight_rows needs x's {rows} rows as the weight rows 0..{rows - 1}, "
-                             f"the input rows {rows}..{2 * rows - 1}, input_cols and an input_port of {rows} rows; "
+                             f"the input rows {rows}..{2 * rows - 1}, contiguous input_cols and an input_port of "
+                             f"{rows} rows by as many columns; "
                              f"got {layout} and a port of shape "
                              f"{None if input_port is None else tuple(input_port.shape)}")
     norms = tuple(eps if norm_weight is not None else None for _, _, norm_weight, _, eps in layers)
