@@ -223,11 +223,14 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
     result["sb3_update_matmul_fraction"] = fraction("sb3")
     result["update_overhead_ms"] = 1e3 * statistics.median(times["fused_tiny", "tiny"])
-    # the fraction the default update's kernels would reach with none of that overhead around them: an upper
-    # bound on what removing Python and dispatch alone (a compiled update) could give
-    result["overhead_free_matmul_fraction"] = statistics.median(
-        flops / rate / (t - tiny)
-        for rate, t, tiny in zip(rates, times["fused", "regular"], times["fused_tiny", "tiny"]))
+    # the fraction the default update's kernels would reach with none of that overhead around them: an estimate
+    # of what removing Python and dispatch alone (a compiled update) could give (rounds where noise left no
+    # kernel time are skipped)
+    kernel_fractions = [flops / rate / (t - tiny)
+                        for rate, t, tiny in zip(rates, times["fused", "regular"], times["fused_tiny", "tiny"])
+                        if t > tiny]
+    result["overhead_free_matmul_fraction"] = statistics.median(kernel_fractions) if kernel_fractions \
+        else float("nan")
     result["tiny_update"] = dict(TINY_UPDATE)
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
     result["profile_before"] = update_profile(*setups["fused_autograd"], batches["regular"])
@@ -426,8 +429,10 @@ def overhead_lines(u: dict) -> list[str]:
     tiny = u["tiny_update"]
     return [f"Overhead: the same update at hidden {tiny['hidden_sizes'][0]}, batch {tiny['batch']} (the same calls, "
             f"trivial kernels) takes {u['update_overhead_ms']:.2f} ms; without it the default update's kernels "
-            f"would reach at most {u['overhead_free_matmul_fraction']:.2f} of the matmul rate (median of the "
-            "per-round figures): the most a compiled update that leaves the kernels as they are could give.", ""]
+            f"would reach about {u['overhead_free_matmul_fraction']:.2f} of the matmul rate (median of the "
+            "per-round figures): about what a compiled update that leaves the kernels as they are could give "
+            "(an estimate: the tiny update stands for the overhead, which the full-size kernels' threading and "
+            "allocations may add to).", ""]
 
 
 def markdown(result: dict, command: str) -> str:
