@@ -203,9 +203,12 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
     flops = counter.flops
 
+    def fraction_rounds(name: str) -> list[float]:
+        """The update's FLOPs over the matmul rate of its round, per round."""
+        return [flops / rate / t for rate, t in zip(rates, times[name, "regular"])]
+
     def fraction(name: str) -> float:
-        """The update's FLOPs over the matmul rate of its round, per round; the median."""
-        return statistics.median(flops / rate / t for rate, t in zip(rates, times[name, "regular"]))
+        return statistics.median(fraction_rounds(name))
 
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
     result["fused_over_torchrl"] = statistics.median(
@@ -219,6 +222,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                   matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
                   updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
     result["update_matmul_fraction"] = fraction("fused")
+    result["update_matmul_fraction_rounds"] = fraction_rounds("fused")
     result["torchrl_update_matmul_fraction"] = fraction("torchrl")
     result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
     result["sb3_update_matmul_fraction"] = fraction("sb3")
@@ -448,15 +452,19 @@ def markdown(result: dict, command: str) -> str:
         "## Targets", "",
         "Judged on a 200k-step run (2k warm-up, coaching every 5k: the paper's fastest schedule), projected from "
         "the per-step, per-update and per-session costs measured in the runs below (`full_run` in the JSON); "
-        "the runs' own figures are in the last column.", "",
-        "| metric | 200k-step run | target | met | benchmark runs |", "|---|---|---|---|---|"]
+        "each target's lowest and highest round beside it (the median is the record's figure); the runs' own "
+        "figures are in the last column.", "",
+        "| metric | 200k-step run | target | met | rounds (min-max) | benchmark runs |", "|---|---|---|---|---|---|"]
+    spreads = {**result.get("target_rounds", {}), "update_matmul_fraction": u.get("update_matmul_fraction_rounds")}
     measured = {"ratio_vs_sb3": result["ratio_vs_sb3_measured"],
                 "coached_over_uncoached": result["coached_over_uncoached_measured"],
                 "env_share": result["env_share_measured"], "update_matmul_fraction": result["update_matmul_fraction"],
                 "coached_run_minutes": float("nan")}
     for key, target in TARGETS.items():
         value = result[key]
+        spread = spreads.get(key)
         lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
+                     f"| {f'{min(spread):.3f}-{max(spread):.3f}' if spread else '-'} "
                      f"| {'-' if measured[key] != measured[key] else f'{measured[key]:.3f}'} |")
     lines += ["", "## 1. Env steps/s (physics, imaging, quality encoder)", "", "| batch | steps/s |", "|---|---|"]
     lines += [f"| {b} | {r:.0f} |" for b, r in result["env"].items()]
@@ -565,6 +573,15 @@ def main() -> None:
     print((out / "throughput.md").read_text())
 
 
+def target_rounds(full: dict[str, list[dict]]) -> dict[str, list[float]]:
+    """Each end-to-end target's value in each round's 200k-step projection (the record's figure is the median)."""
+    ours, coached, sb3 = full["ours"], full["ours_coached"], full["sb3_8_envs"]
+    return {"ratio_vs_sb3": [o["env_steps_per_s"] / b["env_steps_per_s"] for o, b in zip(ours, sb3)],
+            "coached_over_uncoached": [c["hours"] / o["hours"] for c, o in zip(coached, ours)],
+            "env_share": [o["env_share"] for o in ours],
+            "coached_run_minutes": [60 * c["hours"] for c in coached]}
+
+
 def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str,
               machine: dict) -> dict:
     """The JSON record of the measured rounds: each run projected to 200k steps, medians of per-round ratios."""
@@ -579,24 +596,25 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
     def median_ratio(numerator, denominator) -> float:
         return statistics.median(numerator(r) / denominator(r) for r in range(rounds))
 
+    per_round = target_rounds(full)
+
     median_round = sorted(range(rounds), key=lambda r: runs["ours"][r]["wall_s"])[(rounds - 1) // 2]
     return {
         "date": date, "machine": machine, "steps": steps, "warmup": warmup, "rounds": rounds,
-        "ratio_vs_sb3": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
-                                     lambda r: full["sb3_8_envs"][r]["env_steps_per_s"]),
+        "ratio_vs_sb3": statistics.median(per_round["ratio_vs_sb3"]),
         "ratio_vs_sb3_measured": median_ratio(lambda r: runs["ours"][r]["env_steps_per_s"],
                                               lambda r: runs["sb3_8_envs"][r]["env_steps_per_s"]),
         "ratio_vs_sb3_1_env": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
                                            lambda r: full["sb3_1_env"][r]["env_steps_per_s"]),
-        "coached_over_uncoached": median_ratio(lambda r: full["ours_coached"][r]["hours"],
-                                               lambda r: full["ours"][r]["hours"]),
+        "coached_over_uncoached": statistics.median(per_round["coached_over_uncoached"]),
         "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
                                                         lambda r: runs["ours"][r]["wall_s"]),
-        "env_share": statistics.median(full["ours"][r]["env_share"] for r in range(rounds)),
+        "env_share": statistics.median(per_round["env_share"]),
         "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
                                                 for r in range(rounds)),
         "update_matmul_fraction": update["update_matmul_fraction"],
-        "coached_run_minutes": 60 * statistics.median(full["ours_coached"][r]["hours"] for r in range(rounds)),
+        "coached_run_minutes": statistics.median(per_round["coached_run_minutes"]),
+        "target_rounds": per_round,
         "env": env, "update": update,
         "end_to_end": {name: runs[name][median_round] for name in runs},
         "full_run": {name: full[name][median_round] for name in runs},

@@ -54,6 +54,9 @@ def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
     assert throughput.markdown(rebuilt, command) == table
     for key in ("ratio_vs_sb3", "coached_over_uncoached", "env_share", "update_matmul_fraction"):
         assert f"| `{key}` | {rebuilt[key]:.3f} |" in table
+    for key, values in rebuilt["target_rounds"].items():  # each round's value, the median the record's figure
+        assert len(values) == recorded["rounds"] and min(values) <= rebuilt[key] <= max(values)
+        assert f"| {min(values):.3f}-{max(values):.3f} |" in table
 
 
 def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monkeypatch):
@@ -72,6 +75,7 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     assert "baddbmm" in update["profile"]
     assert 0 < update["update_overhead_ms"] < update["fused_regular_ms"]
     assert update["update_matmul_fraction"] < update["overhead_free_matmul_fraction"]
+    assert update["update_matmul_fraction_rounds"] == [update["update_matmul_fraction"]]  # one round
     assert not list(scratch.glob("SB3-*"))
 
 
