@@ -32,8 +32,8 @@ warm-up and coach 10x more often than the paper's fastest schedule; the measured
 the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
 ``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
 update at trivial sizes: its Python, dispatch and autograd time) with ``overhead_free_matmul_fraction``
-(what the kernels alone would reach), the raw figures and the machine), ``<out>/throughput.md`` and ``<out>/throughput_profile.txt`` (torch.profiler of the
-update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
+(what the kernels alone would reach), the raw figures and the machine), ``<out>/throughput.md`` and
+``<out>/throughput_profile.txt`` (torch.profiler of the update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
 """
 
 from __future__ import annotations
@@ -142,27 +142,22 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
     coach_rows = data[:128].clone()
     coach_rows.set("is_coach", torch.ones(128, 1, dtype=torch.bool))
-    # (fused loss, fused Adam, hand-written MLP backward): TorchRL's code; the fused terms through autograd
-    # op by op (the default until issue 20); the defaults
-    variants = {"torchrl": (False, False, False), "fused_autograd": (True, True, False), "fused": (True, True, True)}
-    setups = {}
-    for name, (fused_loss, fused_adam, hand_backward) in variants.items():
+    def setup(fused_loss: bool, fused_adam: bool, hand_backward: bool | None, **agent) -> tuple:
+        """(loss, optimisers, target updater) of one variant, from the same seed."""
+        agent = AgentSection(**{**SAME_AS_SB3["agent"], "fused_loss": fused_loss, **agent})
         torch.manual_seed(1)
-        actor, qvalue = make_sac_models(env, cfg.agent)
-        loss, updater = make_loss(actor, qvalue, AgentSection(fused_loss=fused_loss, **SAME_AS_SB3["agent"]),
-                                  cfg.optim, loss_class=CoachedSACLoss,
+        actor, qvalue = make_sac_models(env, agent)
+        loss, updater = make_loss(actor, qvalue, agent, cfg.optim, loss_class=CoachedSACLoss,
                                   coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0,
-                                  **({} if name == "torchrl" else {"hand_backward": hand_backward}))
-        setups[name] = (loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])),
-                        updater)
-    # the defaults at trivial sizes (hidden 8, batch 4): the same calls, kernels of a few microseconds, so its time
-    # is the update's Python, dispatch and autograd overhead (an upper estimate: tiny kernels still cost a little)
-    tiny_agent = AgentSection(**{**SAME_AS_SB3["agent"], "hidden_sizes": list(TINY_UPDATE["hidden_sizes"])})
-    torch.manual_seed(1)
-    actor, qvalue = make_sac_models(env, tiny_agent)
-    loss, updater = make_loss(actor, qvalue, tiny_agent, cfg.optim, loss_class=CoachedSACLoss,
-                              coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0)
-    setups["fused_tiny"] = (loss, make_optimizers(loss, OptimSection(**SAME_AS_SB3["optim"])), updater)
+                                  **({} if hand_backward is None else {"hand_backward": hand_backward}))
+        return loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])), updater
+
+    # TorchRL's code; the fused terms through autograd op by op (the default until issue 20); the defaults; and
+    # the defaults at trivial sizes (hidden 8, batch 4): the same calls with kernels of a few microseconds, so
+    # its time stands for the update's Python, dispatch and autograd overhead (an estimate)
+    setups = {"torchrl": setup(False, False, None), "fused_autograd": setup(True, True, False),
+              "fused": setup(True, True, True),
+              "fused_tiny": setup(True, True, True, hidden_sizes=list(TINY_UPDATE["hidden_sizes"]))}
     generator = torch.Generator().manual_seed(2)
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
                "coach": [coach_rows] * chunk,

@@ -202,7 +202,7 @@ def arm_tables(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[
 
     alternatives = {**MEASURES, **{key: "less" for key in ERRORS}}  # the direction that favours coaching
     trials_per_arm = {arm: len(group) * which["trials"] for arm, group in runs.items()}
-    lines, errors = [], ["## Secondary: the errors against none", "",
+    lines, error_rows, errors = [], [], ["## Secondary: the errors against none", "",
                          "The pose and force errors at each trial's best-reward step, coached arm - none on the seed "
                          "means, [95 % CI], one-sided p (smaller errors); named secondary in the plan, not corrected "
                          "for multiplicity.", "",
@@ -226,10 +226,10 @@ def arm_tables(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[
                                                     for key, (_, scale, decimals) in COLUMNS.items())
                          + f" | {with_hqi} / {trials_per_arm[arm]} | " + " | ".join(primary) + " |")
             if tests:
-                errors.append(f"| {arm} | {phantom.upper()} | " + " | ".join(
+                error_rows.append(f"| {arm} | {phantom.upper()} | " + " | ".join(
                     _test_cell(tests[key], COLUMNS[key][2], COLUMNS[key][1]) for key in ERRORS) + " |")
         lines.append("")
-    return lines + (errors + [""] if len(errors) > 5 else [])
+    return lines + ([*errors, *error_rows, ""] if error_rows else [])
 
 
 def seed_table(runs: dict[str, list[Path]], summary: dict) -> list[str]:
@@ -318,6 +318,7 @@ def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
              "the median over all sessions (a few sessions ran while the sweep was paused for timings).", "",
              "| arm | sessions | ending at q >= 4 | R^c rows | R^c q >= 4 share | w_c | w_pi | session (s, median) |",
              "|---|---|---|---|---|---|---|---|"]
+    rows = []
     for arm, group in runs.items():
         sessions = [records.coaching(run) for run in group]
         if not all(sessions):
@@ -328,10 +329,10 @@ def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
         seconds = np.array([float(row["coach_session_s"]) for rows in sessions for row in rows])
         summary["arms"][arm]["sessions"] = {"count": int(after.size), "ending_q4": float((after >= 4).mean()),
                                             **{k: v.tolist() for k, v in last.items()}}
-        lines.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'], 0)} | "
+        rows.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'], 0)} | "
                      f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 3)} | "
                      f"{_mean_sd(last['w_pi'], 3)} | {np.median(seconds):.1f} |")
-    return lines + [""] if len(lines) > 5 else []
+    return [*lines, *rows, ""] if rows else []
 
 
 HQI_WINDOW = 5000
@@ -383,7 +384,8 @@ def configurations_run(runs_dir: Path) -> list[str]:
              "started again after each working session that ended it (a session's end kills its jobs): a run killed "
              "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
              "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). "
-             "No other configuration was trained for this comparison: every arm is the shipped default but for its schedule, and nothing was tuned on these runs (the plan, below). The "
+             "No other configuration was trained for this comparison: every arm is the shipped default but for "
+             "its schedule, and nothing was tuned on these runs (the plan, below). The "
              "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
              "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
              "state's in [../informative_state/README.md](../informative_state/README.md).", "",

@@ -12,6 +12,8 @@ from __future__ import annotations
 import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
+from torch.optim.adam import _fused_adam  # the kernel call behind Adam(fused=True).step (fused_adam_step)
+from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
@@ -103,9 +105,6 @@ def fused_adam_step(optimizers) -> bool:
     labelling of the optimiser's state. ``_fused_adam`` is the function behind ``Adam.step`` in
     torch 2.13, the pinned version.
     """
-    from torch.optim.adam import _fused_adam
-    from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
-
     optimizers = list(optimizers)
     if not optimizers or _global_optimizer_pre_hooks or _global_optimizer_post_hooks \
             or (torch.cuda.is_available() and torch.cuda.is_current_stream_capturing()):
@@ -117,8 +116,9 @@ def fused_adam_step(optimizers) -> bool:
                 or getattr(opt, "found_inf", None) is not None:
             return False
         for group in opt.param_groups:
-            settings = settings or _adam_settings(group)
-            if _adam_settings(group) != settings or not group["fused"] or group["amsgrad"] \
+            group_settings = _adam_settings(group)
+            settings = settings or group_settings
+            if group_settings != settings or not group["fused"] or group["amsgrad"] \
                     or isinstance(group["lr"], torch.Tensor) or group["capturable"] or group["differentiable"]:
                 return False
             for p in group["params"]:

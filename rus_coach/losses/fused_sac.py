@@ -22,8 +22,9 @@ parameters with plain tensor operations (a whole update: 0.7x the time):
 
 Same random draws in the same order, same reductions, same ``out_keys`` and
 state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
-gradients agree with TorchRL's code to float rounding (``tests/test_fused_sac_loss.py``). Networks of another form, or another value estimator,
-run TorchRL's own code (``fused=False`` asks for it, ``fused=True`` refuses them).
+gradients agree with TorchRL's code to float rounding (``tests/test_fused_sac_loss.py``).
+Networks of another form, or another value estimator, run TorchRL's own code
+(``fused=False`` asks for it, ``fused=True`` refuses them).
 """
 
 from __future__ import annotations
