@@ -22,10 +22,12 @@ the Jacobian's null space.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
@@ -75,127 +77,228 @@ class ControllerConfig:
 
 
 class HybridForcePositionController:
-    """Tracks a probe target (x, y, roll, pitch, yaw) and a normal-force target on a physics.
+    """Tracks probe targets (x, y, roll, pitch, yaw) and normal-force targets in a batch of cells.
+
+    One control law for every cell: each tick reads each cell's Jacobian, orientation and force and
+    factorises its 6x6 system with MuJoCo's own routines, one cell at a time; the law's arithmetic
+    (force filter, safety barrier, saturation, damped least squares, anti-windup) runs once for all
+    the cells being driven. Methods take ``rows`` (cell indices, default all): a reset can settle
+    some cells while the others stand still.
 
     Args:
-        physics: the scanning cell to drive.
+        cells: the scanning cells to drive, one row each (all at the same physics rate).
         home: joint posture [7] the null-space motion returns to.
         config: gains and limits.
     """
 
-    def __init__(self, physics: ScannerPhysics, home: np.ndarray, config: ControllerConfig | None = None) -> None:
-        self.physics = physics
+    def __init__(self, cells: Sequence[ScannerPhysics], home: np.ndarray,
+                 config: ControllerConfig | None = None) -> None:
+        self.cells = list(cells)
+        if not self.cells:
+            raise ValueError("HybridForcePositionController needs at least one cell")
         self.config = config or ControllerConfig()
         self.home = np.asarray(home, float)
-        substeps = round(1.0 / (self.config.control_hz * physics.timestep))
-        if substeps < 1 or abs(substeps * physics.timestep * self.config.control_hz - 1.0) > 1e-6:
+        timestep = self.cells[0].timestep
+        if any(cell.timestep != timestep for cell in self.cells):
+            raise ValueError(f"all cells must share one physics timestep, got {[c.timestep for c in self.cells]}")
+        substeps = round(1.0 / (self.config.control_hz * timestep))
+        if substeps < 1 or abs(substeps * timestep * self.config.control_hz - 1.0) > 1e-6:
             raise ValueError(
-                f"control_hz={self.config.control_hz} must divide the physics rate {1 / physics.timestep:g} Hz"
+                f"control_hz={self.config.control_hz} must divide the physics rate {1 / timestep:g} Hz"
             )
         self.substeps = substeps
-        self.dt = substeps * physics.timestep
+        self.dt = substeps * timestep
         self._alpha = self.dt / (self.config.force_filter_tau + self.dt)
-        self._damping = self.config.damping * np.eye(6)
-        self._q_low, self._q_high = physics.joint_limits[:, 0].copy(), physics.joint_limits[:, 1].copy()
-        self._twist = np.zeros(6)
-        self._quat, self._quat_err, self._target_quat = np.zeros(4), np.zeros(4), np.zeros(4)
-        self._rotvec = np.zeros(3)
-        self._y_task, self._y_null = np.zeros(6), np.zeros(6)
-        self._target_position = physics.tip_position()[:2]
-        self._target_rotation = physics.tip_rotation()
-        mujoco.mju_mat2Quat(self._target_quat, self._target_rotation.reshape(-1))
-        self.target_force = 0.0
+        cfg = self.config
+        self._gains = np.array([self._alpha, cfg.force_ceiling, cfg.approach_speed, cfg.retract_gain,
+                                cfg.contact_threshold, cfg.force_gain, cfg.max_normal_speed, cfg.ceiling_band,
+                                cfg.position_gain, cfg.max_linear_speed, cfg.orientation_gain,
+                                cfg.max_angular_speed, cfg.nullspace_gain, self.dt, cfg.max_target_lead,
+                                cfg.damping])
+        limits = self.cells[0].joint_limits
+        self._q_low, self._q_high = limits[:, 0].copy(), limits[:, 1].copy()
+        n = len(self.cells)
+        # per-cell scratch (rows [:k] used when k cells are driven)
+        self._jac = np.zeros((n, 6, 7))
+        self._q = np.zeros((n, 7))
+        self._tip_xy = np.zeros((n, 2))
+        self._rotvec = np.zeros((n, 3))
+        self._quat, self._quat_err = np.zeros(4), np.zeros(4)
+        # per-cell controller state
+        self.joint_targets = np.zeros((n, 7))
+        """Servo targets [B, 7] (rad) the last tick sent."""
+        self.force = np.zeros(n)
+        """Filtered normal force [B] (N) the law acts on."""
+        self._measured = np.zeros(n)
+        self._target_position = np.stack([cell.tip_position()[:2] for cell in self.cells])
+        self._target_rotation = np.stack([cell.tip_rotation() for cell in self.cells])
+        self._target_quat = np.zeros((n, 4))
+        for row in range(n):
+            mujoco.mju_mat2Quat(self._target_quat[row], self._target_rotation[row].reshape(-1))
+        self.target_force = np.zeros(n)
+        """Normal-force targets [B] (N)."""
         self.reset()
 
-    def reset(self) -> None:
+    @property
+    def batch_size(self) -> int:
+        """Number of cells driven."""
+        return len(self.cells)
+
+    def _rows(self, rows) -> tuple[slice | np.ndarray, list[ScannerPhysics]]:
+        """Index (a slice for all cells, so state updates need no copies) and the cells of ``rows``."""
+        if rows is None:
+            return slice(None), self.cells
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        return rows, [self.cells[row] for row in rows]
+
+    def reset(self, rows=None) -> None:
         """Take the current joint angles as servo targets and the current force as filter state."""
-        self.joint_targets = self.physics.joint_pos()
-        self.force = self._measured = self.physics.contact_force()
+        index, cells = self._rows(rows)
+        self.joint_targets[index] = [cell.joint_pos() for cell in cells]
+        self.force[index] = self._measured[index] = [cell.contact_force() for cell in cells]
 
-    def set_target(self, pose, force: float) -> None:
-        """Track ``pose`` = (x, y, roll, pitch, yaw) in the phantom frame and normal ``force`` (N)."""
-        pose = np.asarray(pose, float)
-        self._target_position = pose[:2].copy()
-        self._target_rotation = probe_rotation(pose[2], pose[3], pose[4])
-        mujoco.mju_mat2Quat(self._target_quat, self._target_rotation.reshape(-1))
-        self.target_force = float(force)
+    def set_target(self, poses, forces, rows=None) -> None:
+        """Track ``poses`` [k, 5] = (x, y, roll, pitch, yaw) in the phantom frame and normal ``forces`` [k] (N)
+        in the cells ``rows`` (default all)."""
+        index, cells = self._rows(rows)
+        poses = np.asarray(poses, float).reshape(len(cells), 5)
+        rotations = probe_rotation(poses[:, 2], poses[:, 3], poses[:, 4])
+        self._target_position[index] = poses[:, :2]
+        self._target_rotation[index] = rotations
+        quats = self._target_quat[index]
+        for quat, rotation in zip(quats, rotations):
+            mujoco.mju_mat2Quat(quat, rotation.reshape(-1))
+        self._target_quat[index] = quats
+        self.target_force[index] = np.asarray(forces, float).reshape(len(cells))
 
-    def state(self) -> dict:
-        """Controller state to save beside the physics state."""
-        return {"joint_targets": self.joint_targets.copy(), "force": self.force, "measured": self._measured,
-                "target_position": self._target_position.copy(),
-                "target_rotation": self._target_rotation.copy(), "target_force": self.target_force}
+    def state(self, row: int) -> dict:
+        """Controller state of cell ``row`` to save beside its physics state."""
+        return {"joint_targets": self.joint_targets[row].copy(), "force": float(self.force[row]),
+                "measured": float(self._measured[row]), "target_position": self._target_position[row].copy(),
+                "target_rotation": self._target_rotation[row].copy(), "target_force": float(self.target_force[row])}
 
-    def set_state(self, state: dict) -> None:
-        """Restore a :meth:`state` snapshot."""
-        self.joint_targets = state["joint_targets"].copy()
-        self.force = float(state["force"])
-        self._measured = float(state["measured"])
-        self._target_position = state["target_position"].copy()
-        self._target_rotation = state["target_rotation"].copy()
-        mujoco.mju_mat2Quat(self._target_quat, self._target_rotation.reshape(-1))
-        self.target_force = float(state["target_force"])
+    def set_state(self, row: int, state: dict) -> None:
+        """Restore cell ``row`` from a :meth:`state` snapshot."""
+        self.joint_targets[row] = state["joint_targets"]
+        self.force[row] = float(state["force"])
+        self._measured[row] = float(state["measured"])
+        self._target_position[row] = state["target_position"]
+        self._target_rotation[row] = state["target_rotation"]
+        mujoco.mju_mat2Quat(self._target_quat[row], self._target_rotation[row].reshape(-1))
+        self.target_force[row] = float(state["target_force"])
 
-    def _orientation_error(self) -> np.ndarray:
-        """Rotation vector (phantom frame) from the current tip orientation to the target."""
-        mujoco.mju_mat2Quat(self._quat, self.physics.tip_rotation_flat())
-        mujoco.mju_negQuat(self._quat, self._quat)
-        mujoco.mju_mulQuat(self._quat_err, self._target_quat, self._quat)
-        mujoco.mju_quat2Vel(self._rotvec, self._quat_err, 1.0)
-        return self._rotvec
+    def tick(self, rows=None) -> tuple[np.ndarray, np.ndarray]:
+        """One control period in the cells ``rows`` (default all): update joint targets, step physics.
 
-    def tick(self) -> tuple[float, bool]:
-        """One control period: update joint targets, step physics.
-
-        Returns the force measured at the end of the period (the F/T sensor is
-        sampled at the control rate) and whether the ceiling was exceeded.
+        Returns the forces [k] measured at the end of the period (the F/T sensor is
+        sampled at the control rate) and whether each cell's ceiling was exceeded [k].
         """
-        cfg, phys = self.config, self.physics
-        self.force += self._alpha * (self._measured - self.force)
-        violation = self.force > cfg.force_ceiling
-        if violation:
-            normal_speed = cfg.approach_speed + cfg.retract_gain * (self.force - cfg.force_ceiling)
-        elif self.force < cfg.contact_threshold:
-            normal_speed = -cfg.approach_speed
-        else:
-            normal_speed = -cfg.force_gain * (self.target_force - self.force)
-            # barrier: the allowed pressing speed shrinks to zero at the ceiling
-            press_limit = cfg.max_normal_speed * min(max((cfg.force_ceiling - self.force) / cfg.ceiling_band, 0.0), 1.0)
-            normal_speed = min(max(normal_speed, -press_limit), cfg.max_normal_speed)
-        twist = self._twist
-        twist[:2] = _saturate(cfg.position_gain * (self._target_position - phys.tip_position_view()[:2]),
-                              cfg.max_linear_speed)
-        twist[2] = normal_speed
-        twist[3:] = _saturate(cfg.orientation_gain * self._orientation_error(), cfg.max_angular_speed)
-        jac = phys.tip_jacobian()
-        q = phys.joint_pos()
-        posture = cfg.nullspace_gain * (self.home - q)
-        # Damped least squares, one factorisation for both right-hand sides:
-        # dq = J^T y with (J J^T + lambda I) y = twist, plus the null-space part
-        # (I - J^+ J) posture = posture - J^T (J J^T + lambda I)^-1 J posture.
-        gram = jac @ jac.T + self._damping
-        mujoco.mju_cholFactor(gram, 0.0)
-        mujoco.mju_cholSolve(self._y_task, gram, twist)
-        mujoco.mju_cholSolve(self._y_null, gram, jac @ posture)
-        dq = jac.T @ (self._y_task - self._y_null) + posture
-        targets = self.joint_targets + dq * self.dt
-        targets = np.minimum(np.maximum(targets, q - cfg.max_target_lead), q + cfg.max_target_lead)
-        self.joint_targets = np.minimum(np.maximum(targets, self._q_low), self._q_high)
-        phys.set_joint_targets(self.joint_targets)
-        phys.step(self.substeps)
-        self._measured = phys.contact_force()
-        return self._measured, bool(violation or self._measured > cfg.force_ceiling)
+        index, cells = self._rows(rows)
+        k = len(cells)
+        jac, q, tip_xy, rotvec = self._jac[:k], self._q[:k], self._tip_xy[:k], self._rotvec[:k]
+        target_quat = self._target_quat[index]
+        quat, quat_err = self._quat, self._quat_err
+        for row, cell in enumerate(cells):
+            jac[row] = cell.tip_jacobian()
+            q[row] = cell.joint_pos_view()
+            tip_xy[row] = cell.tip_position_view()[:2]
+            # orientation error: rotation vector (phantom frame) from the tip's orientation to the target
+            mujoco.mju_mat2Quat(quat, cell.tip_rotation_flat())
+            mujoco.mju_negQuat(quat, quat)
+            mujoco.mju_mulQuat(quat_err, target_quat[row], quat)
+            mujoco.mju_quat2Vel(rotvec[row], quat_err, 1.0)
+        force, targets = self.force[index], self.joint_targets[index]  # views for all cells, else copies
+        violation = _control_law(force, self._measured[index], self.target_force[index],
+                                 self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
+                                 self._q_low, self._q_high, self._gains)
+        self.force[index], self.joint_targets[index] = force, targets
+        measured = np.empty(k)
+        for row, cell in enumerate(cells):
+            cell.set_joint_targets(targets[row])
+            cell.step(self.substeps)
+            measured[row] = cell.contact_force()
+        self._measured[index] = measured
+        return measured, violation | (measured > self.config.force_ceiling)
 
-    def run(self, duration: float) -> tuple[float, bool]:
-        """Control for ``duration`` seconds. Returns (peak measured force, any safety violation)."""
-        peak, violated = 0.0, False
+    def run(self, duration: float, rows=None) -> tuple[np.ndarray, np.ndarray]:
+        """Control the cells ``rows`` (default all) for ``duration`` seconds.
+
+        Returns each cell's peak measured force [k] and whether it had any safety violation [k].
+        """
+        k = len(self._rows(rows)[1])
+        peak, violated = np.zeros(k), np.zeros(k, bool)
         for _ in range(max(1, round(duration / self.dt))):
-            p, v = self.tick()
-            peak, violated = max(peak, p), violated or v
+            force, violation = self.tick(rows)
+            peak, violated = np.maximum(peak, force), violated | violation
         return peak, violated
 
 
-def _saturate(vector: np.ndarray, limit: float) -> np.ndarray:
-    """Scale ``vector`` down to norm ``limit`` if longer, keeping its direction."""
-    norm = float(np.sqrt(vector @ vector))
-    return vector if norm <= limit else vector * (limit / norm)
+@njit(cache=True)
+def _control_law(force, measured, target_force, target_xy, tip_xy, rotvec, jac, q, home, joint_targets,
+                 q_low, q_high, gains):
+    """The hybrid law for k cells, in place on ``force`` [k] (filtered) and ``joint_targets`` [k, 7].
+
+    Inputs per cell: the force measured last tick, the force target, the target and measured (x, y), the
+    orientation error as a rotation vector, the tip Jacobian [6, 7] and joint angles [7]; ``gains`` is
+    :class:`HybridForcePositionController`'s ``_gains`` vector. Returns whether each cell's filtered force was
+    above the ceiling.
+    """
+    (alpha, ceiling, approach, retract, threshold, force_gain, max_normal, band, position_gain, max_linear,
+     orientation_gain, max_angular, nullspace_gain, dt, max_lead, damping) = (
+        gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6], gains[7], gains[8], gains[9],
+        gains[10], gains[11], gains[12], gains[13], gains[14], gains[15])
+    k = force.shape[0]
+    violation = np.zeros(k, dtype=np.bool_)
+    twist = np.empty(6)
+    posture = np.empty(7)
+    gram = np.empty((6, 6))
+    rhs = np.empty((6, 2))
+    for i in range(k):
+        f = force[i] + alpha * (measured[i] - force[i])
+        force[i] = f
+        if f > ceiling:
+            violation[i] = True
+            normal_speed = approach + retract * (f - ceiling)
+        elif f < threshold:
+            normal_speed = -approach
+        else:
+            normal_speed = -force_gain * (target_force[i] - f)
+            # barrier: the allowed pressing speed shrinks to zero at the ceiling
+            press_limit = max_normal * min(max((ceiling - f) / band, 0.0), 1.0)
+            normal_speed = min(max(normal_speed, -press_limit), max_normal)
+        twist[0] = position_gain * (target_xy[i, 0] - tip_xy[i, 0])
+        twist[1] = position_gain * (target_xy[i, 1] - tip_xy[i, 1])
+        twist[2] = normal_speed
+        for j in range(3):
+            twist[3 + j] = orientation_gain * rotvec[i, j]
+        _saturate(twist[0:2], max_linear)
+        _saturate(twist[3:6], max_angular)
+        for j in range(7):
+            posture[j] = nullspace_gain * (home[j] - q[i, j])
+        # Damped least squares, one solve for both right-hand sides:
+        # dq = J^T y with (J J^T + lambda I) y = twist, plus the null-space part
+        # (I - J^+ J) posture = posture - J^T (J J^T + lambda I)^-1 J posture.
+        J = jac[i]
+        for r in range(6):
+            for c in range(6):
+                gram[r, c] = np.dot(J[r], J[c])
+            gram[r, r] += damping
+            rhs[r, 0] = twist[r]
+            rhs[r, 1] = np.dot(J[r], posture)
+        y = np.linalg.solve(gram, rhs)
+        for j in range(7):
+            dq = posture[j]
+            for r in range(6):
+                dq += J[r, j] * (y[r, 0] - y[r, 1])
+            target = joint_targets[i, j] + dq * dt
+            target = min(max(target, q[i, j] - max_lead), q[i, j] + max_lead)  # anti-windup
+            joint_targets[i, j] = min(max(target, q_low[j]), q_high[j])
+    return violation
+
+
+@njit(cache=True)
+def _saturate(vector, limit):
+    """Scale ``vector`` down to norm ``limit`` in place if longer, keeping its direction."""
+    norm = np.sqrt(np.dot(vector, vector))
+    if norm > limit:
+        vector *= limit / norm

@@ -58,18 +58,3 @@ def probe_rotation(roll, pitch, yaw) -> np.ndarray:
 def probe_euler(tip_rotation: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) of a probe-tip frame orientation (inverse of :func:`probe_rotation`)."""
     return matrix_to_euler(np.asarray(tip_rotation) @ PROBE_BASE.T)
-
-
-def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, phantom frame) taking ``current`` to ``target``."""
-    rel = target @ np.swapaxes(current, -1, -2)
-    cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    vee = np.stack(
-        [rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]],
-        axis=-1,
-    )
-    sin = np.sin(angle)
-    # angle / (2 sin angle) -> 1/2 as angle -> 0; angles near pi do not occur in tracking.
-    scale = np.where(sin > 1e-9, angle / (2.0 * np.maximum(sin, 1e-12)), 0.5)
-    return vee * scale[..., None]

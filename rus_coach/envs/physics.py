@@ -13,7 +13,7 @@ import copy
 import mujoco
 import numpy as np
 
-from rus_coach.envs.geometry import probe_euler, rotation_error
+from rus_coach.envs.geometry import probe_euler
 from rus_coach.envs.phantoms import Phantom
 from rus_coach.envs.scene import build_mjcf, layer_joint_names
 
@@ -72,6 +72,10 @@ class ScannerPhysics:
     def joint_pos(self) -> np.ndarray:
         """Arm joint angles [7] (rad)."""
         return self.data.qpos[self._arm_qpos].copy()
+
+    def joint_pos_view(self) -> np.ndarray:
+        """:meth:`joint_pos` without a copy where the joints are contiguous (for the control loop; do not write)."""
+        return self.data.qpos[self._arm_qpos]
 
     def posed_copy(self, joint_pos) -> mujoco.MjData:
         """A copy of the cell's state with the arm at ``joint_pos`` [7] (rad), kinematics updated: a recorded
@@ -185,26 +189,38 @@ class ScannerPhysics:
         Damped least squares on the kinematics only (the simulation state is left
         as it was); the redundant degree of freedom is pulled towards ``posture``
         (default: ``q_seed``) in the Jacobian's null space. Stays within joint limits.
+        Stops when the pose is within ``tol`` and the posture pull has died out, or
+        when the iteration has reached its fixed point (no joint moves by more than
+        1e-12 rad: the damping leaves about a micrometre of error there), after at
+        most ``iterations`` steps.
         """
         posture = np.asarray(q_seed if posture is None else posture, float)
         d, m = self.data, self.model
         saved = d.qpos.copy()
         q = np.array(q_seed, float)
+        target_quat, quat, quat_err, err = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(6)
+        mujoco.mju_mat2Quat(target_quat, np.asarray(rotation, float).reshape(-1))
+        damping, identity = 1e-6 * np.eye(6), np.eye(7)
+        low, high = self.joint_limits[:, 0], self.joint_limits[:, 1]
         for _ in range(iterations):
             d.qpos[self._arm_qpos] = q
             mujoco.mj_kinematics(m, d)
-            err = np.concatenate([position - d.site_xpos[self._tip],
-                                  rotation_error(rotation, d.site_xmat[self._tip].reshape(3, 3))])
+            err[:3] = position - d.site_xpos[self._tip]
+            # rotation vector taking the tip's orientation to ``rotation`` (phantom frame)
+            mujoco.mju_mat2Quat(quat, d.site_xmat[self._tip])
+            mujoco.mju_negQuat(quat, quat)
+            mujoco.mju_mulQuat(quat_err, target_quat, quat)
+            mujoco.mju_quat2Vel(err[3:], quat_err, 1.0)
             mujoco.mj_comPos(m, d)
             jac = self.tip_jacobian()
-            pinv = jac.T @ np.linalg.inv(jac @ jac.T + 1e-6 * np.eye(6))
-            null = (np.eye(7) - pinv @ jac) @ (posture - q)
+            pinv = jac.T @ np.linalg.inv(jac @ jac.T + damping)
+            null = (identity - pinv @ jac) @ (posture - q)
             if err @ err < tol**2 and null @ null < 1e-8:
                 break
-            q = q + pinv @ err + 0.5 * null
-            q = np.clip(q, self.joint_limits[:, 0], self.joint_limits[:, 1])
+            q, previous = np.clip(q + pinv @ err + 0.5 * null, low, high), q
+            if np.abs(q - previous).max() <= 1e-12:
+                break
         d.qpos[:] = saved
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         return q
-

@@ -1,8 +1,9 @@
 """A batch of independent scanning cells stepped in one process.
 
-Each cell has its own MjData and hybrid controller over one shared MjModel
-build. This is the physics side the env drives: it places the probe, tracks
-targets for one policy step, and reports measurements as NumPy arrays.
+Each cell has its own MjData over one shared MjModel build; one hybrid
+controller drives them all, so the control law's arithmetic runs once per tick
+for the batch. This is the physics side the env drives: it places the probe,
+tracks targets for one policy step, and reports measurements as NumPy arrays.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ class BatchedScanner:
         first = self.cells[0]
         surface = np.array([0.0, 0.0, phantom.surface_z])
         self.home = first.solve_ik(surface, probe_rotation(0.0, 0.0, 0.0), _HOME_SEED, iterations=400)
-        self.controllers = [HybridForcePositionController(c, self.home, controller) for c in self.cells]
+        self.controller = HybridForcePositionController(self.cells, self.home, controller)
         self.settle_time = settle_time
         self._peak = np.zeros(batch_size)
         self._violation = np.zeros(batch_size, bool)
@@ -68,21 +69,24 @@ class BatchedScanner:
         The face is placed where the target force would hold it (each layer's
         spring pre-compressed by force / stiffness), so settling is short.
         """
-        for row, target in zip(rows, np.asarray(targets, float)):
-            cell, ctrl = self.cells[row], self.controllers[row]
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        targets = np.asarray(targets, float).reshape(len(rows), 6)
+        for row, target in zip(rows, targets):
+            cell = self.cells[row]
             force = target[5]
             position = np.array([target[0], target[1], float(self.phantom.tip_height(force))])
             q = cell.solve_ik(position, probe_rotation(*target[2:5]), self.home, posture=self.home)
             cell.place(q, np.array([-force / layer.stiffness for layer in self.phantom.layers]))
-            ctrl.reset()
-            ctrl.set_target(target[:5], force)
-            self._peak[row], self._violation[row] = ctrl.run(self.settle_time)
+        if len(rows):  # the placed cells settle together; the others stand still
+            self.controller.reset(rows)
+            self.controller.set_target(targets[:, :5], targets[:, 5], rows)
+            self._peak[rows], self._violation[rows] = self.controller.run(self.settle_time, rows)
 
     def step(self, targets: np.ndarray, duration: float) -> None:
         """Track ``targets`` [B, 6] = (x, y, roll, pitch, yaw, fz) for ``duration`` seconds in every cell."""
-        for row, (ctrl, target) in enumerate(zip(self.controllers, np.asarray(targets, float))):
-            ctrl.set_target(target[:5], target[5])
-            self._peak[row], self._violation[row] = ctrl.run(duration)
+        targets = np.asarray(targets, float).reshape(self.batch_size, 6)
+        self.controller.set_target(targets[:, :5], targets[:, 5])
+        self._peak, self._violation = self.controller.run(duration)
 
     def measure(self) -> Measurements:
         """Current measurements of every cell (peak force and violation refer to the last step/placement)."""
@@ -98,9 +102,9 @@ class BatchedScanner:
 
     def get_state(self, row: int) -> dict:
         """Snapshot of one cell (physics and controller) for :meth:`set_state`."""
-        return {"physics": self.cells[row].get_state(), "controller": self.controllers[row].state()}
+        return {"physics": self.cells[row].get_state(), "controller": self.controller.state(row)}
 
     def set_state(self, row: int, state: dict) -> None:
         """Restore one cell from :meth:`get_state` (e.g. to replay a corrected trajectory)."""
         self.cells[row].set_state(state["physics"])
-        self.controllers[row].set_state(state["controller"])
+        self.controller.set_state(row, state["controller"])
