@@ -72,20 +72,44 @@ class QualityScore(NamedTuple):
     in_contact: np.ndarray
 
 
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Dot products over the last axis (3): the sum in ``np.sum``'s order, without its overhead on small axes."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Cross products over the last axis (3), in ``np.cross``'s arithmetic without its overhead."""
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
+
+
+def _apply(matrices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``matrices`` [B, 3, 3] applied to ``points`` [B, N, 3] (``einsum('bij,bnj->bni')``, summed in its order)."""
+    m = matrices[:, None]
+    return points[..., 0:1] * m[..., 0] + points[..., 1:2] * m[..., 1] + points[..., 2:3] * m[..., 2]
+
+
+def _unit_clip(x: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(x, 0.0), 1.0)
+
+
 def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
     """Closest distance between segments p0-p1 and q0-q1 (broadcast over leading dims)."""
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.sum(d1 * d1, -1)
-    e = np.sum(d2 * d2, -1)
-    f = np.sum(d2 * r, -1)
-    c = np.sum(d1 * r, -1)
-    b = np.sum(d1 * d2, -1)
+    a = _dot(d1, d1)
+    e = _dot(d2, d2)
+    f = _dot(d2, r)
+    c = _dot(d1, r)
+    b = _dot(d1, d2)
     denom = np.maximum(a * e - b * b, 1e-18)
-    s = np.clip((b * f - c * e) / denom, 0.0, 1.0)
-    t = np.clip((b * s + f) / np.maximum(e, 1e-18), 0.0, 1.0)
-    s = np.clip((b * t - c) / np.maximum(a, 1e-18), 0.0, 1.0)
+    s = _unit_clip((b * f - c * e) / denom)
+    t = _unit_clip((b * s + f) / np.maximum(e, 1e-18))
+    s = _unit_clip((b * t - c) / np.maximum(a, 1e-18))
     diff = (p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None])
-    return np.linalg.norm(diff, axis=-1)
+    return np.sqrt(_dot(diff, diff))
 
 
 def _shadow_casters(phantom: Phantom) -> list[Bar]:
@@ -121,15 +145,15 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
 
     # --- sample the cut disk and map it into the imaging plane
     helper = np.where(np.abs(unit_s[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    u = np.cross(unit_s, helper)
+    u = _cross(unit_s, helper)
     u /= np.linalg.norm(u, axis=-1, keepdims=True)
-    w = np.cross(unit_s, u)
+    w = _cross(unit_s, u)
     pts_s = (offset[:, None, None] * unit_s[:, None, :]
              + rho[:, None, None] * (_DISK[None, :, :1] * u[:, None, :] + _DISK[None, :, 1:] * w[:, None, :]))
-    pts = centre[:, None, :] + np.einsum("bij,bnj->bni", affine, pts_s)
+    pts = centre[:, None, :] + _apply(affine, pts_s)
     rel = pts - frame.apex[:, None, :]
-    lat = np.einsum("bni,bi->bn", rel, frame.lateral)
-    ax = np.einsum("bni,bi->bn", rel, frame.axial)
+    lat = _dot(rel, frame.lateral[:, None, :])
+    ax = _dot(rel, frame.axial[:, None, :])
     angle = np.arctan2(lat, ax)
     rng = np.hypot(lat, ax)
 
