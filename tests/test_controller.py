@@ -132,6 +132,10 @@ def test_cells_driven_together_move_exactly_as_when_driven_alone():
         alone.place([0], start[row:row + 1])
         alone.step(moves[row:row + 1], 0.3)
         assert np.array_equal(alone.cells[0].get_state(), together.cells[row].get_state())
+        # the batch's measured pose is each cell's own, to the bit
+        measured = together.measure().probe_pose[row]
+        alone.cells[0].forward()
+        assert np.array_equal(measured, alone.cells[0].probe_pose())
         assert alone.controller.state(0).keys() == together.controller.state(row).keys()
         for key, value in alone.controller.state(0).items():
             assert np.array_equal(value, together.controller.state(row)[key]), key

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController
-from rus_coach.envs.geometry import probe_rotation
+from rus_coach.envs.geometry import probe_euler, probe_rotation
 from rus_coach.envs.phantoms import Phantom
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -92,8 +92,11 @@ class BatchedScanner:
         """Current measurements of every cell (peak force and violation refer to the last step/placement)."""
         for cell in self.cells:
             cell.forward()
+        # ScannerPhysics.probe_pose for all cells at once (the same arithmetic, batched)
+        positions = np.stack([c.tip_position_view() for c in self.cells])
+        rotations = np.stack([c.tip_rotation_flat() for c in self.cells]).reshape(-1, 3, 3)
         return Measurements(
-            probe_pose=np.stack([c.probe_pose() for c in self.cells]),
+            probe_pose=np.concatenate([positions, probe_euler(rotations)], axis=-1),
             force=np.array([c.contact_force() for c in self.cells]),
             joint_pos=np.stack([c.joint_pos() for c in self.cells]),
             peak_force=self._peak.copy(),
