@@ -125,6 +125,37 @@ def test_paper_env_rewards_the_predicted_rating():
     assert agree.float().mean() >= 0.8
 
 
+
+@pytest.mark.parametrize("state", ["quality_features", "features_and_proprio"])
+def test_a_partial_reset_images_and_scores_only_the_cells_it_places(state):
+    env = make_env("p0", batch_size=4, seed=3, state=state)
+    episodes, scorer = env.base_env.episodes, env.transform.scorer
+    rendered, scored = [], []
+    render, score = episodes.imager.render, type(scorer).__call__
+    episodes.imager.render = lambda poses, forces: rendered.append(len(poses)) or render(poses, forces)
+    type(scorer).__call__ = lambda self, image, *rest: scored.append(len(image)) or score(self, image, *rest)
+    try:
+        td = env.reset()
+        for _ in range(3):
+            td = env.rand_step(td)["next"]
+        rendered.clear(), scored.clear()
+        reset = torch.tensor([[False], [True], [False], [False]])
+        out = env._reset(td.clone().set("_reset", reset))  # the env's own output, before TorchRL's merge
+    finally:
+        type(scorer).__call__ = score
+    assert rendered == [1] and scored == [1]
+    kept = [0, 2, 3]
+    for key in ("image", "observation", "proprio", "quality", "quality_gt", "probe_pose", "force"):
+        assert torch.equal(out[key][kept], td[key][kept]), key
+    assert not torch.equal(out["probe_pose"][1], td["probe_pose"][1])
+    # the placed cell's values are what a whole batch's observation would give (the network's to rounding)
+    whole = env.transform.scorer(out["image"], out["force"], out["proprio"])
+    torch.testing.assert_close(out["observation"], whole.observation, rtol=1e-5, atol=1e-5)
+    assert torch.equal(out["quality"], whole.quality)
+    measured = episodes.scanner.measure()
+    image = render(measured.probe_pose[1:2, [0, 1, 3, 4, 5]], measured.force[1:2])[0]
+    assert torch.equal(out["image"][1, 0], torch.as_tensor(image))
+
 def test_bad_state_or_reward_source_is_rejected():
     with pytest.raises(ValueError, match="state must be one of"):
         make_env("p0", state="pixels")

@@ -29,6 +29,7 @@ class ScanningEpisodes:
         self.steps = np.zeros(config.batch_size, dtype=np.int64)
         self.rng = np.random.default_rng(config.seed)
         self.imager = BModeSimulator(self.phantom, config.image_size) if config.image_size else None
+        self._last_imaged: tuple | None = None  # (measured pose and force, images, ratings) of the last observation
 
     def seed(self, seed: int | None) -> None:
         """Re-create the random generator (the only source of randomness)."""
@@ -41,7 +42,9 @@ class ScanningEpisodes:
             self.targets[rows] = self.task.sample_target(self.rng, len(rows))
             self.steps[rows] = 0
             self.scanner.place(rows, self.targets[rows])
-        return self._flag_repairs(self.observe(), np.zeros(self.config.batch_size, bool))
+        # the cells left alone keep their image and rating (only the placed ones are measured anew)
+        observed = self.observe(reuse_unchanged=len(rows) < self.config.batch_size)
+        return self._flag_repairs(observed, np.zeros(self.config.batch_size, bool))
 
     @property
     def repairs_actions(self) -> bool:
@@ -72,22 +75,51 @@ class ScanningEpisodes:
             out["action_repaired"] = repaired
         return out
 
-    def observe(self) -> dict:
-        """Current measurements, B-mode images, proprioceptive observation and ground-truth quality [B, ...]."""
+    def observe(self, reuse_unchanged: bool = False) -> dict:
+        """Current measurements, B-mode images, proprioceptive observation and ground-truth quality [B, ...].
+
+        ``reuse_unchanged``: cells measured exactly as at the last observation keep its image and rating
+        (what a partial reset wants: only the placed cells are imaged and scored); a step moves every cell.
+        """
         m = self.scanner.measure()
-        images = {}
-        if self.imager is not None:
-            images["image"] = self.imager.render(m.probe_pose[:, [0, 1, 3, 4, 5]], m.force)
+        images, quality = self._imaged(m.probe_pose, m.force, reuse_unchanged)
         return {
-            **images,
+            **({} if images is None else {"image": images}),
             "observation": self.task.observation(m.probe_pose, m.force),
             "probe_pose": m.probe_pose,
             "force": m.force,
             "joint_pos": m.joint_pos,
             "target_pose": self.targets.copy(),
-            "quality_gt": self.task.quality(m.probe_pose, m.force),
+            "quality_gt": quality,
             "safety_violation": m.safety_violation,
         }
+
+    def _imaged(self, probe_pose: np.ndarray, force: np.ndarray,
+                reuse_unchanged: bool) -> tuple[np.ndarray | None, np.ndarray]:
+        """B-mode images [B, H, W] (None without an imager) and ground-truth ratings [B] of the measured poses.
+
+        Both are functions of the measured pose and force alone, so with ``reuse_unchanged`` a cell measured
+        exactly as at the last observation keeps its image and rating.
+        """
+        view = np.concatenate([probe_pose, force[:, None]], axis=1)
+        last = self._last_imaged
+        if not reuse_unchanged or last is None or last[0].shape != view.shape:
+            rows = np.arange(len(view))
+        else:
+            rows = np.flatnonzero((view != last[0]).any(axis=1))
+        if len(rows) == len(view):
+            images = None if self.imager is None else self.imager.render(probe_pose[:, [0, 1, 3, 4, 5]], force)
+            quality = self.task.quality(probe_pose, force)
+        else:
+            images = None if self.imager is None else last[1].copy()
+            quality = last[2].copy()
+            if len(rows):
+                poses, forces = probe_pose[rows], force[rows]
+                if images is not None:
+                    images[rows] = self.imager.render(poses[:, [0, 1, 3, 4, 5]], forces)
+                quality[rows] = self.task.quality(poses, forces)
+        self._last_imaged = (view, None if images is None else images.copy(), quality.copy())
+        return images, quality
 
     def cell_state(self, row: int) -> dict:
         """Snapshot of one cell (physics, controller, target, step count) for :meth:`restore_cell`."""

@@ -16,7 +16,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
 from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.quality.state import REWARD_SOURCES, QualityState, check_choice, predicted_outcome
+from rus_coach.quality.state import REWARD_SOURCES, QualityState, StateOutput, check_choice, predicted_outcome
 
 
 class QualityTransform(Transform):
@@ -34,19 +34,46 @@ class QualityTransform(Transform):
         check_choice("reward_source", reward_source, REWARD_SOURCES)
         super().__init__(in_keys=["image", "force", "observation"], out_keys=["observation", "quality", "proprio"])
         self.scorer = state
+        self._last_scored: tuple | None = None  # ((image, force, proprio), output) of the last batch scored
         self.reward_source = reward_source
         self.terminate_quality = terminate_quality
 
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+    def _call(self, next_tensordict: TensorDictBase, reuse_unchanged: bool = False) -> TensorDictBase:
         proprio = next_tensordict.get("observation")
-        out = self.scorer(next_tensordict.get("image"), next_tensordict.get("force"), proprio)
+        out = self._scored(next_tensordict.get("image"), next_tensordict.get("force"), proprio, reuse_unchanged)
         next_tensordict.set("proprio", proprio)
         next_tensordict.set("observation", out.observation)
         next_tensordict.set("quality", out.quality)
         return next_tensordict
 
+    def _scored(self, image: torch.Tensor, force: torch.Tensor, proprio: torch.Tensor,
+                reuse_unchanged: bool) -> StateOutput:
+        """The scorer's output for a batch; with ``reuse_unchanged``, rows whose image, force and proprio are
+        those scored last keep their output (a partial reset runs the network only on the cells it placed; a
+        step moves every cell, so it scores them all)."""
+        last = self._last_scored
+        inputs = (image, force, proprio)
+        rows = None
+        if reuse_unchanged and last is not None and image.dim() >= 2 \
+                and all(a.shape == b.shape for a, b in zip(inputs, last[0])):
+            changed = torch.zeros(image.shape[0], dtype=torch.bool)
+            for now, before in zip(inputs, last[0]):
+                changed |= (now != before).flatten(1).any(1)
+            rows = changed.nonzero().squeeze(-1)
+        if rows is None or len(rows) == image.shape[0]:
+            out = self.scorer(image, force, proprio)
+        else:
+            observation, quality = last[1].observation.clone(), last[1].quality.clone()
+            if len(rows):
+                fresh = self.scorer(image[rows], force[rows], proprio[rows])
+                observation[rows], quality[rows] = fresh.observation, fresh.quality
+            out = StateOutput(observation, quality)
+        self._last_scored = (tuple(t.clone() for t in inputs),
+                             StateOutput(out.observation.clone(), out.quality.clone()))
+        return out
+
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
+        return self._call(tensordict_reset, reuse_unchanged=True)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict = self._call(next_tensordict)
