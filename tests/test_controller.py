@@ -155,21 +155,32 @@ def test_placing_some_cells_leaves_the_others_standing_still():
     assert not np.array_equal(scanner.get_state(1)["physics"], before[1]["physics"])
 
 
-def test_one_tick_sends_the_damped_least_squares_joint_targets():
-    """The compiled law against its equations written out: dq = J^+ twist + (I - J^+ J) posture,
-    J^+ = J^T (J J^T + lambda I)^-1, integrated for one period and kept within the anti-windup band."""
+@pytest.mark.parametrize("force", [0.2, 2.0, 12.0, 30.0, 38.0])  # out of contact, admittance (capped at 2 N),
+# the barrier band, over the ceiling
+def test_one_tick_sends_the_damped_least_squares_joint_targets(force):
+    """The compiled law against its equations written out, in each branch of the normal speed:
+    dq = J^+ twist + (I - J^+ J) posture, J^+ = J^T (J J^T + lambda I)^-1, integrated for one period and
+    kept within the anti-windup band."""
     scanner = BatchedScanner(get_phantom("p0"), batch_size=2)
     rng = np.random.default_rng(5)
     scanner.place([0, 1], _random_targets(rng, 2))
     targets = _random_targets(rng, 2)
+    targets[:, 5] = [29.0, 6.0]  # far above and below the force: the speed caps matter
     ctrl, cfg = scanner.controller, scanner.controller.config
     ctrl.set_target(targets[:, :5], targets[:, 5])
+    ctrl.force[:] = ctrl._measured[:] = force  # the filter then holds the force where it is
+
+    def normal_speed(target_force):
+        if force > cfg.force_ceiling:  # retract
+            return cfg.approach_speed + cfg.retract_gain * (force - cfg.force_ceiling)
+        if force < cfg.contact_threshold:  # approach
+            return -cfg.approach_speed
+        press_limit = cfg.max_normal_speed * min(max((cfg.force_ceiling - force) / cfg.ceiling_band, 0.0), 1.0)
+        return min(max(-cfg.force_gain * (target_force - force), -press_limit), cfg.max_normal_speed)
+
     expected = []
     for row, phys in enumerate(scanner.cells):
-        force = ctrl.force[row] + ctrl._alpha * (ctrl._measured[row] - ctrl.force[row])
-        assert cfg.contact_threshold < force < cfg.force_ceiling - cfg.ceiling_band  # the admittance branch
-        normal = float(np.clip(-cfg.force_gain * (targets[row, 5] - force), -cfg.max_normal_speed,
-                               cfg.max_normal_speed))
+        normal = normal_speed(targets[row, 5])
         linear = cfg.position_gain * (targets[row, :2] - phys.tip_position()[:2])
         rel = probe_rotation(*targets[row, 2:5]) @ phys.tip_rotation().T
         angle = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
@@ -183,7 +194,35 @@ def test_one_tick_sends_the_damped_least_squares_joint_targets():
         dq = pinv @ twist + (np.eye(7) - pinv @ jac) @ (cfg.nullspace_gain * (scanner.home - q))
         sent = np.clip(ctrl.joint_targets[row] + dq * ctrl.dt, q - cfg.max_target_lead, q + cfg.max_target_lead)
         expected.append(np.clip(sent, phys.joint_limits[:, 0], phys.joint_limits[:, 1]))
-    ctrl.tick()
+    _, violation = ctrl.tick()
     np.testing.assert_allclose(ctrl.joint_targets, np.array(expected), rtol=0, atol=1e-12)
     for row, phys in enumerate(scanner.cells):
         np.testing.assert_array_equal(phys.data.ctrl[:7], ctrl.joint_targets[row])
+    if force > cfg.force_ceiling:
+        assert violation.all()  # a filtered force above the ceiling is reported
+
+
+def test_cells_placed_in_any_order_settle_as_when_placed_alone():
+    rng = np.random.default_rng(6)
+    targets = _random_targets(rng, 2)
+    scanner = BatchedScanner(get_phantom("p0"), batch_size=3)
+    scanner.place([2, 0], targets)
+    for row, target in zip([2, 0], targets):
+        alone = BatchedScanner(get_phantom("p0"), batch_size=1)
+        alone.place([0], target[None])
+        assert np.array_equal(alone.cells[0].get_state(), scanner.cells[row].get_state())
+
+
+def test_controller_refuses_bad_rows_and_targets_before_changing_anything():
+    scanner = BatchedScanner(get_phantom("p0"), batch_size=2)
+    ctrl = scanner.controller
+    before = [ctrl.state(row) for row in range(2)]
+    with pytest.raises(ValueError, match="distinct cell indices in 0..1"):
+        ctrl.tick([1, 1])
+    with pytest.raises(ValueError, match="distinct cell indices in 0..1"):
+        ctrl.run(0.1, [2])
+    with pytest.raises(ValueError, match="must be finite"):
+        ctrl.set_target([[0, 0, 0, 0, 0], [0, 0, np.nan, 0, 0]], [10.0, 10.0])
+    for row in range(2):
+        for key, value in ctrl.state(row).items():
+            assert np.array_equal(value, before[row][key]), key

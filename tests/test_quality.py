@@ -125,7 +125,6 @@ def test_paper_env_rewards_the_predicted_rating():
     assert agree.float().mean() >= 0.8
 
 
-
 @pytest.mark.parametrize("state", ["quality_features", "features_and_proprio"])
 def test_a_partial_reset_images_and_scores_only_the_cells_it_places(state):
     env = make_env("p0", batch_size=4, seed=3, state=state)
@@ -155,6 +154,7 @@ def test_a_partial_reset_images_and_scores_only_the_cells_it_places(state):
     measured = episodes.scanner.measure()
     image = render(measured.probe_pose[1:2, [0, 1, 3, 4, 5]], measured.force[1:2])[0]
     assert torch.equal(out["image"][1, 0], torch.as_tensor(image))
+
 
 def test_bad_state_or_reward_source_is_rejected():
     with pytest.raises(ValueError, match="state must be one of"):

@@ -79,11 +79,11 @@ class ControllerConfig:
 class HybridForcePositionController:
     """Tracks probe targets (x, y, roll, pitch, yaw) and normal-force targets in a batch of cells.
 
-    One control law for every cell: each tick reads each cell's Jacobian, orientation and force and
-    factorises its 6x6 system with MuJoCo's own routines, one cell at a time; the law's arithmetic
-    (force filter, safety barrier, saturation, damped least squares, anti-windup) runs once for all
-    the cells being driven. Methods take ``rows`` (cell indices, default all): a reset can settle
-    some cells while the others stand still.
+    One control law for every cell: each tick reads each cell's Jacobian, joint angles and orientation
+    error with MuJoCo's own calls, one cell at a time; the law (force filter, safety barrier, saturation,
+    damped least squares with its 6x6 solve, anti-windup) runs compiled, once for all the cells being
+    driven; then each cell gets its joint targets and steps. Methods take ``rows`` (distinct cell
+    indices, default all): a reset can settle some cells while the others stand still.
 
     Args:
         cells: the scanning cells to drive, one row each (all at the same physics rate).
@@ -96,7 +96,7 @@ class HybridForcePositionController:
         self.cells = list(cells)
         if not self.cells:
             raise ValueError("HybridForcePositionController needs at least one cell")
-        self.config = config or ControllerConfig()
+        self._config = config or ControllerConfig()
         self.home = np.asarray(home, float)
         timestep = self.cells[0].timestep
         if any(cell.timestep != timestep for cell in self.cells):
@@ -140,6 +140,11 @@ class HybridForcePositionController:
         self.reset()
 
     @property
+    def config(self) -> ControllerConfig:
+        """Gains and limits (read-only: the compiled law holds them as a vector)."""
+        return self._config
+
+    @property
     def batch_size(self) -> int:
         """Number of cells driven."""
         return len(self.cells)
@@ -149,6 +154,8 @@ class HybridForcePositionController:
         if rows is None:
             return slice(None), self.cells
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= len(self.cells) or np.unique(rows).size != rows.size):
+            raise ValueError(f"rows must be distinct cell indices in 0..{len(self.cells) - 1}, got {rows.tolist()}")
         return rows, [self.cells[row] for row in rows]
 
     def reset(self, rows=None) -> None:
@@ -162,6 +169,10 @@ class HybridForcePositionController:
         in the cells ``rows`` (default all)."""
         index, cells = self._rows(rows)
         poses = np.asarray(poses, float).reshape(len(cells), 5)
+        forces = np.asarray(forces, float).reshape(len(cells))
+        if not (np.isfinite(poses).all() and np.isfinite(forces).all()):
+            raise ValueError(f"target poses and forces must be finite, got poses {poses.tolist()} and forces "
+                             f"{forces.tolist()}; no target was changed")
         rotations = probe_rotation(poses[:, 2], poses[:, 3], poses[:, 4])
         self._target_position[index] = poses[:, :2]
         self._target_rotation[index] = rotations
@@ -169,7 +180,7 @@ class HybridForcePositionController:
         for quat, rotation in zip(quats, rotations):
             mujoco.mju_mat2Quat(quat, rotation.reshape(-1))
         self._target_quat[index] = quats
-        self.target_force[index] = np.asarray(forces, float).reshape(len(cells))
+        self.target_force[index] = forces
 
     def state(self, row: int) -> dict:
         """Controller state of cell ``row`` to save beside its physics state."""

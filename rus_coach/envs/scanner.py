@@ -1,6 +1,6 @@
 """A batch of independent scanning cells stepped in one process.
 
-Each cell has its own MjData over one shared MjModel build; one hybrid
+Each cell has its own MuJoCo model and data, built from one phantom; one hybrid
 controller drives them all, so the control law's arithmetic runs once per tick
 for the batch. This is the physics side the env drives: it places the probe,
 tracks targets for one policy step, and reports measurements as NumPy arrays.

@@ -56,7 +56,7 @@ class QualityTransform(Transform):
         rows = None
         if reuse_unchanged and last is not None and image.dim() >= 2 \
                 and all(a.shape == b.shape for a, b in zip(inputs, last[0])):
-            changed = torch.zeros(image.shape[0], dtype=torch.bool)
+            changed = torch.zeros(image.shape[0], dtype=torch.bool, device=image.device)
             for now, before in zip(inputs, last[0]):
                 changed |= (now != before).flatten(1).any(1)
             rows = changed.nonzero().squeeze(-1)
