@@ -199,3 +199,25 @@ def test_snapshot_restore_and_rng_state_replay_a_cell_exactly(state, reward_sour
     env.set_rng_state(rng)
     assert torch.equal(env.reset()["observation"], again)   # the same generator state draws the same starts
     assert env.physics(0).probe_pose().shape == (6,)
+
+
+@pytest.mark.parametrize("image_size", [0, 32])
+def test_a_partial_reset_keeps_the_other_cells_observations_and_follows_a_restore(image_size):
+    env = make_env("p0", batch_size=3, seed=1, state="ground_truth", reward_source="ground_truth",
+                   image_size=image_size)
+    td = env.reset()
+    start = env.snapshot(0)
+    for _ in range(3):
+        td = env.rand_step(td)["next"]
+    reset = torch.tensor([[False], [True], [False]])
+    out = env._reset(td.clone().set("_reset", reset))  # the env's own output, before TorchRL's merge
+    keys = ["observation", "probe_pose", "force", "quality_gt"] + (["image"] if image_size else [])
+    for key in keys:
+        assert torch.equal(out[key][[0, 2]], td[key][[0, 2]]), key
+    # a cell put back into an earlier state is observed anew, not taken from the last observation
+    env.restore(start, 0)
+    out = env._reset(td.clone().set("_reset", torch.tensor([[False], [False], [True]])))
+    expected = env._to_tensordict(env.episodes.observe())  # every cell computed from its current state
+    assert not torch.equal(expected["probe_pose"][0], td["probe_pose"][0])
+    for key in keys:
+        assert torch.equal(out[key][0], expected[key][0]), key
