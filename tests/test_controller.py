@@ -217,12 +217,16 @@ def test_controller_refuses_bad_rows_and_targets_before_changing_anything():
     scanner = BatchedScanner(get_phantom("p0"), batch_size=2)
     ctrl = scanner.controller
     before = [ctrl.state(row) for row in range(2)]
+    physics_before = [cell.get_state() for cell in scanner.cells]
     with pytest.raises(ValueError, match="distinct cell indices in 0..1"):
         ctrl.tick([1, 1])
     with pytest.raises(ValueError, match="distinct cell indices in 0..1"):
         ctrl.run(0.1, [2])
+    with pytest.raises(ValueError, match="distinct cell indices in 0..1"):
+        scanner.place([0, 0], np.zeros((2, 6)))
     with pytest.raises(ValueError, match="must be finite"):
         ctrl.set_target([[0, 0, 0, 0, 0], [0, 0, np.nan, 0, 0]], [10.0, 10.0])
     for row in range(2):
         for key, value in ctrl.state(row).items():
             assert np.array_equal(value, before[row][key]), key
+        assert np.array_equal(scanner.cells[row].get_state(), physics_before[row])

@@ -123,7 +123,6 @@ class HybridForcePositionController:
         self._q = np.zeros((n, 7))
         self._tip_xy = np.zeros((n, 2))
         self._rotvec = np.zeros((n, 3))
-        self._quat, self._quat_err = np.zeros(4), np.zeros(4)
         # per-cell controller state
         self.joint_targets = np.zeros((n, 7))
         """Servo targets [B, 7] (rad) the last tick sent."""
@@ -153,9 +152,7 @@ class HybridForcePositionController:
         """Index (a slice for all cells, so state updates need no copies) and the cells of ``rows``."""
         if rows is None:
             return slice(None), self.cells
-        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
-        if rows.size and (rows.min() < 0 or rows.max() >= len(self.cells) or np.unique(rows).size != rows.size):
-            raise ValueError(f"rows must be distinct cell indices in 0..{len(self.cells) - 1}, got {rows.tolist()}")
+        rows = checked_rows(rows, len(self.cells))
         return rows, [self.cells[row] for row in rows]
 
     def reset(self, rows=None) -> None:
@@ -204,20 +201,17 @@ class HybridForcePositionController:
         Returns the forces [k] measured at the end of the period (the F/T sensor is
         sampled at the control rate) and whether each cell's ceiling was exceeded [k].
         """
-        index, cells = self._rows(rows)
+        return self._tick(*self._rows(rows))
+
+    def _tick(self, index: slice | np.ndarray, cells: list[ScannerPhysics]) -> tuple[np.ndarray, np.ndarray]:
         k = len(cells)
         jac, q, tip_xy, rotvec = self._jac[:k], self._q[:k], self._tip_xy[:k], self._rotvec[:k]
         target_quat = self._target_quat[index]
-        quat, quat_err = self._quat, self._quat_err
         for row, cell in enumerate(cells):
             jac[row] = cell.tip_jacobian()
             q[row] = cell.joint_pos_view()
             tip_xy[row] = cell.tip_position_view()[:2]
-            # orientation error: rotation vector (phantom frame) from the tip's orientation to the target
-            mujoco.mju_mat2Quat(quat, cell.tip_rotation_flat())
-            mujoco.mju_negQuat(quat, quat)
-            mujoco.mju_mulQuat(quat_err, target_quat[row], quat)
-            mujoco.mju_quat2Vel(rotvec[row], quat_err, 1.0)
+            cell.tip_rotation_error(target_quat[row], rotvec[row])
         force, targets = self.force[index], self.joint_targets[index]  # views for all cells, else copies
         violation = _control_law(force, self._measured[index], self.target_force[index],
                                  self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
@@ -236,12 +230,20 @@ class HybridForcePositionController:
 
         Returns each cell's peak measured force [k] and whether it had any safety violation [k].
         """
-        k = len(self._rows(rows)[1])
-        peak, violated = np.zeros(k), np.zeros(k, bool)
+        index, cells = self._rows(rows)
+        peak, violated = np.zeros(len(cells)), np.zeros(len(cells), bool)
         for _ in range(max(1, round(duration / self.dt))):
-            force, violation = self.tick(rows)
+            force, violation = self._tick(index, cells)
             peak, violated = np.maximum(peak, force), violated | violation
         return peak, violated
+
+
+def checked_rows(rows, n: int) -> np.ndarray:
+    """``rows`` as an int array of distinct cell indices in 0..n-1; anything else is a ValueError."""
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+    if rows.size and (rows.min() < 0 or rows.max() >= n or np.unique(rows).size != rows.size):
+        raise ValueError(f"rows must be distinct cell indices in 0..{n - 1}, got {rows.tolist()}")
+    return rows
 
 
 @njit(cache=True)

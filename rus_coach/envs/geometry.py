@@ -58,3 +58,9 @@ def probe_rotation(roll, pitch, yaw) -> np.ndarray:
 def probe_euler(tip_rotation: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) of a probe-tip frame orientation (inverse of :func:`probe_rotation`)."""
     return matrix_to_euler(np.asarray(tip_rotation) @ PROBE_BASE.T)
+
+
+def probe_pose_from(position: np.ndarray, tip_rotation: np.ndarray) -> np.ndarray:
+    """Probe pose [..., 6] = (x, y, z, roll, pitch, yaw) from the face centre [..., 3] and the tip-frame
+    orientation [..., 3, 3]."""
+    return np.concatenate([position, probe_euler(tip_rotation)], axis=-1)

@@ -13,7 +13,7 @@ import copy
 import mujoco
 import numpy as np
 
-from rus_coach.envs.geometry import probe_euler
+from rus_coach.envs.geometry import probe_pose_from
 from rus_coach.envs.phantoms import Phantom
 from rus_coach.envs.scene import build_mjcf, layer_joint_names
 
@@ -57,6 +57,7 @@ class ScannerPhysics:
         self._jacr = np.zeros((3, m.nv))
         self._jac = np.zeros((6, 7))
         self._state = np.zeros(mujoco.mj_stateSize(m, _STATE))
+        self._quat, self._quat_error = np.zeros(4), np.zeros(4)
 
     # ------------------------------------------------------------------ accessors
     @property
@@ -105,9 +106,18 @@ class ScannerPhysics:
         """Orientation [3, 3] of the probe-tip frame (x lateral, y elevation, z beam)."""
         return self.data.site_xmat[self._tip].reshape(3, 3).copy()
 
+    def tip_rotation_error(self, target_quat: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Rotation vector [3] (axis * angle, phantom frame) taking the tip's orientation to the unit quaternion
+        ``target_quat``, written into ``out`` (MuJoCo's quaternion arithmetic; for the control and IK loops)."""
+        mujoco.mju_mat2Quat(self._quat, self.data.site_xmat[self._tip])
+        mujoco.mju_negQuat(self._quat, self._quat)
+        mujoco.mju_mulQuat(self._quat_error, target_quat, self._quat)
+        mujoco.mju_quat2Vel(out, self._quat_error, 1.0)
+        return out
+
     def probe_pose(self) -> np.ndarray:
         """Probe pose [6] = (x, y, z, roll, pitch, yaw) of the face centre in the phantom frame."""
-        return np.concatenate([self.tip_position(), probe_euler(self.tip_rotation())])
+        return probe_pose_from(self.tip_position(), self.tip_rotation())
 
     def wrist_wrench(self) -> tuple[np.ndarray, np.ndarray]:
         """External force [3] (N) on the probe and raw wrist torque [3] (N m), phantom frame.
@@ -198,7 +208,7 @@ class ScannerPhysics:
         d, m = self.data, self.model
         saved = d.qpos.copy()
         q = np.array(q_seed, float)
-        target_quat, quat, quat_err, err = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(6)
+        target_quat, err = np.zeros(4), np.zeros(6)
         mujoco.mju_mat2Quat(target_quat, np.asarray(rotation, float).reshape(-1))
         damping, identity = 1e-6 * np.eye(6), np.eye(7)
         low, high = self.joint_limits[:, 0], self.joint_limits[:, 1]
@@ -206,11 +216,7 @@ class ScannerPhysics:
             d.qpos[self._arm_qpos] = q
             mujoco.mj_kinematics(m, d)
             err[:3] = position - d.site_xpos[self._tip]
-            # rotation vector taking the tip's orientation to ``rotation`` (phantom frame)
-            mujoco.mju_mat2Quat(quat, d.site_xmat[self._tip])
-            mujoco.mju_negQuat(quat, quat)
-            mujoco.mju_mulQuat(quat_err, target_quat, quat)
-            mujoco.mju_quat2Vel(err[3:], quat_err, 1.0)
+            self.tip_rotation_error(target_quat, err[3:])
             mujoco.mj_comPos(m, d)
             jac = self.tip_jacobian()
             pinv = jac.T @ np.linalg.inv(jac @ jac.T + damping)

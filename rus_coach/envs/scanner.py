@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController
-from rus_coach.envs.geometry import probe_euler, probe_rotation
+from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController, checked_rows
+from rus_coach.envs.geometry import probe_pose_from, probe_rotation
 from rus_coach.envs.phantoms import Phantom
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -69,7 +69,7 @@ class BatchedScanner:
         The face is placed where the target force would hold it (each layer's
         spring pre-compressed by force / stiffness), so settling is short.
         """
-        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        rows = checked_rows(rows, self.batch_size)  # before any cell moves
         targets = np.asarray(targets, float).reshape(len(rows), 6)
         for row, target in zip(rows, targets):
             cell = self.cells[row]
@@ -92,11 +92,10 @@ class BatchedScanner:
         """Current measurements of every cell (peak force and violation refer to the last step/placement)."""
         for cell in self.cells:
             cell.forward()
-        # ScannerPhysics.probe_pose for all cells at once (the same arithmetic, batched)
         positions = np.stack([c.tip_position_view() for c in self.cells])
         rotations = np.stack([c.tip_rotation_flat() for c in self.cells]).reshape(-1, 3, 3)
         return Measurements(
-            probe_pose=np.concatenate([positions, probe_euler(rotations)], axis=-1),
+            probe_pose=probe_pose_from(positions, rotations),  # ScannerPhysics.probe_pose, for all cells at once
             force=np.array([c.contact_force() for c in self.cells]),
             joint_pos=np.stack([c.joint_pos() for c in self.cells]),
             peak_force=self._peak.copy(),
