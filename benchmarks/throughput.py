@@ -13,7 +13,8 @@ idle machine):
 2. SAC updates/s of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
    coach batch of 128): TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
    optim.fused_adam=false``), the fused terms through autograd op by op (``hand_backward=False``,
-   the default until issue 20) and the defaults (hand-written MLP backward); the update's FLOPs over the
+   the default until issue 20), the hand-written MLP backward in Python (``agent.native_loss=false``)
+   and the defaults (the C++ step of ``rus_coach/losses/native_sac.cpp``); the update's FLOPs over the
    dense matmul rate measured beside each round at the update's own layer shape (256 x 256 x 256):
    the fraction of this CPU's matmul speed the update reaches (the median of the rounds' fractions);
 3. end-to-end ``rus_coach.train`` at UTD 1 (defaults: 8 cells, 16 updates per 16 env steps,
@@ -142,9 +143,10 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
     coach_rows = data[:128].clone()
     coach_rows.set("is_coach", torch.ones(128, 1, dtype=torch.bool))
-    def setup(fused_loss: bool, fused_adam: bool, hand_backward: bool | None, **agent) -> tuple:
+    def setup(fused_loss: bool, fused_adam: bool, hand_backward: bool | None, native: bool = True,
+              **agent) -> tuple:
         """(loss, optimisers, target updater) of one variant, from the same seed."""
-        agent = AgentSection(**{**SAME_AS_SB3["agent"], "fused_loss": fused_loss, **agent})
+        agent = AgentSection(**{**SAME_AS_SB3["agent"], "fused_loss": fused_loss, "native_loss": native, **agent})
         torch.manual_seed(1)
         actor, qvalue = make_sac_models(env, agent)
         loss, updater = make_loss(actor, qvalue, agent, cfg.optim, loss_class=CoachedSACLoss,
@@ -152,11 +154,12 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                                   **({} if hand_backward is None else {"hand_backward": hand_backward}))
         return loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])), updater
 
-    # TorchRL's code; the fused terms through autograd op by op (the default until issue 20); the defaults; and
+    # TorchRL's code; the fused terms through autograd op by op (the default until issue 20); the hand-written
+    # backward in Python (the default until the C++ step); the defaults; and
     # the defaults at trivial sizes (hidden 8, batch 4): the same calls with kernels of a few microseconds, so
     # its time stands for the update's Python, dispatch and autograd overhead (an estimate)
     setups = {"torchrl": setup(False, False, None), "fused_autograd": setup(True, True, False),
-              "fused": setup(True, True, True),
+              "fused_python": setup(True, True, True, native=False), "fused": setup(True, True, True),
               "fused_tiny": setup(True, True, True, hidden_sizes=list(TINY_UPDATE["hidden_sizes"]))}
     generator = torch.Generator().manual_seed(2)
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
@@ -210,6 +213,9 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
     result["fused_over_fused_autograd"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["fused_autograd", "regular"]))
+    result["fused_over_fused_python"] = statistics.median(
+        f / t for f, t in zip(times["fused", "regular"], times["fused_python", "regular"]))
+    result["native_loss"] = setups["fused"][0].native
     result["fused_over_sb3"] = statistics.median(
         f / t for f, t in zip(times["fused", "regular"], times["sb3", "regular"]))
     result.update(flops_per_update=flops, matmul_flops_per_s=statistics.median(rates),
@@ -220,6 +226,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result["update_matmul_fraction_rounds"] = fraction_rounds("fused")
     result["torchrl_update_matmul_fraction"] = fraction("torchrl")
     result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
+    result["fused_python_update_matmul_fraction"] = fraction("fused_python")
     result["sb3_update_matmul_fraction"] = fraction("sb3")
     result["update_overhead_ms"] = 1e3 * statistics.median(times["fused_tiny", "tiny"])
     # the fraction the default update's kernels would reach with none of that overhead around them: an estimate
@@ -232,7 +239,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         else float("nan")
     result["tiny_update"] = dict(TINY_UPDATE)
     result["profile"] = update_profile(*setups["fused"], batches["regular"])
-    result["profile_before"] = update_profile(*setups["fused_autograd"], batches["regular"])
+    result["profile_before"] = update_profile(*setups["fused_python"], batches["regular"])
     return result
 
 
@@ -429,8 +436,11 @@ def overhead_lines(u: dict) -> list[str]:
     return [f"Overhead: the same update at hidden {tiny['hidden_sizes'][0]}, batch {tiny['batch']} (the same calls, "
             f"trivial kernels) takes {u['update_overhead_ms']:.2f} ms; without it the default update's kernels "
             f"would reach about {u['overhead_free_matmul_fraction']:.2f} of the matmul rate (median of the "
-            "per-round figures): about what a compiled update that leaves the kernels as they are could give "
-            "(an estimate: the tiny update stands for the overhead, which the full-size kernels' threading and "
+            "per-round figures): "
+            + ("what the update's kernels would reach with none of the Python, dispatch and optimiser calls that "
+               "remain around the C++ step " if u.get("native_loss") else
+               "about what a compiled update that leaves the kernels as they are could give ")
+            + "(an estimate: the tiny update stands for the overhead, which the full-size kernels' threading and "
             "allocations may add to).", ""]
 
 
@@ -471,13 +481,19 @@ def markdown(result: dict, command: str) -> str:
               f"| `FusedSACLoss` through autograd op by op, fused Adam (`hand_backward=False`) | "
               f"{u['fused_autograd_regular_ms']:.2f} | {u['fused_autograd_coach_ms']:.2f} | "
               f"{u['fused_autograd_update_matmul_fraction']:.2f} |",
-              f"| `FusedSACLoss`, hand-written MLP backward, fused Adam (defaults) | {u['fused_regular_ms']:.2f} | "
+              *([f"| `FusedSACLoss`, hand-written MLP backward in Python, fused Adam (`agent.native_loss=false`) | "
+                 f"{u['fused_python_regular_ms']:.2f} | {u['fused_python_coach_ms']:.2f} | "
+                 f"{u['fused_python_update_matmul_fraction']:.2f} |"] if "fused_python_regular_ms" in u else []),
+              f"| `FusedSACLoss`, {'the C++ step (`native_sac.cpp`)' if u.get('native_loss') else 'hand-written MLP backward'}"
+              f", fused Adam (defaults) | {u['fused_regular_ms']:.2f} | "
               f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |",
               f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
               f"{u['sb3_update_matmul_fraction']:.2f} |", "",
               f"Time per regular update, medians of per-round ratios: fused / TorchRL {u['fused_over_torchrl']:.2f}, "
-              f"hand-written backward / autograd {u['fused_over_fused_autograd']:.2f}, "
-              f"fused / SB3 {u['fused_over_sb3']:.2f}. "
+              + (f"defaults / autograd op by op {u['fused_over_fused_autograd']:.2f}, C++ step / Python "
+                 f"{u['fused_over_fused_python']:.2f}, " if "fused_over_fused_python" in u else
+                 f"hand-written backward / autograd {u['fused_over_fused_autograd']:.2f}, ")
+              + f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
               f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once.", "",
@@ -560,9 +576,9 @@ def main() -> None:
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
     (out / "throughput_profile.txt").write_text(
-        "# Default SAC update (FusedSACLoss, hand-written MLP backward, fused Adam), torch.profiler\n\n"
+        "# Default SAC update (FusedSACLoss by the C++ step, fused Adam), torch.profiler\n\n"
         + update["profile"]
-        + "\n\n# Before: the fused terms through autograd op by op (hand_backward=False), torch.profiler\n\n"
+        + "\n\n# Before: the hand-written MLP backward in Python (agent.native_loss=false), torch.profiler\n\n"
         + update["profile_before"]
         + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
     print((out / "throughput.md").read_text())

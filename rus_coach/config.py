@@ -80,6 +80,10 @@ class AgentSection:
     fused_loss: bool = True
     """SAC terms with the critics batched into single matrix products (``FusedSACLoss``, same values as TorchRL's
     ``SACLoss``); false runs TorchRL's own ``SACLoss`` code."""
+    native_loss: bool = True
+    """With ``fused_loss``: the SAC terms and their backward as one compiled C++ call each way
+    (``rus_coach.losses.native_sac``, the same operations and draws), built on first use where a C++ compiler is
+    found, else (with a warning) the Python code; false always runs the Python code."""
 
     def __post_init__(self) -> None:
         sizes = list(self.hidden_sizes)
@@ -90,6 +94,7 @@ class AgentSection:
         positive_int("agent.num_qvalue_nets", self.num_qvalue_nets)
         boolean("agent.critic_layer_norm", self.critic_layer_norm)
         boolean("agent.fused_loss", self.fused_loss)
+        boolean("agent.native_loss", self.native_loss)
 
 
 @dataclass

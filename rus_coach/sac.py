@@ -64,10 +64,11 @@ def make_loss(actor, qvalue, agent, optim, loss_class=FusedSACLoss, **loss_kwarg
     """SAC loss (``FusedSACLoss`` or a subclass, e.g. the coached loss) and its Polyak target updater, set by the
     ``agent`` and ``optim`` sections (``rus_coach.config.AgentSection``, ``OptimSection``)."""
     kwargs = dict(num_qvalue_nets=agent.num_qvalue_nets, loss_function="l2", alpha_init=agent.alpha_init,
-                  delay_actor=False, delay_qvalue=True, fused=agent.fused_loss)
+                  delay_actor=False, delay_qvalue=True, fused=agent.fused_loss,
+                  native=None if agent.native_loss else False)
     if agent.target_entropy is not None:
         kwargs["target_entropy"] = agent.target_entropy
-    loss = loss_class(actor, qvalue, **kwargs, **loss_kwargs)
+    loss = loss_class(actor, qvalue, **{**kwargs, **loss_kwargs})  # explicit loss arguments win
     loss.make_value_estimator(gamma=agent.gamma)
     return loss, SoftUpdate(loss, eps=optim.target_update_polyak)
 

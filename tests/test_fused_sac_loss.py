@@ -30,10 +30,12 @@ def _batch(n=32):
         ("next", "done"): terminated.clone(), ("next", "terminated"): terminated}, [n])
 
 
-def _losses(loss_class=FusedSACLoss, layer_norm=False, **kwargs):
-    """The same loss twice, fused and TorchRL's code, with identical parameters."""
+def _losses(loss_class=FusedSACLoss, layer_norm=False, native=None, **kwargs):
+    """The same loss twice, fused (``native``: by the C++ step or the Python code) and TorchRL's code, with
+    identical parameters."""
     pair = []
     for fused in (True, False):
+        kwargs["native"] = native if fused else None
         torch.manual_seed(1)  # SACLoss draws the critic ensemble's initial weights from torch's RNG
         actor, qvalue = tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT, layer_norm=layer_norm)
         if loss_class is CoachedSACLoss:
@@ -59,10 +61,12 @@ def _values_and_grads(loss, batch):
             {name: p.grad for name, p in loss.named_parameters() if p.grad is not None})
 
 
+@pytest.mark.parametrize("native", [True, False], ids=["cpp_step", "python"])
 @pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
 @pytest.mark.parametrize("loss_class", [FusedSACLoss, CoachedSACLoss])
-def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm):
-    fused, reference = _losses(loss_class, layer_norm=layer_norm)
+def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm, native):
+    fused, reference = _losses(loss_class, layer_norm=layer_norm, native=native)
+    assert fused.native is native and not reference.native
     (values, grads), (ref_values, ref_grads) = (_values_and_grads(fused, _batch()),
                                                 _values_and_grads(reference, _batch()))
     assert values.keys() == ref_values.keys() and grads.keys() == ref_grads.keys()
@@ -199,7 +203,7 @@ def _relu_pair(layer_norm: bool):
         qvalue.module = MLP(in_features=OBS + ACT, out_features=1, num_cells=[16, 16], activation_class=nn.ReLU,
                             **norm)
         loss = CoachedSACLoss(actor, qvalue, coach_policy=tiny_actor(OBS, ACT), alpha_init=0.7,
-                              hand_backward=hand_backward)
+                              hand_backward=hand_backward, native=False)  # the C++ step: tests/test_native_sac.py
         loss.make_value_estimator(gamma=0.9)
         pair.append(loss)
     return pair

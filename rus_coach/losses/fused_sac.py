@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule, dispatch
+from tensordict.nn.utils import biased_softplus
 from tensordict.utils import NestedKey
 from torch import nn
 from torchrl.modules import MLP, TanhNormal
@@ -44,6 +45,11 @@ from torchrl.objectives.utils import distance_loss
 from torchrl.objectives.value import TD0Estimator
 
 from rus_coach.losses.mlp_stack import StackLayout, activations, layer_params, mlp_stack, supports
+from rus_coach.losses.native_sac import NativeSACTerms, NativeUnavailable, native_module
+
+
+DISTANCES = ("l2", "smooth_l1", "l1")
+"""The critic losses (``distance_loss``'s ``loss_function``) the C++ step implements, by its codes 0, 1, 2."""
 
 
 def _mlp_plan(root: nn.Module, mlp: MLP, what: str) -> list:
@@ -162,6 +168,12 @@ class FusedSACLoss(SACLoss):
             critics on (s, a) and (s, a~) together) as one node with a hand-written backward
             (``rus_coach.losses.mlp_stack``) where it is Linear [LayerNorm] ReLU/Tanh layers (default
             True); False: op by op through autograd (the same values, to float rounding).
+        native: with ``hand_backward``, run the terms and their backward as one compiled C++ call each
+            (``rus_coach.losses.native_sac``: the same operations and draws, no Python or autograd between
+            them). None (default): where the networks allow it (plain MLPs, the default
+            ``NormalParamExtractor`` mapping, mean reduction, l2, float32 on the CPU, no priority weights)
+            and the extension builds, else the Python code; True: that or an error naming what stands in
+            its way; False: the Python code.
         **sac_kwargs: any other ``SACLoss`` argument.
 
     Out keys: those of ``SACLoss`` (``loss_actor``, ``loss_qvalue``, ``loss_alpha``, and the
@@ -184,11 +196,13 @@ class FusedSACLoss(SACLoss):
     """
 
     def __init__(self, actor_network, qvalue_network, *, fused: bool | None = None, hand_backward: bool = True,
-                 **sac_kwargs) -> None:
+                 native: bool | None = None, **sac_kwargs) -> None:
         if fused is not None and not isinstance(fused, bool):
             raise ValueError(f"fused must be True, False or None (fused where the networks allow), got {fused!r}")
         if not isinstance(hand_backward, bool):
             raise ValueError(f"hand_backward must be True or False, got {hand_backward!r}")
+        if native is not None and not isinstance(native, bool):
+            raise ValueError(f"native must be True, False or None (the C++ step where it applies), got {native!r}")
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
         self.hand_backward = hand_backward
         self._fused_required = fused is True
@@ -200,6 +214,13 @@ class FusedSACLoss(SACLoss):
                 if self._fused_required:
                     raise
                 self.fused = False  # networks of another form: TorchRL's code, as SACLoss
+        self._native_required = native is True
+        self.native = False
+        if native is not False:
+            reason = self._native_obstacle()
+            if reason is not None and self._native_required:
+                raise ValueError(f"native=True: {reason}; pass native=None or False")
+            self.native = reason is None
 
     def _check_and_plan(self) -> None:
         """Validate the networks' form and record how to run them from the loss's parameters."""
@@ -230,10 +251,120 @@ class FusedSACLoss(SACLoss):
                              f"{type(self.value_estimator).__name__}: pass fused=False")
         return False
 
+    def _native_obstacle(self) -> str | None:
+        """What keeps these networks and settings from the C++ step (None: nothing; the build is tried here)."""
+        if not self.fused:
+            return "the C++ step computes the fused terms, which these networks or settings do not allow"
+        if not (self.hand_backward and self._actor_stack and self._q_stack):
+            return ("the C++ step needs hand_backward=True and Linear [LayerNorm] ReLU/Tanh MLPs for the actor "
+                    "(tanh-Normal on [-1, 1]) and the critics")
+        mapping = self._actor.extractor.scale_mapping
+        if type(mapping) is not biased_softplus:
+            return (f"the C++ step implements NormalParamExtractor's biased softplus scale mapping, not "
+                    f"{type(mapping).__name__}")
+        if self.reduction != "mean" or self.loss_function not in DISTANCES:
+            return (f"the C++ step implements reduction='mean' and loss_function in {DISTANCES}; got "
+                    f"reduction={self.reduction!r}, loss_function={self.loss_function!r}")
+        if any(p.dtype != torch.float32 or p.device.type != "cpu"
+               for p in (*self.actor_network_params.values(True, True), *self.qvalue_network_params.values(True, True))):
+            return "the C++ step runs float32 parameters on the CPU"
+        try:
+            native_module()
+        except NativeUnavailable as error:
+            return str(error)
+        return None
+
+    def _runs_native(self, tensordict: TensorDictBase) -> bool:
+        """Whether this call takes the C++ step (the value estimator and priority weights are known only now)."""
+        if not self.native or not self._runs_fused():
+            return False
+        if self._maybe_get_priority_weight(tensordict) is not None:
+            if self._native_required:
+                raise ValueError("native=True does not implement prioritized replay weights; pass native=None")
+            return False
+        return True
+
+    def native_terms(self, tensordict: TensorDictBase, coach: tuple[torch.Tensor, torch.Tensor] | None = None,
+                     coach_mask: torch.Tensor | None = None, kl_coef: float = 0.0
+                     ) -> tuple[TensorDictBase, torch.Tensor, torch.Tensor]:
+        """``sac_terms`` by the C++ step (``rus_coach.losses.native_sac``), with the KL pull towards ``coach``
+        = (loc, scale) of the coach policy on the rows where the float ``coach_mask`` [B] is 1, if given.
+
+        Returns the SAC out keys (as ``sac_terms``), loss_coach_kl (kl_coef times the mean KL over marked
+        rows) and that mean KL (a diagnostic); the priority key is set on ``tensordict`` as in ``sac_terms``.
+        """
+        keys = self.value_estimator.tensor_keys
+        next_td = tensordict.get("next")
+        states, next_states, start, action_col = [], [], 0, None
+        for key in self._q_keys:
+            if key == self.tensor_keys.action:
+                action_col = start
+                continue
+            value = tensordict.get(key)
+            states.append(value)
+            next_states.append(next_td.get(key))
+            start += value.shape[-1]
+        cat = (lambda parts: parts[0] if len(parts) == 1 else torch.cat(parts, -1))
+        terminated = next_td.get(keys.terminated, None)
+        terminated = next_td.get(keys.done) if terminated is None else terminated
+        actor_layers = layer_params(self._actor.plan, self.actor_network_params)
+        critic_layers = layer_params(self._q_plan, self.qvalue_network_params)
+        target_layers = layer_params(self._q_plan, self.target_qvalue_network_params)
+        placeholder = torch.empty(0)
+
+        def flat(layers) -> list:
+            return [t if t is not None else placeholder for w, b, nw, nb, _ in layers for t in (w, b, nw, nb)]
+
+        def defined(layers) -> list:
+            return [t for w, b, nw, nb, _ in layers for t in (w, b, nw, nb) if t is not None]
+
+        actor_flat, critic_flat = flat(actor_layers), flat(critic_layers)
+        actor_slots = [i for i, t in enumerate(actor_flat) if t is not placeholder]
+        critic_slots = [i for i, t in enumerate(critic_flat) if t is not placeholder]
+        parameters = (*defined(actor_layers), *defined(critic_layers), self.log_alpha)
+        eps = (lambda layers: [float(e) if nw is not None else -1.0 for _, _, nw, _, e in layers])  # -1: no norm
+        codes = (lambda plan: [0 if a == "relu" else 1 for a in activations(plan)])  # SacStep's activation codes
+        mapping = self._actor.extractor.scale_mapping
+        alpha = self._alpha
+        with torch.no_grad():
+            critic_state, next_critic_state = cat(states).detach(), cat(next_states).detach()
+            actor_in = tensordict.get(self._actor_key).detach()
+            next_actor_in = next_td.get(self._actor_key).detach()
+            action = tensordict.get(self.tensor_keys.action).detach()
+            reward = next_td.get(keys.reward).squeeze(-1)
+            not_terminated = (~terminated.squeeze(-1)).int()
+            targets = flat(target_layers)
+
+        def arguments(params: tuple) -> tuple:
+            actor_args, critic_args = list(actor_flat), list(critic_flat)
+            params = iter(params)
+            for i in actor_slots:
+                actor_args[i] = next(params)
+            for i in critic_slots:
+                critic_args[i] = next(params)
+            log_alpha = next(params)
+            return (actor_in, next_actor_in, critic_state, next_critic_state, action, action_col, reward,
+                    not_terminated, actor_args, eps(actor_layers), codes(self._actor.plan), critic_args, targets,
+                    eps(critic_layers), codes(self._q_plan), DISTANCES.index(self.loss_function), alpha,
+                    log_alpha, float(self.target_entropy), float(self.value_estimator.gamma), float(mapping.bias),
+                    float(mapping.min_val), float(self._actor.extractor.scale_lb),
+                    *(coach if coach is not None else (None, None)), coach_mask, float(kl_coef))
+
+        positions = (*actor_slots, *(len(actor_flat) + i for i in critic_slots), len(actor_flat) + len(critic_flat))
+        step = native_module().SacStep()
+        loss_actor, loss_qvalue, loss_alpha, loss_kl, kl, td_error, log_prob = NativeSACTerms.apply(
+            step, arguments, positions, *parameters)
+        tensordict.set(self.tensor_keys.priority, td_error)
+        out = TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
+                          "alpha": alpha, "entropy": (-log_prob).mean()}, batch_size=[])
+        return out, loss_kl, kl
+
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._runs_fused():
             return super().forward(tensordict)
+        if self._runs_native(tensordict):
+            return self.native_terms(tensordict)[0]
         return self.sac_terms(tensordict, *self.policy_pair(tensordict))
 
     def policy_pair(self, tensordict: TensorDictBase) -> tuple[tuple[torch.Tensor, torch.Tensor], tuple | None]:

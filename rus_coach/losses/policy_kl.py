@@ -140,21 +140,38 @@ class PolicyKLLoss(LossModule):
                     self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
                 actor = self.actor_network.get_dist(tensordict).root_dist
             policy = actor.loc, actor.scale
+        return normal_kl(*policy, *self.coach_loc_scale(tensordict))
+
+    def coach_loc_scale(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """(loc, scale) of the coach policy's pre-tanh Normal on these rows (no gradient)."""
         with torch.no_grad():
             if self._coach_plan is not None:
-                coach = self._coach_plan.loc_scale(tensordict.get(self._coach_plan.key), self._coach_params)
-            else:
-                root = self.coach_policy.get_dist(tensordict).root_dist
-                coach = root.loc, root.scale
-        return normal_kl(*policy, *coach)
+                return self._coach_plan.loc_scale(tensordict.get(self._coach_plan.key), self._coach_params)
+            root = self.coach_policy.get_dist(tensordict).root_dist
+            return root.loc, root.scale
+
+    def marked_rows(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """The boolean mask [B] of the rows the pull applies to, and their count."""
+        batch = tensordict.batch_size
+        is_coach = tensordict.get(self.tensor_keys.is_coach, None)
+        mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
+        return mask, mask.sum()
+
+    def terms_from(self, loss_kl: torch.Tensor, kl: torch.Tensor, mask: torch.Tensor, marked: torch.Tensor,
+                   evaluated: bool) -> TensorDictBase:
+        """The out keys (mean reduction) from a KL computed elsewhere (``FusedSACLoss.native_terms``): ``loss_kl``
+        = kl_coef times ``kl``, the mean over the marked rows, where ``evaluated`` (else there were none)."""
+        if not evaluated:
+            kl = torch.zeros((), device=mask.device)
+            loss_kl = self.kl_coef * kl
+        return TensorDict({"loss_coach_kl": loss_kl, "coach_kl": kl.detach(),
+                           "coach_fraction": marked.float() / max(mask.numel(), 1)}, batch_size=[])
 
     def terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor] | None = None
               ) -> TensorDictBase:
         """The out keys on ``tensordict`` (``policy`` as in :meth:`kl`)."""
         batch = tensordict.batch_size
-        is_coach = tensordict.get(self.tensor_keys.is_coach, None)
-        mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
-        n_marked = mask.sum()
+        mask, n_marked = self.marked_rows(tensordict)
         if self.reduction == "none":
             kl = torch.where(mask, self.kl(tensordict, policy), 0.0) if n_marked > 0 else torch.zeros(batch, device=mask.device)
             return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
