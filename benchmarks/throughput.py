@@ -33,7 +33,8 @@ warm-up and coach 10x more often than the paper's fastest schedule; the measured
 the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
 ``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
 update at trivial sizes: its Python, dispatch and autograd time) with ``overhead_free_matmul_fraction``
-(what the kernels alone would reach), the raw figures and the machine), ``<out>/throughput.md`` and
+(what the kernels alone would reach), ``matmul_sequence_fraction`` (the update's own matrix products run back to
+back with nothing else: the most any update of these shapes could reach), the raw figures and the machine), ``<out>/throughput.md`` and
 ``<out>/throughput_profile.txt`` (torch.profiler of the update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
 """
 
@@ -123,13 +124,45 @@ class CountFlops(TorchDispatchMode):
     def __init__(self) -> None:
         super().__init__()
         self.flops = 0
+        self.products: list[tuple[tuple, tuple]] = []
+        """The operand shapes of each matrix product run inside, in order (``matmul_sequence_ms``)."""
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}
         out = func(*args, **kwargs)
         if func._overloadpacket in flop_registry:
             self.flops += flop_registry[func._overloadpacket](*args, **kwargs, out_val=out)
+            operands = args[1:3] if func._overloadpacket in (torch.ops.aten.addmm, torch.ops.aten.baddbmm) \
+                else args[:2]
+            if all(isinstance(t, torch.Tensor) and t.dim() in (2, 3) for t in operands):
+                self.products.append(tuple(tuple(t.shape) for t in operands))
         return out
+
+
+def matmul_sequence_s(products: list[tuple[tuple, tuple]], seconds: float = 0.2) -> float:
+    """Seconds to run these matrix products back to back on contiguous random operands, nothing else in
+    between (the best of five timed loops): the update's matmuls alone, the floor of its time."""
+    generator = torch.Generator().manual_seed(0)
+    pairs = [(torch.randn(a, generator=generator), torch.randn(b, generator=generator)) for a, b in products]
+
+    def run() -> None:
+        for a, b in pairs:
+            torch.matmul(a, b)
+
+    for _ in range(5):
+        run()
+    start, loops = time.perf_counter(), 0
+    while time.perf_counter() - start < 0.05:
+        run()
+        loops += 1
+    loops = max(int(loops * seconds / 0.05) // 5, 3)
+    best = float("inf")
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(loops):
+            run()
+        best = min(best, (time.perf_counter() - start) / loops)
+    return best
 
 
 def update_benchmark(rounds: int, chunk: int = 10) -> dict:
@@ -189,17 +222,19 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     for kind, kind_names in names.items():  # warm-up
         for name in kind_names:
             run(name, kind)
+    loss, optimizers, updater = setups["fused"]
+    with CountFlops() as counter:  # one more update of the defaults: its FLOPs and its products' shapes
+        gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
+    flops = counter.flops
     times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
     rates = []  # the matmul rate beside each round: the rate and the update under the same conditions
+    sequences = []  # and the update's own products back to back
     for _ in range(rounds):
         rates.append(matmul_rate(seconds=0.2))
+        sequences.append(matmul_sequence_s(counter.products))
         for kind, kind_names in names.items():
             for name in kind_names:
                 times[name, kind].append(run(name, kind))
-    loss, optimizers, updater = setups["fused"]
-    with CountFlops() as counter:
-        gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
-    flops = counter.flops
 
     def fraction_rounds(name: str) -> list[float]:
         """The update's FLOPs over the matmul rate of its round, per round."""
@@ -228,6 +263,11 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
     result["fused_python_update_matmul_fraction"] = fraction("fused_python")
     result["sb3_update_matmul_fraction"] = fraction("sb3")
+    # the update's matmuls alone, back to back, against the same rate: the highest fraction the update could
+    # reach with no other work at all (its products are not all of the 256 x 256 x 256 shape)
+    result["matmul_sequence_ms"] = 1e3 * statistics.median(sequences)
+    result["matmul_sequence_fraction"] = statistics.median(flops / rate / t for rate, t in zip(rates, sequences))
+    result["matmul_products_per_update"] = len(counter.products)
     result["update_overhead_ms"] = 1e3 * statistics.median(times["fused_tiny", "tiny"])
     # the fraction the default update's kernels would reach with none of that overhead around them: an estimate
     # of what removing Python and dispatch alone (a compiled update) could give (rounds where noise left no
@@ -444,6 +484,16 @@ def overhead_lines(u: dict) -> list[str]:
             "allocations may add to).", ""]
 
 
+def sequence_lines(u: dict) -> list[str]:
+    """The matmul-floor paragraph, where the record has it (records before it do not)."""
+    if "matmul_sequence_ms" not in u:
+        return []
+    return [f"The update's {u['matmul_products_per_update']} matrix products alone, back to back on contiguous "
+            f"operands of their shapes, take {u['matmul_sequence_ms']:.2f} ms: "
+            f"{u['matmul_sequence_fraction']:.2f} of the matmul rate (median of the per-round figures), the "
+            "fraction an update with no other work at all would reach.", ""]
+
+
 def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
@@ -497,7 +547,7 @@ def markdown(result: dict, command: str) -> str:
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
               f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once.", "",
-              *overhead_lines(u),
+              *overhead_lines(u), *sequence_lines(u),
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
               "|---|---|---|---|---|---|---|---|"]
