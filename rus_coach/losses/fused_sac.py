@@ -18,7 +18,10 @@ parameters with plain tensor operations (a whole update: 0.7x the time):
 - with ``hand_backward`` (the default), each MLP runs once per update over both of its row sets
   (the actor over s and s', the critics over (s, a) and (s, a~)) as one autograd node whose
   backward is written out (``rus_coach.losses.mlp_stack``): weights learn from the rows whose
-  term owns them, a~ gets the actor term's gradient, nothing else goes back.
+  term owns them, a~ gets the actor term's gradient, nothing else goes back;
+- with ``native`` (the default where it applies), those operations and the tanh-Normal draws,
+  the TD target and the losses run as one compiled C++ call forward and one backward
+  (``rus_coach.losses.native_sac``): no Python or autograd between them.
 
 Same random draws in the same order, same reductions, same ``out_keys`` and
 state dict as ``SACLoss`` (checkpoints are interchangeable); the values and
@@ -184,7 +187,8 @@ class FusedSACLoss(SACLoss):
             value network (SAC v1) or ``skip_done_states``; the TD(0) estimator is checked at
             the first call (``make_value_estimator`` may come after construction).
 
-    ``fused`` (attribute): whether the direct computation applies to these networks.
+    ``fused`` (attribute): whether the direct computation applies to these networks; ``native``
+    (attribute): whether it runs as the C++ step.
 
     Examples:
         >>> from rus_coach.losses.fused_sac import FusedSACLoss

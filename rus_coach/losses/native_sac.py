@@ -1,8 +1,8 @@
 """SAC's terms and gradients as one C++ call each way (``native_sac.cpp``), for ``FusedSACLoss(native=...)``.
 
-At this project's sizes an update's Python, dispatch and autograd cost about a
-quarter of its time (``benchmarks/throughput.py``'s ``update_overhead_ms``). The
-C++ step runs the operations of ``FusedSACLoss`` with ``hand_backward`` (and
+At this project's sizes an update's Python, dispatch and autograd calls are a
+large part of its time (``update_overhead_ms`` in ``benchmarks/results/throughput.json``,
+``docs/performance.md``). The C++ step runs the operations of ``FusedSACLoss`` with ``hand_backward`` (and
 ``CoachedSACLoss``'s KL term) in the same order, with the same random draws from
 torch's default generator, and is one autograd node: its forward returns the
 loss terms, its backward takes their incoming gradients and returns the
