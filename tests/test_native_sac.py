@@ -5,6 +5,7 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
+from torch.utils._python_dispatch import TorchDispatchMode
 from torchrl.data import Bounded
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
@@ -186,3 +187,27 @@ def test_where_the_step_cannot_be_built_the_loss_warns_and_runs_the_python_code(
     assert {"loss_actor", "loss_qvalue", "loss_alpha"} <= set(loss(_batch()).keys())
     with pytest.raises(ValueError, match="native=True: the C\\+\\+ SAC step .* could not be built"):
         FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), native=True)
+
+
+class _Products(TorchDispatchMode):
+    """The shapes of the matrix products dispatched inside (as benchmarks/throughput.py counts FLOPs)."""
+
+    def __init__(self):
+        super().__init__()
+        self.shapes = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        if func._overloadpacket in (torch.ops.aten.mm, torch.ops.aten.bmm, torch.ops.aten.addmm, torch.ops.aten.baddbmm):
+            self.shapes.append(tuple(tuple(a.shape) for a in args if isinstance(a, torch.Tensor)))
+        return func(*args, **(kwargs or {}))
+
+
+def test_dispatch_modes_see_the_same_matrix_products_as_in_the_python_code():
+    """The C++ step's operations go through the dispatcher as the Python code's do, backward included, so that
+    FLOP counters and other dispatch modes see them."""
+    counted = []
+    for loss in _pair(layer_norm=True):
+        with _Products() as products:
+            _run(loss, _batch())
+        counted.append(sorted(products.shapes))
+    assert counted[0] == counted[1] and len(counted[0]) >= 12

@@ -194,8 +194,7 @@ class SacStep {
                               double scale_lb, const std::optional<Tensor>& coach_loc,
                               const std::optional<Tensor>& coach_scale, const std::optional<Tensor>& coach_mask,
                               double kl_coef) {
-    // no autograd inside: every operation dispatches straight to its kernel
-    at::AutoDispatchBelowADInplaceOrView below_autograd;
+    at::NoGradGuard no_grad;  // (below-autograd dispatch would hide the backward's products from Python modes)
     actor_ = make_layers(actor_params, actor_eps, actor_acts);
     critic_ = make_layers(critic_params, critic_eps, critic_acts);
     Layers target = make_layers(target_params, critic_eps, critic_acts);
@@ -273,8 +272,7 @@ class SacStep {
   // alpha from loss_alpha).
   std::vector<Tensor> backward(const std::optional<Tensor>& g_actor, const std::optional<Tensor>& g_qvalue,
                                const std::optional<Tensor>& g_alpha, const std::optional<Tensor>& g_kl) {
-    // no autograd inside: every operation dispatches straight to its kernel
-    at::AutoDispatchBelowADInplaceOrView below_autograd;
+    at::NoGradGuard no_grad;  // (below-autograd dispatch would hide the backward's products from Python modes)
     const double inv_rows = 1.0 / static_cast<double>(rows_);
     const bool actor_term = g_actor.has_value(), kl_term = coach_ && g_kl.has_value();
     std::vector<Tensor> actor_grads(4 * actor_.size()), critic_grads(4 * critic_.size());

@@ -20,6 +20,7 @@ and the loss runs the Python code.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import warnings
 from pathlib import Path
@@ -27,6 +28,8 @@ from pathlib import Path
 import torch
 
 SOURCE = Path(__file__).with_name("native_sac.cpp")
+NAME = "rus_coach_native_sac"
+"""The extension's name, and its build folder's under TORCH_EXTENSIONS_DIR."""
 _lock = threading.Lock()
 _module = None
 _failure: str | None = None
@@ -47,6 +50,21 @@ def _ninja_on_path() -> None:
         os.environ["PATH"] = bin_dir + os.pathsep + os.environ.get("PATH", "")
 
 
+def _say_if_building() -> None:
+    """A line on stderr when the extension is about to be compiled (the first use on a machine, or a new
+    source), so that the pause is not taken for a hang."""
+    try:  # torch's own build folder (a private helper of the pinned torch); no line where it is not there
+        from torch.utils.cpp_extension import _get_build_directory
+
+        built = Path(_get_build_directory(NAME, False)) / f"{NAME}.so"
+        stale = not built.exists() or built.stat().st_mtime < SOURCE.stat().st_mtime
+    except (ImportError, OSError, RuntimeError):
+        return
+    if stale:
+        print(f"rus_coach: compiling the C++ SAC step ({SOURCE.name}) once for this machine, under a minute",
+              file=sys.stderr, flush=True)
+
+
 def native_module():
     """The compiled extension (built once per machine and source, then loaded from the cache)."""
     global _module, _failure
@@ -59,7 +77,8 @@ def native_module():
             from torch.utils.cpp_extension import load
 
             _ninja_on_path()
-            _module = load(name="rus_coach_native_sac", sources=[str(SOURCE)], extra_cflags=["-O2"], verbose=False)
+            _say_if_building()
+            _module = load(name=NAME, sources=[str(SOURCE)], extra_cflags=["-O2"], verbose=False)
         except Exception as error:  # a missing compiler or ninja, a failed build: say which, once
             last_line = str(error).strip().splitlines()[-1] if str(error).strip() else ""
             _failure = f"the C++ SAC step ({SOURCE.name}) could not be built or loaded: {type(error).__name__}: {last_line}"
