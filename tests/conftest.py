@@ -47,6 +47,20 @@ def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.Complete
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
 
 
+@pytest.fixture
+def cpp_step():
+    """The C++ SAC step (rus_coach/losses/native_sac.cpp), built here: the test is skipped where no C++ compiler
+    can build it, unless ``RUS_COACH_REQUIRE_CPP_STEP=1`` (set by ``.ci/run``) makes that an error."""
+    from rus_coach.losses.native_sac import NativeUnavailable, native_module
+
+    try:
+        return native_module()
+    except NativeUnavailable as error:
+        if os.environ.get("RUS_COACH_REQUIRE_CPP_STEP") == "1":
+            pytest.fail(str(error))
+        pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
+
+
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory) -> Path:
     """A finished tiny uncoached run (``UNCOACHED_RUN``): checkpoint, metrics, evaluations, report."""

@@ -64,7 +64,9 @@ def _values_and_grads(loss, batch):
 @pytest.mark.parametrize("native", [True, False], ids=["cpp_step", "python"])
 @pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
 @pytest.mark.parametrize("loss_class", [FusedSACLoss, CoachedSACLoss])
-def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm, native):
+def test_fused_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm, native, request):
+    if native:
+        request.getfixturevalue("cpp_step")  # skipped where no compiler can build it
     fused, reference = _losses(loss_class, layer_norm=layer_norm, native=native)
     assert fused.native is native and not reference.native
     (values, grads), (ref_values, ref_grads) = (_values_and_grads(fused, _batch()),

@@ -75,7 +75,7 @@ def _run(loss, batch, term=None):
 @pytest.mark.parametrize("loss_function", ["l2", "smooth_l1", "l1"])
 @pytest.mark.parametrize("activation", [nn.ReLU, nn.Tanh], ids=["relu", "tanh"])
 @pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
-def test_cpp_step_gives_the_python_codes_values_and_gradients(layer_norm, activation, loss_function):
+def test_cpp_step_gives_the_python_codes_values_and_gradients(layer_norm, activation, loss_function, cpp_step):
     native, python = _pair(activation=activation, layer_norm=layer_norm, loss_function=loss_function)
     assert native.native and not python.native
     (values, grads, td), (ref_values, ref_grads, ref_td) = _run(native, _batch()), _run(python, _batch())
@@ -92,7 +92,7 @@ def test_cpp_step_gives_the_python_codes_values_and_gradients(layer_norm, activa
 
 
 @pytest.mark.parametrize("term", ["loss_actor", "loss_qvalue", "loss_alpha", "loss_coach_kl"])
-def test_each_term_moves_only_its_own_parameters_as_in_the_python_code(term):
+def test_each_term_moves_only_its_own_parameters_as_in_the_python_code(term, cpp_step):
     native, python = _pair(layer_norm=True)
     (_, grads, _), (_, ref_grads, _) = _run(native, _batch(), term), _run(python, _batch(), term)
     owners = {"loss_actor": "actor_network_params", "loss_coach_kl": "actor_network_params",
@@ -106,7 +106,7 @@ def test_each_term_moves_only_its_own_parameters_as_in_the_python_code(term):
             assert ref is None or float(ref.abs().max()) == 0, (term, name)
 
 
-def test_without_coach_rows_the_kl_is_zero_and_the_sac_terms_are_unchanged():
+def test_without_coach_rows_the_kl_is_zero_and_the_sac_terms_are_unchanged(cpp_step):
     native, python = _pair()
     (values, grads, _), (ref_values, ref_grads, _) = (_run(native, _batch(coach_rows=0)),
                                                       _run(python, _batch(coach_rows=0)))
@@ -118,7 +118,7 @@ def test_without_coach_rows_the_kl_is_zero_and_the_sac_terms_are_unchanged():
             torch.testing.assert_close(grads[name], ref, rtol=1e-5, atol=1e-6, msg=name)
 
 
-def test_plain_fused_loss_runs_the_cpp_step_too():
+def test_plain_fused_loss_runs_the_cpp_step_too(cpp_step):
     native, python = _pair(FusedSACLoss, loss_function="l2")
     (values, grads, _), (ref_values, ref_grads, _) = _run(native, _batch()), _run(python, _batch())
     assert native.native and set(values.keys()) == {"loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"}
@@ -128,7 +128,7 @@ def test_plain_fused_loss_runs_the_cpp_step_too():
         torch.testing.assert_close(grads[name], ref, rtol=1e-5, atol=1e-6, msg=name)
 
 
-def test_training_steps_from_the_cpp_step_follow_the_python_codes():
+def test_training_steps_from_the_cpp_step_follow_the_python_codes(cpp_step):
     """Twenty Adam steps on the objective: the parameters stay together (float rounding only)."""
     losses = _pair(layer_norm=True)
     optimizers = [torch.optim.Adam(loss.parameters(), lr=1e-3) for loss in losses]
@@ -162,7 +162,7 @@ def test_native_must_be_a_bool_or_none():
         FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), native="yes")
 
 
-def test_prioritized_weights_run_the_python_code():
+def test_prioritized_weights_run_the_python_code(cpp_step):
     loss = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT))
     loss.make_value_estimator(gamma=0.9)
     loss.use_prioritized_weights = True
@@ -202,7 +202,7 @@ class _Products(TorchDispatchMode):
         return func(*args, **(kwargs or {}))
 
 
-def test_dispatch_modes_see_the_same_matrix_products_as_in_the_python_code():
+def test_dispatch_modes_see_the_same_matrix_products_as_in_the_python_code(cpp_step):
     """The C++ step's operations go through the dispatcher as the Python code's do, backward included, so that
     FLOP counters and other dispatch modes see them."""
     counted = []
