@@ -3,11 +3,10 @@
 ``SACLoss`` evaluates the actor and the N critics through TensorDict modules,
 ``to_module`` parameter swaps and ``torch.vmap``. At this project's sizes
 (256-unit MLPs, batch 256, a 2-core CPU) that machinery costs more than the
-arithmetic: the forward pass took ~7 ms of a ~14 ms update whose matrix
-products need ~3.5 ms (``benchmarks/throughput.py``, ``docs/performance.md``).
+arithmetic (``benchmarks/throughput.py`` measures both; ``docs/performance.md``).
 This subclass overrides only the two terms that use the networks,
 ``qvalue_v2_loss`` and ``actor_loss``, and computes them from the same
-parameters with plain tensor operations (a whole update: 0.7x the time):
+parameters with plain tensor operations:
 
 - the actor's MLP runs layer by layer on the loss's ``actor_network_params``, its
   ``NormalParamExtractor`` is the actor's own, and tanh-Normal actions are drawn
