@@ -211,3 +211,13 @@ def test_dispatch_modes_see_the_same_matrix_products_as_in_the_python_code(cpp_s
             _run(loss, _batch())
         counted.append(sorted(products.shapes))
     assert counted[0] == counted[1] and len(counted[0]) >= 12
+
+
+def test_a_second_backward_through_the_cpp_step_says_it_is_not_supported(cpp_step):
+    native, _ = _pair()
+    torch.manual_seed(2)
+    out = native(_batch())
+    total = sum(v for k, v in out.items() if k.startswith("loss_"))
+    total.backward(retain_graph=True)
+    with pytest.raises(RuntimeError, match="runs once per forward"):
+        total.backward()

@@ -26,6 +26,7 @@ import warnings
 from pathlib import Path
 
 import torch
+from torch.autograd.function import once_differentiable
 
 SOURCE = Path(__file__).with_name("native_sac.cpp")
 NAME = "rus_coach_native_sac"
@@ -108,7 +109,11 @@ class NativeSACTerms(torch.autograd.Function):
         return tuple(outputs)
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, g_actor, g_qvalue, g_alpha, g_kl, *_):
         step, ctx.step = ctx.step, None  # the step's tape is freed by its backward
+        if step is None:
+            raise RuntimeError("the C++ SAC step's backward runs once per forward (its tape is freed): backward "
+                               "through these losses a second time (retain_graph=True) is not supported")
         grads = step.backward(g_actor, g_qvalue, g_alpha, g_kl)  # None where no term reaches a group
         return (None, None, None, *(grads[i] if need else None for i, need in zip(ctx.positions, ctx.needs)))
