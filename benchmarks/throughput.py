@@ -98,23 +98,7 @@ def machine() -> dict:
 def matmul_rate(size: tuple[int, int, int] = (256, 256, 256), seconds: float = 1.0) -> float:
     """Dense FLOP/s of ``torch.matmul`` on [m, k] x [k, n] (the best of five timed loops)."""
     m, k, n = size
-    generator = torch.Generator().manual_seed(0)  # not the global stream: the update timing's draws stay put
-    a, b = torch.randn(m, k, generator=generator), torch.randn(k, n, generator=generator)
-    for _ in range(20):
-        a @ b
-    start = time.perf_counter()
-    loops = 0
-    while time.perf_counter() - start < 0.1:
-        a @ b
-        loops += 1
-    loops = max(loops * int(seconds / 0.1) // 5, 10)
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(loops):
-            a @ b
-        best = min(best, (time.perf_counter() - start) / loops)
-    return 2 * m * k * n / best
+    return 2 * m * k * n / matmul_sequence_s([((m, k), (k, n))], seconds)
 
 
 class CountFlops(TorchDispatchMode):
@@ -139,23 +123,24 @@ class CountFlops(TorchDispatchMode):
         return out
 
 
-def matmul_sequence_s(products: list[tuple[tuple, tuple]], seconds: float = 0.2) -> float:
+def matmul_sequence_s(products: list[tuple[tuple, tuple]], seconds: float = 1.0) -> float:
     """Seconds to run these matrix products back to back on contiguous random operands, nothing else in
-    between (the best of five timed loops): the update's matmuls alone, the floor of its time."""
-    generator = torch.Generator().manual_seed(0)
+    between (the best of five timed loops of about ``seconds`` / 5 each); for the update's products, the floor
+    of its time."""
+    generator = torch.Generator().manual_seed(0)  # not the global stream: the update timing's draws stay put
     pairs = [(torch.randn(a, generator=generator), torch.randn(b, generator=generator)) for a, b in products]
 
     def run() -> None:
         for a, b in pairs:
             torch.matmul(a, b)
 
-    for _ in range(5):
+    for _ in range(20):
         run()
     start, loops = time.perf_counter(), 0
-    while time.perf_counter() - start < 0.05:
+    while time.perf_counter() - start < 0.1:
         run()
         loops += 1
-    loops = max(int(loops * seconds / 0.05) // 5, 3)
+    loops = max(loops * int(seconds / 0.1) // 5, 10)
     best = float("inf")
     for _ in range(5):
         start = time.perf_counter()
@@ -231,7 +216,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     sequences = []  # and the update's own products back to back
     for _ in range(rounds):
         rates.append(matmul_rate(seconds=0.2))
-        sequences.append(matmul_sequence_s(counter.products))
+        sequences.append(matmul_sequence_s(counter.products, seconds=0.2))
         for kind, kind_names in names.items():
             for name in kind_names:
                 times[name, kind].append(run(name, kind))

@@ -53,7 +53,9 @@ def _pair(loss_class=CoachedSACLoss, activation=nn.ReLU, layer_norm=False, **kwa
         loss = loss_class(actor, qvalue, native=native, alpha_init=0.7, **kwargs)
         loss.make_value_estimator(gamma=0.9)
         generator = torch.Generator().manual_seed(4)
-        with torch.no_grad():  # LayerNorms start at weight 1, bias 0, and log alpha at a round number: move them
+        # with LayerNorm critics, their biases and LayerNorm parameters ([N, features]) start at 0 or 1, and log
+        # alpha at a round number: move them, so that those terms are tested away from their initial values
+        with torch.no_grad():
             for value in loss.qvalue_network_params.values(True, True):
                 if value.dim() == 2 and layer_norm:
                     value.add_(torch.rand(value.shape, generator=generator) - 0.5)

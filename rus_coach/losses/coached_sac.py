@@ -112,6 +112,6 @@ class CoachedSACLoss(FusedSACLoss):
             mask, marked = self.policy_kl.marked_rows(tensordict)
             coach = self.policy_kl.coach_loc_scale(tensordict) if marked > 0 else None
             out, loss_kl, kl = self.native_terms(tensordict, coach, mask.float() if coach else None, self.kl_coef)
-            return out.update(self.policy_kl.terms_from(loss_kl, kl, mask, marked, coach is not None))
+            return out.update(self.policy_kl.terms_from(loss_kl, kl, mask, marked))
         policy, next_policy = self.policy_pair(tensordict)  # pi_theta(. | s): shared by the actor term and the KL
         return self.sac_terms(tensordict, policy, next_policy).update(self.policy_kl.terms(tensordict, policy))

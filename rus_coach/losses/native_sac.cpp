@@ -222,7 +222,7 @@ class SacStep {
     Draw next = tanh_normal_draw(loc_all.narrow(0, rows_, rows_), scale_all.narrow(0, rows_, rows_));
     Tensor next_q = plain_forward(target, with_action(next_critic_state, next.action, action_col)).squeeze(-1);
     Tensor next_value = std::get<0>((next_q - alpha * next.log_prob).min(0));
-    target_value_ = reward + gamma * not_terminated * next_value;
+    Tensor target_value = reward + gamma * not_terminated * next_value;
 
     // a~ ~ pi_theta(. | s), then the critics over (s, a) and (s, a~) in one stack
     draw_ = tanh_normal_draw(loc_, scale_);
@@ -234,12 +234,12 @@ class SacStep {
     // torchrl.objectives.utils.distance_loss: 0 "l2", 1 "smooth_l1", 2 "l1"
     loss_function_ = loss_function;
     pred_ = pred;
-    expanded_target_ = target_value_.expand_as(pred);
+    expanded_target_ = target_value.expand_as(pred);
     Tensor distance = loss_function == 0 ? at::mse_loss(pred, expanded_target_, at::Reduction::None)
                       : loss_function == 1 ? at::smooth_l1_loss(pred, expanded_target_, at::Reduction::None, 1.0)
                                            : at::l1_loss(pred, expanded_target_, at::Reduction::None);
     Tensor loss_qvalue = distance.sum(0).mean();
-    Tensor td_error = std::get<0>((pred - target_value_).abs().max(0));
+    Tensor td_error = std::get<0>((pred - target_value).abs().max(0));
     auto [min_q, argmin] = new_q.min(0);
     argmin_ = argmin;
     Tensor loss_actor = (alpha * draw_.log_prob - min_q).mean();
@@ -345,7 +345,7 @@ class SacStep {
   Layers actor_, critic_;
   StackTape actor_tape_, critic_tape_;
   Draw draw_;
-  Tensor loc_, scale_, raw_scale_, mapped_, target_value_, pred_, expanded_target_, argmin_, alpha_;
+  Tensor loc_, scale_, raw_scale_, mapped_, pred_, expanded_target_, argmin_, alpha_;
   Tensor coach_loc_, coach_scale_, kl_weight_;
   int64_t rows_ = 0, action_col_ = 0, action_width_ = 0, loss_function_ = 0;
   double target_entropy_ = 0, kl_coef_ = 0, scale_lb_ = 0;

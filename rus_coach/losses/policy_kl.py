@@ -157,11 +157,12 @@ class PolicyKLLoss(LossModule):
         mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
         return mask, mask.sum()
 
-    def terms_from(self, loss_kl: torch.Tensor, kl: torch.Tensor, mask: torch.Tensor, marked: torch.Tensor,
-                   evaluated: bool) -> TensorDictBase:
-        """The out keys (mean reduction) from a KL computed elsewhere (``FusedSACLoss.native_terms``): ``loss_kl``
-        = kl_coef times ``kl``, the mean over the marked rows, where ``evaluated`` (else there were none)."""
-        if not evaluated:
+    def terms_from(self, loss_kl: torch.Tensor | None, kl: torch.Tensor | None, mask: torch.Tensor,
+                   marked: torch.Tensor) -> TensorDictBase:
+        """The out keys (mean or sum reduction) from the reduced KL ``kl`` over the ``marked`` rows of ``mask`` and
+        its term ``loss_kl`` = kl_coef times ``kl`` (computed here by :meth:`terms`, or by
+        ``FusedSACLoss.native_terms``); without marked rows both are a plain 0."""
+        if marked == 0:
             kl = torch.zeros((), device=mask.device)
             loss_kl = self.kl_coef * kl
         return TensorDict({"loss_coach_kl": loss_kl, "coach_kl": kl.detach(),
@@ -176,13 +177,11 @@ class PolicyKLLoss(LossModule):
             kl = torch.where(mask, self.kl(tensordict, policy), 0.0) if n_marked > 0 else torch.zeros(batch, device=mask.device)
             return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
                                "coach_fraction": mask.float()}, batch_size=batch)
-        if n_marked > 0:  # no KL evaluation (nor coach-policy pass) on batches without marked rows
-            total = (self.kl(tensordict, policy) * mask).sum()
-            kl = total / n_marked if self.reduction == "mean" else total
-        else:
-            kl = torch.zeros((), device=mask.device)
-        return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
-                           "coach_fraction": n_marked.float() / max(mask.numel(), 1)}, batch_size=[])
+        if n_marked == 0:  # no KL evaluation (nor coach-policy pass) on batches without marked rows
+            return self.terms_from(None, None, mask, n_marked)
+        total = (self.kl(tensordict, policy) * mask).sum()
+        kl = total / n_marked if self.reduction == "mean" else total
+        return self.terms_from(self.kl_coef * kl, kl, mask, n_marked)
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
