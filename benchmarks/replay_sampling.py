@@ -1,11 +1,13 @@
-"""Replay sampling: ms per SAC batch with every per-step key stored vs the keys the update reads.
+"""Replay sampling: ms per SAC batch with every per-step key stored vs the keys the update reads, and those
+keys read by ``GatherStorage`` (the training default) instead of TorchRL's ``LazyTensorStorage``.
 
     python benchmarks/replay_sampling.py [--rows 20480] [--rounds 15] [--out benchmarks/results]
 
 Fills two buffers of the training default's size (200k rows, batch 256) with the
 same rollout of the paper's env (8 cells): one stores what ``storable`` kept
-before issue 20 (everything but images and actuation details), the other
-``replay_keys`` of the default loss. Rounds of 50 draws from each in turn; medians.
+before issue 20 (everything but images and actuation details), the others
+``replay_keys`` of the default loss, on TorchRL's storage and on ``GatherStorage``.
+Rounds of 50 draws from each in turn; medians.
 Writes ``<out>/replay_sampling.json``.
 """
 
@@ -24,6 +26,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.coaching.program import replay_keys, storable
 from rus_coach.config import TrainConfig
+from rus_coach.replay_storage import GatherStorage
 from rus_coach.run import make_train_env
 from rus_coach.run_logger import write_json
 from rus_coach.sac import make_loss, make_sac_models
@@ -43,10 +46,11 @@ def main() -> None:
     rollout = env.rollout(64, break_when_any_done=False)  # 8 cells x 64 steps = 512 rows
     actor, qvalue = make_sac_models(env, cfg.agent)
     loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim)
-    variants = {"every_key": None, "replay_keys": replay_keys(loss)}
+    variants = {"every_key": (None, LazyTensorStorage), "replay_keys": (replay_keys(loss), LazyTensorStorage),
+                "replay_keys_gathered": (replay_keys(loss), GatherStorage)}
     buffers, rows = {}, {}
-    for name, keys in variants.items():
-        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.replay_buffer.size),
+    for name, (keys, storage) in variants.items():
+        buffer = TensorDictReplayBuffer(storage=storage(cfg.replay_buffer.size),
                                         batch_size=cfg.replay_buffer.batch_size)
         stored = storable(rollout, is_coach=False, keys=keys)
         for _ in range(args.rows // 512):
@@ -65,6 +69,8 @@ def main() -> None:
     result = {name: {**rows[name], "sample_ms": statistics.median(times[name])} for name in buffers}
     result["replay_keys_over_every_key"] = statistics.median(
         a / b for a, b in zip(times["replay_keys"], times["every_key"]))
+    result["gathered_over_replay_keys"] = statistics.median(
+        a / b for a, b in zip(times["replay_keys_gathered"], times["replay_keys"]))
     result.update(rows_per_buffer=args.rows, batch_size=cfg.replay_buffer.batch_size, rounds=args.rounds,
                   torch_threads=torch.get_num_threads(), date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()))
     out = Path(args.out)

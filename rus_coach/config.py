@@ -113,7 +113,7 @@ class CollectorSection:
 
 @dataclass
 class ReplayBufferSection:
-    """Replay buffer (``TensorDictReplayBuffer`` on ``LazyTensorStorage``)."""
+    """Replay buffer (``TensorDictReplayBuffer`` on a ``LazyTensorStorage``: ``rus_coach.replay_storage.GatherStorage``)."""
 
     size: int = 200_000
     """Capacity in transitions (the whole 200k-step run)."""

@@ -19,7 +19,7 @@ import torch
 from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import TensorDictReplayBuffer
 
 from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
@@ -30,6 +30,7 @@ from rus_coach.evaluate import evaluate_policy
 from rus_coach.scanning import make_env
 from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
+from rus_coach.replay_storage import GatherStorage
 from rus_coach.run_logger import RunLogger
 from rus_coach.sac import gradient_step, make_optimizers, make_sac_models
 
@@ -57,8 +58,9 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
-    """Uniform replay over the last ``replay_buffer.size`` transitions (sampling drawn from torch's seeded RNG)."""
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.replay_buffer.size),
+    """Uniform replay over the last ``replay_buffer.size`` transitions (sampling drawn from torch's seeded RNG;
+    batches gathered by ``GatherStorage``)."""
+    return TensorDictReplayBuffer(storage=GatherStorage(cfg.replay_buffer.size),
                                   batch_size=cfg.replay_buffer.batch_size)
 
 

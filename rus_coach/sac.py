@@ -70,7 +70,41 @@ def make_loss(actor, qvalue, agent, optim, loss_class=FusedSACLoss, **loss_kwarg
         kwargs["target_entropy"] = agent.target_entropy
     loss = loss_class(actor, qvalue, **{**kwargs, **loss_kwargs})  # explicit loss arguments win
     loss.make_value_estimator(gamma=agent.gamma)
-    return loss, SoftUpdate(loss, eps=optim.target_update_polyak)
+    return loss, ForeachSoftUpdate(loss, eps=optim.target_update_polyak)
+
+
+class ForeachSoftUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate`` (theta' <- eps theta' + (1 - eps) theta) as one ``_foreach_lerp_`` over tensor lists
+    gathered once: the same values as ``SoftUpdate.step`` (which lerps the same pairs through TensorDict's
+    ``lerp_`` of their ``.data``; ``tests/test_gradient_step.py`` checks them bit for bit), without walking
+    both TensorDicts on every update.
+
+    The lists pair the tensors of the ``_sources`` and ``_targets`` TensorDicts that TorchRL's ``init_`` keeps;
+    they are gathered again whenever those are rebuilt, so they follow the parent's own bookkeeping.
+    """
+
+    def step(self) -> None:
+        if not self.initialized:
+            return super().step()  # its error
+        for name in self._target_names:  # as the parent: the loss's target parameters, read as it reads them
+            getattr(self.loss_module, name)
+        sources, targets = self._pairs()
+        if any(t.requires_grad for t in targets):
+            raise RuntimeError("the target parameter is part of a graph.")
+        with torch.no_grad():
+            torch._foreach_lerp_(targets, sources, 1 - self.eps)
+
+    def _pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        held = (self._sources, self._targets)
+        cached = self.__dict__.get("_foreach_pairs")
+        if cached is None or cached[0][0] is not held[0] or cached[0][1] is not held[1]:
+            sources, targets = [], []
+            for key, source in held[0].items(True, True):
+                key = key if isinstance(key, tuple) else (key,)
+                sources.append(source.data)
+                targets.append(held[1].get(("target_" + key[0], *key[1:])).data)
+            cached = self.__dict__["_foreach_pairs"] = (held, (sources, targets))
+        return cached[1]
 
 
 def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:

@@ -7,7 +7,7 @@ from torchrl.objectives import SoftUpdate
 
 from rus_coach.config import AgentSection, OptimSection
 from rus_coach.losses.testing import tiny_actor, tiny_qvalue
-from rus_coach.sac import fused_adam_step, gradient_step, make_loss, make_optimizers
+from rus_coach.sac import ForeachSoftUpdate, fused_adam_step, gradient_step, make_loss, make_optimizers
 
 OBS, ACT = 5, 3
 MAX_NORM = 1.0
@@ -152,3 +152,32 @@ def test_fused_adam_step_leaves_what_it_cannot_reproduce_to_each_optimisers_step
     before = [p.detach().clone() for p in loss.parameters()]
     assert fused_adam_step(optimizers.values()) is False
     assert all(torch.equal(b, p) for b, p in zip(before, loss.parameters()))
+
+
+def test_foreach_soft_update_moves_the_targets_exactly_as_torchrl_soft_update():
+    """make_loss's updater (one _foreach_lerp_ over lists gathered once) against TorchRL's SoftUpdate on a copy of
+    the same loss: the same target parameters bit for bit after updates that moved the critics, and the lists
+    follow the updater when TorchRL rebuilds its source and target TensorDicts."""
+    foreach_loss, foreach = _seeded_setup()
+    torch_loss, torch_optimizers = _seeded_setup()
+    foreach_updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())[1]
+    assert isinstance(foreach_updater, ForeachSoftUpdate)
+    foreach_updater, torch_updater = ForeachSoftUpdate(foreach_loss, eps=0.9), SoftUpdate(torch_loss, eps=0.9)
+    batch = _exploding_critic_batch()
+
+    def targets(loss):
+        return [t.clone() for t in loss.target_qvalue_network_params.values(True, True)]
+
+    for step in range(3):
+        if step == 2:  # TorchRL rebuilds these lazily: the gathered lists must follow
+            for updater in (foreach_updater, torch_updater):
+                updater.__dict__.pop("_sources_val")
+                updater.__dict__.pop("_targets_val")
+        for loss, optimizers, updater in ((foreach_loss, foreach, foreach_updater),
+                                          (torch_loss, torch_optimizers, torch_updater)):
+            torch.manual_seed(7)
+            before = targets(loss)
+            gradient_step(loss, optimizers, updater, batch, MAX_NORM, "joint")
+            assert any(not torch.equal(a, b) for a, b in zip(before, targets(loss)))
+        for a, b in zip(targets(foreach_loss), targets(torch_loss), strict=True):
+            assert torch.equal(a, b)

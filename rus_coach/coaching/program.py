@@ -32,7 +32,7 @@ from pathlib import Path
 
 import torch
 from tensordict import TensorDict
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import TensorDictReplayBuffer
 
 from rus_coach.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.coach import Coach, SessionSkipped, SyntheticCoach
@@ -46,6 +46,7 @@ from rus_coach.coaching.session import run_session
 from rus_coach.coaching.config import CoachingConfig
 from rus_coach.envs.ground_truth import HQI
 from rus_coach.envs.task import Q_MAX
+from rus_coach.replay_storage import GatherStorage
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.sac import make_loss
 
@@ -159,7 +160,7 @@ class CoachingProgram:
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
         self.coach = make_coach(coach, self.env, seed, Path(run_dir))
-        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(update.buffer_size),
+        self.buffer = TensorDictReplayBuffer(storage=GatherStorage(update.buffer_size),
                                              batch_size=update.rows if self.mixes else update.batch_size)
         self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)
         self.expert = expert_policy
