@@ -61,6 +61,20 @@ def cpp_step():
         pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
 
 
+@pytest.fixture
+def cell_stepping():
+    """The cells' physics stepping (rus_coach/envs/cell_stepping.cpp), built here: skipped as ``cpp_step`` is."""
+    from rus_coach.envs.cell_stepping import EXTENSION
+    from rus_coach.native_build import NativeUnavailable
+
+    try:
+        return EXTENSION.module()
+    except NativeUnavailable as error:
+        if os.environ.get("RUS_COACH_REQUIRE_CPP_STEP") == "1":
+            pytest.fail(str(error))
+        pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
+
+
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory) -> Path:
     """A finished tiny uncoached run (``UNCOACHED_RUN``): checkpoint, metrics, evaluations, report."""

@@ -180,8 +180,8 @@ def test_where_the_step_cannot_be_built_the_loss_warns_and_runs_the_python_code(
     def no_compiler(*args, **kwargs):
         raise RuntimeError("Error building extension: c++: command not found")
 
-    monkeypatch.setattr(native_sac, "_module", None)
-    monkeypatch.setattr(native_sac, "_failure", None)
+    monkeypatch.setattr(native_sac.EXTENSION, "_module", None)
+    monkeypatch.setattr(native_sac.EXTENSION, "_failure", None)
     monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
     with pytest.warns(UserWarning, match="c\\+\\+: command not found.*the Python code"):
         loss = FusedSACLoss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT))

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from rus_coach.envs.cell_stepping import step_cells
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -217,10 +218,11 @@ class HybridForcePositionController:
                                  self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
                                  self._q_low, self._q_high, self._gains)
         self.force[index], self.joint_targets[index] = force, targets
-        measured = np.empty(k)
         for row, cell in enumerate(cells):
             cell.set_joint_targets(targets[row])
-            cell.step(self.substeps)
+        step_cells(cells, self.substeps)  # each cell's physics, on torch's threads (bit-identical to a loop)
+        measured = np.empty(k)
+        for row, cell in enumerate(cells):
             measured[row] = cell.contact_force()
         self._measured[index] = measured
         return measured, violation | (measured > self.config.force_ceiling)

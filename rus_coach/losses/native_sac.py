@@ -10,82 +10,31 @@ parameters' gradients, so ``loss.backward()``, extra terms a user adds, and the
 gradient isolation of each term work as before (``tests/test_native_sac.py``
 checks values and gradients against the Python code).
 
-The extension is compiled on first use with the C++ compiler torch's
-``cpp_extension`` finds (g++ here) and cached per machine (under
-``TORCH_EXTENSIONS_DIR``, by default ``~/.cache/torch_extensions``); where it
-cannot be built, ``native_step()`` raises ``NativeUnavailable`` with the reason
-and the loss runs the Python code.
+The extension is compiled on first use and cached per machine
+(``rus_coach.native_build``); where it cannot be built, ``native_module()``
+raises ``NativeUnavailable`` with the reason and the loss runs the Python code.
 """
 
 from __future__ import annotations
 
-import os
-import sys
-import threading
-import warnings
 from pathlib import Path
 
 import torch
 from torch.autograd.function import once_differentiable
 
+from rus_coach.native_build import NativeExtension, NativeUnavailable
+
+__all__ = ["NativeSACTerms", "NativeUnavailable", "native_module"]
+
 SOURCE = Path(__file__).with_name("native_sac.cpp")
 NAME = "rus_coach_native_sac"
 """The extension's name, and its build folder's under TORCH_EXTENSIONS_DIR."""
-_lock = threading.Lock()
-_module = None
-_failure: str | None = None
-
-
-class NativeUnavailable(RuntimeError):
-    """The C++ step could not be compiled or loaded here (the message says why)."""
-
-
-def _ninja_on_path() -> None:
-    """torch's cpp_extension runs ``ninja`` from PATH: add the pip package's binary where the venv is not active."""
-    try:
-        import ninja
-    except ImportError:
-        return
-    bin_dir = getattr(ninja, "BIN_DIR", None)
-    if bin_dir and bin_dir not in os.environ.get("PATH", "").split(os.pathsep):
-        os.environ["PATH"] = bin_dir + os.pathsep + os.environ.get("PATH", "")
-
-
-def _say_if_building() -> None:
-    """A line on stderr when the extension is about to be compiled (the first use on a machine, or a new
-    source), so that the pause is not taken for a hang."""
-    try:  # torch's own build folder (a private helper of the pinned torch); no line where it is not there
-        from torch.utils.cpp_extension import _get_build_directory
-
-        built = Path(_get_build_directory(NAME, False)) / f"{NAME}.so"
-        stale = not built.exists() or built.stat().st_mtime < SOURCE.stat().st_mtime
-    except (ImportError, OSError, RuntimeError):
-        return
-    if stale:
-        print(f"rus_coach: compiling the C++ SAC step ({SOURCE.name}) once for this machine, under a minute",
-              file=sys.stderr, flush=True)
+EXTENSION = NativeExtension(NAME, SOURCE, "the C++ SAC step", "SAC updates run the Python code (the same values, slower)")
 
 
 def native_module():
     """The compiled extension (built once per machine and source, then loaded from the cache)."""
-    global _module, _failure
-    with _lock:
-        if _module is not None:
-            return _module
-        if _failure is not None:
-            raise NativeUnavailable(_failure)
-        try:
-            from torch.utils.cpp_extension import load
-
-            _ninja_on_path()
-            _say_if_building()
-            _module = load(name=NAME, sources=[str(SOURCE)], extra_cflags=["-O2"], verbose=False)
-        except Exception as error:  # a missing compiler or ninja, a failed build: say which, once
-            last_line = str(error).strip().splitlines()[-1] if str(error).strip() else ""
-            _failure = f"the C++ SAC step ({SOURCE.name}) could not be built or loaded: {type(error).__name__}: {last_line}"
-            warnings.warn(f"{_failure}; SAC updates run the Python code (the same values, slower)", stacklevel=2)
-            raise NativeUnavailable(_failure) from error
-        return _module
+    return EXTENSION.module()
 
 
 class NativeSACTerms(torch.autograd.Function):

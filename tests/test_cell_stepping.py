@@ -1,0 +1,81 @@
+"""``step_cells``: the cells' physics steps on torch's threads move every cell exactly as stepping each in turn."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from rus_coach.envs import cell_stepping
+from rus_coach.envs.cell_stepping import step_cells
+from rus_coach.envs.phantoms import get_phantom
+from rus_coach.envs.scanner import BatchedScanner
+
+FIELDS = ("time", "qpos", "qvel", "qacc_warmstart", "ctrl", "sensordata", "site_xpos", "site_xmat")
+
+
+def _pressed_cells(n: int = 5) -> list:
+    """``n`` cells placed in contact at different targets and forces, each with its own servo targets."""
+    scanner = BatchedScanner(get_phantom("p1"), n)
+    rng = np.random.default_rng(4)
+    targets = np.column_stack([rng.uniform(-0.02, 0.02, (n, 2)), rng.uniform(-0.2, 0.2, (n, 3)),
+                               rng.uniform(0.0, 25.0, n)])
+    scanner.place(np.arange(n), targets)
+    for cell in scanner.cells:
+        cell.set_joint_targets(cell.joint_pos() + rng.normal(0.0, 0.02, 7))
+    return scanner.cells
+
+
+def _copies(cells) -> list:
+    copies = []
+    for cell in cells:
+        data = mujoco.MjData(cell.model)
+        mujoco.mj_copyData(data, cell.model, cell.data)
+        copies.append(data)
+    return copies
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_cells_stepped_together_move_exactly_as_each_stepped_in_turn(cell_stepping, threads):
+    cells = _pressed_cells()
+    alone = _copies(cells)
+    start = [cell.data.time for cell in cells]
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        for _ in range(4):
+            step_cells(cells, 5)
+            for cell, data in zip(cells, alone):
+                mujoco.mj_step(cell.model, data, nstep=5)
+    finally:
+        torch.set_num_threads(before)
+    for cell, data, t0 in zip(cells, alone, start):
+        assert cell.data.time == pytest.approx(t0 + 20 * cell.model.opt.timestep)
+        for field in FIELDS:
+            assert np.array_equal(getattr(cell.data, field), getattr(data, field)), field
+    assert all(cell.contact_force() > 0 for cell in cells)  # pressing on the phantom: contacts in every step
+
+
+def test_a_subset_of_cells_moves_and_the_others_stay_still(cell_stepping):
+    cells = _pressed_cells(4)
+    before = _copies(cells)
+    step_cells([cells[1], cells[3]], 5)
+    for i, (cell, data) in enumerate(zip(cells, before)):
+        moved = not np.array_equal(cell.data.qpos, data.qpos) or cell.data.time != data.time
+        assert moved is (i in (1, 3))
+
+
+def test_where_the_stepping_cannot_be_built_the_cells_are_stepped_in_turn(monkeypatch):
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("Error building extension: c++: command not found")
+
+    cells = _pressed_cells(3)
+    alone = _copies(cells)
+    monkeypatch.setattr(cell_stepping.EXTENSION, "_module", None)
+    monkeypatch.setattr(cell_stepping.EXTENSION, "_failure", None)
+    monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
+    with pytest.warns(UserWarning, match="c\\+\\+: command not found.*one after another"):
+        step_cells(cells, 5)
+    step_cells(cells, 5)  # warned once
+    for cell, data in zip(cells, alone):
+        mujoco.mj_step(cell.model, data, nstep=10)
+        assert np.array_equal(cell.data.qpos, data.qpos) and np.array_equal(cell.data.qvel, data.qvel)
