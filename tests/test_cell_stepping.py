@@ -1,4 +1,5 @@
-"""``step_cells``: the cells' physics steps on torch's threads move every cell exactly as stepping each in turn."""
+"""The cells' control tick in C++: ``read_cells`` reads what each cell's accessors read, ``step_cells`` moves every cell
+exactly as setting its targets and stepping each in turn."""
 
 import mujoco
 import numpy as np
@@ -6,7 +7,7 @@ import pytest
 import torch
 
 from rus_coach.envs import cell_stepping
-from rus_coach.envs.cell_stepping import step_cells
+from rus_coach.envs.cell_stepping import read_cells, step_cells
 from rus_coach.envs.phantoms import get_phantom
 from rus_coach.envs.scanner import BatchedScanner
 
@@ -22,6 +23,7 @@ def _pressed_cells(n: int = 5) -> list:
     scanner.place(np.arange(n), targets)
     for cell in scanner.cells:
         cell.set_joint_targets(cell.joint_pos() + rng.normal(0.0, 0.02, 7))
+        mujoco.mj_step(cell.model, cell.data, nstep=3)  # moving: velocities and forces of their own
     return scanner.cells
 
 
@@ -39,12 +41,16 @@ def test_cells_stepped_together_move_exactly_as_each_stepped_in_turn(cell_steppi
     cells = _pressed_cells()
     alone = _copies(cells)
     start = [cell.data.time for cell in cells]
+    rng = np.random.default_rng(1)
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        for _ in range(4):
-            step_cells(cells, 5)
-            for cell, data in zip(cells, alone):
+        for tick in range(4):
+            ctrl = np.array([cell.joint_pos() for cell in cells]) + rng.normal(0.0, 0.01, (len(cells), 7))
+            step_cells(cells, 5, ctrl if tick % 2 else None)  # with new servo targets, and keeping the last ones
+            for row, (cell, data) in enumerate(zip(cells, alone)):
+                if tick % 2:
+                    data.ctrl[:] = ctrl[row]
                 mujoco.mj_step(cell.model, data, nstep=5)
     finally:
         torch.set_num_threads(before)
@@ -76,6 +82,27 @@ def test_where_the_stepping_cannot_be_built_the_cells_are_stepped_in_turn(monkey
     with pytest.warns(UserWarning, match="c\\+\\+: command not found.*one after another"):
         step_cells(cells, 5)
     step_cells(cells, 5)  # warned once
+    assert not read_cells(cells, np.zeros((3, 4)), np.zeros((3, 6, 7)), np.zeros((3, 7)), np.zeros((3, 2)),
+                          np.zeros((3, 3)))  # the controller's loop reads them
     for cell, data in zip(cells, alone):
         mujoco.mj_step(cell.model, data, nstep=10)
         assert np.array_equal(cell.data.qpos, data.qpos) and np.array_equal(cell.data.qvel, data.qvel)
+
+
+def test_the_batched_readings_are_each_cells_own_accessors(cell_stepping):
+    """Jacobian, joint angles, tip (x, y) and orientation error towards each cell's own target, bit for bit, into
+    the first rows of larger scratch arrays (the rest untouched)."""
+    cells = _pressed_cells(4)
+    rng = np.random.default_rng(2)
+    target_quat = rng.normal(size=(4, 4))
+    target_quat /= np.linalg.norm(target_quat, axis=1, keepdims=True)
+    jac, q, tip_xy, rotvec = np.full((6, 6, 7), 7.0), np.full((6, 7), 7.0), np.full((6, 2), 7.0), np.full((6, 3), 7.0)
+    assert read_cells(cells, target_quat, jac, q, tip_xy, rotvec)
+    for row, cell in enumerate(cells):
+        assert np.array_equal(jac[row], cell.tip_jacobian())
+        assert np.array_equal(q[row], cell.joint_pos_view())
+        assert np.array_equal(tip_xy[row], cell.tip_position_view()[:2])
+        assert np.array_equal(rotvec[row], cell.tip_rotation_error(target_quat[row], np.zeros(3)))
+    assert (jac[4:] == 7.0).all() and (q[4:] == 7.0).all() and (tip_xy[4:] == 7.0).all() and (rotvec[4:] == 7.0).all()
+    with pytest.raises(TypeError):  # an output it would have to convert is refused, not written into a copy
+        read_cells(cells, target_quat, jac.astype(np.float32), q, tip_xy, rotvec)

@@ -1,13 +1,18 @@
-"""The cells' physics steps of one control tick, on torch's threads (``cell_stepping.cpp``).
+"""The scanning cells' control tick outside Python (``cell_stepping.cpp``).
 
-A tick advances every cell by a few physics steps (5 at 500 Hz physics and a 100 Hz
-controller). Stepped one after another from Python, that is most of an env step's time
-and uses one core. :func:`step_cells` steps them in one C++ call, split over torch's
-intra-op threads (``torch.get_num_threads()``: the run's choice, ``rus_coach.threads``)
-with the GIL released. Each cell is its own MuJoCo model and data, so the states are
-bit-identical to the loop's at any thread count (``tests/test_cell_stepping.py``).
-Where the extension cannot be built (``rus_coach.native_build``: a warning, once), the
-cells are stepped by the loop.
+A tick reads each cell's tip Jacobian, joint angles, tip position and orientation
+error, runs the control law once for the batch (numba), sets each cell's servo
+targets and advances it by a few physics steps (5 at 500 Hz physics and a 100 Hz
+controller). Done cell by cell from Python, the readings are a few dozen MuJoCo and
+NumPy calls per tick, and the physics steps run one after another on one core.
+:func:`read_cells` makes the readings in one C++ call with the same MuJoCo functions
+and copies; :func:`step_cells` sets the targets and steps the cells in another,
+split over torch's intra-op threads (``torch.get_num_threads()``: the run's choice,
+``rus_coach.threads``) with the GIL released. Each cell is its own MuJoCo model and
+data, so the states are bit-identical to the loop's at any thread count
+(``tests/test_cell_stepping.py``). Where the extension cannot be built
+(``rus_coach.native_build``: a warning, once), the cells are read and stepped by
+the Python loop.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from rus_coach.native_build import NativeExtension, NativeUnavailable
 
@@ -32,22 +38,51 @@ def _mujoco_library() -> dict:
             "extra_ldflags": [f"-L{folder}", f"-l:{libraries[0].name}", f"-Wl,-rpath,{folder}"]}
 
 
-EXTENSION = NativeExtension("rus_coach_cell_stepping", SOURCE, "the cells' physics stepping",
-                            "the cells are stepped one after another from Python (the same states, slower)",
+EXTENSION = NativeExtension("rus_coach_cell_stepping", SOURCE, "the cells' control tick",
+                            "the cells are read and stepped one after another from Python (the same states, slower)",
                             load_options=_mujoco_library)
 
 
-def step_cells(cells, nstep: int) -> None:
-    """Advance each of ``cells`` (``ScannerPhysics``, distinct) by ``nstep`` physics steps."""
-    if len(cells) > 1:
-        try:
-            module = EXTENSION.module()
-        except NativeUnavailable:
-            module = None
-        if module is not None:
-            # the MjModel and MjData objects stay referenced by the cells for the whole call
-            module.step_cells([cell.model._address for cell in cells], [cell.data._address for cell in cells],
-                              int(nstep))
-            return
-    for cell in cells:
+def _module():
+    try:
+        return EXTENSION.module()
+    except NativeUnavailable:
+        return None
+
+
+def _addresses(cells) -> tuple[list[int], list[int]]:
+    # the MjModel and MjData objects stay referenced by the cells for the whole call
+    return [cell.model._address for cell in cells], [cell.data._address for cell in cells]
+
+
+def read_cells(cells, target_quat: np.ndarray, jac: np.ndarray, q: np.ndarray, tip_xy: np.ndarray,
+               rotvec: np.ndarray) -> bool:
+    """Rows [:k] of ``jac`` [n, 6, 7], ``q`` [n, 7], ``tip_xy`` [n, 2] and ``rotvec`` [n, 3] (C-contiguous float64,
+    n >= k) from the k ``cells``, as ``tip_jacobian``, ``joint_pos_view``, ``tip_position_view[:2]`` and
+    ``tip_rotation_error(target_quat[i])`` give them; False (nothing written) where the extension is not
+    available or the cells' arm joints are not contiguous in qpos and qvel, for the caller's loop."""
+    module = _module()
+    first = cells[0]
+    if module is None or not (isinstance(first._arm_qpos, slice) and isinstance(first._arm_dof, slice)):
+        return False
+    if any(cell._arm_qpos != first._arm_qpos or cell._arm_dof != first._arm_dof or cell._tip != first._tip
+           for cell in cells):
+        return False
+    models, datas = _addresses(cells)
+    module.read_cells(models, datas, int(first._tip), first._arm_qpos.start, first._arm_dof.start,
+                      np.ascontiguousarray(target_quat, dtype=float), jac, q, tip_xy, rotvec)
+    return True
+
+
+def step_cells(cells, nstep: int, ctrl: np.ndarray | None = None) -> None:
+    """Set each of ``cells``' (``ScannerPhysics``, distinct) servo targets to row i of ``ctrl`` [k, nu] if given,
+    then advance each by ``nstep`` physics steps."""
+    module = _module() if len(cells) > 1 or ctrl is not None else None
+    if module is not None:
+        models, datas = _addresses(cells)
+        module.step_cells(models, datas, int(nstep), None if ctrl is None else np.ascontiguousarray(ctrl, dtype=float))
+        return
+    for row, cell in enumerate(cells):
+        if ctrl is not None:
+            cell.set_joint_targets(ctrl[row])
         cell.step(nstep)

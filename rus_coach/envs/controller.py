@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.cell_stepping import step_cells
+from rus_coach.envs.cell_stepping import read_cells, step_cells
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -208,19 +208,18 @@ class HybridForcePositionController:
         k = len(cells)
         jac, q, tip_xy, rotvec = self._jac[:k], self._q[:k], self._tip_xy[:k], self._rotvec[:k]
         target_quat = self._target_quat[index]
-        for row, cell in enumerate(cells):
-            jac[row] = cell.tip_jacobian()
-            q[row] = cell.joint_pos_view()
-            tip_xy[row] = cell.tip_position_view()[:2]
-            cell.tip_rotation_error(target_quat[row], rotvec[row])
+        if not read_cells(cells, target_quat, self._jac, self._q, self._tip_xy, self._rotvec):  # one C++ call
+            for row, cell in enumerate(cells):
+                jac[row] = cell.tip_jacobian()
+                q[row] = cell.joint_pos_view()
+                tip_xy[row] = cell.tip_position_view()[:2]
+                cell.tip_rotation_error(target_quat[row], rotvec[row])
         force, targets = self.force[index], self.joint_targets[index]  # views for all cells, else copies
         violation = _control_law(force, self._measured[index], self.target_force[index],
                                  self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
                                  self._q_low, self._q_high, self._gains)
         self.force[index], self.joint_targets[index] = force, targets
-        for row, cell in enumerate(cells):
-            cell.set_joint_targets(targets[row])
-        step_cells(cells, self.substeps)  # each cell's physics, on torch's threads (bit-identical to a loop)
+        step_cells(cells, self.substeps, targets)  # servo targets, then physics on torch's threads (as a loop)
         measured = np.empty(k)
         for row, cell in enumerate(cells):
             measured[row] = cell.contact_force()
