@@ -63,6 +63,27 @@ def test_cached_coach_reward_gives_the_per_batch_reward_on_rows_stored_before_an
     assert not torch.allclose(with_cache, sample[("next", "reward")])  # relabelled (eq. 6), not left as it was
 
 
+def test_cached_eq6_reward_is_the_per_batch_reward_of_the_cached_coach_reward_bit_for_bit(tmp_path):
+    """R's batches read eq. (6) per row: the value the batch would compute from the cached r_c, exactly, for rows
+    stored before and after a session; with new reward weights and no refresh the batch computes it again."""
+    generator = torch.Generator().manual_seed(3)
+    program, replay = _program(tmp_path, True)
+    before = _transitions(300, generator)
+    program.stored(replay.extend(before.clone()), before)
+    _coach_once(program, generator)
+    after = _transitions(200, generator)
+    program.stored(replay.extend(after.clone()), after)
+    for _ in range(3):
+        sample = replay.sample()
+        per_batch = program.reward.combined(program._terms(sample, program.replay_coach_reward[sample.get("index")]))
+        assert torch.equal(program.relabel(sample.clone(), from_replay=True)[("next", "reward")], per_batch)
+    program.reward.logits = torch.tensor([0.2, -1.0, 1.0])  # new weights, the per-row cache not refreshed
+    sample = replay.sample()
+    per_batch = program.reward.combined(program._terms(sample, program.replay_coach_reward[sample.get("index")]))
+    assert torch.equal(program.relabel(sample.clone(), from_replay=True)[("next", "reward")], per_batch)
+    assert not torch.equal(program.replay_relabelled[sample.get("index")], per_batch[:, 0])
+
+
 def test_coach_batches_compute_their_coach_reward(tmp_path):
     generator = torch.Generator().manual_seed(1)
     program, replay = _program(tmp_path, True)
@@ -83,6 +104,7 @@ def test_cache_is_restored_from_the_checkpoint_as_it_was(tmp_path):
     resumed_replay.extend(replay[: len(replay)].clone())
     resumed.load_state_dict(state)
     assert torch.equal(resumed.replay_coach_reward[:100], program.replay_coach_reward[:100])
+    assert torch.equal(resumed.replay_relabelled[:100], program.replay_relabelled[:100])  # recomputed, the same
 
 
 def test_a_coached_checkpoint_of_the_schedule_era_stops_with_the_version_that_reads_it():

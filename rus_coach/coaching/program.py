@@ -176,6 +176,8 @@ class CoachingProgram:
         self.replay = None
         self.stored_keys: list | None = None  # set with the loss (make_loss): what R^c's rows keep
         self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
+        self.replay_relabelled = torch.zeros(0)  # eq. (6) per row of R, for the reward weights in _relabelled_with
+        self._relabelled_with: torch.Tensor | None = None  # the reward logits replay_relabelled was computed with
 
     @property
     def mixes(self) -> bool:
@@ -278,7 +280,12 @@ class CoachingProgram:
         if self.started:
             cached = None
             if self._caching and from_replay:
-                cached = self.replay_coach_reward[sample.get("index")]
+                index = sample.get("index")
+                if self._relabelled_with is not None and torch.equal(self._relabelled_with, self.reward.logits):
+                    # eq. (6) of these rows under the current weights, as computed per batch (combined is row by row)
+                    sample.set(("next", "reward"), self.replay_relabelled[index].unsqueeze(-1))
+                    return sample
+                cached = self.replay_coach_reward[index]
             sample.set(("next", "reward"), self.reward.combined(self._terms(sample, cached)))
         return sample
 
@@ -287,18 +294,24 @@ class CoachingProgram:
         return self.replay is not None and self.config.reward.cache
 
     def attach_replay(self, replay: TensorDictReplayBuffer) -> None:
-        """The training buffer R whose rows' r_c is cached (with ``coaching.reward.cache``)."""
+        """The training buffer R whose rows' r_c and eq. (6) reward are cached (with ``coaching.reward.cache``)."""
         self.replay = replay
         self.replay_coach_reward = torch.zeros(replay.storage.max_size)
+        self.replay_relabelled = torch.zeros(replay.storage.max_size)
+        self._relabelled_with = None
 
     def stored(self, indices: torch.Tensor, transitions: TensorDict) -> None:
-        """r_c of transitions just written to R at ``indices`` (nothing to do before the first session)."""
+        """r_c and eq. (6) of transitions just written to R at ``indices`` (nothing to do before the first session)."""
         if self._caching and self.started:
-            self.replay_coach_reward[indices] = self.reward.coach_reward(transitions.get(("next", "observation")),
-                                                                         transitions.get(("next", "reward_u")))
+            r_c = self.reward.coach_reward(transitions.get(("next", "observation")), transitions.get(("next", "reward_u")))
+            self.replay_coach_reward[indices] = r_c
+            if self._relabelled_with is not None and torch.equal(self._relabelled_with, self.reward.logits):
+                self.replay_relabelled[indices] = self.reward.combined(self._terms(transitions, r_c))[:, 0]
+            else:  # the weights moved without a refresh: batches compute eq. (6) themselves until the next one
+                self._relabelled_with = None
 
     def _refresh_replay_coach_reward(self, chunk: int = 8192) -> None:
-        """Recompute r_c of every row of R (after the bank changed)."""
+        """Recompute r_c of every row of R (after the bank changed), then eq. (6) of every row."""
         if not self._caching or not len(self.replay):
             return
         rows = self.replay[: len(self.replay)]
@@ -306,6 +319,16 @@ class CoachingProgram:
         for start in range(0, len(features), chunk):
             part = slice(start, min(start + chunk, len(features)))
             self.replay_coach_reward[part] = self.reward.coach_reward(features[part], reward_u[part])
+        self._refresh_replay_relabelled(rows, chunk)
+
+    def _refresh_replay_relabelled(self, rows: TensorDict, chunk: int = 8192) -> None:
+        """Eq. (6) of every row of R from its cached r_c under the current reward weights (after they or r_c
+        changed: a session, a resume); relabel reads it while the weights stay these."""
+        for start in range(0, len(rows), chunk):
+            part = slice(start, min(start + chunk, len(rows)))
+            terms = self._terms(rows[part], self.replay_coach_reward[part])
+            self.replay_relabelled[part] = self.reward.combined(terms)[:, 0]
+        self._relabelled_with = self.reward.logits.detach().clone()
 
     def close(self) -> None:
         """Training is over: the coach releases what it holds (a person's console, its renderer)."""
@@ -342,3 +365,5 @@ class CoachingProgram:
         if self._caching:
             cached = state["replay_coach_reward"]
             self.replay_coach_reward[: len(cached)] = cached
+            if self.started and len(self.replay):  # eq. (6) per row follows from the saved r_c and weights
+                self._refresh_replay_relabelled(self.replay[: len(self.replay)])

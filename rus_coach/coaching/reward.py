@@ -111,8 +111,11 @@ class CoachReward:
         return torch.stack([reward_u.reshape(-1).float(), r_c, smoothness_reward(action.float())], dim=-1)
 
     def combined(self, terms: torch.Tensor) -> torch.Tensor:
-        """Eq. (6): [B, 1] weighted sum of the terms."""
-        return (terms @ self.weights).unsqueeze(-1)
+        """Eq. (6): [B, 1] weighted sum of the terms, row by row in the order w_u r_u + w_c r_c + w_Pi r_Pi (elementwise
+        products and sums, so that a row's reward does not depend on the rows computed with it: a per-row cache of it
+        equals the per-batch value bit for bit)."""
+        w = self.weights
+        return (terms[:, 0] * w[0] + terms[:, 1] * w[1] + terms[:, 2] * w[2]).unsqueeze(-1)
 
     def add_preference(self, preferred: torch.Tensor, other: torch.Tensor) -> None:
         """Record that the trajectory with step terms ``preferred`` [T, 3] beat ``other`` [T', 3]."""
