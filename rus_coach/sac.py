@@ -89,9 +89,9 @@ class ForeachSoftUpdate(SoftUpdate):
         for name in self._target_names:  # as the parent: the loss's target parameters, read as it reads them
             getattr(self.loss_module, name)
         sources, targets = self._pairs()
-        if any(t.requires_grad for t in targets):
+        if any(t.requires_grad for t in targets):  # as the parent checks
             raise RuntimeError("the target parameter is part of a graph.")
-        with torch.no_grad():
+        with torch.no_grad():  # the parent lerps their .data: the same values
             torch._foreach_lerp_(targets, sources, 1 - self.eps)
 
     def _pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
@@ -101,8 +101,8 @@ class ForeachSoftUpdate(SoftUpdate):
             sources, targets = [], []
             for key, source in held[0].items(True, True):
                 key = key if isinstance(key, tuple) else (key,)
-                sources.append(source.data)
-                targets.append(held[1].get(("target_" + key[0], *key[1:])).data)
+                sources.append(source)
+                targets.append(held[1].get(("target_" + key[0], *key[1:])))
             cached = self.__dict__["_foreach_pairs"] = (held, (sources, targets))
         return cached[1]
 

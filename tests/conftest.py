@@ -47,32 +47,33 @@ def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.Complete
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
 
 
-@pytest.fixture
-def cpp_step():
-    """The C++ SAC step (rus_coach/losses/native_sac.cpp), built here: the test is skipped where no C++ compiler
-    can build it, unless ``RUS_COACH_REQUIRE_CPP_STEP=1`` (set by ``.ci/run``) makes that an error."""
-    from rus_coach.losses.native_sac import NativeUnavailable, native_module
+def _built(extension):
+    """``extension`` (a ``rus_coach.native_build.NativeExtension``) built here: the test is skipped where no C++
+    compiler can build it, unless ``RUS_COACH_REQUIRE_CPP_STEP=1`` (set by ``.ci/run``) makes that an error."""
+    from rus_coach.native_build import NativeUnavailable
 
     try:
-        return native_module()
+        return extension.module()
     except NativeUnavailable as error:
         if os.environ.get("RUS_COACH_REQUIRE_CPP_STEP") == "1":
             pytest.fail(str(error))
         pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
+
+
+@pytest.fixture
+def cpp_step():
+    """The C++ SAC step (rus_coach/losses/native_sac.cpp), built here (see ``_built``)."""
+    from rus_coach.losses.native_sac import EXTENSION
+
+    return _built(EXTENSION)
 
 
 @pytest.fixture
 def cell_stepping():
-    """The cells' physics stepping (rus_coach/envs/cell_stepping.cpp), built here: skipped as ``cpp_step`` is."""
+    """The cells' C++ tick (rus_coach/envs/cell_stepping.cpp), built here (see ``_built``)."""
     from rus_coach.envs.cell_stepping import EXTENSION
-    from rus_coach.native_build import NativeUnavailable
 
-    try:
-        return EXTENSION.module()
-    except NativeUnavailable as error:
-        if os.environ.get("RUS_COACH_REQUIRE_CPP_STEP") == "1":
-            pytest.fail(str(error))
-        pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
+    return _built(EXTENSION)
 
 
 @pytest.fixture(scope="session")

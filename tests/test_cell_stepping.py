@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from rus_coach.envs import cell_stepping
-from rus_coach.envs.cell_stepping import read_cells, step_cells
+from rus_coach.envs.cell_stepping import read_cells, reading_layout, step_cells
 from rus_coach.envs.phantoms import get_phantom
 from rus_coach.envs.scanner import BatchedScanner
 
@@ -82,8 +82,8 @@ def test_where_the_stepping_cannot_be_built_the_cells_are_stepped_in_turn(monkey
     with pytest.warns(UserWarning, match="c\\+\\+: command not found.*one after another"):
         step_cells(cells, 5)
     step_cells(cells, 5)  # warned once
-    assert not read_cells(cells, np.zeros((3, 4)), np.zeros((3, 6, 7)), np.zeros((3, 7)), np.zeros((3, 2)),
-                          np.zeros((3, 3)))  # the controller's loop reads them
+    assert not read_cells(cells, reading_layout(cells), np.zeros((3, 4)), np.zeros((3, 6, 7)), np.zeros((3, 7)),
+                          np.zeros((3, 2)), np.zeros((3, 3)))  # the controller's loop reads them
     for cell, data in zip(cells, alone):
         mujoco.mj_step(cell.model, data, nstep=10)
         assert np.array_equal(cell.data.qpos, data.qpos) and np.array_equal(cell.data.qvel, data.qvel)
@@ -97,7 +97,7 @@ def test_the_batched_readings_are_each_cells_own_accessors(cell_stepping):
     target_quat = rng.normal(size=(4, 4))
     target_quat /= np.linalg.norm(target_quat, axis=1, keepdims=True)
     jac, q, tip_xy, rotvec = np.full((6, 6, 7), 7.0), np.full((6, 7), 7.0), np.full((6, 2), 7.0), np.full((6, 3), 7.0)
-    assert read_cells(cells, target_quat, jac, q, tip_xy, rotvec)
+    assert read_cells(cells, reading_layout(cells), target_quat, jac, q, tip_xy, rotvec)
     for row, cell in enumerate(cells):
         assert np.array_equal(jac[row], cell.tip_jacobian())
         assert np.array_equal(q[row], cell.joint_pos_view())
@@ -105,4 +105,4 @@ def test_the_batched_readings_are_each_cells_own_accessors(cell_stepping):
         assert np.array_equal(rotvec[row], cell.tip_rotation_error(target_quat[row], np.zeros(3)))
     assert (jac[4:] == 7.0).all() and (q[4:] == 7.0).all() and (tip_xy[4:] == 7.0).all() and (rotvec[4:] == 7.0).all()
     with pytest.raises(TypeError):  # an output it would have to convert is refused, not written into a copy
-        read_cells(cells, target_quat, jac.astype(np.float32), q, tip_xy, rotvec)
+        read_cells(cells, reading_layout(cells), target_quat, jac.astype(np.float32), q, tip_xy, rotvec)

@@ -83,14 +83,16 @@ void read_cells(const std::vector<uintptr_t>& models, const std::vector<uintptr_
 void step_cells(const std::vector<uintptr_t>& models, const std::vector<uintptr_t>& datas, int nstep,
                 const std::optional<Array>& ctrl) {
   if (models.size() != datas.size()) throw std::invalid_argument("step_cells: one model per data");
-  if (ctrl.has_value()) {
+  if (ctrl.has_value() && !datas.empty()) {
     const size_t k = datas.size();
+    const int nu = reinterpret_cast<const mjModel*>(models[0])->nu;
+    check_rows(*ctrl, k, {nu}, "ctrl");
+    auto in = ctrl->unchecked<2>();
     for (size_t i = 0; i < k; ++i) {
-      const mjModel* m = reinterpret_cast<const mjModel*>(models[i]);
-      check_rows(*ctrl, k, {m->nu}, "ctrl");
-      auto in = ctrl->unchecked<2>();
+      if (reinterpret_cast<const mjModel*>(models[i])->nu != nu)
+        throw std::invalid_argument("step_cells: the cells' models differ in their controls");
       mjData* d = reinterpret_cast<mjData*>(datas[i]);
-      for (int c = 0; c < m->nu; ++c) d->ctrl[c] = in(i, c);
+      for (int c = 0; c < nu; ++c) d->ctrl[c] = in(i, c);
     }
   }
   std::vector<std::exception_ptr> errors(datas.size());

@@ -28,10 +28,10 @@ SOURCE = Path(__file__).with_name("cell_stepping.cpp")
 
 
 def _mujoco_library() -> dict:
-    """Build options: MuJoCo's headers and library from the installed ``mujoco`` package, and OpenMP's pragmas
+    """Build options: MuJoCo's headers and library from the installed ``mujoco`` package (Linux), and OpenMP's pragmas
     (the team is torch's, whose library the extension's torch libraries bring; none is linked here)."""
     folder = Path(mujoco.__file__).resolve().parent
-    libraries = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib"))
+    libraries = sorted(folder.glob("libmujoco.so*"))  # Linux; elsewhere the build is not tried, the loop runs
     if not libraries or not (folder / "include" / "mujoco" / "mujoco.h").is_file():
         raise FileNotFoundError(f"no MuJoCo library and headers in {folder}")
     return {"extra_include_paths": [str(folder / "include")], "extra_cflags": ["-O2", "-fopenmp"],
@@ -55,22 +55,30 @@ def _addresses(cells) -> tuple[list[int], list[int]]:
     return [cell.model._address for cell in cells], [cell.data._address for cell in cells]
 
 
-def read_cells(cells, target_quat: np.ndarray, jac: np.ndarray, q: np.ndarray, tip_xy: np.ndarray,
-               rotvec: np.ndarray) -> bool:
-    """Rows [:k] of ``jac`` [n, 6, 7], ``q`` [n, 7], ``tip_xy`` [n, 2] and ``rotvec`` [n, 3] (C-contiguous float64,
-    n >= k) from the k ``cells``, as ``tip_jacobian``, ``joint_pos_view``, ``tip_position_view[:2]`` and
-    ``tip_rotation_error(target_quat[i])`` give them; False (nothing written) where the extension is not
-    available or the cells' arm joints are not contiguous in qpos and qvel, for the caller's loop."""
-    module = _module()
+def reading_layout(cells) -> tuple[int, int, int] | None:
+    """(tip site, first arm qpos address, first arm dof address) that every one of ``cells`` shares, with its arm
+    joints contiguous in qpos and qvel: what :func:`read_cells` reads by (a controller takes it once for its cells,
+    which keep their models); None where the cells differ or a joint range is not contiguous."""
     first = cells[0]
-    if module is None or not (isinstance(first._arm_qpos, slice) and isinstance(first._arm_dof, slice)):
-        return False
+    if not (isinstance(first._arm_qpos, slice) and isinstance(first._arm_dof, slice)):
+        return None
     if any(cell._arm_qpos != first._arm_qpos or cell._arm_dof != first._arm_dof or cell._tip != first._tip
            for cell in cells):
+        return None
+    return int(first._tip), first._arm_qpos.start, first._arm_dof.start
+
+
+def read_cells(cells, layout: tuple[int, int, int] | None, target_quat: np.ndarray, jac: np.ndarray, q: np.ndarray,
+               tip_xy: np.ndarray, rotvec: np.ndarray) -> bool:
+    """Rows [:k] of ``jac`` [n, 6, 7], ``q`` [n, 7], ``tip_xy`` [n, 2] and ``rotvec`` [n, 3] (C-contiguous float64,
+    n >= k) from the k ``cells`` with their :func:`reading_layout`, as ``tip_jacobian``, ``joint_pos_view``,
+    ``tip_position_view[:2]`` and ``tip_rotation_error(target_quat[i])`` give them; False (nothing written) where
+    the extension is not available or ``layout`` is None, for the caller's loop."""
+    module = _module()
+    if module is None or layout is None:
         return False
     models, datas = _addresses(cells)
-    module.read_cells(models, datas, int(first._tip), first._arm_qpos.start, first._arm_dof.start,
-                      np.ascontiguousarray(target_quat, dtype=float), jac, q, tip_xy, rotvec)
+    module.read_cells(models, datas, *layout, np.ascontiguousarray(target_quat, dtype=float), jac, q, tip_xy, rotvec)
     return True
 
 

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.cell_stepping import read_cells, step_cells
+from rus_coach.envs.cell_stepping import read_cells, reading_layout, step_cells
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -119,6 +119,7 @@ class HybridForcePositionController:
         limits = self.cells[0].joint_limits
         self._q_low, self._q_high = limits[:, 0].copy(), limits[:, 1].copy()
         n = len(self.cells)
+        self._layout = reading_layout(self.cells)  # what the tick's C++ readings need, the same for every tick
         # per-cell scratch (rows [:k] used when k cells are driven)
         self._jac = np.zeros((n, 6, 7))
         self._q = np.zeros((n, 7))
@@ -208,7 +209,7 @@ class HybridForcePositionController:
         k = len(cells)
         jac, q, tip_xy, rotvec = self._jac[:k], self._q[:k], self._tip_xy[:k], self._rotvec[:k]
         target_quat = self._target_quat[index]
-        if not read_cells(cells, target_quat, self._jac, self._q, self._tip_xy, self._rotvec):  # one C++ call
+        if not read_cells(cells, self._layout, target_quat, self._jac, self._q, self._tip_xy, self._rotvec):  # C++
             for row, cell in enumerate(cells):
                 jac[row] = cell.tip_jacobian()
                 q[row] = cell.joint_pos_view()
