@@ -28,8 +28,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
-from rus_coach.envs.phantoms import Bar, Phantom, get_phantom
+from rus_coach.envs.phantoms import Phantom, get_phantom
 from rus_coach.envs.probe import coupled_arc, imaging_frame
 
 Q_MAX = 5
@@ -72,49 +73,117 @@ class QualityScore(NamedTuple):
     in_contact: np.ndarray
 
 
-def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Dot products over the last axis (3): the sum in ``np.sum``'s order, without its overhead on small axes."""
-    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+def _shadow_casters(phantom: Phantom) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The opaque inclusions (bone, gas; Bars, as ``Inclusion`` requires): segment starts [C, 3], ends [C, 3] and
+    radii [C]."""
+    bars = [item.shape for item in phantom.inclusions if item.opaque]
+    ends = np.array([bar.ends for bar in bars], float).reshape(len(bars), 2, 3)
+    return ends[:, 0].copy(), ends[:, 1].copy(), np.array([bar.radius for bar in bars], float)
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross products over the last axis (3), in ``np.cross``'s arithmetic without its overhead."""
-    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
-    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
-    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
-    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    return out
+@njit(cache=True, inline="always")
+def _unit_clip(x):
+    return min(max(x, 0.0), 1.0)
 
 
-def _apply(matrices: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``matrices`` [B, 3, 3] applied to ``points`` [B, N, 3] (``einsum('bij,bnj->bni')``, summed in its order)."""
-    m = matrices[:, None]
-    return points[..., 0:1] * m[..., 0] + points[..., 1:2] * m[..., 1] + points[..., 2:3] * m[..., 2]
+@njit(cache=True)
+def _score_factors(apex, lateral, axial, normal, lo, hi, centre, radii, rot, disk, caster_start, caster_end,
+                   caster_radius, drop, half_fov, face_radius, depth, reference_area, out):
+    """The score's factors into ``out`` [B, 5] (section, visible, centring, alignment, coupling) for the imaging
+    frames (apex, lateral, axial, normal [B, 3]), coupled arcs (lo, hi [B]), compressed bladders (centre, radii
+    [B, 3]; ``rot`` [3, 3] its axes), the disk's sample points [N, 2], the shadow casters' segments and radii and
+    the anatomy's drop [B]. One pose at a time, in the order of the vectorised formulas it replaced."""
+    n_pose, n_disk, n_casters = apex.shape[0], disk.shape[0], caster_radius.shape[0]
+    affine = np.empty((3, 3))
+    unit_s = np.empty(3)
+    u = np.empty(3)
+    w = np.empty(3)
+    point = np.empty(3)
+    for b in range(n_pose):
+        # --- cut of the (compressed) bladder by the imaging plane, in the ellipsoid's unit-sphere space
+        for i in range(3):
+            for j in range(3):
+                affine[i, j] = rot[i, j] * radii[b, j]                 # M = R diag(radii): sphere -> phantom
+        for i in range(3):                                             # plane normal in sphere space (M^T n)
+            unit_s[i] = affine[0, i] * normal[b, 0] + affine[1, i] * normal[b, 1] + affine[2, i] * normal[b, 2]
+        norm_s = np.sqrt(unit_s[0] * unit_s[0] + unit_s[1] * unit_s[1] + unit_s[2] * unit_s[2])
+        for i in range(3):
+            unit_s[i] /= norm_s
+        offset = (normal[b, 0] * (apex[b, 0] - centre[b, 0]) + normal[b, 1] * (apex[b, 1] - centre[b, 1])
+                  + normal[b, 2] * (apex[b, 2] - centre[b, 2])) / norm_s
+        cuts = abs(offset) < 1.0
+        rho = np.sqrt(max(1.0 - offset * offset, 0.0))
+        # area: pi rho^2 in sphere space, scaled by |det M| |M^-T n_s| (Nanson's formula); M^-T = R diag(1/radii)
+        scaled = 0.0
+        for i in range(3):
+            row = (rot[i, 0] * (unit_s[0] / radii[b, 0]) + rot[i, 1] * (unit_s[1] / radii[b, 1])
+                   + rot[i, 2] * (unit_s[2] / radii[b, 2]))
+            scaled += row * row
+        area = np.pi * rho * rho * (radii[b, 0] * radii[b, 1] * radii[b, 2] * np.sqrt(scaled))
+        out[b, 0] = _unit_clip(area / reference_area) if cuts else 0.0
 
+        # --- sample the cut disk, map it into the imaging plane; coupled, in the fan and not shadowed
+        hx, hy = (1.0, 0.0) if abs(unit_s[0]) < 0.9 else (0.0, 1.0)  # helper axis; u = unit_s x helper
+        u[0], u[1], u[2] = -unit_s[2] * hy, unit_s[2] * hx, unit_s[0] * hy - unit_s[1] * hx
+        norm_u = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        for i in range(3):
+            u[i] /= norm_u
+        w[0] = unit_s[1] * u[2] - unit_s[2] * u[1]
+        w[1] = unit_s[2] * u[0] - unit_s[0] * u[2]
+        w[2] = unit_s[0] * u[1] - unit_s[1] * u[0]
+        lo_b, hi_b = lo[b], hi[b]
+        seen = 0
+        for n in range(n_disk):
+            for i in range(3):
+                point[i] = offset * unit_s[i] + rho * (disk[n, 0] * u[i] + disk[n, 1] * w[i])
+            px = centre[b, 0] + (point[0] * affine[0, 0] + point[1] * affine[0, 1] + point[2] * affine[0, 2])
+            py = centre[b, 1] + (point[0] * affine[1, 0] + point[1] * affine[1, 1] + point[2] * affine[1, 2])
+            pz = centre[b, 2] + (point[0] * affine[2, 0] + point[1] * affine[2, 1] + point[2] * affine[2, 2])
+            rx, ry, rz = px - apex[b, 0], py - apex[b, 1], pz - apex[b, 2]
+            lat = rx * lateral[b, 0] + ry * lateral[b, 1] + rz * lateral[b, 2]
+            ax = rx * axial[b, 0] + ry * axial[b, 1] + rz * axial[b, 2]
+            angle = np.arctan2(lat, ax)
+            rng = np.hypot(lat, ax)
+            if not (abs(angle) <= half_fov and face_radius <= rng <= face_radius + depth and lo_b <= angle <= hi_b):
+                continue
+            # bone and gas hide what lies behind them (closest distance between the ray apex -> point and each
+            # caster's segment); they move down with the anatomy as the bladder does
+            shadowed = False
+            for c in range(n_casters):
+                q0x, q0y, q0z = caster_start[c, 0], caster_start[c, 1], caster_start[c, 2] - drop[b]
+                d2x, d2y = caster_end[c, 0] - q0x, caster_end[c, 1] - q0y
+                d2z = (caster_end[c, 2] - drop[b]) - q0z
+                d1x, d1y, d1z = rx, ry, rz
+                r0x, r0y, r0z = apex[b, 0] - q0x, apex[b, 1] - q0y, apex[b, 2] - q0z
+                aa = d1x * d1x + d1y * d1y + d1z * d1z
+                ee = d2x * d2x + d2y * d2y + d2z * d2z
+                ff = d2x * r0x + d2y * r0y + d2z * r0z
+                cc = d1x * r0x + d1y * r0y + d1z * r0z
+                bb = d1x * d2x + d1y * d2y + d1z * d2z
+                s = _unit_clip((bb * ff - cc * ee) / max(aa * ee - bb * bb, 1e-18))
+                t = _unit_clip((bb * s + ff) / max(ee, 1e-18))
+                s = _unit_clip((bb * t - cc) / max(aa, 1e-18))
+                gx = (apex[b, 0] + d1x * s) - (q0x + d2x * t)
+                gy = (apex[b, 1] + d1y * s) - (q0y + d2y * t)
+                gz = (apex[b, 2] + d1z * s) - (q0z + d2z * t)
+                if np.sqrt(gx * gx + gy * gy + gz * gz) < caster_radius[c]:
+                    shadowed = True
+                    break
+            seen += not shadowed
+        out[b, 1] = seen / n_disk if cuts else 0.0
 
-def _unit_clip(x: np.ndarray) -> np.ndarray:
-    return np.minimum(np.maximum(x, 0.0), 1.0)
-
-
-def _segment_distance(p0, p1, q0, q1) -> np.ndarray:
-    """Closest distance between segments p0-p1 and q0-q1 (broadcast over leading dims)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = _dot(d1, d1)
-    e = _dot(d2, d2)
-    f = _dot(d2, r)
-    c = _dot(d1, r)
-    b = _dot(d1, d2)
-    denom = np.maximum(a * e - b * b, 1e-18)
-    s = _unit_clip((b * f - c * e) / denom)
-    t = _unit_clip((b * s + f) / np.maximum(e, 1e-18))
-    s = _unit_clip((b * t - c) / np.maximum(a, 1e-18))
-    diff = (p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None])
-    return np.sqrt(_dot(diff, diff))
-
-
-def _shadow_casters(phantom: Phantom) -> list[Bar]:
-    """The opaque inclusions (bone, gas): Bars, as ``Inclusion`` requires."""
-    return [item.shape for item in phantom.inclusions if item.opaque]
+        # --- centring of the section's centroid, alignment with the standard plane, coupling
+        for i in range(3):
+            point[i] = offset * unit_s[i]
+        cx = centre[b, 0] + (affine[0, 0] * point[0] + affine[0, 1] * point[1] + affine[0, 2] * point[2]) - apex[b, 0]
+        cy = centre[b, 1] + (affine[1, 0] * point[0] + affine[1, 1] * point[1] + affine[1, 2] * point[2]) - apex[b, 1]
+        cz = centre[b, 2] + (affine[2, 0] * point[0] + affine[2, 1] * point[1] + affine[2, 2] * point[2]) - apex[b, 2]
+        centroid_angle = np.arctan2(cx * lateral[b, 0] + cy * lateral[b, 1] + cz * lateral[b, 2],
+                                    cx * axial[b, 0] + cy * axial[b, 1] + cz * axial[b, 2])
+        out[b, 2] = 0.5 + 0.5 * np.exp(-0.5 * (centroid_angle / CENTRING_SIGMA) ** 2)
+        along = abs(normal[b, 0] * rot[0, 1] + normal[b, 1] * rot[1, 1] + normal[b, 2] * rot[2, 1])
+        out[b, 3] = 0.5 + 0.5 * np.exp(-0.5 * (np.arccos(_unit_clip(along)) / ALIGNMENT_SIGMA) ** 2)
+        out[b, 4] = max(hi_b - lo_b, 0.0) / (2.0 * half_fov)
 
 
 def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
@@ -123,63 +192,15 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
     pose = np.atleast_2d(np.asarray(pose, float))
     force = np.broadcast_to(np.asarray(force, float), pose.shape[:1]).astype(float)
     frame = imaging_frame(phantom, pose, force)
-    probe = phantom.probe
-    half_fov = probe.half_fov
-
-    # --- cut of the (compressed) bladder by the imaging plane, in the ellipsoid's unit-sphere space
-    centre, radii = phantom.deformed_bladder(force)
-    rot = phantom.bladder.rotation
-    affine = rot[None] * radii[:, None, :]                      # M = R diag(radii): sphere -> phantom
-    normal_s = np.einsum("bji,bj->bi", affine, frame.normal)    # plane normal in sphere space (M^T n)
-    norm_s = np.linalg.norm(normal_s, axis=-1)
-    unit_s = normal_s / norm_s[:, None]
-    offset = np.einsum("bi,bi->b", frame.normal, frame.apex - centre) / norm_s
-    cuts = np.abs(offset) < 1.0
-    rho = np.sqrt(np.clip(1.0 - offset**2, 0.0, None))
-    # area: pi rho^2 in sphere space, scaled by |det M| |M^-T n_s| (Nanson's formula)
-    inv_t = np.linalg.inv(np.swapaxes(affine, -1, -2))
-    area_scale = np.prod(radii, -1) * np.linalg.norm(np.einsum("bij,bj->bi", inv_t, unit_s), axis=-1)
-    area = np.pi * rho**2 * area_scale
-    reference_area = np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2]
-    section = np.where(cuts, np.clip(area / reference_area, 0.0, 1.0), 0.0)
-
-    # --- sample the cut disk and map it into the imaging plane
-    helper = np.where(np.abs(unit_s[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    u = _cross(unit_s, helper)
-    u /= np.linalg.norm(u, axis=-1, keepdims=True)
-    w = _cross(unit_s, u)
-    pts_s = (offset[:, None, None] * unit_s[:, None, :]
-             + rho[:, None, None] * (_DISK[None, :, :1] * u[:, None, :] + _DISK[None, :, 1:] * w[:, None, :]))
-    pts = centre[:, None, :] + _apply(affine, pts_s)
-    rel = pts - frame.apex[:, None, :]
-    lat = _dot(rel, frame.lateral[:, None, :])
-    ax = _dot(rel, frame.axial[:, None, :])
-    angle = np.arctan2(lat, ax)
-    rng = np.hypot(lat, ax)
-
-    # --- coupling: scanlines within the coupled arc, shifted by the in-plane tilt
     lo, hi = coupled_arc(phantom, frame, force)
-    coupling = np.clip(hi - lo, 0.0, None) / (2.0 * half_fov)
-
-    in_fan = (np.abs(angle) <= half_fov) & (rng >= probe.radius) & (rng <= probe.radius + probe.depth)
-    coupled = (angle >= lo[:, None]) & (angle <= hi[:, None])
-    # bone and gas hide what lies behind them; they move down with the anatomy as the bladder does
-    drop = np.zeros((len(force), 1, 3))
-    drop[:, 0, 2] = phantom.anatomy_drop(force)
-    shadowed = np.zeros(pts.shape[:2], bool)
-    for caster in _shadow_casters(phantom):
-        a, b = caster.ends
-        shadowed |= _segment_distance(frame.apex[:, None, :], pts, a - drop, b - drop) < caster.radius
-    visible = np.where(cuts, np.mean(in_fan & coupled & ~shadowed, axis=-1), 0.0)
-
-    # --- centring of the section's centroid, alignment with the standard plane
-    centroid = centre + np.einsum("bij,bj->bi", affine, offset[:, None] * unit_s) - frame.apex
-    centroid_angle = np.arctan2(np.sum(centroid * frame.lateral, -1), np.sum(centroid * frame.axial, -1))
-    centring = 0.5 + 0.5 * np.exp(-0.5 * (centroid_angle / CENTRING_SIGMA) ** 2)
-    standard_normal = rot[:, 1]
-    misalign = np.arccos(np.clip(np.abs(frame.normal @ standard_normal), 0.0, 1.0))
-    alignment = 0.5 + 0.5 * np.exp(-0.5 * (misalign / ALIGNMENT_SIGMA) ** 2)
-
+    centre, radii = phantom.deformed_bladder(force)
+    probe = phantom.probe
+    factors = np.empty((len(force), 5))
+    _score_factors(*(np.ascontiguousarray(v) for v in (frame.apex, frame.lateral, frame.axial, frame.normal)), lo, hi, centre, radii,
+                   np.asarray(phantom.bladder.rotation, float), _DISK, *_shadow_casters(phantom),
+                   phantom.anatomy_drop(force), probe.half_fov, probe.radius, probe.depth,
+                   np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2], factors)
+    section, visible, centring, alignment, coupling = factors.T
     in_contact = force >= phantom.min_contact_force
     score = np.where(in_contact, section * visible * centring * alignment * coupling, 0.0)
     return QualityScore(score, section, visible, centring, alignment, coupling, in_contact)
