@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from rus_coach.envs import cell_stepping
-from rus_coach.envs.cell_stepping import read_cells, reading_layout, step_cells
+from rus_coach.envs.cell_stepping import read_cells, read_forces, reading_layout, step_cells
 from rus_coach.envs.phantoms import get_phantom
 from rus_coach.envs.scanner import BatchedScanner
 
@@ -84,6 +84,7 @@ def test_where_the_stepping_cannot_be_built_the_cells_are_stepped_in_turn(monkey
     step_cells(cells, 5)  # warned once
     assert not read_cells(cells, reading_layout(cells), np.zeros((3, 4)), np.zeros((3, 6, 7)), np.zeros((3, 7)),
                           np.zeros((3, 2)), np.zeros((3, 3)))  # the controller's loop reads them
+    assert not read_forces(cells, reading_layout(cells), np.zeros(3))
     for cell, data in zip(cells, alone):
         mujoco.mj_step(cell.model, data, nstep=10)
         assert np.array_equal(cell.data.qpos, data.qpos) and np.array_equal(cell.data.qvel, data.qvel)
@@ -106,3 +107,16 @@ def test_the_batched_readings_are_each_cells_own_accessors(cell_stepping):
     assert (jac[4:] == 7.0).all() and (q[4:] == 7.0).all() and (tip_xy[4:] == 7.0).all() and (rotvec[4:] == 7.0).all()
     with pytest.raises(TypeError):  # an output it would have to convert is refused, not written into a copy
         read_cells(cells, reading_layout(cells), target_quat, jac.astype(np.float32), q, tip_xy, rotvec)
+
+
+def test_the_batched_forces_are_each_cells_contact_force(cell_stepping):
+    """The normal force of every cell at the end of a tick, bit for bit ``contact_force``, pressing and lifted off."""
+    cells = _pressed_cells(4)
+    cells[2].set_joint_targets(cells[2].joint_pos() + np.array([0, -0.3, 0, 0.3, 0, 0, 0]))
+    step_cells(cells, 50)
+    forces = np.full(6, 7.0)
+    assert read_forces(cells, reading_layout(cells), forces)
+    assert np.array_equal(forces[:4], [cell.contact_force() for cell in cells])
+    assert (forces[4:] == 7.0).all() and len(set(forces[:4].tolist())) == 4
+    with pytest.raises(TypeError):
+        read_forces(cells, reading_layout(cells), forces.astype(np.float32))

@@ -1,5 +1,6 @@
 // The scanning cells' control tick outside Python (rus_coach/envs/cell_stepping.py): the controller's readings of every
-// cell in one call, and the servo targets and physics steps of every cell in another, on torch's intra-op threads.
+// cell in one call, the servo targets and physics steps of every cell in another, on torch's intra-op threads, and
+// the forces measured at the end of the tick in a third.
 //
 // Each cell is its own mjModel and mjData; a tick advances each of the given cells by n physics steps with mj_step,
 // exactly as a loop over the cells does (the cells share nothing, so the states are bit-identical at any thread
@@ -79,6 +80,26 @@ void read_cells(const std::vector<uintptr_t>& models, const std::vector<uintptr_
   }
 }
 
+// For cell i the normal force with which its probe presses on the phantom, into forces[i]: the tool's weight along z
+// less the wrist sensor's force rotated into the phantom frame (the third row of site `ft_site`'s axes times the
+// force sensor's three values from `force_adr`) -- ScannerPhysics.contact_force's arithmetic, in its order.
+void read_forces(const std::vector<uintptr_t>& models, const std::vector<uintptr_t>& datas, int ft_site, int force_adr,
+                 double tool_weight_z, Array& forces) {
+  const size_t k = datas.size();
+  if (models.size() != k) throw std::invalid_argument("read_forces: one model per data");
+  check_rows(forces, k, {}, "forces");
+  auto out = forces.mutable_unchecked<1>();
+  for (size_t i = 0; i < k; ++i) {
+    const mjModel* m = reinterpret_cast<const mjModel*>(models[i]);
+    const mjData* d = reinterpret_cast<const mjData*>(datas[i]);
+    if (ft_site < 0 || ft_site >= m->nsite || force_adr < 0 || force_adr + 3 > m->nsensordata)
+      throw std::out_of_range("read_forces: site or sensor address outside the model");
+    const mjtNum* z = d->site_xmat + 9 * ft_site + 6;
+    const mjtNum* sensed = d->sensordata + force_adr;
+    out(i) = tool_weight_z - (z[0] * sensed[0] + z[1] * sensed[1] + z[2] * sensed[2]);
+  }
+}
+
 // Each cell's servo targets (ctrl, from row i of `ctrl`, nu values) where given, then `nstep` physics steps each.
 void step_cells(const std::vector<uintptr_t>& models, const std::vector<uintptr_t>& datas, int nstep,
                 const std::optional<Array>& ctrl) {
@@ -121,5 +142,7 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("read_cells", &read_cells, py::arg("models"), py::arg("datas"), py::arg("site"), py::arg("qpos_adr"),
         py::arg("dof_adr"), py::arg("target_quat"), py::arg("jac").noconvert(), py::arg("q").noconvert(),
         py::arg("tip_xy").noconvert(), py::arg("rotvec").noconvert());
+  m.def("read_forces", &read_forces, py::arg("models"), py::arg("datas"), py::arg("ft_site"), py::arg("force_adr"),
+        py::arg("tool_weight_z"), py::arg("forces").noconvert());
   m.def("step_cells", &step_cells, py::arg("models"), py::arg("datas"), py::arg("nstep"), py::arg("ctrl") = py::none());
 }

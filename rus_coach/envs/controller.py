@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.cell_stepping import read_cells, reading_layout, step_cells
+from rus_coach.envs.cell_stepping import read_cells, read_forces, reading_layout, step_cells
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -222,8 +222,9 @@ class HybridForcePositionController:
         self.force[index], self.joint_targets[index] = force, targets
         step_cells(cells, self.substeps, targets)  # servo targets, then physics on torch's threads (as a loop)
         measured = np.empty(k)
-        for row, cell in enumerate(cells):
-            measured[row] = cell.contact_force()
+        if not read_forces(cells, self._layout, measured):  # C++
+            for row, cell in enumerate(cells):
+                measured[row] = cell.contact_force()
         self._measured[index] = measured
         return measured, violation | (measured > self.config.force_ceiling)
 

@@ -137,9 +137,10 @@ class ScannerPhysics:
 
         Equal to the upward reaction the phantom exerts on the probe; 0 without contact.
         """
-        rot_z = self.data.site_xmat[self._ft][6:9]  # third row: z of the site axes in the phantom frame
-        sensed_z = rot_z @ self.data.sensordata[self._force_adr:self._force_adr + 3]
-        return float(self._tool_weight[2] - sensed_z)
+        z = self.data.site_xmat[self._ft].tolist()[6:9]  # third row: z of the site axes in the phantom frame
+        sensed = self.data.sensordata[self._force_adr:self._force_adr + 3].tolist()
+        # summed in this order, as the cells' C++ reading (cell_stepping.read_forces) sums it
+        return float(self._tool_weight[2]) - (z[0] * sensed[0] + z[1] * sensed[1] + z[2] * sensed[2])
 
     def in_contact(self) -> bool:
         """Whether the array face touches the phantom (any active contact)."""
