@@ -10,7 +10,8 @@ from torchrl.envs.utils import check_env_specs
 from rus_coach.envs import ground_truth_quality, paper_reward
 from rus_coach.scanning import make_env
 from rus_coach.quality import QualityNet, QualityNetConfig, generate_dataset
-from rus_coach.quality.model import matrix_sqrt_newton_schulz
+from rus_coach.quality.model import (CovarianceRowConv, PairMaxPool2d, PointwiseConv2d, SecondOrderAttention,
+                                     matrix_sqrt_newton_schulz)
 from rus_coach.quality.pretrained import load_pretrained, pretrained_path
 from rus_coach.quality.state import REWARD_SOURCES, STATES, QualityState
 
@@ -210,6 +211,41 @@ def test_inference_copy_matches_the_network(small_p0):
         assert torch.equal(net(images).argmax(-1), fast(images).argmax(-1))
     assert any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+    assert not any(isinstance(m, torch.nn.MaxPool2d) for m in fast.modules())
+    assert not any(isinstance(m, torch.nn.Conv2d) and m.kernel_size == (1, 1) for m in fast.modules())
+    assert any(isinstance(m, CovarianceRowConv) for m in fast.modules())
+
+
+def test_matrix_product_convolutions_give_the_convolutions_values_and_layout():
+    torch.manual_seed(0)
+    conv = torch.nn.Conv2d(48, 16, 1)
+    x = torch.randn(8, 48, 8, 8).contiguous(memory_format=torch.channels_last)
+    with torch.inference_mode():
+        out = PointwiseConv2d(conv)(x)
+        assert torch.allclose(out, conv(x), atol=1e-6) and out.is_contiguous(memory_format=torch.channels_last)
+        no_bias = torch.nn.Conv2d(48, 4, 1, bias=False)
+        assert torch.allclose(PointwiseConv2d(no_bias)(x), no_bias(x), atol=1e-6)
+        attention = SecondOrderAttention(48)
+        cov = torch.randn(8, 16, 16, 1)
+        assert torch.allclose(CovarianceRowConv(attention.row_conv)(cov), attention.row_conv(cov), atol=1e-5)
+        with pytest.raises(ValueError, match=r"expects \[B, 16, 16, 1\]"):
+            CovarianceRowConv(attention.row_conv)(torch.randn(8, 16, 15, 1))
+    for conv in (torch.nn.Conv2d(4, 4, 3), torch.nn.Conv2d(4, 4, 1, stride=2), torch.nn.Conv2d(4, 4, 1, groups=2)):
+        with pytest.raises(ValueError, match="1 x 1 convolutions of stride 1"):
+            PointwiseConv2d(conv)
+    with pytest.raises(ValueError, match="one channel per group"):
+        CovarianceRowConv(torch.nn.Conv2d(16, 64, (16, 1), groups=8))
+
+
+@pytest.mark.parametrize("shape", [(8, 8, 64, 64), (3, 5, 9, 7)])
+def test_pair_max_pool_gives_the_max_pools_values_and_layout(shape):
+    x = torch.randn(shape).contiguous(memory_format=torch.channels_last)
+    pooled = PairMaxPool2d()(x)
+    assert torch.equal(pooled, torch.nn.MaxPool2d(2)(x))
+    assert pooled.is_contiguous(memory_format=torch.channels_last)
+    assert PairMaxPool2d.replaces(torch.nn.MaxPool2d(2)) and PairMaxPool2d.replaces(torch.nn.MaxPool2d(2, 2, 0))
+    assert not any(PairMaxPool2d.replaces(m) for m in (torch.nn.MaxPool2d(3, 2, 1), torch.nn.MaxPool2d(2, 1),
+                                                       torch.nn.MaxPool2d(2, ceil_mode=True), torch.nn.AvgPool2d(2)))
 
 
 def test_view_head_regresses_six_offsets_and_can_be_left_out():

@@ -106,6 +106,86 @@ def matrix_sqrt_newton_schulz(cov: torch.Tensor, iterations: int) -> torch.Tenso
     return y * trace.sqrt()
 
 
+class PairMaxPool2d(nn.Module):
+    """``nn.MaxPool2d(2)`` (stride 2, no padding) as two elementwise maxima over strided views: the same values, and
+    the layout of its input kept. CPU inference only (no indices, and autograd would split ties differently); on a
+    batch of channels-last feature maps it takes about a quarter of the pooling kernel's time (docs/performance.md)."""
+
+    @staticmethod
+    def replaces(module: nn.Module) -> bool:
+        """Whether ``module`` is a max pool this computes: 2 x 2 windows, stride 2, no padding, dilation or ceil."""
+        if not isinstance(module, nn.MaxPool2d) or module.return_indices or module.ceil_mode:
+            return False
+        pair = nn.modules.utils._pair
+        return (pair(module.kernel_size) == (2, 2) and pair(module.stride or module.kernel_size) == (2, 2)
+                and pair(module.padding) == (0, 0) and pair(module.dilation) == (1, 1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2  # an odd last row or column is dropped, as the pool does
+        rows = torch.maximum(x[..., 0:h:2, :w], x[..., 1:h:2, :w])
+        return torch.maximum(rows[..., 0::2], rows[..., 1::2])
+
+
+class PointwiseConv2d(nn.Module):
+    """A 1 x 1 convolution (stride 1, no padding, one group) as one matrix product over the channels of each position:
+    the convolution's values to float rounding, without the convolution primitive's set-up, which dominates at the
+    small maps of this network (docs/performance.md). A channels-last input gives a channels-last output."""
+
+    def __init__(self, conv: nn.Conv2d) -> None:
+        super().__init__()
+        if not self.replaces(conv):
+            raise ValueError(f"PointwiseConv2d computes 1 x 1 convolutions of stride 1, got {conv}")
+        self.weight = nn.Parameter(conv.weight.detach().reshape(conv.out_channels, conv.in_channels),
+                                   requires_grad=False)
+        self.bias = None if conv.bias is None else nn.Parameter(conv.bias.detach(), requires_grad=False)
+
+    @staticmethod
+    def replaces(module: nn.Module) -> bool:
+        return (isinstance(module, nn.Conv2d) and module.kernel_size == (1, 1) and module.stride == (1, 1)
+                and module.padding == (0, 0) and module.groups == 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.linear(x.permute(0, 2, 3, 1), self.weight, self.bias).permute(0, 3, 1, 2)
+
+
+class CovarianceRowConv(nn.Module):
+    """:class:`SecondOrderAttention`'s row-wise convolution (one group per covariance row, a kernel as tall as the row)
+    as one batched matrix product over the groups: its values to float rounding, on [B, r, r, 1] -> [B, m r, 1, 1]."""
+
+    def __init__(self, conv: nn.Conv2d) -> None:
+        super().__init__()
+        if not self.replaces(conv):
+            raise ValueError(f"CovarianceRowConv computes grouped (k, 1) convolutions of one channel per group, got {conv}")
+        groups, height = conv.groups, conv.kernel_size[0]
+        per_group = conv.out_channels // groups
+        # [groups, height, per_group]: output channel g * per_group + j reads group g, as the grouped convolution does
+        self.weight = nn.Parameter(conv.weight.detach().reshape(groups, per_group, height).transpose(1, 2).contiguous(),
+                                   requires_grad=False)
+        bias = conv.bias.detach() if conv.bias is not None else torch.zeros(conv.out_channels)
+        self.bias = nn.Parameter(bias.reshape(groups, 1, per_group), requires_grad=False)
+
+    @staticmethod
+    def replaces(module: nn.Module) -> bool:
+        return (isinstance(module, nn.Conv2d) and module.in_channels == module.groups and module.kernel_size[1] == 1
+                and module.stride == (1, 1) and module.padding == (0, 0) and module.dilation == (1, 1))
+
+    def forward(self, cov: torch.Tensor) -> torch.Tensor:
+        groups, height, _ = self.weight.shape
+        if cov.shape[1:] != (groups, height, 1):
+            raise ValueError(f"CovarianceRowConv expects [B, {groups}, {height}, 1], got {tuple(cov.shape)}")
+        rows = torch.baddbmm(self.bias, cov.squeeze(-1).transpose(0, 1), self.weight)  # [groups, B, per_group]
+        return rows.transpose(0, 1).reshape(cov.shape[0], -1, 1, 1)
+
+
+def _inference_replacement(module: nn.Module) -> nn.Module | None:
+    """The faster equivalent :meth:`QualityNet.for_inference` puts in place of ``module`` (None: keep it)."""
+    if PairMaxPool2d.replaces(module):
+        return PairMaxPool2d()
+    if PointwiseConv2d.replaces(module):
+        return PointwiseConv2d(module)
+    return None
+
+
 class SecondOrderAttention(nn.Module):
     """Local second-order pooling: channel weights from the channel covariance (GSoP block)."""
 
@@ -259,8 +339,10 @@ class QualityNet(nn.Module):
 
     def for_inference(self) -> "QualityNet":
         """A frozen copy for fast batched inference: batch norms folded into the convolutions
-        (equal outputs up to float rounding) and channels-last memory layout (its speed-up:
-        docs/performance.md, "Measured once")."""
+        (equal outputs up to float rounding); 2 x 2 max pools as :class:`PairMaxPool2d` (the same values),
+        1 x 1 convolutions as :class:`PointwiseConv2d` and the attention's row convolution as
+        :class:`CovarianceRowConv` (matrix products, equal to float rounding); channels-last memory layout
+        (the speed-ups: docs/performance.md)."""
         fused = copy.deepcopy(self).eval().requires_grad_(False)
         for module in fused.modules():
             if isinstance(module, nn.Sequential):
@@ -269,4 +351,10 @@ class QualityNet(nn.Module):
                     if isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d):
                         module[i] = fuse_conv_bn_eval(conv, norm)
                         module[i + 1] = nn.Identity()
+        for module in list(fused.modules()):
+            for name, child in module.named_children():
+                replacement = (CovarianceRowConv(child) if isinstance(module, SecondOrderAttention)
+                               and name == "row_conv" else _inference_replacement(child))
+                if replacement is not None:
+                    setattr(module, name, replacement)
         return fused.to(memory_format=torch.channels_last)
