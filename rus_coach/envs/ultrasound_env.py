@@ -141,11 +141,18 @@ class UltrasoundScanEnv(EnvBase):
             value = np.asarray(value)
             if value.ndim == 1 or key == "image":
                 value = value[:, None]
+            out[key] = torch.as_tensor(value, dtype=self._dtype(key)).clone()
+        return TensorDict(out, batch_size=self.batch_size)
+
+    def _dtype(self, key: str) -> torch.dtype:
+        """The dtype of output ``key`` by its spec (looked up once per key: the specs are fixed at construction)."""
+        dtypes = self.__dict__.setdefault("_output_dtypes", {})
+        if key not in dtypes:
             spec = self.full_observation_spec.get(key, None)
             if spec is None:
                 spec = self.full_done_spec.get(key, None) if key != "reward" else self.reward_spec
-            out[key] = torch.as_tensor(value, dtype=spec.dtype).clone()
-        return TensorDict(out, batch_size=self.batch_size)
+            dtypes[key] = spec.dtype
+        return dtypes[key]
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         rows = None
