@@ -110,7 +110,8 @@ def test_the_batched_readings_are_each_cells_own_accessors(cell_stepping):
 
 
 def test_the_batched_forces_are_each_cells_contact_force(cell_stepping):
-    """The normal force of every cell at the end of a tick, bit for bit ``contact_force``, pressing and lifted off."""
+    """The normal force of every cell at the end of a tick, bit for bit ``contact_force``, from barely touching
+    (under 1 N) to pressing hard (over 20 N)."""
     cells = _pressed_cells(4)
     cells[2].set_joint_targets(cells[2].joint_pos() + np.array([0, -0.3, 0, 0.3, 0, 0, 0]))
     step_cells(cells, 50)

@@ -196,9 +196,10 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
     centre, radii = phantom.deformed_bladder(force)
     probe = phantom.probe
     factors = np.empty((len(force), 5))
-    _score_factors(*(np.ascontiguousarray(v) for v in (frame.apex, frame.lateral, frame.axial, frame.normal)), lo, hi, centre, radii,
-                   np.asarray(phantom.bladder.rotation, float), _DISK, *_shadow_casters(phantom),
-                   phantom.anatomy_drop(force), probe.half_fov, probe.radius, probe.depth,
+    # contiguous frame arrays (the frame's axes are column views): one compiled signature
+    frame_arrays = (np.ascontiguousarray(v) for v in (frame.apex, frame.lateral, frame.axial, frame.normal))
+    _score_factors(*frame_arrays, lo, hi, centre, radii, np.asarray(phantom.bladder.rotation, float), _DISK,
+                   *_shadow_casters(phantom), phantom.anatomy_drop(force), probe.half_fov, probe.radius, probe.depth,
                    np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2], factors)
     section, visible, centring, alignment, coupling = factors.T
     in_contact = force >= phantom.min_contact_force

@@ -134,6 +134,10 @@ class UltrasoundScanEnv(EnvBase):
             truncated=Categorical(2, shape=(*b, 1), dtype=torch.bool),
             shape=b,
         )
+        # each output's dtype, for the per-step conversion (the specs do not change after construction)
+        self._output_dtypes = {**{key: spec.dtype for key, spec in self.observation_spec.items()},
+                               **{key: spec.dtype for key, spec in self.done_spec.items()},
+                               "reward": self.reward_spec.dtype}
 
     def _to_tensordict(self, values: dict) -> TensorDict:
         out = {}
@@ -141,18 +145,8 @@ class UltrasoundScanEnv(EnvBase):
             value = np.asarray(value)
             if value.ndim == 1 or key == "image":
                 value = value[:, None]
-            out[key] = torch.as_tensor(value, dtype=self._dtype(key)).clone()
+            out[key] = torch.as_tensor(value, dtype=self._output_dtypes[key]).clone()
         return TensorDict(out, batch_size=self.batch_size)
-
-    def _dtype(self, key: str) -> torch.dtype:
-        """The dtype of output ``key`` by its spec (looked up once per key: the specs are fixed at construction)."""
-        dtypes = self.__dict__.setdefault("_output_dtypes", {})
-        if key not in dtypes:
-            spec = self.full_observation_spec.get(key, None)
-            if spec is None:
-                spec = self.full_done_spec.get(key, None) if key != "reward" else self.reward_spec
-            dtypes[key] = spec.dtype
-        return dtypes[key]
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         rows = None
