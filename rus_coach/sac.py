@@ -188,6 +188,18 @@ def _group_norms(params: dict[str, list]) -> dict[str, torch.Tensor]:
             else torch.zeros(()) for name, group in params.items()}
 
 
+def _accumulate_grad(p: torch.Tensor, grad: torch.Tensor) -> None:
+    """``p.grad`` as autograd's AccumulateGrad leaves it after a backward that gives ``p`` the gradient ``grad``:
+    the tensor itself where its layout is the parameter's (else a copy in the parameter's layout), added to a
+    gradient already there."""
+    if p.grad is not None:
+        p.grad += grad
+    elif grad.stride() == p.stride():
+        p.grad = grad
+    else:
+        p.grad = torch.empty_like(p).copy_(grad)
+
+
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
                   max_grad_norm: float, grad_clip: str) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
@@ -199,17 +211,24 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     The gradients are cleared (``set_to_none``), their norms taken (``_group_norms``) and Adam stepped
     (``fused_adam_step``, else each optimiser's ``step()``) for all optimisers at once: the same values as
     ``zero_grad``, ``get_total_norm`` and ``step()`` per optimiser, without three rounds of Python and
-    profiler scopes of each per update.
+    profiler scopes of each per update. Where the loss's C++ step applies, its terms and gradients come from
+    one call (``FusedSACLoss.objective_and_gradients``) instead of ``loss(batch)`` and ``backward``: the same
+    values, without the autograd graph and engine.
     """
     if grad_clip not in GRAD_CLIPS:
         raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
-    loss_td = loss(batch)
-    total = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
+    # the C++ step's terms and gradients in one call where they are what loss(batch) and backward give
+    direct = loss.objective_and_gradients(batch) if isinstance(loss, FusedSACLoss) else None
+    loss_td = loss(batch) if direct is None else direct[0]
     groups = {name: [p for group in opt.param_groups for p in group["params"]] for name, opt in optimizers.items()}
     for group in groups.values():
         for p in group:
             p.grad = None
-    total.backward()
+    if direct is None:
+        sum(v for k, v in loss_td.items() if k.startswith("loss_")).backward()
+    else:
+        for p, grad in direct[1].items():
+            _accumulate_grad(p, grad)
     params = {name: [p for p in group if p.grad is not None] for name, group in groups.items()}
     stepped = [p for group in params.values() for p in group]
     norms = _group_norms(params)

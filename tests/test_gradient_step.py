@@ -181,3 +181,21 @@ def test_foreach_soft_update_moves_the_targets_exactly_as_torchrl_soft_update():
             assert any(not torch.equal(a, b) for a, b in zip(before, targets(loss)))
         for a, b in zip(targets(foreach_loss), targets(torch_loss), strict=True):
             assert torch.equal(a, b)
+
+
+def test_gradient_steps_by_the_direct_path_are_those_of_the_module_call_and_backward_bit_for_bit(cpp_step):
+    """The C++ step's one-call terms and gradients (``objective_and_gradients``) against ``loss(batch)`` and
+    ``backward`` (the direct path turned off on one copy): the same returned figures and parameters."""
+    runs = []
+    for direct in (True, False):
+        torch.manual_seed(1)
+        loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
+        assert loss.native
+        loss.direct_gradients = direct
+        optimizers = make_optimizers(loss, OptimSection())
+        torch.manual_seed(7)
+        outs = [gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, "joint")
+                for _ in range(4)]
+        runs.append((outs, [p.detach().clone() for p in loss.parameters()]))
+    assert runs[0][0] == runs[1][0]
+    assert all(torch.equal(a, b) for a, b in zip(runs[0][1], runs[1][1]))

@@ -223,3 +223,81 @@ def test_a_second_backward_through_the_cpp_step_says_it_is_not_supported(cpp_ste
     total.backward(retain_graph=True)
     with pytest.raises(RuntimeError, match="runs once per forward"):
         total.backward()
+
+
+def _module_call_and_backward(loss, batch):
+    """``loss(batch)`` and the gradients ``backward`` of its ``loss_*`` sum leaves, per parameter (draws seeded)."""
+    for p in loss.parameters():
+        p.grad = None
+    torch.manual_seed(2)
+    out = loss(batch)
+    sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+    return out.detach(), {p: p.grad for p in loss.parameters() if p.grad is not None}
+
+
+@pytest.mark.parametrize("loss_class, coach_rows, layer_norm", [
+    (CoachedSACLoss, COACH_ROWS, False), (CoachedSACLoss, COACH_ROWS, True), (CoachedSACLoss, 0, False),
+    (FusedSACLoss, COACH_ROWS, False)], ids=["coached", "coached_layer_norm", "no_coach_rows", "fused"])
+def test_objective_and_gradients_are_the_module_call_and_its_backward_bit_for_bit(loss_class, coach_rows,
+                                                                                   layer_norm, cpp_step):
+    loss, _ = _pair(loss_class, layer_norm=layer_norm)
+    values, grads = _module_call_and_backward(loss, _batch(coach_rows))
+    batch = _batch(coach_rows)
+    torch.manual_seed(2)
+    direct_values, direct_grads = loss.objective_and_gradients(batch)
+    assert direct_values.keys() == values.keys()
+    for key in values.keys():
+        assert torch.equal(direct_values[key], values[key]), key
+        assert not direct_values[key].requires_grad, key
+    assert torch.equal(batch.get("td_error"), _run(loss, _batch(coach_rows))[2])  # the priority key, as the call
+    assert direct_grads.keys() == grads.keys() and len(grads) > 0
+    for p, grad in grads.items():
+        assert torch.equal(direct_grads[p], grad)
+
+
+def test_parameters_that_do_not_require_grad_get_no_gradient_from_the_direct_path(cpp_step):
+    loss, _ = _pair()
+    loss.log_alpha.requires_grad_(False)
+    for p in loss.actor_network_params.values(True, True):
+        p.requires_grad_(False)
+    values, grads = _module_call_and_backward(loss, _batch())
+    torch.manual_seed(2)
+    _, direct_grads = loss.objective_and_gradients(_batch())
+    assert direct_grads.keys() == grads.keys() and loss.log_alpha not in direct_grads
+    assert all(torch.equal(direct_grads[p], g) for p, g in grads.items())
+
+
+def test_a_subclass_with_its_own_forward_takes_the_module_call_and_backward(cpp_step):
+    class WithL2(CoachedSACLoss):  # an extra term the C++ step does not know
+        def forward(self, tensordict):
+            out = super().forward(tensordict)
+            out.set("loss_l2", sum(p.pow(2).sum() for p in self.actor_network_params.values(True, True)))
+            return out
+
+    class Renamed(CoachedSACLoss):  # no forward of its own: the C++ step's gradients are its gradients
+        pass
+
+    assert not WithL2.direct_gradients and Renamed.direct_gradients
+    loss = WithL2(*_networks(nn.ReLU, False), coach_policy=_networks(nn.ReLU, False)[0], kl_coef=0.6)
+    loss.make_value_estimator(gamma=0.9)
+    assert loss.native and loss.objective_and_gradients(_batch()) is None
+    renamed = Renamed(*_networks(nn.ReLU, False), coach_policy=_networks(nn.ReLU, False)[0], kl_coef=0.6)
+    renamed.make_value_estimator(gamma=0.9)
+    assert renamed.objective_and_gradients(_batch()) is not None
+
+
+def test_forward_hooks_or_no_grad_mode_turn_the_direct_path_off(cpp_step):
+    loss, python = _pair()
+    assert python.objective_and_gradients(_batch()) is None  # no C++ step
+    with torch.no_grad():
+        assert loss.objective_and_gradients(_batch()) is None
+    handle = loss.register_forward_hook(lambda module, args, out: out)
+    assert loss.objective_and_gradients(_batch()) is None
+    handle.remove()
+    assert loss.objective_and_gradients(_batch()) is not None
+
+
+def test_the_direct_path_warns_as_the_module_call_where_the_targets_have_no_updater(cpp_step):
+    loss, _ = _pair()  # no SoftUpdate made for it: TorchRL's forward pre-hook warns at each call
+    with pytest.warns(UserWarning, match="target network"):
+        loss.objective_and_gradients(_batch())

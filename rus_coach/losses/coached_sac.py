@@ -108,10 +108,18 @@ class CoachedSACLoss(FusedSACLoss):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._runs_fused():
             return super().forward(tensordict).update(self.policy_kl.terms(tensordict))
-        if self._runs_native(tensordict):  # the SAC terms and the KL in one C++ step
-            mask, marked = self.policy_kl.marked_rows(tensordict)
-            coach = self.policy_kl.coach_loc_scale(tensordict) if marked > 0 else None
-            out, loss_kl, kl = self.native_terms(tensordict, coach, mask.float() if coach else None, self.kl_coef)
-            return out.update(self.policy_kl.terms_from(loss_kl, kl, mask, marked))
+        if self._runs_native(tensordict):
+            return self._native_forward(tensordict)
         policy, next_policy = self.policy_pair(tensordict)  # pi_theta(. | s): shared by the actor term and the KL
         return self.sac_terms(tensordict, policy, next_policy).update(self.policy_kl.terms(tensordict, policy))
+
+    direct_gradients = True  # its forward adds the KL term, which the C++ step computes (_native_forward)
+
+    def _native_forward(self, tensordict: TensorDictBase,
+                        gradients: dict[torch.Tensor, torch.Tensor] | None = None) -> TensorDictBase:
+        """The SAC terms and the KL in one C++ step (``gradients``: as in ``FusedSACLoss.native_terms``)."""
+        mask, marked = self.policy_kl.marked_rows(tensordict)
+        coach = self.policy_kl.coach_loc_scale(tensordict) if marked > 0 else None
+        out, loss_kl, kl = self.native_terms(tensordict, coach, mask.float() if coach else None, self.kl_coef,
+                                             gradients=gradients)
+        return out.update(self.policy_kl.terms_from(loss_kl, kl, mask, marked))

@@ -42,7 +42,9 @@ from tensordict.utils import NestedKey
 from torch import nn
 from torchrl.modules import MLP, TanhNormal
 from torchrl.modules.distributions.utils import safetanh_noeps
+from torch.nn.modules.module import _global_forward_hooks, _global_forward_pre_hooks
 from torchrl.objectives import SACLoss
+from torchrl.objectives.common import _updater_check_forward_prehook
 from torchrl.objectives.utils import distance_loss
 from torchrl.objectives.value import TD0Estimator
 
@@ -288,13 +290,18 @@ class FusedSACLoss(SACLoss):
         return True
 
     def native_terms(self, tensordict: TensorDictBase, coach: tuple[torch.Tensor, torch.Tensor] | None = None,
-                     coach_mask: torch.Tensor | None = None, kl_coef: float = 0.0
+                     coach_mask: torch.Tensor | None = None, kl_coef: float = 0.0,
+                     gradients: dict[torch.Tensor, torch.Tensor] | None = None
                      ) -> tuple[TensorDictBase, torch.Tensor, torch.Tensor]:
         """``sac_terms`` by the C++ step (``rus_coach.losses.native_sac``), with the KL pull towards ``coach``
         = (loc, scale) of the coach policy on the rows where the float ``coach_mask`` [B] is 1, if given.
 
         Returns the SAC out keys (as ``sac_terms``), loss_coach_kl (kl_coef times the mean KL over marked
         rows) and that mean KL (a diagnostic); the priority key is set on ``tensordict`` as in ``sac_terms``.
+
+        ``gradients`` (a dict, see :meth:`objective_and_gradients`): run the step's backward at once, with the
+        incoming gradient 1 for each term (the sum of the ``loss_*`` terms), and put each parameter's gradient
+        into it; the terms then come back without an autograd graph.
         """
         keys = self.value_estimator.tensor_keys
         next_td = tensordict.get("next")
@@ -355,8 +362,18 @@ class FusedSACLoss(SACLoss):
 
         positions = (*actor_slots, *(len(actor_flat) + i for i in critic_slots), len(actor_flat) + len(critic_flat))
         step = native_module().SacStep()
-        loss_actor, loss_qvalue, loss_alpha, loss_kl, kl, td_error, log_prob = NativeSACTerms.apply(
-            step, arguments, positions, *parameters)
+        if gradients is None:
+            loss_actor, loss_qvalue, loss_alpha, loss_kl, kl, td_error, log_prob = NativeSACTerms.apply(
+                step, arguments, positions, *parameters)
+        else:  # what autograd would do with NativeSACTerms under total.backward(), without its graph
+            with torch.no_grad():
+                loss_actor, loss_qvalue, loss_alpha, loss_kl, kl, td_error, log_prob = step.forward(
+                    *arguments(parameters))
+                one = torch.ones((), dtype=loss_actor.dtype)
+                grads = step.backward(one, one, one, one)
+            for parameter, position in zip(parameters, positions):
+                if parameter.requires_grad:
+                    gradients[parameter] = grads[position]
         tensordict.set(self.tensor_keys.priority, td_error)
         out = TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
                           "alpha": alpha, "entropy": (-log_prob).mean()}, batch_size=[])
@@ -367,8 +384,44 @@ class FusedSACLoss(SACLoss):
         if not self._runs_fused():
             return super().forward(tensordict)
         if self._runs_native(tensordict):
-            return self.native_terms(tensordict)[0]
+            return self._native_forward(tensordict)
         return self.sac_terms(tensordict, *self.policy_pair(tensordict))
+
+    def _native_forward(self, tensordict: TensorDictBase,
+                        gradients: dict[torch.Tensor, torch.Tensor] | None = None) -> TensorDictBase:
+        """``forward``'s out keys by the C++ step (``gradients``: as in :meth:`native_terms`)."""
+        return self.native_terms(tensordict, gradients=gradients)[0]
+
+    direct_gradients = True
+    """Whether :meth:`objective_and_gradients` may compute this class's gradients without autograd: False for a
+    subclass that writes its own ``forward`` (it may add terms the C++ step does not know), unless it sets it."""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "forward" in cls.__dict__ and "direct_gradients" not in cls.__dict__:
+            cls.direct_gradients = False
+
+    def objective_and_gradients(self, tensordict: TensorDictBase
+                                ) -> tuple[TensorDictBase, dict[torch.Tensor, torch.Tensor]] | None:
+        """``self(tensordict)``'s out keys (without autograd graph) and, per parameter that requires grad, the
+        gradient of the sum of its ``loss_*`` terms: what ``self(tensordict)`` and ``backward`` of that sum give,
+        by one C++ forward and backward with no autograd graph or engine between them.
+
+        None (nothing computed) where that would not be what the module call does: the call would not take the
+        C++ step, a subclass writes its own ``forward`` (``direct_gradients``), forward hooks other than
+        TorchRL's target-update check are registered, grad mode is off, or no parameter requires grad; the
+        caller then runs the module and ``backward`` (``rus_coach.sac.gradient_step`` does).
+        """
+        pre_hooks = list(self._forward_pre_hooks.values())
+        if not (self.direct_gradients and torch.is_grad_enabled()) or self._forward_hooks \
+                or any(hook is not _updater_check_forward_prehook for hook in pre_hooks) \
+                or _global_forward_hooks or _global_forward_pre_hooks \
+                or not any(p.requires_grad for p in self.parameters()) or not self._runs_native(tensordict):
+            return None
+        for hook in pre_hooks:  # the module call's own check (it warns where the targets have no updater)
+            hook(self, (tensordict,))
+        gradients = {}
+        return self._native_forward(tensordict, gradients), gradients
 
     def policy_pair(self, tensordict: TensorDictBase) -> tuple[tuple[torch.Tensor, torch.Tensor], tuple | None]:
         """(loc, scale) of pi_theta(. | s) (differentiable) and, where one actor pass computes both, of
