@@ -200,6 +200,15 @@ def _accumulate_grad(p: torch.Tensor, grad: torch.Tensor) -> None:
         p.grad = torch.empty_like(p).copy_(grad)
 
 
+def _clip_grads(params: list[torch.Tensor], max_norm: float, total_norm: torch.Tensor) -> None:
+    """``clip_grads_with_norm_``, which leaves the gradients as they are where its clamped coefficient
+    min(max_norm / (norm + 1e-6), 1) is 1 (times 1 changes no float): on the CPU that coefficient is read
+    first (no device sync) and the pass over the gradients is left out."""
+    if total_norm.device.type == "cpu" and float(torch.clamp(max_norm / (total_norm + 1e-6), max=1.0)) == 1.0:
+        return
+    torch.nn.utils.clip_grads_with_norm_(params, max_norm, total_norm)
+
+
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
                   max_grad_norm: float, grad_clip: str) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
@@ -234,11 +243,11 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     norms = _group_norms(params)
     if grad_clip == "joint":
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
-        torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)
+        _clip_grads(stepped, max_grad_norm, joint_norm)
     else:
         for name, group in params.items():
             if group:
-                torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
+                _clip_grads(group, max_grad_norm, norms[name])
     if not fused_adam_step(optimizers.values()):
         for opt in optimizers.values():
             opt.step()

@@ -199,3 +199,21 @@ def test_gradient_steps_by_the_direct_path_are_those_of_the_module_call_and_back
         runs.append((outs, [p.detach().clone() for p in loss.parameters()]))
     assert runs[0][0] == runs[1][0]
     assert all(torch.equal(a, b) for a, b in zip(runs[0][1], runs[1][1]))
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.0, 2.0], ids=["under", "at", "over"])
+def test_clipping_leaves_gradients_under_the_norm_as_they_are_and_scales_those_over_as_torch_does(scale):
+    from rus_coach.sac import _clip_grads
+
+    generator = torch.Generator().manual_seed(3)
+    grads = [torch.randn(7, 5, generator=generator), torch.randn(5, generator=generator)]
+    norm = torch.nn.utils.get_total_norm(grads)
+    max_norm = float(norm) / scale  # the norm at `scale` times the ceiling
+    ours = [torch.nn.Parameter(torch.zeros_like(g)) for g in grads]
+    torchs = [torch.nn.Parameter(torch.zeros_like(g)) for g in grads]
+    for a, b, g in zip(ours, torchs, grads):
+        a.grad, b.grad = g.clone(), g.clone()
+    _clip_grads(ours, max_norm, norm)
+    torch.nn.utils.clip_grads_with_norm_(torchs, max_norm, norm)
+    assert all(torch.equal(a.grad, b.grad) for a, b in zip(ours, torchs))
+    assert all(torch.equal(a.grad, g) for a, g in zip(ours, grads)) == (scale < 1.0)  # at the ceiling: 1e-6 below 1

@@ -121,7 +121,7 @@ std::vector<Tensor> stack_backward(const Layers& L, StackTape& tape, Tensor grad
     grad = at::matmul(grad, L.weight[i]);
     const size_t k = static_cast<size_t>(i - 1);
     if (L.activation[k] == 0) {
-      grad = at::threshold_backward(grad, tape.act_out[k], 0);
+      at::threshold_backward_out(grad, grad, tape.act_out[k], 0);  // in place: grad is the product's own
     } else {
       grad = at::tanh_backward(grad, tape.act_out[k]);
     }
