@@ -40,17 +40,21 @@ from tensordict.nn import NormalParamExtractor, TensorDictModule, dispatch
 from tensordict.nn.utils import biased_softplus
 from tensordict.utils import NestedKey
 from torch import nn
+from torch.nn.modules.module import _global_forward_hooks, _global_forward_pre_hooks
 from torchrl.modules import MLP, TanhNormal
 from torchrl.modules.distributions.utils import safetanh_noeps
-from torch.nn.modules.module import _global_forward_hooks, _global_forward_pre_hooks
 from torchrl.objectives import SACLoss
-from torchrl.objectives.common import _updater_check_forward_prehook
+from torchrl.objectives import common as torchrl_loss_common
 from torchrl.objectives.utils import distance_loss
 from torchrl.objectives.value import TD0Estimator
 
 from rus_coach.losses.mlp_stack import StackLayout, activations, layer_params, mlp_stack, supports
 from rus_coach.losses.native_sac import NativeSACTerms, NativeUnavailable, native_module
 
+
+_TARGET_UPDATER_CHECK = getattr(torchrl_loss_common, "_updater_check_forward_prehook", None)
+"""The forward pre-hook every TorchRL loss registers (it warns where the targets have no updater), run as is by
+``objective_and_gradients``; a private name of the pinned TorchRL: where it is gone, any pre-hook keeps the module call."""
 
 DISTANCES = ("l2", "smooth_l1", "l1")
 """The critic losses (``distance_loss``'s ``loss_function``) the C++ step implements, by its codes 0, 1, 2."""
@@ -414,7 +418,7 @@ class FusedSACLoss(SACLoss):
         """
         pre_hooks = list(self._forward_pre_hooks.values())
         if not (self.direct_gradients and torch.is_grad_enabled()) or self._forward_hooks \
-                or any(hook is not _updater_check_forward_prehook for hook in pre_hooks) \
+                or any(hook is not _TARGET_UPDATER_CHECK for hook in pre_hooks) \
                 or _global_forward_hooks or _global_forward_pre_hooks \
                 or not any(p.requires_grad for p in self.parameters()) or not self._runs_native(tensordict):
             return None

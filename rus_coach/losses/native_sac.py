@@ -8,7 +8,9 @@ torch's default generator, and is one autograd node: its forward returns the
 loss terms, its backward takes their incoming gradients and returns the
 parameters' gradients, so ``loss.backward()``, extra terms a user adds, and the
 gradient isolation of each term work as before (``tests/test_native_sac.py``
-checks values and gradients against the Python code).
+checks values and gradients against the Python code). Where nothing but the loss's own terms
+reach the objective, ``FusedSACLoss.objective_and_gradients`` runs the step's forward and
+backward in one go without that node (``rus_coach.sac.gradient_step`` takes it).
 
 The extension is compiled on first use and cached per machine
 (``rus_coach.native_build``); where it cannot be built, ``native_module()``
