@@ -1,5 +1,7 @@
 """The C++ SAC step (rus_coach/losses/native_sac.cpp) gives the Python code's values and gradients, term by term."""
 
+import warnings
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -260,7 +262,7 @@ def test_parameters_that_do_not_require_grad_get_no_gradient_from_the_direct_pat
     loss.log_alpha.requires_grad_(False)
     for p in loss.actor_network_params.values(True, True):
         p.requires_grad_(False)
-    values, grads = _module_call_and_backward(loss, _batch())
+    _, grads = _module_call_and_backward(loss, _batch())
     torch.manual_seed(2)
     _, direct_grads = loss.objective_and_gradients(_batch())
     assert direct_grads.keys() == grads.keys() and loss.log_alpha not in direct_grads
@@ -298,6 +300,16 @@ def test_forward_hooks_or_no_grad_mode_turn_the_direct_path_off(cpp_step):
 
 
 def test_the_direct_path_warns_as_the_module_call_where_the_targets_have_no_updater(cpp_step):
-    loss, _ = _pair()  # no SoftUpdate made for it: TorchRL's forward pre-hook warns at each call
-    with pytest.warns(UserWarning, match="target network"):
-        loss.objective_and_gradients(_batch())
+    """No SoftUpdate made for the loss: TorchRL warns from its forward pre-hook and from reading the target
+    parameters; the direct path gives the same warnings, from the same lines, as the module call."""
+    loss, _ = _pair()
+
+    def warned(call) -> list:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call(_batch())
+        return [(w.category, str(w.message), w.filename, w.lineno) for w in caught]
+
+    module_call = warned(loss)
+    assert len({line for *_, line in module_call}) >= 2  # the pre-hook's and the target parameters'
+    assert warned(loss.objective_and_gradients) == module_call

@@ -177,8 +177,11 @@ class CovarianceRowConv(nn.Module):
         return rows.transpose(0, 1).reshape(cov.shape[0], -1, 1, 1)
 
 
-def _inference_replacement(module: nn.Module) -> nn.Module | None:
-    """The faster equivalent :meth:`QualityNet.for_inference` puts in place of ``module`` (None: keep it)."""
+def _inference_replacement(parent: nn.Module, name: str, module: nn.Module) -> nn.Module | None:
+    """The faster equivalent :meth:`QualityNet.for_inference` puts in place of ``module``, the child ``name`` of
+    ``parent`` (None: keep it); the row convolution is known by its place in :class:`SecondOrderAttention`."""
+    if isinstance(parent, SecondOrderAttention) and name == "row_conv":
+        return CovarianceRowConv(module)
     if PairMaxPool2d.replaces(module):
         return PairMaxPool2d()
     if PointwiseConv2d.replaces(module):
@@ -353,8 +356,7 @@ class QualityNet(nn.Module):
                         module[i + 1] = nn.Identity()
         for module in list(fused.modules()):
             for name, child in module.named_children():
-                replacement = (CovarianceRowConv(child) if isinstance(module, SecondOrderAttention)
-                               and name == "row_conv" else _inference_replacement(child))
+                replacement = _inference_replacement(module, name, child)
                 if replacement is not None:
                     setattr(module, name, replacement)
         return fused.to(memory_format=torch.channels_last)
