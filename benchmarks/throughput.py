@@ -88,9 +88,22 @@ def machine() -> dict:
     import numba
 
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpu_model": cpu_model(), "cpu_capability": torch.backends.cpu.get_cpu_capability(),
             "cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(),
             "numba_threads": numba.get_num_threads(), "torch": torch.__version__,
             "python": platform.python_version()}
+
+
+def cpu_model() -> str:
+    """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere: the
+    machines this benchmark runs on change between sessions, and the matmul rate with them."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 # ---------------------------------------------------------------- 2. the update against the matmul rate
@@ -483,7 +496,8 @@ def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
         "# Training throughput", "",
-        f"Command: `{command}`  ", f"Machine: {m['processor']}, {m['cpus']} CPUs, torch {m['torch']} "
+        f"Command: `{command}`  ", f"Machine: {m['processor']}, {m.get('cpu_model', '?')} ({m.get('cpu_capability', '?')} kernels), "
+        f"{m['cpus']} CPUs, torch {m['torch']} "
         f"({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
         f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
         f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "

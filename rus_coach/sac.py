@@ -124,9 +124,13 @@ def _adam_settings(group: dict) -> tuple:
             group["fused"], group["capturable"], group["differentiable"], group.get("decoupled_weight_decay", False))
 
 
-def fused_adam_step(optimizers) -> bool:
+def fused_adam_step(optimizers, grad_scale: torch.Tensor | None = None) -> bool:
     """Step fused Adam optimisers with one kernel call over all their parameters; False (nothing done) where that
     would not be what each ``opt.step()`` does, which the caller then calls.
+
+    ``grad_scale``: a 0-dim float tensor the kernel divides every gradient by before its step (and writes the
+    quotient back to ``p.grad``), as a gradient scaler's unscaling does; ``gradient_step`` passes the reciprocal
+    of a joint clip's coefficient, so the clip needs no pass of its own.
 
     Each ``torch.optim.Adam(fused=True)`` step is a round of Python, a profiler scope and one
     ``_fused_adam_`` call over its own tensors; the kernel updates each tensor from its own state
@@ -170,7 +174,7 @@ def fused_adam_step(optimizers) -> bool:
     lr, (beta1, beta2), eps, weight_decay, _, maximize, _, _, _, decoupled = settings
     params, grads, exp_avgs, exp_avg_sqs, steps = tensors
     with torch.no_grad():  # as Adam.step runs it
-        _fused_adam(params, grads, exp_avgs, exp_avg_sqs, [], steps, None, None, amsgrad=False, has_complex=False,
+        _fused_adam(params, grads, exp_avgs, exp_avg_sqs, [], steps, grad_scale, None, amsgrad=False, has_complex=False,
                     beta1=beta1, beta2=beta2, lr=lr, weight_decay=weight_decay, eps=eps, maximize=maximize,
                     capturable=False, differentiable=False, decoupled_weight_decay=decoupled)
     return True
@@ -200,13 +204,18 @@ def _accumulate_grad(p: torch.Tensor, grad: torch.Tensor) -> None:
         p.grad = torch.empty_like(p).copy_(grad)
 
 
+def _clip_coefficient(max_norm: float, total_norm: torch.Tensor) -> torch.Tensor | None:
+    """``clip_grads_with_norm_``'s clamped coefficient min(max_norm / (norm + 1e-6), 1), or None where it is 1
+    on the CPU (read there without a device sync): times 1 changes no float, so nothing is to be done."""
+    coefficient = torch.clamp(max_norm / (total_norm + 1e-6), max=1.0)
+    return None if total_norm.device.type == "cpu" and float(coefficient) == 1.0 else coefficient
+
+
 def _clip_grads(params: list[torch.Tensor], max_norm: float, total_norm: torch.Tensor) -> None:
-    """``clip_grads_with_norm_``, which leaves the gradients as they are where its clamped coefficient
-    min(max_norm / (norm + 1e-6), 1) is 1 (times 1 changes no float): on the CPU that coefficient is read
-    first (no device sync) and the pass over the gradients is left out."""
-    if total_norm.device.type == "cpu" and float(torch.clamp(max_norm / (total_norm + 1e-6), max=1.0)) == 1.0:
-        return
-    torch.nn.utils.clip_grads_with_norm_(params, max_norm, total_norm)
+    """``clip_grads_with_norm_``, which leaves the gradients as they are where its clamped coefficient is 1
+    (``_clip_coefficient``): the pass over the gradients is left out there."""
+    if _clip_coefficient(max_norm, total_norm) is not None:
+        torch.nn.utils.clip_grads_with_norm_(params, max_norm, total_norm)
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
@@ -220,9 +229,10 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     The gradients are cleared (``set_to_none``), their norms taken (``_group_norms``) and Adam stepped
     (``fused_adam_step``, else each optimiser's ``step()``) for all optimisers at once: the same values as
     ``zero_grad``, ``get_total_norm`` and ``step()`` per optimiser, without three rounds of Python and
-    profiler scopes of each per update. Where the loss's C++ step applies, its terms and gradients come from
-    one call (``FusedSACLoss.objective_and_gradients``) instead of ``loss(batch)`` and ``backward``: the same
-    values, without the autograd graph and engine.
+    profiler scopes of each per update. A joint clip is folded into that fused step (its ``grad_scale``): the
+    clipped gradients to float rounding, without a pass of their own. Where the loss's C++ step applies, its
+    terms and gradients come from one call (``FusedSACLoss.objective_and_gradients``) instead of
+    ``loss(batch)`` and ``backward``: the same values, without the autograd graph and engine.
     """
     if grad_clip not in GRAD_CLIPS:
         raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
@@ -242,13 +252,20 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     stepped = [p for group in params.values() for p in group]
     norms = _group_norms(params)
     if grad_clip == "joint":
+        # one coefficient for every gradient: fused Adam divides by its reciprocal in the step's own pass (the
+        # same clipped gradients to float rounding, g / (1 / c) for g c); else the clip's pass, then each step
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
-        _clip_grads(stepped, max_grad_norm, joint_norm)
+        coefficient = _clip_coefficient(max_grad_norm, joint_norm)
+        stepped_fused = fused_adam_step(optimizers.values(),
+                                        grad_scale=None if coefficient is None else coefficient.reciprocal())
+        if not stepped_fused and coefficient is not None:
+            torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)
     else:
         for name, group in params.items():
             if group:
                 _clip_grads(group, max_grad_norm, norms[name])
-    if not fused_adam_step(optimizers.values()):
+        stepped_fused = fused_adam_step(optimizers.values())
+    if not stepped_fused:
         for opt in optimizers.values():
             opt.step()
     target_updater.step()

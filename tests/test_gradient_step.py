@@ -133,6 +133,37 @@ def test_gradient_steps_take_the_joint_adam_call_and_give_each_optimisers_own_st
     assert fused_adam_step(joint.values())  # the path the updates after the first took
 
 
+def test_a_joint_clip_folded_into_the_fused_step_gives_the_clip_then_each_optimisers_step():
+    """gradient_step with the joint clip (folded into the fused Adam call from the second update on, as its
+    grad_scale) against zero_grad, one joint norm, clip_grads_with_norm_ and step() per optimiser: the same
+    returned norms bit for bit, the clipped gradients and the parameters to float rounding, and a clip that
+    really shrank the gradients (the critics' batch explodes)."""
+    joint_loss, joint = _seeded_setup()
+    own_loss, own = _seeded_setup()
+    joint_updater, own_updater = SoftUpdate(joint_loss, eps=0.9), SoftUpdate(own_loss, eps=0.9)
+    batch = _exploding_critic_batch()
+    for _ in range(3):
+        torch.manual_seed(7)
+        out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "joint")
+        _gradients(own_loss, own, batch)
+        groups = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
+                  for name, opt in own.items()}
+        norms = {name: torch.nn.utils.get_total_norm([p.grad for p in params]) for name, params in groups.items()}
+        assert all(out[f"grad_norm_{name}"] == float(norm) for name, norm in norms.items())
+        joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
+        assert float(joint_norm) > 100 * MAX_NORM
+        torch.nn.utils.clip_grads_with_norm_([p for params in groups.values() for p in params], MAX_NORM, joint_norm)
+        for opt in own.values():
+            opt.step()
+        own_updater.step()
+        for a, b in zip(joint_loss.parameters(), own_loss.parameters(), strict=True):
+            torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+            if b.grad is not None:
+                torch.testing.assert_close(a.grad, b.grad, rtol=1e-6, atol=1e-9)
+    assert fused_adam_step(joint.values())  # the path the updates after the first took
+    assert any(not torch.equal(a, b) for a, b in zip(joint_loss.parameters(), _seeded_setup()[0].parameters()))
+
+
 @pytest.mark.parametrize("case", ["foreach", "another_lr", "step_hook", "scheduler", "amsgrad", "tensor_lr"])
 def test_fused_adam_step_leaves_what_it_cannot_reproduce_to_each_optimisers_step(case):
     loss, optimizers = _seeded_setup(fused_adam=case != "foreach")
