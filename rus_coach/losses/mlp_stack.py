@@ -54,6 +54,13 @@ ACTIVATIONS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
 """The hidden activations ``mlp_stack`` differentiates by hand."""
 
 
+def _input_grad(grad: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """grad @ weight, the layer input's gradient; for a one-output layer (a critic's head) the same numbers as
+    the broadcast product grad * weight (one multiplication per element, no sum), which is 3x faster there than
+    MKL's product with an inner dimension of 1."""
+    return grad * weight if weight.shape[-2] == 1 else grad @ weight
+
+
 def supports(plan: list) -> bool:
     """Whether an MLP plan is Linear [-> LayerNorm] -> ReLU or Tanh ... -> Linear, which ``mlp_stack`` runs."""
     steps = [step[0] if step[0] != "act" else ("act" if type(step[1]) in ACTIVATIONS else "other") for step in plan]
@@ -157,12 +164,14 @@ class _MLPStack(torch.autograd.Function):
             flat_grads[4 * i + 1] = g_rows.sum(-2)
             if i == 0:
                 if layout.input_rows is not None and ctx.has_port:
+                    # (W_port^T grad^T)^T: MKL runs the narrow [rows, port] product 3-4x faster this way round
                     w = weights[0][..., layout.input_cols]
-                    port_grad = grad[..., layout.input_rows, :] @ w
+                    port_grad = (w.transpose(-1, -2) @ grad[..., layout.input_rows, :].transpose(-1, -2)
+                                 ).transpose(-1, -2)
                     if stacked:
                         port_grad = port_grad.sum(0)
                 break
-            grad = grad @ weights[i]
+            grad = _input_grad(grad, weights[i])
             if ctx.acts[i - 1] == "relu":  # autograd's ReLU and Tanh backward, from their outputs
                 grad = torch.ops.aten.threshold_backward(grad, act_out[i - 1], 0)
             else:

@@ -111,14 +111,16 @@ std::vector<Tensor> stack_backward(const Layers& L, StackTape& tape, Tensor grad
     grads[4 * i] = at::matmul(g_rows.transpose(-1, -2), h_rows);
     grads[4 * i + 1] = g_rows.sum(-2);
     if (i == 0) {
-      if (port_rows) {
+      if (port_rows) {  // (W_port^T grad^T)^T, as mlp_stack.py takes it (the narrow product is faster so)
         Tensor w = L.weight[0].narrow(-1, port_col, port_width);
-        Tensor g = at::matmul(grad.narrow(-2, weight_rows, grad.size(-2) - weight_rows), w);
+        Tensor g_port = grad.narrow(-2, weight_rows, grad.size(-2) - weight_rows);
+        Tensor g = at::matmul(w.transpose(-1, -2), g_port.transpose(-1, -2)).transpose(-1, -2);
         *port_grad = stacked ? g.sum(0) : g;
       }
       break;
     }
-    grad = at::matmul(grad, L.weight[i]);
+    // mlp_stack._input_grad: a one-output layer's product is the broadcast product (the same numbers)
+    grad = L.weight[i].size(-2) == 1 ? grad * L.weight[i] : at::matmul(grad, L.weight[i]);
     const size_t k = static_cast<size_t>(i - 1);
     if (L.activation[k] == 0) {
       at::threshold_backward_out(grad, grad, tape.act_out[k], 0);  // in place: grad is the product's own
@@ -148,7 +150,7 @@ Tensor plain_forward(const Layers& L, const Tensor& x) {
       h = at::layer_norm(h, {h.size(-1)}, {}, {}, L.eps[i]);
       h = h * expand_rows(L.norm_weight[i], L.stacked) + expand_rows(L.norm_bias[i], L.stacked);
     }
-    h = L.activation[i] == 0 ? at::relu(h) : at::tanh(h);
+    h = L.activation[i] == 0 ? h.relu_() : h.tanh_();  // h is this layer's own output
   }
   return h;
 }
