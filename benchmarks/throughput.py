@@ -114,6 +114,23 @@ def matmul_rate(size: tuple[int, int, int] = (256, 256, 256), seconds: float = 1
     return 2 * m * k * n / matmul_sequence_s([((m, k), (k, n))], seconds)
 
 
+def memory_bandwidth(megabytes: int = 16, seconds: float = 0.1) -> float:
+    """Bytes/s of ``copy_`` between two float tensors of ``megabytes`` each, beyond a core's caches (bytes read
+    plus written; the best of five timed loops): the machine's memory phase, which slows the update's passes
+    (and the env, and TorchRL's update) while the in-cache matmul rate stays put (docs/performance.md)."""
+    source = torch.empty(megabytes * 2**20 // 4).normal_(generator=torch.Generator().manual_seed(0))
+    target = torch.empty_like(source)
+    target.copy_(source)
+    loops = max(int(seconds / 5 / 1e-3), 2)  # about 1 ms per copy at 30 GB/s
+    best = float("inf")
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(loops):
+            target.copy_(source)
+        best = min(best, (time.perf_counter() - start) / loops)
+    return 2 * source.numel() * 4 / best
+
+
 class CountFlops(TorchDispatchMode):
     """Matmul FLOPs of everything run inside, backward included (torch's flop formulas; ``FlopCounterMode``'s
     module tracker cannot walk TensorDict parameter containers)."""
@@ -227,8 +244,10 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
     rates = []  # the matmul rate beside each round: the rate and the update under the same conditions
     sequences = []  # and the update's own products back to back
+    bandwidths = []  # and the memory phase (a copy beyond the caches)
     for _ in range(rounds):
         rates.append(matmul_rate(seconds=0.2))
+        bandwidths.append(memory_bandwidth())
         sequences.append(matmul_sequence_s(counter.products, seconds=0.2))
         for kind, kind_names in names.items():
             for name in kind_names:
@@ -254,6 +273,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result.update(flops_per_update=flops, matmul_flops_per_s=statistics.median(rates),
                   matmul_flops_per_s_rounds=rates, matmul_shape=[256, 256, 256],
                   matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
+                  memory_bytes_per_s=statistics.median(bandwidths), memory_bytes_per_s_rounds=bandwidths,
                   updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
     result["update_matmul_fraction"] = fraction("fused")
     result["update_matmul_fraction_rounds"] = fraction_rounds("fused")
@@ -466,6 +486,16 @@ def rate_rounds(update: dict) -> str:
             "GFLOP/s), each round's update against its own")
 
 
+def bandwidth_sentence(u: dict) -> str:
+    """The memory phase beside the rounds, where the record has it (records before it do not)."""
+    rounds = u.get("memory_bytes_per_s_rounds")
+    if not rounds:
+        return ""
+    return (f" Memory copy beyond the caches (16 MiB, read plus written) beside each round: "
+            f"{u['memory_bytes_per_s'] / 1e9:.0f} GB/s ({min(rounds) / 1e9:.0f}-{max(rounds) / 1e9:.0f}), the "
+            "machine's memory phase, which the update's passes follow and the matmul rate does not.")
+
+
 def overhead_lines(u: dict) -> list[str]:
     """The overhead paragraph, where the record has the tiny update (records before it do not)."""
     if "update_overhead_ms" not in u:
@@ -496,8 +526,9 @@ def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
         "# Training throughput", "",
-        f"Command: `{command}`  ", f"Machine: {m['processor']}, {m.get('cpu_model', '?')} ({m.get('cpu_capability', '?')} kernels), "
-        f"{m['cpus']} CPUs, torch {m['torch']} "
+        f"Command: `{command}`  ", f"Machine: {m['processor']}, "
+        + (f"{m['cpu_model']} (torch's {m['cpu_capability']} kernels), " if "cpu_model" in m else "")
+        + f"{m['cpus']} CPUs, torch {m['torch']} "
         f"({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
         f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
         f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "
@@ -545,7 +576,8 @@ def markdown(result: dict, command: str) -> str:
               + f"fused / SB3 {u['fused_over_sb3']:.2f}. "
               f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
               f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
-              f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once.", "",
+              f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once."
+              + bandwidth_sentence(u), "",
               *overhead_lines(u), *sequence_lines(u),
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",

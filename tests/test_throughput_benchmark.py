@@ -76,6 +76,7 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     assert 0 < update["update_overhead_ms"] < update["fused_regular_ms"]
     assert update["update_matmul_fraction"] < update["overhead_free_matmul_fraction"]
     assert update["update_matmul_fraction_rounds"] == [update["update_matmul_fraction"]]  # one round
+    assert update["memory_bytes_per_s_rounds"] == [update["memory_bytes_per_s"]] and update["memory_bytes_per_s"] > 1e8
     assert not list(scratch.glob("SB3-*"))
 
 
