@@ -131,3 +131,66 @@ def test_a_checkpoint_of_older_code_restores_the_synthetic_coachs_random_state(t
     again, _ = _program(tmp_path / "b", cache=False)
     again.load_state_dict(state)
     assert again.coach.rng.standard_normal() == program.coach.rng.standard_normal()
+
+
+def _coach_buffer_rows(program, generator, n=150):
+    rows = _transitions(n, generator, is_coach=True)
+    program.buffer.extend(rows)
+    return rows
+
+
+def test_coach_buffer_batches_read_eq6_per_row_as_computed_on_the_batch(tmp_path):
+    """R^c's batches read eq. (6) from the per-row cache of the last session: the per-batch value to float
+    rounding (r_c of the whole buffer in one go against that of 128 rows), until the weights move without a
+    refresh, when the batch computes it again; with the cache off, always the per-batch value."""
+    generator = torch.Generator().manual_seed(4)
+    (cached, _), (direct, _) = _program(tmp_path / "a", True), _program(tmp_path / "b", False)
+    state = generator.get_state()
+    for program in (cached, direct):
+        generator.set_state(state)
+        _coach_buffer_rows(program, generator)
+        _coach_once(program, generator)
+        program._refresh_coach_relabelled()
+    assert len(cached.coach_relabelled) == 150 and len(direct.coach_relabelled) == 0
+    torch.manual_seed(0)
+    sample = cached.coach_batch()
+    with_cache = cached._relabel_coach_rows(sample.clone())[("next", "reward")]
+    per_batch = direct._relabel_coach_rows(sample.clone())[("next", "reward")]
+    torch.testing.assert_close(with_cache, per_batch, rtol=1e-5, atol=1e-6)
+    assert torch.equal(with_cache[:, 0], cached.coach_relabelled[sample.get("index")])
+    assert not torch.allclose(with_cache, sample[("next", "reward")])  # relabelled, not left as it was
+    cached.reward.logits = torch.tensor([0.2, -1.0, 1.0])  # new weights, no refresh: the batch computes it
+    recomputed = cached._relabel_coach_rows(sample.clone())[("next", "reward")]
+    assert torch.equal(recomputed, cached.relabel(sample.clone())[("next", "reward")])
+    assert not torch.equal(recomputed[:, 0], cached.coach_relabelled[sample.get("index")])
+
+
+def test_coaching_steps_batches_come_relabelled_from_the_coach_buffer_cache(tmp_path, monkeypatch):
+    """Between sessions the coaching steps' batches compute no r_c (the bank's distances): they read eq. (6)."""
+    generator = torch.Generator().manual_seed(5)
+    program, _ = _program(tmp_path, True)
+    _coach_buffer_rows(program, generator)
+    _coach_once(program, generator)
+    program._refresh_coach_relabelled()
+
+    def no_coach_reward(*args, **kwargs):
+        raise AssertionError("a coaching step's batch computed r_c although R^c's rows have it cached")
+
+    monkeypatch.setattr(program.reward, "coach_reward", no_coach_reward)
+    batches = list(program.coaching_steps())
+    assert len(batches) == program.config.update.steps
+    for batch in batches:
+        assert torch.equal(batch[("next", "reward")][:, 0], program.coach_relabelled[batch.get("index")])
+
+
+def test_coach_buffer_cache_is_recomputed_on_resume_bit_for_bit(tmp_path):
+    generator = torch.Generator().manual_seed(6)
+    program, replay = _program(tmp_path / "a", True)
+    _coach_buffer_rows(program, generator)
+    _coach_once(program, generator)
+    program._refresh_coach_relabelled()
+    state = program.state_dict()
+    resumed, _ = _program(tmp_path / "b", True)
+    resumed.load_state_dict(state)
+    assert torch.equal(resumed.coach_relabelled, program.coach_relabelled)
+    assert torch.equal(resumed._coach_relabelled_with, program._coach_relabelled_with)

@@ -90,8 +90,9 @@ class CoachRewardSection:
     max_aux_weight: float = MAX_AUX_WEIGHT
     """Upper bound of the learnt w_c and w_Pi (w_u = 1): one rating step of eq. 2, a "small" reward."""
     cache: bool = True
-    """Keep r_c of every transition in R (recomputed after each session, when the coach-state bank changes)
-    instead of computing it on each sampled batch: the same values to float rounding, faster."""
+    """Keep r_c of every transition in R, and eq. (6) of every transition in R and R^c (recomputed after each
+    session, when the coach-state bank and the weights change) instead of computing them on each sampled batch:
+    the same values to float rounding, faster (r_c of a batch costs its rows times the bank's states)."""
 
     def __post_init__(self) -> None:
         positive_number("coaching.reward.width", self.width)

@@ -178,6 +178,8 @@ class CoachingProgram:
         self.replay_coach_reward = torch.zeros(0)  # r_c per row of R, valid from the first session on
         self.replay_relabelled = torch.zeros(0)  # eq. (6) per row of R, for the reward weights in _relabelled_with
         self._relabelled_with: torch.Tensor | None = None  # the reward logits replay_relabelled was computed with
+        self.coach_relabelled = torch.zeros(0)  # eq. (6) per row of R^c, for the reward weights and bank of the
+        self._coach_relabelled_with: torch.Tensor | None = None  # last session (these logits)
 
     @property
     def mixes(self) -> bool:
@@ -206,7 +208,7 @@ class CoachingProgram:
         coach_rows = self.coach_batch() if self.mixes and self.started else None
         sample = self.relabel(sample, from_replay=True)
         if coach_rows is not None:
-            sample = torch.cat([sample, self.relabel(coach_rows)])
+            sample = torch.cat([sample, self._relabel_coach_rows(coach_rows)])
         return sample
 
     def coaching_steps(self) -> Iterator[TensorDict]:
@@ -215,7 +217,7 @@ class CoachingProgram:
         if not self.started or self.mixes:
             return
         for _ in range(self.config.update.steps):
-            yield self.relabel(self.coach_batch())
+            yield self._relabel_coach_rows(self.coach_batch())
 
     def session(self, policy, env_steps: int) -> dict[str, float]:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
@@ -250,6 +252,7 @@ class CoachingProgram:
         self.sessions += 1
         self.next_session += self.config.every
         self._refresh_replay_coach_reward()
+        self._refresh_coach_relabelled()
         judged = {}
         if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
             judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
@@ -275,7 +278,8 @@ class CoachingProgram:
         """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before).
 
         A batch drawn from R (``from_replay``, its ``index`` into R) reads r_c from the per-row
-        cache when there is one; other batches (R^c's) compute it.
+        cache when there is one; other batches compute it (R^c's batches read their own per-row cache of
+        eq. (6) first: ``_relabel_coach_rows``).
         """
         if self.started:
             cached = None
@@ -288,6 +292,28 @@ class CoachingProgram:
                 cached = self.replay_coach_reward[index]
             sample.set(("next", "reward"), self.reward.combined(self._terms(sample, cached)))
         return sample
+
+    def _relabel_coach_rows(self, sample: TensorDict) -> TensorDict:
+        """Eq. (6) on a batch from R^c (its ``index`` into R^c): read from the per-row cache where it was computed
+        with the current weights (``coaching.reward.cache``), else computed on the batch (``relabel``)."""
+        if self.config.reward.cache and self._coach_relabelled_with is not None \
+                and torch.equal(self._coach_relabelled_with, self.reward.logits):
+            sample.set(("next", "reward"), self.coach_relabelled[sample.get("index")].unsqueeze(-1))
+            return sample
+        return self.relabel(sample)
+
+    def _refresh_coach_relabelled(self, chunk: int = 8192) -> None:
+        """Eq. (6) of every row of R^c under the current bank and weights (after a session, or a resume): R^c's
+        rows, the bank and the weights change only in sessions, so its batches read it until the next one."""
+        if not self.config.reward.cache or not self.started or not len(self.buffer):
+            return
+        rows = self.buffer[: len(self.buffer)]
+        values = torch.empty(len(rows))
+        for start in range(0, len(rows), chunk):
+            part = slice(start, min(start + chunk, len(rows)))
+            values[part] = self.reward.combined(self._terms(rows[part]))[:, 0]
+        self.coach_relabelled = values
+        self._coach_relabelled_with = self.reward.logits.detach().clone()
 
     @property
     def _caching(self) -> bool:
@@ -367,3 +393,4 @@ class CoachingProgram:
             self.replay_coach_reward[: len(cached)] = cached
             if self.started and len(self.replay):  # eq. (6) per row follows from the saved r_c and weights
                 self._refresh_replay_relabelled(self.replay[: len(self.replay)])
+        self._refresh_coach_relabelled()  # from the restored R^c, bank and weights: what the session computed
