@@ -253,12 +253,15 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     norms = _group_norms(params)
     if grad_clip == "joint":
         # one coefficient for every gradient: fused Adam divides by its reciprocal in the step's own pass (the
-        # same clipped gradients to float rounding, g / (1 / c) for g c); else the clip's pass, then each step
+        # same clipped gradients to float rounding, g / (1 / c) for g c; the kernel reads a float32 scale, so
+        # other dtypes keep the clip's pass); else the clip's pass, then each step
         joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
         coefficient = _clip_coefficient(max_grad_norm, joint_norm)
-        stepped_fused = fused_adam_step(optimizers.values(),
-                                        grad_scale=None if coefficient is None else coefficient.reciprocal())
-        if not stepped_fused and coefficient is not None:
+        folded = coefficient is not None and coefficient.dtype == torch.float32
+        if coefficient is not None and not folded:
+            torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)
+        stepped_fused = fused_adam_step(optimizers.values(), grad_scale=coefficient.reciprocal() if folded else None)
+        if folded and not stepped_fused:  # the fused call declined (nothing done): the clip, then each step()
             torch.nn.utils.clip_grads_with_norm_(stepped, max_grad_norm, joint_norm)
     else:
         for name, group in params.items():

@@ -164,6 +164,34 @@ def test_a_joint_clip_folded_into_the_fused_step_gives_the_clip_then_each_optimi
     assert any(not torch.equal(a, b) for a, b in zip(joint_loss.parameters(), _seeded_setup()[0].parameters()))
 
 
+def test_a_joint_clip_in_float64_keeps_its_own_pass_and_gives_the_clip_then_each_step_bit_for_bit():
+    """Fused Adam reads a float32 grad_scale: float64 gradients are clipped by their own pass before the step,
+    as clip_grads_with_norm_ then each step() do, bit for bit."""
+    def double_setup():
+        loss, _ = _seeded_setup()
+        loss = loss.double()
+        return loss, make_optimizers(loss, OptimSection())
+
+    (joint_loss, joint), (own_loss, own) = double_setup(), double_setup()
+    joint_updater, own_updater = SoftUpdate(joint_loss, eps=0.9), SoftUpdate(own_loss, eps=0.9)
+    batch = _exploding_critic_batch().apply(lambda t: t.double() if t.is_floating_point() else t)
+    for _ in range(3):
+        torch.manual_seed(7)
+        gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "joint")
+        _gradients(own_loss, own, batch)
+        params = [p for opt in own.values() for group in opt.param_groups for p in group["params"]
+                  if p.grad is not None]
+        norms = [torch.nn.utils.get_total_norm([p.grad for group in opt.param_groups for p in group["params"]
+                                                if p.grad is not None]) for opt in own.values()]
+        torch.nn.utils.clip_grads_with_norm_(params, MAX_NORM, torch.linalg.vector_norm(torch.stack(norms)))
+        for opt in own.values():
+            opt.step()
+        own_updater.step()
+        assert next(joint_loss.parameters()).dtype == torch.float64
+        for a, b in zip(joint_loss.parameters(), own_loss.parameters(), strict=True):
+            assert torch.equal(a, b)
+
+
 @pytest.mark.parametrize("case", ["foreach", "another_lr", "step_hook", "scheduler", "amsgrad", "tensor_lr"])
 def test_fused_adam_step_leaves_what_it_cannot_reproduce_to_each_optimisers_step(case):
     loss, optimizers = _seeded_setup(fused_adam=case != "foreach")
