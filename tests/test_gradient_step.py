@@ -75,6 +75,27 @@ def _gradients(loss, optimizers, batch):
     sum(v for k, v in loss_td.items() if k.startswith("loss_")).backward()
 
 
+def _reference_step(loss, optimizers, updater, batch, grad_clip) -> dict:
+    """What gradient_step stands for, written out: zero_grad, each optimiser's get_total_norm,
+    clip_grads_with_norm_ (each optimiser by its own norm, or all by their joint norm), each step(), the
+    Polyak update. Returns the norms before clipping, per optimiser (and ``joint``)."""
+    _gradients(loss, optimizers, batch)
+    groups = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
+              for name, opt in optimizers.items()}
+    norms = {name: torch.nn.utils.get_total_norm([p.grad for p in params]) for name, params in groups.items()}
+    if grad_clip == "per_optimizer":
+        for name, params in groups.items():
+            torch.nn.utils.clip_grads_with_norm_(params, MAX_NORM, norms[name])
+    else:
+        norms["joint"] = torch.linalg.vector_norm(torch.stack(list(norms.values())))
+        torch.nn.utils.clip_grads_with_norm_([p for params in groups.values() for p in params], MAX_NORM,
+                                             norms["joint"])
+    for opt in optimizers.values():
+        opt.step()
+    updater.step()
+    return norms
+
+
 def _other_adams(loss, **settings):
     """Three fused Adams as make_optimizers makes them, with other settings."""
     return {"actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), fused=True, **settings),
@@ -120,14 +141,8 @@ def test_gradient_steps_take_the_joint_adam_call_and_give_each_optimisers_own_st
     for _ in range(3):
         torch.manual_seed(7)
         out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "per_optimizer")
-        _gradients(own_loss, own, batch)
-        for name, opt in own.items():
-            params = [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
-            norm = torch.nn.utils.get_total_norm([p.grad for p in params])
-            assert out[f"grad_norm_{name}"] == float(norm)
-            torch.nn.utils.clip_grads_with_norm_(params, MAX_NORM, norm)
-            opt.step()
-        own_updater.step()
+        norms = _reference_step(own_loss, own, own_updater, batch, "per_optimizer")
+        assert all(out[f"grad_norm_{name}"] == float(norms[name]) for name in own)
         for a, b in zip(joint_loss.parameters(), own_loss.parameters()):
             assert torch.equal(a, b)
     assert fused_adam_step(joint.values())  # the path the updates after the first took
@@ -145,17 +160,9 @@ def test_a_joint_clip_folded_into_the_fused_step_gives_the_clip_then_each_optimi
     for _ in range(3):
         torch.manual_seed(7)
         out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "joint")
-        _gradients(own_loss, own, batch)
-        groups = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
-                  for name, opt in own.items()}
-        norms = {name: torch.nn.utils.get_total_norm([p.grad for p in params]) for name, params in groups.items()}
-        assert all(out[f"grad_norm_{name}"] == float(norm) for name, norm in norms.items())
-        joint_norm = torch.linalg.vector_norm(torch.stack(list(norms.values())))
-        assert float(joint_norm) > 100 * MAX_NORM
-        torch.nn.utils.clip_grads_with_norm_([p for params in groups.values() for p in params], MAX_NORM, joint_norm)
-        for opt in own.values():
-            opt.step()
-        own_updater.step()
+        norms = _reference_step(own_loss, own, own_updater, batch, "joint")
+        assert all(out[f"grad_norm_{name}"] == float(norms[name]) for name in own)
+        assert float(norms["joint"]) > 100 * MAX_NORM
         for a, b in zip(joint_loss.parameters(), own_loss.parameters(), strict=True):
             torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
             if b.grad is not None:
@@ -178,15 +185,7 @@ def test_a_joint_clip_in_float64_keeps_its_own_pass_and_gives_the_clip_then_each
     for _ in range(3):
         torch.manual_seed(7)
         gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "joint")
-        _gradients(own_loss, own, batch)
-        params = [p for opt in own.values() for group in opt.param_groups for p in group["params"]
-                  if p.grad is not None]
-        norms = [torch.nn.utils.get_total_norm([p.grad for group in opt.param_groups for p in group["params"]
-                                                if p.grad is not None]) for opt in own.values()]
-        torch.nn.utils.clip_grads_with_norm_(params, MAX_NORM, torch.linalg.vector_norm(torch.stack(norms)))
-        for opt in own.values():
-            opt.step()
-        own_updater.step()
+        _reference_step(own_loss, own, own_updater, batch, "joint")
         assert next(joint_loss.parameters()).dtype == torch.float64
         for a, b in zip(joint_loss.parameters(), own_loss.parameters(), strict=True):
             assert torch.equal(a, b)

@@ -307,13 +307,19 @@ class CoachingProgram:
         rows, the bank and the weights change only in sessions, so its batches read it until the next one."""
         if not self.config.reward.cache or not self.started or not len(self.buffer):
             return
-        rows = self.buffer[: len(self.buffer)]
+        self.coach_relabelled = self._combined_by_chunks(self.buffer[: len(self.buffer)], chunk=chunk)
+        self._coach_relabelled_with = self.reward.logits.detach().clone()
+
+    def _combined_by_chunks(self, rows: TensorDict, coach_reward: torch.Tensor | None = None,
+                            chunk: int = 8192) -> torch.Tensor:
+        """Eq. (6) [N] of each row of ``rows``, ``chunk`` rows at a time, with their r_c given per row in
+        ``coach_reward`` (R's cache) or computed against the bank (R^c's rows)."""
         values = torch.empty(len(rows))
         for start in range(0, len(rows), chunk):
             part = slice(start, min(start + chunk, len(rows)))
-            values[part] = self.reward.combined(self._terms(rows[part]))[:, 0]
-        self.coach_relabelled = values
-        self._coach_relabelled_with = self.reward.logits.detach().clone()
+            terms = self._terms(rows[part], None if coach_reward is None else coach_reward[part])
+            values[part] = self.reward.combined(terms)[:, 0]
+        return values
 
     @property
     def _caching(self) -> bool:
@@ -350,10 +356,7 @@ class CoachingProgram:
     def _refresh_replay_relabelled(self, rows: TensorDict, chunk: int = 8192) -> None:
         """Eq. (6) of every row of R from its cached r_c under the current reward weights (after they or r_c
         changed: a session, a resume); relabel reads it while the weights stay these."""
-        for start in range(0, len(rows), chunk):
-            part = slice(start, min(start + chunk, len(rows)))
-            terms = self._terms(rows[part], self.replay_coach_reward[part])
-            self.replay_relabelled[part] = self.reward.combined(terms)[:, 0]
+        self.replay_relabelled[: len(rows)] = self._combined_by_chunks(rows, self.replay_coach_reward, chunk)
         self._relabelled_with = self.reward.logits.detach().clone()
 
     def close(self) -> None:

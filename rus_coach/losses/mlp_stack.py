@@ -56,8 +56,8 @@ ACTIVATIONS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
 
 def _input_grad(grad: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
     """grad @ weight, the layer input's gradient; for a one-output layer (a critic's head) the same numbers as
-    the broadcast product grad * weight (one multiplication per element, no sum), which is 3x faster there than
-    MKL's product with an inner dimension of 1."""
+    the broadcast product grad * weight (one multiplication per element, no sum), which is faster there than
+    MKL's product with an inner dimension of 1 (docs/performance.md)."""
     return grad * weight if weight.shape[-2] == 1 else grad @ weight
 
 
@@ -164,7 +164,8 @@ class _MLPStack(torch.autograd.Function):
             flat_grads[4 * i + 1] = g_rows.sum(-2)
             if i == 0:
                 if layout.input_rows is not None and ctx.has_port:
-                    # (W_port^T grad^T)^T: MKL runs the narrow [rows, port] product 3-4x faster this way round
+                    # (W_port^T grad^T)^T: MKL runs the narrow [rows, port] product faster this way round
+                    # (docs/performance.md)
                     w = weights[0][..., layout.input_cols]
                     port_grad = (w.transpose(-1, -2) @ grad[..., layout.input_rows, :].transpose(-1, -2)
                                  ).transpose(-1, -2)
