@@ -154,6 +154,59 @@ def test_expert_policy_fit_raises_the_likelihood_of_the_coach_actions():
     assert fit_expert_policy(warm, observations, actions, steps=1) < float(before)  # warm start keeps the fit
 
 
+def _modules_path_fit(policy, observations, actions, steps, seed=0, edge=0.999):
+    """The fit written through TorchRL's modules (``get_dist``) and Adam(fused=True), step by step."""
+    params = list(policy.parameters())
+    for p in params:
+        p.requires_grad_(True)
+    optimiser = torch.optim.Adam(params, lr=1e-3, fused=True)
+    generator = torch.Generator().manual_seed(seed)
+    target = actions.clamp(-edge, edge)
+    for _ in range(steps):
+        index = torch.randint(len(target), (min(256, len(target)),), generator=generator)
+        dist = policy.get_dist(TensorDict({"observation": observations[index]}, [len(index)]))
+        nll = -dist.log_prob(target[index]).mean()
+        optimiser.zero_grad()
+        nll.backward()
+        optimiser.step()
+    for p in params:
+        p.requires_grad_(False)
+    return float(nll)
+
+
+class _SplitHeadNet(torch.nn.Module):
+    """A policy body that is not MLP + NormalParamExtractor: loc and scale from two Linear layers."""
+
+    def __init__(self, obs_dim, action_dim):
+        super().__init__()
+        self.loc, self.log_scale = torch.nn.Linear(obs_dim, action_dim), torch.nn.Linear(obs_dim, action_dim)
+
+    def forward(self, observation):
+        return self.loc(observation), self.log_scale(observation).exp()
+
+
+@pytest.mark.parametrize("form", ["actor", "own"])
+def test_expert_fit_takes_the_steps_of_torchrls_modules_bit_for_bit(form):
+    from tensordict.nn import TensorDictModule
+    from torchrl.data import Bounded
+    from torchrl.modules import ProbabilisticActor, TanhNormal
+
+    torch.manual_seed(0)
+    if form == "actor":  # the actor's form: its MLP and distribution called directly
+        policy = make_expert_policy(tiny_actor(4, 2), min_scale=0.3)
+    else:  # any other form goes through get_dist
+        spec = Bounded(-1.0, 1.0, shape=(2,))
+        policy = ProbabilisticActor(TensorDictModule(_SplitHeadNet(4, 2), in_keys=["observation"],
+                                                     out_keys=["loc", "scale"]), in_keys=["loc", "scale"], spec=spec,
+                                    distribution_class=TanhNormal).requires_grad_(False)
+    reference = copy.deepcopy(policy)
+    observations, actions = torch.randn(300, 4), torch.rand(300, 2) * 2 - 1
+    nll = fit_expert_policy(policy, observations, actions, steps=5, seed=3)
+    assert nll == _modules_path_fit(reference, observations, actions, steps=5, seed=3)
+    for fitted, expected in zip(policy.parameters(), reference.parameters()):
+        assert torch.equal(fitted, expected)
+
+
 def test_expert_scale_floor_keeps_the_fit_and_the_kl_finite_on_a_few_saturated_actions():
     torch.manual_seed(0)
     actor = tiny_actor(4, 2)

@@ -10,8 +10,11 @@ from __future__ import annotations
 import copy
 
 import torch
+from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from rus_coach.losses.fused_sac import policy_plan
 
 ACTION_EDGE = 0.999
 """Coach actions are clamped to +-ACTION_EDGE for the fit: at +-1 a tanh-Normal's density is infinite."""
@@ -50,24 +53,43 @@ def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor,
         raise ValueError("fit_expert_policy needs as many observations as actions, at least one")
     if not 0 < action_edge < 1:
         raise ValueError(f"action_edge must be in (0, 1), got {action_edge!r}")
-    from tensordict import TensorDict
-
     params = [p for p in policy.parameters()]
     for p in params:
         p.requires_grad_(True)
-    optimiser = torch.optim.Adam(params, lr=lr)
+    # fused Adam: one kernel over the parameters (the single-tensor loop is a third of a step at these sizes)
+    optimiser = torch.optim.Adam(params, lr=lr, fused=True)
     generator = torch.Generator().manual_seed(seed)
     target = actions.float().clamp(-action_edge, action_edge)
+    log_prob = _log_prob_of(policy)
     nll = torch.tensor(float("nan"))
     for _ in range(steps):
         index = torch.randint(len(target), (min(batch_size, len(target)),), generator=generator)
-        batch = TensorDict({"observation": observations[index].float()}, batch_size=[len(index)])
-        with set_exploration_type(ExplorationType.RANDOM):
-            dist = policy.get_dist(batch)
-        nll = -dist.log_prob(target[index]).mean()
+        nll = -log_prob(observations[index].float(), target[index]).mean()
         optimiser.zero_grad()
         nll.backward()
         optimiser.step()
     for p in params:
         p.requires_grad_(False)
     return float(nll.detach())
+
+
+def _log_prob_of(policy):
+    """log pi(a | s) [B] of ``policy`` for observations [B, D] and actions [B, A], differentiable.
+
+    For the actor's form (``make_sac_models``) its MLP and distribution are called directly
+    (``fused_sac.policy_plan``: the same operations as ``get_dist``, without the TensorDict
+    modules around them); any other policy through ``get_dist``.
+    """
+    try:
+        plan = policy_plan(policy, "expert policy")
+    except ValueError:  # another architecture: TorchRL's own path
+        def through_modules(observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+            with set_exploration_type(ExplorationType.RANDOM):
+                dist = policy.get_dist(TensorDict({"observation": observation}, batch_size=[len(observation)]))
+            return dist.log_prob(action)
+        return through_modules
+    params = TensorDict.from_module(policy)  # the policy's own parameters (their gradients reach them)
+
+    def direct(observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return plan.distribution(*plan.loc_scale(observation, params)).log_prob(action)
+    return direct
