@@ -78,6 +78,42 @@ def summarise(per_trial: dict[str, np.ndarray]) -> dict:
     }
 
 
+class EvaluationProtocol:
+    """The protocol on one phantom, its env built once: each call runs a policy from the same initial poses.
+
+    ``protocol(policy)`` gives what ``evaluate_policy(policy, ...)`` gives with the same arguments (a fresh
+    env each time): the env's one random generator (the initial poses) is put back into its seeded state
+    before each rollout, and the reset places every cell anew. For a policy judged again and again
+    (the expert after each coaching session) it saves building the env, its imaging and its encoder.
+    Arguments: those of :func:`evaluate_policy`.
+    """
+
+    def __init__(self, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
+                 state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
+                 quality_checkpoint: str | None = None, env=None) -> None:
+        if env is not None:
+            state, reward_source, eta = env.state, env.reward_source, env.eta
+        self.phantom, self.trials, self.steps, self.eval_seed = phantom, trials, steps, eval_seed
+        self.env = make_env(phantom, batch_size=trials, seed=eval_seed, state=state, reward_source=reward_source,
+                            eta=eta, terminate_quality=None, max_episode_steps=steps,
+                            quality_checkpoint=quality_checkpoint)
+        self._seeded = self.env.rng_state()  # the generator as seeded: every call's initial poses
+
+    def __call__(self, policy) -> dict:
+        """Run the protocol for ``policy`` (a TorchRL actor); returns the JSON-ready summary."""
+        self.env.set_rng_state(self._seeded)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = self.env.rollout(self.steps, policy, break_when_any_done=False)
+        nxt = rollout["next"]
+        quality_gt = nxt["quality_gt"][..., 0].numpy()
+        quality_pred = nxt["quality"][..., 0].numpy() if "quality" in nxt.keys() else quality_gt
+        per_trial = trial_metrics(quality_gt, quality_pred, nxt["reward"][..., 0].numpy(),
+                                  nxt["probe_pose"].double().numpy(), nxt["force"][..., 0].double().numpy(),
+                                  get_phantom(self.phantom).optimal_pose)
+        return {"phantom": self.phantom, "trials_n": self.trials, "steps": self.steps, "eval_seed": self.eval_seed,
+                "first_hqi_when_none": self.steps + 1, **summarise(per_trial)}
+
+
 def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
                     state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
                     quality_checkpoint: str | None = None, env=None) -> dict:
@@ -86,20 +122,9 @@ def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, 
     ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one).
     ``env``: a training config's env section, whose state, reward source and eta replace the three arguments
     (a run's policies are judged under the state and reward they were trained with)."""
-    if env is not None:
-        state, reward_source, eta = env.state, env.reward_source, env.eta
-    env = make_env(phantom, batch_size=trials, seed=eval_seed, state=state, reward_source=reward_source, eta=eta,
-                   terminate_quality=None, max_episode_steps=steps, quality_checkpoint=quality_checkpoint)
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        rollout = env.rollout(steps, policy, break_when_any_done=False)
-    nxt = rollout["next"]
-    quality_gt = nxt["quality_gt"][..., 0].numpy()
-    quality_pred = nxt["quality"][..., 0].numpy() if "quality" in nxt.keys() else quality_gt
-    per_trial = trial_metrics(quality_gt, quality_pred, nxt["reward"][..., 0].numpy(),
-                              nxt["probe_pose"].double().numpy(), nxt["force"][..., 0].double().numpy(),
-                              get_phantom(phantom).optimal_pose)
-    return {"phantom": phantom, "trials_n": trials, "steps": steps, "eval_seed": eval_seed,
-            "first_hqi_when_none": steps + 1, **summarise(per_trial)}
+    return EvaluationProtocol(phantom, trials=trials, steps=steps, eval_seed=eval_seed, state=state,
+                              reward_source=reward_source, eta=eta, quality_checkpoint=quality_checkpoint,
+                              env=env)(policy)
 
 
 def policy_from_checkpoint(payload: dict):

@@ -26,7 +26,7 @@ from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys, storable
 from rus_coach.config import TrainConfig
 from rus_coach.envs import HQI
-from rus_coach.evaluate import evaluate_policy
+from rus_coach.evaluate import EvaluationProtocol
 from rus_coach.scanning import make_env
 from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
@@ -47,9 +47,13 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     expert = make_expert_policy(actor, cfg.coaching.expert.min_scale)  # pi(a | s, theta_hat*), actor's form
     short = cfg.coaching.expert
 
+    protocol = []  # the short protocol's env, built at the first session (a run may end before one)
+
     def judge_expert(policy) -> dict:  # the protocol in short, on the training phantom, from the expert's own seed
-        return evaluate_policy(policy, cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
-                               env=cfg.env)
+        if not protocol:
+            protocol.append(EvaluationProtocol(cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
+                                               env=cfg.env))
+        return protocol[0](policy)
 
     return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
                                                           terminate_quality=None),

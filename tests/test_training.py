@@ -14,7 +14,7 @@ import torch
 
 from rus_coach.checkpoint import load_checkpoint
 from rus_coach.envs import get_phantom
-from rus_coach.evaluate import orientation_error, trial_metrics
+from rus_coach.evaluate import EvaluationProtocol, evaluate_policy, orientation_error, trial_metrics
 
 from conftest import COACHED, COACHED_RUN, ROOT, TINY, UNCOACHED_RUN
 from conftest import train_tiny as _train
@@ -172,6 +172,19 @@ def test_trial_metrics_on_a_hand_made_trajectory():
     assert m["err_o"] == pytest.approx([0.0, 0.1], abs=1e-6)
     assert m["err_f"] == pytest.approx([2.0, 0.0])
     assert orientation_error(np.array([0.0, 0.2, 0.0]), np.zeros(3)) == pytest.approx(0.2)
+
+
+def test_evaluation_protocol_judges_each_policy_as_a_fresh_env_would():
+    from rus_coach.config import AgentSection
+    from rus_coach.sac import make_sac_models
+    from rus_coach.scanning import make_env
+
+    torch.manual_seed(0)
+    actors = [make_sac_models(make_env("p0"), AgentSection(hidden_sizes=[16]))[0] for _ in range(2)]
+    protocol = EvaluationProtocol("p0", trials=2, steps=6, eval_seed=7)
+    for actor in (actors[0], actors[1], actors[0]):  # its env reused, by another policy in between
+        assert protocol(actor) == evaluate_policy(actor, "p0", trials=2, steps=6, eval_seed=7)
+    assert protocol(actors[0]) != evaluate_policy(actors[0], "p0", trials=2, steps=6, eval_seed=8)
 
 
 def test_evaluate_cli_on_a_trained_checkpoint(trained_run, tmp_path):
