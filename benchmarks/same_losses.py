@@ -22,6 +22,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from rus_coach.run_logger import WALL_CLOCK_COLUMNS
+
 ROOT = Path(__file__).resolve().parents[1]
 
 COMMON = ("total_steps=2000", "collector.init_random_frames=500", "seed=0", "num_threads=1", "logger.video=false",
@@ -31,7 +33,7 @@ CASES = {
     "coached_mixed_rows": ("coaching=mixed_rows", "+schedule=every_1k"),
     "uncoached": (),
 }
-TIMING = ("fps", "coach_session_s")
+TIMING = WALL_CLOCK_COLUMNS
 """Wall-clock columns: they differ between any two runs."""
 
 

@@ -41,6 +41,7 @@ back with nothing else: the most any update of these shapes could reach), the ra
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import platform
 import statistics
@@ -369,7 +370,23 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
     wall = status["train_wall_s"]
     phases = dict(status["phase_s"])
     return {"wall_s": wall, "env_steps_per_s": steps / wall, "phase_s": phases, "env_s": totals["env_s"],
-            "sessions": status["coaching_sessions"], "updates": status["updates"]}
+            "sessions": status["coaching_sessions"], "updates": status["updates"],
+            "session_parts_s": session_parts(run_dir)}
+
+
+SESSION_PARTS = ("rollouts", "fit", "relabel", "judge")
+"""A session's parts as ``coaching.csv`` times them (``coach_<part>_s``)."""
+
+
+def session_parts(run_dir: Path) -> dict[str, float]:
+    """Mean seconds per session of each of its parts, from the run's ``coaching.csv`` (empty without sessions)."""
+    path = run_dir / "coaching.csv"
+    if not path.is_file():
+        return {}
+    with open(path, newline="") as f:
+        rows = [row for row in csv.DictReader(f) if row.get("coach_rollouts_s")]  # skipped sessions have no parts
+    return {part: statistics.mean(float(row[f"coach_{part}_s"]) for row in rows) for part in SESSION_PARTS} if rows \
+        else {}
 
 
 # ---------------------------------------------------------------- 4. Stable-Baselines3
@@ -593,7 +610,10 @@ def markdown(result: dict, command: str) -> str:
         lines.append(f"| {name} | {run['env_steps_per_s']:.1f} | {wall:.1f} | {shares[0]:.1%} | {shares[1]:.1%} | "
                      f"{shares[2]:.1%} | {1 - sum(shares):.1%} | {f[name]['hours']:.2f} |")
     c = f["ours_coached"]
-    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session, {c['coach_update_ms']:.2f} ms of coaching "
+    parts = result["end_to_end"]["ours_coached"].get("session_parts_s") or {}
+    in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {parts[name]:.2f} s" for name in SESSION_PARTS) + ")"
+                if parts else "")
+    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of coaching "
               f"gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env step "
               f"(uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every {result['warmup']} steps "
               f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate).", "",

@@ -19,6 +19,10 @@ from omegaconf import OmegaConf
 from rus_coach.analysis import records
 from rus_coach.config import LoggerSection
 
+WALL_CLOCK_COLUMNS = ("fps", "coach_session_s", "coach_rollouts_s", "coach_fit_s", "coach_relabel_s", "coach_judge_s")
+"""Columns of ``metrics.csv`` and ``coaching.csv`` that measure wall-clock time: they differ between any two runs
+of one config (the rest is the same for the same seed on the CPU)."""
+
 LOG_FILE = "train.log"
 LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
 """The line format of ``train.log`` (Hydra's own)."""

@@ -9,6 +9,7 @@ from conftest import COACHED_RUN, train_tiny
 from rus_coach.coaching.coach import SessionEnded, SessionSkipped
 from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.replay_coach import ReplayCoach, ReplayError, read_corrections
+from rus_coach.run_logger import WALL_CLOCK_COLUMNS
 from rus_coach.validation import ConfigError
 
 LOGGED = [{"training_step": 48, "t_c": 10, "t_c_asked": 9, "a_c": [0.01, 0, 0, 0, 0, 0], "group": "position"},
@@ -94,7 +95,7 @@ def test_the_coach_section_checks_the_kind_and_the_replayed_file(tmp_path):
         CoachSection(path=str(_write(tmp_path / "c.jsonl", LOGGED)))
 
 
-def _rows(path, drop=("fps", "coach_session_s")):
+def _rows(path, drop=WALL_CLOCK_COLUMNS):
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
     keep = [i for i, name in enumerate(header) if name not in drop]

@@ -68,6 +68,9 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     ours = throughput.ours(512, 256, True, 0, tmp_path)
     assert ours["sessions"] == 2 and 0 < ours["env_s"] < ours["wall_s"] and ours["env_steps_per_s"] > 0
     assert {"collect", "update", "coach_update", "coaching"} <= set(ours["phase_s"])
+    parts = ours["session_parts_s"]  # the sessions' parts, from coaching.csv: within the coaching phase's time
+    assert set(parts) == set(throughput.SESSION_PARTS) and min(parts.values()) >= 0
+    assert 0 < sum(parts.values()) * ours["sessions"] <= ours["phase_s"]["coaching"]
     sb3 = throughput.sb3(512, 256, 1, 0)
     assert sb3["updates"] == 256 and 0 < sb3["env_s"] < sb3["wall_s"] and sb3["train_s"] > 0
     update = throughput.update_benchmark(1)

@@ -234,6 +234,7 @@ class CoachingProgram:
             self.wall_s += elapsed
             log.warning("coaching session at step %d skipped: %s", env_steps, reason)
             return {"coach_sessions": self.sessions, "coach_skipped": self.skipped, "coach_session_s": elapsed}
+        rollouts_done = time.perf_counter()
         coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
         self.buffer.extend(coach_data)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
@@ -246,6 +247,7 @@ class CoachingProgram:
         nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
                                 steps=self.config.expert.fit_steps, seed=self.seed + self.sessions,
                                 action_edge=self.config.expert.action_edge)
+        fitted = time.perf_counter()
         with open(self.corrections_path, "a") as f:
             for correction in result.corrections:
                 f.write(json.dumps(asdict(correction)) + "\n")
@@ -253,10 +255,15 @@ class CoachingProgram:
         self.next_session += self.config.every
         self._refresh_replay_coach_reward()
         self._refresh_coach_relabelled()
+        relabelled = time.perf_counter()
         judged = {}
         if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
             judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
         elapsed = time.perf_counter() - start
+        # where the session's time went: the rollouts (robot and corrections), the reward-weight and expert
+        # fits, eq. (6)'s caches of R and R^c, and the expert's short evaluation
+        parts = {"coach_rollouts_s": rollouts_done - start, "coach_fit_s": fitted - rollouts_done,
+                 "coach_relabel_s": relabelled - fitted, "coach_judge_s": start + elapsed - relabelled}
         self.wall_s += elapsed
         weights = self.reward.weights
         return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
@@ -268,6 +275,7 @@ class CoachingProgram:
                 "coach_preference_loglik": likelihood, "coach_preference_margin": margin,
                 "coach_bank_states": len(self.reward.bank),
                 "coach_reward_sigma": self.reward.sigma, "expert_nll": nll, **judged, "coach_session_s": elapsed,
+                **parts,
                 **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
