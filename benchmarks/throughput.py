@@ -646,8 +646,9 @@ def main() -> None:
         parser.error("Stable-Baselines3 is missing: pip install -e '.[bench]'")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if cores_to_itself() < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
-        print(f"warning: other processes are using this machine's cores (load {machine_load():.1f}); the figures "
+    load = machine_load()  # measured once: the check and the message must name the same load
+    if cores_to_itself(load=load) < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
+        print(f"warning: other processes are using this machine's cores (load {load:.1f}); the figures "
               f"will be slower than on an idle machine", file=sys.stderr)
     use_threads(args.threads)
     torch.manual_seed(args.seed)

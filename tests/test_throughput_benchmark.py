@@ -92,3 +92,19 @@ def test_throughput_script_rejects_bad_arguments_before_any_work(tmp_path, monke
     with pytest.raises(SystemExit) as stopped:
         throughput.main()
     assert stopped.value.code == 2 and message in capsys.readouterr().err and not out.exists()
+
+
+def test_busy_machine_warning_names_the_load_it_judged(tmp_path, monkeypatch, capsys):
+    """The load is measured once: the warning names the load that left too few cores (it changes from call to call)."""
+    loads = iter([0.6, 0.0, 0.0])
+    monkeypatch.setattr(throughput, "machine_load", lambda: next(loads))
+    monkeypatch.setattr(throughput, "machine_cores", lambda: 2)
+
+    def stop(threads):
+        raise KeyboardInterrupt  # the benchmark's work starts here
+
+    monkeypatch.setattr(throughput, "use_threads", stop)
+    monkeypatch.setattr(sys, "argv", ["benchmarks/throughput.py", "--threads", "2", "--out", str(tmp_path / "out")])
+    with pytest.raises(KeyboardInterrupt):
+        throughput.main()
+    assert "(load 0.6)" in capsys.readouterr().err
