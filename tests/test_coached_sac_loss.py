@@ -113,3 +113,28 @@ def test_a_coaching_gradient_step_moves_actor_critics_temperature_and_targets():
     assert any(n.startswith("qvalue_network_params") for n in moved) and "log_alpha" in moved
     assert any(n.startswith("target_qvalue_network_params") for n in moved)
     assert not any(n.startswith("coach_policy") for n in moved)  # the expert is fitted by MLE, not by SAC
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_coach_policy_carried_by_the_batch_is_what_the_kl_reads(fused):
+    """A batch may carry the coach policy's (loc, scale) on its rows (computed beforehand): the loss then reads
+    them. Carrying the coach's own values changes no term (bit for bit); other values move the KL, also under
+    keys renamed by set_keys."""
+    torch.manual_seed(1)
+    actor, coach = tiny_actor(OBS, ACT), tiny_actor(OBS, ACT)
+    loss = CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, kl_coef=0.5, fused=fused)
+    batch = _batch()
+    loc, scale = loss.policy_kl.coach_loc_scale(batch)
+
+    def terms(sample):
+        torch.manual_seed(2)  # the same draws for each
+        return loss(sample)
+
+    bare, carried = terms(batch.clone()), terms(batch.clone().set("coach_loc", loc).set("coach_scale", scale))
+    for key in ("loss_actor", "loss_qvalue", "loss_alpha", "loss_coach_kl", "coach_kl"):
+        assert torch.equal(bare[key], carried[key]), key
+    moved = terms(batch.clone().set("coach_loc", loc + 0.5).set("coach_scale", scale))
+    assert abs(float(moved["coach_kl"]) - float(bare["coach_kl"])) > 1e-3  # read from the batch, not recomputed
+    loss.set_keys(coach_loc="pi_hat_loc", coach_scale="pi_hat_scale")
+    renamed = terms(batch.clone().set("pi_hat_loc", loc + 0.5).set("pi_hat_scale", scale))
+    assert torch.equal(renamed["coach_kl"], moved["coach_kl"])

@@ -7,8 +7,8 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram
-from rus_coach.coaching.config import CoachingConfig, CoachRewardSection
-from rus_coach.config import AgentSection
+from rus_coach.coaching.config import CoachingConfig, CoachRewardSection, ExpertSection
+from rus_coach.config import AgentSection, OptimSection
 from rus_coach.scanning import make_env
 from rus_coach.sac import make_sac_models
 
@@ -194,3 +194,62 @@ def test_coach_buffer_cache_is_recomputed_on_resume_bit_for_bit(tmp_path):
     resumed.load_state_dict(state)
     assert torch.equal(resumed.coach_relabelled, program.coach_relabelled)
     assert torch.equal(resumed._coach_relabelled_with, program._coach_relabelled_with)
+
+
+def _program_with_loss(tmp_path, cache: bool = True):
+    """A program whose loss is made (``make_loss``: it then knows how the loss's KL term evaluates pi_hat)."""
+    env = make_env("p0", batch_size=1, seed=0)
+    agent = AgentSection(hidden_sizes=[16])
+    actor, qvalue = make_sac_models(env, agent)
+    program = CoachingProgram(CoachingConfig(every=100, expert=ExpertSection(cache=cache)), lambda: env,
+                              make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
+    loss, _ = program.make_loss(actor, qvalue, agent, OptimSection())
+    return program, loss
+
+
+def _coach_rows_with_states(program, generator, n=150):
+    rows = _transitions(n, generator, is_coach=True).update({
+        "observation": torch.randn(n, DIM, generator=generator), ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool),
+        ("next", "quality_gt"): torch.randint(1, 6, (n, 1), generator=generator)})  # the rows R^c keeps
+    program.buffer.extend(rows)
+    return rows
+
+
+def test_coaching_steps_batches_carry_the_experts_policy_from_the_coach_buffer_cache(tmp_path):
+    """After a fit, pi_hat's (loc, scale) is kept per row of R^c: each coaching step's batch carries its rows' (what
+    pi_hat gives on the batch, to float rounding: the whole buffer in one go against 128 rows), and the loss's KL
+    from them is its KL without them; once R^c has rows the cache lacks, or with the cache off, none is carried."""
+    generator = torch.Generator().manual_seed(7)
+    program, loss = _program_with_loss(tmp_path / "a")
+    _coach_rows_with_states(program, generator)
+    _coach_once(program, generator)
+    program._refresh_coach_policy()
+    batches = list(program.coaching_steps())
+    assert len(batches) == program.config.update.steps
+    for batch in batches:
+        bare = batch.exclude("coach_loc", "coach_scale")
+        loc, scale = loss.policy_kl.coach_loc_scale(bare)  # pi_hat evaluated on the batch
+        torch.testing.assert_close(batch.get("coach_loc"), loc, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(batch.get("coach_scale"), scale, rtol=1e-5, atol=1e-6)
+        assert torch.equal(batch.get("coach_loc"), program.coach_policy_rows[0][batch.get("index")])
+        torch.testing.assert_close(loss.policy_kl.kl(batch), loss.policy_kl.kl(bare), rtol=1e-5, atol=1e-5)
+    _coach_rows_with_states(program, generator, n=10)  # R^c grew, pi_hat not refitted: the loss evaluates it
+    assert not any("coach_loc" in batch.keys() for batch in program.coaching_steps())
+    off, _ = _program_with_loss(tmp_path / "b", cache=False)
+    _coach_rows_with_states(off, generator)
+    _coach_once(off, generator)
+    off._refresh_coach_policy()
+    assert off.coach_policy_rows is None and not any("coach_loc" in b.keys() for b in off.coaching_steps())
+
+
+def test_experts_policy_cache_is_recomputed_on_resume_bit_for_bit(tmp_path):
+    generator = torch.Generator().manual_seed(8)
+    program, _ = _program_with_loss(tmp_path / "a")
+    _coach_rows_with_states(program, generator)
+    _coach_once(program, generator)
+    program._refresh_coach_policy()
+    resumed, _ = _program_with_loss(tmp_path / "b")
+    resumed.load_state_dict(program.state_dict())
+    for kept, recomputed in zip(program.coach_policy_rows, resumed.coach_policy_rows):
+        assert torch.equal(kept, recomputed)

@@ -115,10 +115,14 @@ class ExpertSection:
     0: none); the full protocol runs for it at the end of the run beside the actor."""
     eval_seed: int = 515
     """Seed of the initial poses of that short evaluation (its own: not the runs' eval seeds)."""
+    cache: bool = True
+    """pi_hat's pre-tanh (loc, scale) kept per row of R^c from one fit to the next (both change only in sessions):
+    the coaching steps' KL reads it instead of evaluating pi_hat on each batch (the same values to float rounding)."""
 
     def __post_init__(self) -> None:
         positive_int("coaching.expert.fit_steps", self.fit_steps)
         positive_int("coaching.expert.eval_trials", self.eval_trials, minimum=0)
+        boolean("coaching.expert.cache", self.cache)
         require(isinstance(self.eval_seed, int) and not isinstance(self.eval_seed, bool),
                 "coaching.expert.eval_seed", self.eval_seed, "an integer")
         require(isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,

@@ -180,6 +180,8 @@ class CoachingProgram:
         self._relabelled_with: torch.Tensor | None = None  # the reward logits replay_relabelled was computed with
         self.coach_relabelled = torch.zeros(0)  # eq. (6) per row of R^c, for the reward weights and bank of the
         self._coach_relabelled_with: torch.Tensor | None = None  # last session (these logits)
+        self.policy_kl = None  # the loss's KL term (make_loss): how it evaluates pi_hat, and its key names
+        self.coach_policy_rows: tuple[torch.Tensor, torch.Tensor] | None = None  # pi_hat's (loc, scale) per R^c row
 
     @property
     def mixes(self) -> bool:
@@ -199,6 +201,7 @@ class CoachingProgram:
         loss, updater = make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
                                   kl_coef=self.config.update.kl_coef)
         self.stored_keys = replay_keys(loss)  # R^c keeps what R keeps
+        self.policy_kl = loss.policy_kl
         return loss, updater
 
     def sac_batch(self, sample: TensorDict) -> TensorDict:
@@ -217,7 +220,7 @@ class CoachingProgram:
         if not self.started or self.mixes:
             return
         for _ in range(self.config.update.steps):
-            yield self._relabel_coach_rows(self.coach_batch())
+            yield self._with_coach_policy(self._relabel_coach_rows(self.coach_batch()))
 
     def session(self, policy, env_steps: int) -> dict[str, float]:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
@@ -255,6 +258,7 @@ class CoachingProgram:
         self.next_session += self.config.every
         self._refresh_replay_coach_reward()
         self._refresh_coach_relabelled()
+        self._refresh_coach_policy()
         relabelled = time.perf_counter()
         judged = {}
         if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
@@ -317,6 +321,26 @@ class CoachingProgram:
             return
         self.coach_relabelled = self._combined_by_chunks(self.buffer[: len(self.buffer)], chunk=chunk)
         self._coach_relabelled_with = self.reward.logits.detach().clone()
+
+    def _refresh_coach_policy(self, chunk: int = 8192) -> None:
+        """pi_hat's pre-tanh (loc, scale) on every row of R^c, as the loss's KL term evaluates it (after each fit,
+        or a resume): pi_hat and R^c's rows change only in sessions, so the coaching steps' batches carry it until
+        the next one (``coaching.expert.cache``)."""
+        self.coach_policy_rows = None
+        if not self.config.expert.cache or self.policy_kl is None or not len(self.buffer):
+            return
+        rows = self.buffer[: len(self.buffer)]
+        parts = [self.policy_kl.coach_loc_scale(rows[start: start + chunk]) for start in range(0, len(rows), chunk)]
+        self.coach_policy_rows = (torch.cat([loc for loc, _ in parts]), torch.cat([scale for _, scale in parts]))
+
+    def _with_coach_policy(self, sample: TensorDict) -> TensorDict:
+        """A coaching step's batch from R^c (its ``index`` into R^c) with pi_hat's (loc, scale) on its rows, read from
+        the per-row cache where there is one for R^c as it is (else the loss evaluates pi_hat on the batch)."""
+        if self.coach_policy_rows is not None and len(self.coach_policy_rows[0]) == len(self.buffer):
+            index, keys = sample.get("index"), self.policy_kl.tensor_keys
+            sample.set(keys.coach_loc, self.coach_policy_rows[0][index])
+            sample.set(keys.coach_scale, self.coach_policy_rows[1][index])
+        return sample
 
     def _combined_by_chunks(self, rows: TensorDict, coach_reward: torch.Tensor | None = None,
                             chunk: int = 8192) -> torch.Tensor:
@@ -405,3 +429,4 @@ class CoachingProgram:
             if self.started and len(self.replay):  # eq. (6) per row follows from the saved r_c and weights
                 self._refresh_replay_relabelled(self.replay[: len(self.replay)])
         self._refresh_coach_relabelled()  # from the restored R^c, bank and weights: what the session computed
+        self._refresh_coach_policy()  # from the restored R^c and pi_hat: the same

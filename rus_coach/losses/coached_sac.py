@@ -61,9 +61,12 @@ class CoachedSACLoss(FusedSACLoss):
 
     @dataclass
     class _AcceptedKeys(SACLoss._AcceptedKeys):
-        """SAC's keys plus ``is_coach``: the boolean key marking coach-buffer rows."""
+        """SAC's keys plus ``is_coach`` (the boolean key marking coach-buffer rows) and the optional ``coach_loc``
+        and ``coach_scale`` (the coach policy's pre-tanh Normal on the rows, computed beforehand: ``PolicyKLLoss``)."""
 
         is_coach: NestedKey = "is_coach"
+        coach_loc: NestedKey = "coach_loc"
+        coach_scale: NestedKey = "coach_scale"
 
     default_keys = _AcceptedKeys
 
@@ -86,8 +89,10 @@ class CoachedSACLoss(FusedSACLoss):
             self._in_keys = list(dict.fromkeys([*self._in_keys, self.tensor_keys.is_coach]))
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
-        if "policy_kl" in self.__dict__ and "is_coach" in kwargs:
-            self.policy_kl.set_keys(is_coach=kwargs["is_coach"])
+        if "policy_kl" in self.__dict__:
+            keys = {k: kwargs[k] for k in ("is_coach", "coach_loc", "coach_scale") if k in kwargs}
+            if keys:
+                self.policy_kl.set_keys(**keys)
         super()._forward_value_estimator_keys(**kwargs)
 
     @property

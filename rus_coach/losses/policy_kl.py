@@ -56,7 +56,10 @@ class PolicyKLLoss(LossModule):
             rows) or 'none' (per row, 0 on unmarked rows).
 
     Keys (``set_keys``): ``is_coach``, the boolean [B, 1] mask of the rows the pull applies to
-    (coach-buffer rows); a batch without it has none.
+    (coach-buffer rows); a batch without it has none. ``coach_loc`` and ``coach_scale``, optional: the
+    coach policy's pre-tanh (loc, scale) [B, A] on the batch's rows, where they were computed beforehand
+    (the coach policy is fixed between refits: ``CoachingProgram`` keeps them per row of R^c); a batch
+    without them has the coach policy evaluated on it.
 
     Out keys: ``loss_coach_kl`` (differentiable, reaches the actor only); the diagnostics
     ``coach_kl`` (the unweighted KL: mean over marked rows, or per row with 'none') and
@@ -82,9 +85,13 @@ class PolicyKLLoss(LossModule):
 
         Attributes:
             is_coach: the boolean [B, 1] mask of the rows the KL applies to.
+            coach_loc: the coach policy's pre-tanh loc [B, A] on these rows, if computed beforehand.
+            coach_scale: its pre-tanh scale [B, A], with ``coach_loc``.
         """
 
         is_coach: NestedKey = "is_coach"
+        coach_loc: NestedKey = "coach_loc"
+        coach_scale: NestedKey = "coach_scale"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
@@ -143,7 +150,11 @@ class PolicyKLLoss(LossModule):
         return normal_kl(*policy, *self.coach_loc_scale(tensordict))
 
     def coach_loc_scale(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        """(loc, scale) of the coach policy's pre-tanh Normal on these rows (no gradient)."""
+        """(loc, scale) of the coach policy's pre-tanh Normal on these rows (no gradient): the batch's own
+        ``coach_loc`` and ``coach_scale`` where it carries them, else the coach policy evaluated on it."""
+        loc = tensordict.get(self.tensor_keys.coach_loc, None)
+        if loc is not None:
+            return loc, tensordict.get(self.tensor_keys.coach_scale)
         with torch.no_grad():
             if self._coach_plan is not None:
                 return self._coach_plan.loc_scale(tensordict.get(self._coach_plan.key), self._coach_params)
