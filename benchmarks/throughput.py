@@ -374,7 +374,7 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
             "session_parts_s": session_parts(run_dir)}
 
 
-SESSION_PARTS = ("rollouts", "fit", "relabel", "judge")
+SESSION_PARTS = ("rollouts", "fit", "caches", "judge")
 """A session's parts as ``coaching.csv`` times them (``coach_<part>_s``)."""
 
 
@@ -611,7 +611,7 @@ def markdown(result: dict, command: str) -> str:
                      f"{shares[2]:.1%} | {1 - sum(shares):.1%} | {f[name]['hours']:.2f} |")
     c = f["ours_coached"]
     parts = result["end_to_end"]["ours_coached"].get("session_parts_s") or {}
-    in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {parts[name]:.2f} s" for name in SESSION_PARTS) + ")"
+    in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in parts.items()) + ")"
                 if parts else "")
     lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of coaching "
               f"gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env step "
@@ -647,7 +647,7 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     load = machine_load()  # measured once: the check and the message must name the same load
-    if cores_to_itself(load=load) < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
+    if cores_to_itself(machine_cores(), load) < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
         print(f"warning: other processes are using this machine's cores (load {load:.1f}); the figures "
               f"will be slower than on an idle machine", file=sys.stderr)
     use_threads(args.threads)

@@ -47,13 +47,14 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     expert = make_expert_policy(actor, cfg.coaching.expert.min_scale)  # pi(a | s, theta_hat*), actor's form
     short = cfg.coaching.expert
 
-    protocol = []  # the short protocol's env, built at the first session (a run may end before one)
+    protocol: EvaluationProtocol | None = None  # its env built at the first session (a run may end before one)
 
     def judge_expert(policy) -> dict:  # the protocol in short, on the training phantom, from the expert's own seed
-        if not protocol:
-            protocol.append(EvaluationProtocol(cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
-                                               env=cfg.env))
-        return protocol[0](policy)
+        nonlocal protocol
+        if protocol is None:
+            protocol = EvaluationProtocol(cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
+                                          env=cfg.env)
+        return protocol(policy)
 
     return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
                                                           terminate_quality=None),

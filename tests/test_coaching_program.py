@@ -196,15 +196,16 @@ def test_coach_buffer_cache_is_recomputed_on_resume_bit_for_bit(tmp_path):
     assert torch.equal(resumed._coach_relabelled_with, program._coach_relabelled_with)
 
 
-def _program_with_loss(tmp_path, cache: bool = True):
-    """A program whose loss is made (``make_loss``: it then knows how the loss's KL term evaluates pi_hat)."""
-    env = make_env("p0", batch_size=1, seed=0)
+def _program_with_loss(tmp_path, cache: bool = True, with_actor: bool = False):
+    """A program whose loss is made (``make_loss``: it then knows how the loss's KL term evaluates pi_hat), on a
+    coaching env as training makes it (batch 1, never terminated)."""
+    env = make_env("p0", batch_size=1, seed=0, terminate_quality=None)
     agent = AgentSection(hidden_sizes=[16])
     actor, qvalue = make_sac_models(env, agent)
     program = CoachingProgram(CoachingConfig(every=100, expert=ExpertSection(cache=cache)), lambda: env,
                               make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
     loss, _ = program.make_loss(actor, qvalue, agent, OptimSection())
-    return program, loss
+    return (program, loss, actor) if with_actor else (program, loss)
 
 
 def _coach_rows_with_states(program, generator, n=150):
@@ -253,3 +254,18 @@ def test_experts_policy_cache_is_recomputed_on_resume_bit_for_bit(tmp_path):
     resumed.load_state_dict(program.state_dict())
     for kept, recomputed in zip(program.coach_policy_rows, resumed.coach_policy_rows):
         assert torch.equal(kept, recomputed)
+
+
+def test_a_session_leaves_the_coaching_steps_pi_hat_as_its_fit_left_it(tmp_path):
+    """A real session (rollouts, corrections, the expert's fit): the coaching steps' batches then carry pi_hat's
+    (loc, scale) of after the fit (the fit moves it, so a cache taken before the fit would not match)."""
+    program, loss, actor = _program_with_loss(tmp_path, with_actor=True)
+    torch.manual_seed(0)
+    before = [p.clone() for p in program.expert.parameters()]
+    row = program.session(actor, env_steps=100)
+    assert row["coach_sessions"] == 1 and row["coach_caches_s"] >= 0
+    assert not all(torch.equal(a, b) for a, b in zip(before, program.expert.parameters()))  # the fit moved pi_hat
+    for batch in program.coaching_steps():
+        loc, scale = loss.policy_kl.coach_loc_scale(batch.exclude("coach_loc", "coach_scale"))
+        torch.testing.assert_close(batch.get("coach_loc"), loc, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(batch.get("coach_scale"), scale, rtol=1e-5, atol=1e-6)

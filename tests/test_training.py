@@ -212,8 +212,8 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
         assert float(row["coach_preference_margin"]) == float(row["coach_preference_margin"])
         assert 0.0 <= float(row["coach_buffer_hqi_share"]) <= 1.0
         assert 0.0 <= float(row["expert_hqi_per_trial"]) <= 50.0
-        # the session's cost in its parts: rollouts, fits, eq. (6)'s caches, pi_hat's short evaluation
-        parts = [float(row[f"coach_{part}_s"]) for part in ("rollouts", "fit", "relabel", "judge")]
+        # the session's cost in its parts: rollouts, fits, the per-row caches, pi_hat's short evaluation
+        parts = [float(row[f"coach_{part}_s"]) for part in ("rollouts", "fit", "caches", "judge")]
         assert all(t >= 0 for t in parts) and sum(parts) == pytest.approx(float(row["coach_session_s"]), rel=1e-6)
     for phantom in ("p0", "p1"):  # the full protocol for pi_hat beside the actor
         assert len(json.loads((run / f"eval_expert_{phantom}.json").read_text())["trials"]["n_hqi_gt"]) == 2

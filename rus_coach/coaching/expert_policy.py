@@ -56,7 +56,7 @@ def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor,
     params = [p for p in policy.parameters()]
     for p in params:
         p.requires_grad_(True)
-    # fused Adam: one kernel over the parameters (the single-tensor loop is a third of a step at these sizes)
+    # fused Adam: one kernel over the parameters instead of a Python loop over them (docs/performance.md)
     optimiser = torch.optim.Adam(params, lr=lr, fused=True)
     generator = torch.Generator().manual_seed(seed)
     target = actions.float().clamp(-action_edge, action_edge)

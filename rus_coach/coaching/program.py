@@ -239,6 +239,9 @@ class CoachingProgram:
             return {"coach_sessions": self.sessions, "coach_skipped": self.skipped, "coach_session_s": elapsed}
         rollouts_done = time.perf_counter()
         coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
+        # R^c's per-row caches describe its rows as they were: invalid from here until refreshed below (also if the
+        # session fails before that, or the new rows overwrite old ones in a full buffer)
+        self._coach_relabelled_with, self.coach_policy_rows = None, None
         self.buffer.extend(coach_data)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
         self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
@@ -259,15 +262,17 @@ class CoachingProgram:
         self._refresh_replay_coach_reward()
         self._refresh_coach_relabelled()
         self._refresh_coach_policy()
-        relabelled = time.perf_counter()
+        cached = time.perf_counter()
         judged = {}
         if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
             judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
-        elapsed = time.perf_counter() - start
-        # where the session's time went: the rollouts (robot and corrections), the reward-weight and expert
-        # fits, eq. (6)'s caches of R and R^c, and the expert's short evaluation
+        end = time.perf_counter()
+        elapsed = end - start
+        # where the session's time went: the rollouts (robot and corrections), the reward-weight and expert fits,
+        # the corrections' log and the per-row caches (r_c and eq. (6) of R, eq. (6) and pi_hat of R^c), pi_hat's
+        # short evaluation
         parts = {"coach_rollouts_s": rollouts_done - start, "coach_fit_s": fitted - rollouts_done,
-                 "coach_relabel_s": relabelled - fitted, "coach_judge_s": start + elapsed - relabelled}
+                 "coach_caches_s": cached - fitted, "coach_judge_s": end - cached}
         self.wall_s += elapsed
         weights = self.reward.weights
         return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
@@ -327,8 +332,8 @@ class CoachingProgram:
         or a resume): pi_hat and R^c's rows change only in sessions, so the coaching steps' batches carry it until
         the next one (``coaching.expert.cache``)."""
         self.coach_policy_rows = None
-        if not self.config.expert.cache or self.policy_kl is None or not len(self.buffer):
-            return
+        if not self.config.expert.cache or self.mixes or self.policy_kl is None or not len(self.buffer):
+            return  # (under update.mode=mixed no coaching step reads it)
         rows = self.buffer[: len(self.buffer)]
         parts = [self.policy_kl.coach_loc_scale(rows[start: start + chunk]) for start in range(0, len(rows), chunk)]
         self.coach_policy_rows = (torch.cat([loc for loc, _ in parts]), torch.cat([scale for _, scale in parts]))
