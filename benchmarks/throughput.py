@@ -62,7 +62,7 @@ from env_throughput import measure as env_rate
 import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
-from rus_coach.coaching.program import storable
+from rus_coach.coaching.program import SESSION_PARTS, storable
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
                               ReplayBufferSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
@@ -372,10 +372,6 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
     return {"wall_s": wall, "env_steps_per_s": steps / wall, "phase_s": phases, "env_s": totals["env_s"],
             "sessions": status["coaching_sessions"], "updates": status["updates"],
             "session_parts_s": session_parts(run_dir)}
-
-
-SESSION_PARTS = ("rollouts", "fit", "caches", "judge")
-"""A session's parts as ``coaching.csv`` times them (``coach_<part>_s``)."""
 
 
 def session_parts(run_dir: Path) -> dict[str, float]:

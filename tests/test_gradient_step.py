@@ -131,21 +131,29 @@ def test_one_fused_adam_call_gives_each_optimisers_own_step_bit_for_bit(settings
     assert any(not torch.equal(a, b) for a, b in zip(joint_loss.parameters(), _seeded_setup()[0].parameters()))
 
 
-def test_gradient_steps_take_the_joint_adam_call_and_give_each_optimisers_own_steps():
-    """gradient_step from its second update on (the fused call) against zero_grad, get_total_norm and step() per
-    optimiser: the same returned norms and the same parameters, bit for bit."""
+def _paired_steps(grad_clip, steps=3):
+    """``steps`` updates of two seeded copies on the critics' exploding batch, one by gradient_step, the other by
+    ``_reference_step``, their returned norms equal bit for bit; after each, the reference's norms and both losses;
+    at the end, a check that gradient_step's updates took the fused Adam call."""
     joint_loss, joint = _seeded_setup()
     own_loss, own = _seeded_setup()
     joint_updater, own_updater = SoftUpdate(joint_loss, eps=0.9), SoftUpdate(own_loss, eps=0.9)
     batch = _exploding_critic_batch()
-    for _ in range(3):
+    for _ in range(steps):
         torch.manual_seed(7)
-        out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "per_optimizer")
-        norms = _reference_step(own_loss, own, own_updater, batch, "per_optimizer")
+        out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, grad_clip)
+        norms = _reference_step(own_loss, own, own_updater, batch, grad_clip)
         assert all(out[f"grad_norm_{name}"] == float(norms[name]) for name in own)
+        yield norms, joint_loss, own_loss
+    assert fused_adam_step(joint.values())  # the path the updates after the first took
+
+
+def test_gradient_steps_take_the_joint_adam_call_and_give_each_optimisers_own_steps():
+    """gradient_step from its second update on (the fused call) against zero_grad, get_total_norm and step() per
+    optimiser: the same returned norms and the same parameters, bit for bit."""
+    for _, joint_loss, own_loss in _paired_steps("per_optimizer"):
         for a, b in zip(joint_loss.parameters(), own_loss.parameters()):
             assert torch.equal(a, b)
-    assert fused_adam_step(joint.values())  # the path the updates after the first took
 
 
 def test_a_joint_clip_folded_into_the_fused_step_gives_the_clip_then_each_optimisers_step():
@@ -153,21 +161,12 @@ def test_a_joint_clip_folded_into_the_fused_step_gives_the_clip_then_each_optimi
     grad_scale) against zero_grad, one joint norm, clip_grads_with_norm_ and step() per optimiser: the same
     returned norms bit for bit, the clipped gradients and the parameters to float rounding, and a clip that
     really shrank the gradients (the critics' batch explodes)."""
-    joint_loss, joint = _seeded_setup()
-    own_loss, own = _seeded_setup()
-    joint_updater, own_updater = SoftUpdate(joint_loss, eps=0.9), SoftUpdate(own_loss, eps=0.9)
-    batch = _exploding_critic_batch()
-    for _ in range(3):
-        torch.manual_seed(7)
-        out = gradient_step(joint_loss, joint, joint_updater, batch, MAX_NORM, "joint")
-        norms = _reference_step(own_loss, own, own_updater, batch, "joint")
-        assert all(out[f"grad_norm_{name}"] == float(norms[name]) for name in own)
+    for norms, joint_loss, own_loss in _paired_steps("joint"):
         assert float(norms["joint"]) > 100 * MAX_NORM
         for a, b in zip(joint_loss.parameters(), own_loss.parameters(), strict=True):
             torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
             if b.grad is not None:
                 torch.testing.assert_close(a.grad, b.grad, rtol=1e-6, atol=1e-9)
-    assert fused_adam_step(joint.values())  # the path the updates after the first took
     assert any(not torch.equal(a, b) for a, b in zip(joint_loss.parameters(), _seeded_setup()[0].parameters()))
 
 

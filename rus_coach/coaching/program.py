@@ -74,6 +74,11 @@ def make_coach(section, env, seed: int, run_dir: Path) -> Coach:
 
 log = logging.getLogger(__name__)
 
+SESSION_PARTS = ("rollouts", "fit", "caches", "judge")
+"""A session's parts, each timed in ``coaching.csv`` as ``coach_<part>_s`` (they sum to ``coach_session_s``): the
+rollouts (robot and corrections), the reward-weight and expert fits, the corrections' log and the per-row caches
+(r_c and eq. (6) of R, eq. (6) and pi_hat of R^c), pi_hat's short evaluation."""
+
 IS_COACH = "is_coach"
 REWARD_U = ("next", "reward_u")
 GROUND_TRUTH = ("next", "quality_gt")
@@ -268,11 +273,8 @@ class CoachingProgram:
             judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
         end = time.perf_counter()
         elapsed = end - start
-        # where the session's time went: the rollouts (robot and corrections), the reward-weight and expert fits,
-        # the corrections' log and the per-row caches (r_c and eq. (6) of R, eq. (6) and pi_hat of R^c), pi_hat's
-        # short evaluation
-        parts = {"coach_rollouts_s": rollouts_done - start, "coach_fit_s": fitted - rollouts_done,
-                 "coach_caches_s": cached - fitted, "coach_judge_s": end - cached}
+        marks = (start, rollouts_done, fitted, cached, end)  # where the session's time went: SESSION_PARTS
+        parts = {f"coach_{part}_s": marks[i + 1] - marks[i] for i, part in enumerate(SESSION_PARTS)}
         self.wall_s += elapsed
         weights = self.reward.weights
         return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
