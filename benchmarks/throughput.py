@@ -31,7 +31,7 @@ The targets are judged on a 200k-step run projected from the measured per-step, 
 and per-session costs (``full_run``), since the benchmark's short runs overweight the
 warm-up and coach 10x more often than the paper's fastest schedule; the measured ratios of
 the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
-``coached_over_uncoached``, ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
+``coached_over_uncoached`` (with ``coaching_costs_over_uncoached``: coaching's own costs alone), ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
 update at trivial sizes: its Python, dispatch and autograd time) with ``overhead_free_matmul_fraction``
 (what the kernels alone would reach), ``matmul_sequence_fraction`` (the update's own matrix products run back to
 back with nothing else: the most any update of these shapes could reach), the raw figures and the machine), ``<out>/throughput.md`` and
@@ -535,6 +535,18 @@ def sequence_lines(u: dict) -> list[str]:
             "fraction an update with no other work at all would reach.", ""]
 
 
+def coaching_costs_sentence(result: dict) -> str:
+    """Coaching's own costs over the uncoached run, where the record has them (records before it do not)."""
+    if "coaching_costs_over_uncoached" not in result:
+        return ""
+    rounds = result["coaching_costs_over_uncoached_rounds"]
+    return (f" Coaching's own costs (its gradient steps and sessions, weighed as in the projection) over the same "
+            f"round's uncoached run: {result['coaching_costs_over_uncoached']:.3f} (rounds {min(rounds):.3f}-"
+            f"{max(rounds):.3f}), what `coached_over_uncoached` would be if the coached run's env, bookkeeping and "
+            "regular updates cost what the uncoached run's did (eq. 6's relabelling left out); the target's figure "
+            "compares the two runs' whole costs, which drift between them.")
+
+
 def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
     lines = [
@@ -612,7 +624,8 @@ def markdown(result: dict, command: str) -> str:
     lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of coaching "
               f"gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env step "
               f"(uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every {result['warmup']} steps "
-              f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate).", "",
+              f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate)."
+              + coaching_costs_sentence(result), "",
               "Profiles: `throughput_profile.txt` beside this file.", ""]
     return "\n".join(lines)
 
@@ -691,6 +704,19 @@ def target_rounds(full: dict[str, list[dict]]) -> dict[str, list[float]]:
             "coached_run_minutes": [60 * c["hours"] for c in coached]}
 
 
+def coaching_cost_rounds(full: dict[str, list[dict]]) -> list[float]:
+    """Per round, 1 + coaching's own costs (its gradient steps and sessions, weighed as in ``full_run``) over the
+    same round's uncoached 200k-step run: ``coached_over_uncoached`` as it would be if the coached run's env,
+    bookkeeping and regular updates cost what the uncoached run's did (they are the same work but for eq. 6's
+    relabelling, which this leaves out). Unlike the target's ratio, it does not carry the two runs' drift."""
+    ratios = []
+    for coached, uncoached in zip(full["ours_coached"], full["ours"]):
+        extra_s = (coached["coach_update_ms"] / 1e3 * (PAPER_STEPS - PAPER_FASTEST_EVERY)
+                   + coached["session_s"] * PAPER_STEPS / PAPER_FASTEST_EVERY)
+        ratios.append(1.0 + extra_s / (3600 * uncoached["hours"]))
+    return ratios
+
+
 def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str,
               machine: dict) -> dict:
     """The JSON record of the measured rounds: each run projected to 200k steps, medians of per-round ratios."""
@@ -706,6 +732,7 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
         return statistics.median(numerator(r) / denominator(r) for r in range(rounds))
 
     per_round = target_rounds(full)
+    coaching_rounds = coaching_cost_rounds(full)
 
     median_round = sorted(range(rounds), key=lambda r: runs["ours"][r]["wall_s"])[(rounds - 1) // 2]
     return {
@@ -718,6 +745,8 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
         "coached_over_uncoached": statistics.median(per_round["coached_over_uncoached"]),
         "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
                                                         lambda r: runs["ours"][r]["wall_s"]),
+        "coaching_costs_over_uncoached": statistics.median(coaching_rounds),
+        "coaching_costs_over_uncoached_rounds": coaching_rounds,
         "env_share": statistics.median(per_round["env_share"]),
         "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
                                                 for r in range(rounds)),

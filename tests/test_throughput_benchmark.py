@@ -31,6 +31,16 @@ def test_full_run_projection_weighs_each_cost_as_a_200k_step_run():
     assert sb3["hours"] * 3600 == pytest.approx(0.002 * 200_000 + 0.010 * 198_000)
 
 
+def test_coaching_costs_alone_weigh_the_coached_runs_steps_and_sessions_against_the_uncoached_run():
+    # the uncoached run: 0.5 h; the coached run's 2 ms of coach steps per env step from the first session on,
+    # 3 s per session at every 5k; its own (drifting) hours play no part
+    full = {"ours": [{"hours": 0.5}, {"hours": 0.25}],
+            "ours_coached": [{"hours": 9.0, "coach_update_ms": 2.0, "session_s": 3.0},
+                             {"hours": 0.1, "coach_update_ms": 0.0, "session_s": 0.0}]}
+    extra = 0.002 * 195_000 + 3.0 * 40
+    assert throughput.coaching_cost_rounds(full) == pytest.approx([1 + extra / 1800, 1.0])
+
+
 def test_update_flops_are_counted_forward_and_backward():
     import torch
 
@@ -54,6 +64,9 @@ def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
     assert throughput.markdown(rebuilt, command) == table
     for key in ("ratio_vs_sb3", "coached_over_uncoached", "env_share", "update_matmul_fraction"):
         assert f"| `{key}` | {rebuilt[key]:.3f} |" in table
+    rounds = rebuilt["coaching_costs_over_uncoached_rounds"]
+    assert min(rounds) <= rebuilt["coaching_costs_over_uncoached"] <= max(rounds)
+    assert f"over the same round's uncoached run: {rebuilt['coaching_costs_over_uncoached']:.3f}" in table
     for key, values in rebuilt["target_rounds"].items():  # each round's value, the median the record's figure
         assert len(values) == recorded["rounds"] and min(values) <= rebuilt[key] <= max(values)
         assert f"| {min(values):.3f}-{max(values):.3f} |" in table
