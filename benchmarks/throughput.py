@@ -31,11 +31,13 @@ The targets are judged on a 200k-step run projected from the measured per-step, 
 and per-session costs (``full_run``), since the benchmark's short runs overweight the
 warm-up and coach 10x more often than the paper's fastest schedule; the measured ratios of
 the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
-``coached_over_uncoached`` (with ``coaching_costs_over_uncoached``: coaching's own costs alone), ``env_share``, ``update_matmul_fraction``, ``update_overhead_ms`` (the same
-update at trivial sizes: its Python, dispatch and autograd time) with ``overhead_free_matmul_fraction``
-(what the kernels alone would reach), ``matmul_sequence_fraction`` (the update's own matrix products run back to
-back with nothing else: the most any update of these shapes could reach), the raw figures and the machine), ``<out>/throughput.md`` and
-``<out>/throughput_profile.txt`` (torch.profiler of the update, cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
+``coached_over_uncoached`` (with ``coaching_costs_over_uncoached``: coaching's own costs alone), ``env_share``,
+``update_matmul_fraction``, ``update_overhead_ms`` (the same update at trivial sizes: its Python, dispatch and
+autograd time) with ``overhead_free_matmul_fraction`` (what the kernels alone would reach),
+``matmul_sequence_fraction`` (the update's own matrix products run back to back with nothing else: the most any
+update of these shapes could reach), the raw figures and the machine), ``<out>/throughput.md`` and
+``<out>/throughput_profile.txt`` (torch.profiler of the update, cProfile of the env). SB3 is a benchmark dependency
+only: ``pip install -e '.[bench]'``.
 """
 
 from __future__ import annotations
@@ -476,13 +478,18 @@ def full_run(run: dict, steps: int, warmup: int, uncoached_update_ms: float | No
     if run["sessions"]:  # a session every 5k steps; coaching steps and relabelling from the first one on
         uncoached_update = uncoached_update_ms / 1e3
         seconds = (per_step * PAPER_STEPS + uncoached_update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
-                   + (update + coach_update) * (PAPER_STEPS - PAPER_FASTEST_EVERY)
-                   + session * PAPER_STEPS / PAPER_FASTEST_EVERY)
+                   + update * (PAPER_STEPS - PAPER_FASTEST_EVERY) + coaching_seconds(coach_update, session))
     else:
         seconds = per_step * PAPER_STEPS + update * (PAPER_STEPS - PAPER_WARMUP)
     return {"per_step_ms": 1e3 * per_step, "update_ms": 1e3 * update, "coach_update_ms": 1e3 * coach_update,
             "session_s": session, "hours": seconds / 3600, "env_steps_per_s": PAPER_STEPS / seconds,
             "env_share": run["env_s"] / steps * PAPER_STEPS / seconds}
+
+
+def coaching_seconds(coach_update_s: float, session_s: float) -> float:
+    """Seconds of coaching's own work in a 200k-step run coached every 5k: its gradient steps (``coach_update_s``
+    per env step) from the first session on, and the sessions (``session_s`` each)."""
+    return coach_update_s * (PAPER_STEPS - PAPER_FASTEST_EVERY) + session_s * PAPER_STEPS / PAPER_FASTEST_EVERY
 
 
 def judge(value: float, target: tuple[str, float]) -> bool:
@@ -621,8 +628,9 @@ def markdown(result: dict, command: str) -> str:
     parts = result["end_to_end"]["ours_coached"].get("session_parts_s") or {}
     in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in parts.items()) + ")"
                 if parts else "")
-    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of coaching "
-              f"gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env step "
+    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of "
+              f"coaching gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env "
+              "step "
               f"(uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every {result['warmup']} steps "
               f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate)."
               + coaching_costs_sentence(result), "",
@@ -656,7 +664,8 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     load = machine_load()  # measured once: the check and the message must name the same load
-    if cores_to_itself(machine_cores(), load) < args.threads:  # other jobs hold cores: the figures would be theirs as much as ours
+    # other jobs hold cores: the figures would be theirs as much as ours
+    if cores_to_itself(machine_cores(), load) < args.threads:
         print(f"warning: other processes are using this machine's cores (load {load:.1f}); the figures "
               f"will be slower than on an idle machine", file=sys.stderr)
     use_threads(args.threads)
@@ -709,12 +718,8 @@ def coaching_cost_rounds(full: dict[str, list[dict]]) -> list[float]:
     same round's uncoached 200k-step run: ``coached_over_uncoached`` as it would be if the coached run's env,
     bookkeeping and regular updates cost what the uncoached run's did (they are the same work but for eq. 6's
     relabelling, which this leaves out). Unlike the target's ratio, it does not carry the two runs' drift."""
-    ratios = []
-    for coached, uncoached in zip(full["ours_coached"], full["ours"]):
-        extra_s = (coached["coach_update_ms"] / 1e3 * (PAPER_STEPS - PAPER_FASTEST_EVERY)
-                   + coached["session_s"] * PAPER_STEPS / PAPER_FASTEST_EVERY)
-        ratios.append(1.0 + extra_s / (3600 * uncoached["hours"]))
-    return ratios
+    return [1.0 + coaching_seconds(coached["coach_update_ms"] / 1e3, coached["session_s"]) / (3600 * uncoached["hours"])
+            for coached, uncoached in zip(full["ours_coached"], full["ours"])]
 
 
 def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str,
