@@ -26,7 +26,7 @@ from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.session import run_session
 from rus_coach.config import AgentSection
 from rus_coach.envs import HQI, PHANTOMS
-from rus_coach.sac import make_sac_models
+from rus_coach.losses.sac import make_sac_models
 from rus_coach.scanning import make_env
 
 

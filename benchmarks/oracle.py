@@ -10,7 +10,7 @@ on P0 and the unseen P1:
 * **scripted sonographer** (``rus_coach.policies.ScriptedSonographer``): knows the
   optimum and moves towards it as fast as the increments allow; the ceiling;
 * **behaviour cloning** from it: the SAC actor's own network
-  (``rus_coach.sac.make_sac_models``, tanh-Normal MLP) fitted by maximum
+  (``rus_coach.losses.sac.make_sac_models``, tanh-Normal MLP) fitted by maximum
   likelihood on (state, scripted action) pairs collected on P0 from the env's
   random starts, the executed actions being the scripted ones plus Gaussian noise
   (``--action-noise``) so that the states cover the neighbourhood of the expert's
@@ -43,7 +43,7 @@ from rus_coach.envs import PHANTOMS
 from rus_coach.scanning import make_env
 from rus_coach.evaluate import METRICS, evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
-from rus_coach.sac import make_sac_models
+from rus_coach.losses.sac import make_sac_models
 
 STATES = ("quality_features", "ground_truth")
 ACTION_EDGE = 0.999

@@ -29,7 +29,7 @@ from rus_coach.config import TrainConfig
 from rus_coach.replay_storage import GatherStorage
 from rus_coach.run import make_train_env
 from rus_coach.run_logger import write_json
-from rus_coach.sac import make_loss, make_sac_models
+from rus_coach.losses.sac import make_loss, make_sac_models
 
 
 def main() -> None:

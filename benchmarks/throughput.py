@@ -69,7 +69,7 @@ from rus_coach.config import (AgentSection, CollectorSection, EnvSection, Logger
                               ReplayBufferSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
-from rus_coach.sac import gradient_step, make_loss, make_optimizers, make_sac_models
+from rus_coach.losses.sac import gradient_step, make_loss, make_optimizers, make_sac_models
 from rus_coach.threads import cores_to_itself, machine_cores, machine_load, use_threads
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000

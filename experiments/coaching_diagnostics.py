@@ -43,14 +43,13 @@ def rebuild(run_dir: Path, scratch: Path):
     """The run's loss (actor, critics, targets, temperature), buffer R and coaching program (or None), from its
     checkpoint.
 
-    The loss is always the fused form (same values as TorchRL's, tested), whose TD target the table reads.
+    The table reads the TD target of the batched form (``BatchedSACLoss.qvalues``): the default networks.
     """
     from rus_coach.coaching.program import CoachingProgram
     from rus_coach.run import Run
 
     payload = load_checkpoint(run_dir)
     cfg = saved_config(payload)
-    cfg.agent.fused_loss = True
     cfg.logger.wandb.mode = "disabled"
     run = Run.from_config(cfg, scratch, resume=payload)
     return run.loss, run.replay, run.coaching if isinstance(run.coaching, CoachingProgram) else None
@@ -60,7 +59,7 @@ def value_table(loss, rows: TensorDict) -> dict[str, torch.Tensor]:
     """Per-row reward, Q(s, a), V(s') and |TD error| of (relabelled) transitions, by the loss's own TD(0) target."""
     with torch.no_grad():
         q_sa = loss.qvalues(rows, rows["action"], loss.qvalue_network_params).min(0).values
-        target = loss._target_value(rows)  # r + gamma (1 - terminated) V(s'), a' ~ pi(. | s') as in training
+        target = loss.td_target(rows)  # r + gamma (1 - terminated) V(s'), a' ~ pi(. | s') as in training
         reward = rows["next", "reward"].reshape(-1).float()
         terminal = rows["next", "terminated"].reshape(-1)
         soft_value = (target - reward) / loss.value_estimator.gamma  # V(s'), 0 where terminal

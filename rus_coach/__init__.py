@@ -7,7 +7,7 @@ Subpackages and entry points:
     rus_coach.envs       MuJoCo scanning simulator (physics, control, imaging, task, TorchRL env)
     rus_coach.quality    image-quality network: the RL state and reward
     rus_coach.coaching   synthetic coach, trajectory correction, reward model, expert policy
-    rus_coach.losses     TorchRL loss modules (FusedSACLoss, CoachedSACLoss)
+    rus_coach.losses     TorchRL loss modules (BatchedSACLoss, PolicyKLLoss, CoachedSACLoss) and the SAC assembly
     python -m rus_coach.train / rus_coach.evaluate / rus_coach.demo
 """
 

@@ -11,18 +11,21 @@ it does not (Haarnoja et al. 2018; TorchRL's sota-implementations/sac).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
+from hydra.utils import get_object
 from omegaconf import OmegaConf
 
 from rus_coach.coaching.config import CoachingConfig
 from rus_coach.envs.ground_truth import Q_MAX
 from rus_coach.envs.phantoms import PHANTOMS
 from rus_coach.quality.state import REWARD_SOURCES, STATES
-from rus_coach.sac import GRAD_CLIPS
 from rus_coach.validation import ConfigError, boolean, positive_int, require
 
 
+GRAD_CLIPS = ("joint", "per_optimizer")
+"""How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
 EVAL_SEED = 2024
 """Seed of the evaluation's initial poses while developing (final comparisons pre-register their own)."""
 __all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "run_warnings", "saved_config"]
@@ -60,12 +63,34 @@ class EnvSection:
                  "env.terminate_quality", self.terminate_quality, f"null or an integer rating in 1..{Q_MAX}")
 
 
+NETWORK_SECTIONS = ("actor", "critic")
+"""The ``agent`` sections that name a network by ``_target_``."""
+
+
+def network_section(key: str, section) -> None:
+    """Check an ``agent.actor`` / ``agent.critic`` section: a dict whose ``_target_`` names an importable callable."""
+    require(isinstance(section, dict) and isinstance(section.get("_target_"), str), key, section,
+            "a mapping with a '_target_' naming a factory or class (and its keyword arguments)")
+    try:
+        factory = get_object(section["_target_"])
+    except Exception as error:  # its import failed: the reason, in one line
+        raise ConfigError(f"{key}._target_={section['_target_']!r} cannot be imported: "
+                          f"{str(error).splitlines()[0]}") from None
+    require(callable(factory), f"{key}._target_", section["_target_"], "a callable (a factory or a class)")
+
+
 @dataclass
 class AgentSection:
     """SAC actor and critics."""
 
-    hidden_sizes: list[int] = field(default_factory=lambda: [256, 256])
-    """Hidden layer widths of the actor and of each Q network (standard SAC: 256, 256)."""
+    actor: dict[str, Any] = field(default_factory=lambda: {"_target_": "rus_coach.networks.tanh_normal_actor",
+                                                           "hidden_sizes": [256, 256]})
+    """The actor: ``_target_`` (a factory called with ``action_spec`` and this section's other keys) and its
+    arguments (rus_coach/networks.py; default: a 256-256 ReLU MLP to a tanh-Normal, standard SAC)."""
+    critic: dict[str, Any] = field(default_factory=lambda: {"_target_": "rus_coach.networks.mlp_critic",
+                                                            "hidden_sizes": [256, 256], "layer_norm": True})
+    """Each Q network: ``_target_`` and its arguments (default: a 256-256 ReLU MLP with LayerNorm, as in RLPD:
+    bounds Q off the data; the paper does not say; measured in benchmarks/results/informative_state/)."""
     gamma: float = 0.99
     """Discount factor (standard SAC)."""
     alpha_init: float = 1.0
@@ -74,27 +99,13 @@ class AgentSection:
     """Entropy target; None means -action_dim (standard SAC)."""
     num_qvalue_nets: int = 2
     """Number of Q networks (clipped double Q)."""
-    critic_layer_norm: bool = True
-    """LayerNorm after each hidden layer of the Q networks (RLPD, Ball et al. 2023: bounds Q off the data; the
-    paper does not say; measured in benchmarks/results/informative_state/)."""
-    fused_loss: bool = True
-    """SAC terms with the critics batched into single matrix products (``FusedSACLoss``, same values as TorchRL's
-    ``SACLoss``); false runs TorchRL's own ``SACLoss`` code."""
-    native_loss: bool = True
-    """With ``fused_loss``: the SAC terms and their backward as one compiled C++ call each way
-    (``rus_coach.losses.native_sac``, the same operations and draws), built on first use where a C++ compiler is
-    found, else (with a warning) the Python code; false always runs the Python code."""
 
     def __post_init__(self) -> None:
-        sizes = list(self.hidden_sizes)
-        require(len(sizes) >= 1 and all(isinstance(s, int) and s >= 1 for s in sizes), "agent.hidden_sizes",
-                 sizes, "a non-empty list of positive integers")
+        for name in NETWORK_SECTIONS:
+            network_section(f"agent.{name}", getattr(self, name))
         require(0.0 < self.gamma < 1.0, "agent.gamma", self.gamma, "a number in (0, 1)")
         require(self.alpha_init > 0, "agent.alpha_init", self.alpha_init, "a number > 0")
         positive_int("agent.num_qvalue_nets", self.num_qvalue_nets)
-        boolean("agent.critic_layer_norm", self.critic_layer_norm)
-        boolean("agent.fused_loss", self.fused_loss)
-        boolean("agent.native_loss", self.native_loss)
 
 
 @dataclass
@@ -274,7 +285,11 @@ def saved_config(payload: dict) -> TrainConfig:
         raise ConfigError(f"schedule={schedule} is not allowed: this checkpoint was coached under the 'schedule' "
                           f"section of commit 4f627d8 and earlier; read it with that version (the pilot runs: git "
                           f"checkout {PILOT_RECORDS_TAG}), or retrain with coaching.* (conf/coaching/)")
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrainConfig), config))
+    merged = OmegaConf.merge(OmegaConf.structured(TrainConfig), config)
+    for name in NETWORK_SECTIONS:  # a network's arguments are its own: the saved section replaces the default's
+        if name in config.get("agent", {}):
+            merged.agent[name] = config["agent"][name]
+    return OmegaConf.to_object(merged)
 
 
 def register_configs() -> None:

@@ -34,7 +34,7 @@ from rus_coach.config import EVAL_SEED, ConfigError, saved_config
 from rus_coach.envs import HQI, PHANTOMS, get_phantom
 from rus_coach.scanning import make_env
 from rus_coach.envs.geometry import probe_rotation
-from rus_coach.sac import make_sac_models
+from rus_coach.losses.sac import make_sac_models
 
 
 METRICS = ("n_hqi_gt", "n_hqi_pred", "first_hqi_step_gt", "first_hqi_step_pred", "err_p", "err_o", "err_f")

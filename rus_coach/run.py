@@ -32,7 +32,7 @@ from rus_coach.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
 from rus_coach.replay_storage import GatherStorage
 from rus_coach.run_logger import RunLogger
-from rus_coach.sac import gradient_step, make_optimizers, make_sac_models
+from rus_coach.losses.sac import gradient_step, make_optimizers, make_sac_models
 
 
 def make_train_env(cfg: TrainConfig):

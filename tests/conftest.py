@@ -26,7 +26,8 @@ import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["total_steps=96", "collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
-        "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
+        "replay_buffer.batch_size=16", "agent.actor.hidden_sizes=[32,32]", "agent.critic.hidden_sizes=[32,32]",
+        "logger.log_every=16",
         "logger.checkpoint_every=32", "logger.eval_trials=2", "logger.eval_references=false",
         "logger.wandb.mode=disabled"]
 """Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials, no
@@ -45,35 +46,6 @@ def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.Complete
     """``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
     args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
-
-
-def _built(extension):
-    """``extension`` (a ``rus_coach.native_build.NativeExtension``) built here: the test is skipped where no C++
-    compiler can build it, unless ``RUS_COACH_REQUIRE_CPP_STEP=1`` (set by ``.ci/run``) makes that an error."""
-    from rus_coach.native_build import NativeUnavailable
-
-    try:
-        return extension.module()
-    except NativeUnavailable as error:
-        if os.environ.get("RUS_COACH_REQUIRE_CPP_STEP") == "1":
-            pytest.fail(str(error))
-        pytest.skip(f"{error} (RUS_COACH_REQUIRE_CPP_STEP=1 makes this an error)")
-
-
-@pytest.fixture
-def cpp_step():
-    """The C++ SAC step (rus_coach/losses/native_sac.cpp), built here (see ``_built``)."""
-    from rus_coach.losses.native_sac import EXTENSION
-
-    return _built(EXTENSION)
-
-
-@pytest.fixture
-def cell_stepping():
-    """The cells' C++ tick (rus_coach/envs/cell_stepping.cpp), built here (see ``_built``)."""
-    from rus_coach.envs.cell_stepping import EXTENSION
-
-    return _built(EXTENSION)
 
 
 @pytest.fixture(scope="session")

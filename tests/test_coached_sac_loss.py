@@ -5,8 +5,10 @@ import pytest
 import torch
 
 import rus_coach.losses.coached_sac as coached_sac
-from rus_coach.losses import CoachedSACLoss, normal_kl
-from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
+from torchrl.objectives import SoftUpdate
+
+from rus_coach.losses import CoachedSACLoss, PolicyKLLoss, normal_kl
+from rus_coach.losses.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT = 5, 3
 
@@ -30,7 +32,7 @@ def test_doctest_example_runs():
 def test_kl_matches_a_monte_carlo_estimate():
     loss = _loss()
     batch = _batch()
-    closed = loss.coach_kl(batch)
+    closed = loss.policy_kl.kl(batch)
     with loss.actor_network_params.to_module(loss.actor_network):
         p = loss.actor_network.get_dist(batch)
     q = loss.coach_policy.get_dist(batch)
@@ -41,7 +43,7 @@ def test_kl_matches_a_monte_carlo_estimate():
 
 def test_kl_is_zero_when_the_policies_coincide():
     loss = _loss(same=True)
-    assert torch.allclose(loss.coach_kl(_batch()), torch.zeros(16), atol=1e-6)
+    assert torch.allclose(loss.policy_kl.kl(_batch()), torch.zeros(16), atol=1e-6)
     assert float(loss(_batch())["loss_coach_kl"]) == pytest.approx(0.0, abs=1e-6)
 
 
@@ -66,7 +68,7 @@ def test_kl_averages_over_coach_rows_only_and_is_zero_without_them():
     loss = _loss(kl_coef=2.0)
     batch = _batch()
     out = loss(batch)
-    kl = loss.coach_kl(batch)
+    kl = loss.policy_kl.kl(batch)
     assert float(out["coach_kl"]) == pytest.approx(float(kl[:6].mean()), rel=1e-5)
     assert float(out["loss_coach_kl"]) == pytest.approx(2.0 * float(kl[:6].mean()), rel=1e-5)
     assert float(out["coach_fraction"]) == pytest.approx(6 / 16)
@@ -97,7 +99,7 @@ def test_a_coaching_gradient_step_moves_actor_critics_temperature_and_targets():
     from torchrl.objectives import SoftUpdate
 
     from rus_coach.config import OptimSection
-    from rus_coach.sac import gradient_step, make_optimizers
+    from rus_coach.losses.sac import gradient_step, make_optimizers
 
     loss = _loss()
     loss.make_value_estimator(gamma=0.99)
@@ -115,14 +117,17 @@ def test_a_coaching_gradient_step_moves_actor_critics_temperature_and_targets():
     assert not any(n.startswith("coach_policy") for n in moved)  # the expert is fitted by MLE, not by SAC
 
 
-@pytest.mark.parametrize("fused", [True, False])
-def test_coach_policy_carried_by_the_batch_is_what_the_kl_reads(fused):
+@pytest.mark.parametrize("critic", ["mlp", "own"], ids=["batched", "torchrl_code"])
+def test_coach_policy_carried_by_the_batch_is_what_the_kl_reads(critic):
     """A batch may carry the coach policy's (loc, scale) on its rows (computed beforehand): the loss then reads
     them. Carrying the coach's own values changes no term (bit for bit); other values move the KL, also under
     keys renamed by set_keys."""
     torch.manual_seed(1)
     actor, coach = tiny_actor(OBS, ACT), tiny_actor(OBS, ACT)
-    loss = CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, kl_coef=0.5, fused=fused)
+    qvalue = tiny_qvalue(OBS, ACT) if critic == "mlp" else own_critic(OBS, ACT)
+    loss = CoachedSACLoss(actor, qvalue, coach_policy=coach, kl_coef=0.5)
+    loss.make_value_estimator(gamma=0.99)
+    assert loss.batched is (critic == "mlp")
     batch = _batch()
     loc, scale = loss.policy_kl.coach_loc_scale(batch)
 
@@ -138,3 +143,44 @@ def test_coach_policy_carried_by_the_batch_is_what_the_kl_reads(fused):
     loss.set_keys(coach_loc="pi_hat_loc", coach_scale="pi_hat_scale")
     renamed = terms(batch.clone().set("pi_hat_loc", loc + 0.5).set("pi_hat_scale", scale))
     assert torch.equal(renamed["coach_kl"], moved["coach_kl"])
+
+
+class DoubledKL(PolicyKLLoss):
+    """A researcher's own divergence: twice the closed-form KL."""
+
+    def divergence(self, loc, scale, coach_loc, coach_scale):
+        return 2.0 * super().divergence(loc, scale, coach_loc, coach_scale)
+
+
+@pytest.mark.parametrize("critic", ["mlp", "own"], ids=["batched", "torchrl_code"])
+def test_a_subclass_of_the_kl_term_changes_the_coached_updates_actor_gradients(critic):
+    """The KL of eq. (7) is computed in one place: a PolicyKLLoss subclass that changes it changes the coached
+    update's loss and actor gradients, on either SAC path, and nothing of the critics'."""
+    from rus_coach.config import OptimSection
+    from rus_coach.losses.sac import gradient_step, make_optimizers
+
+    results = {}
+    for kl_class in (PolicyKLLoss, DoubledKL):
+        torch.manual_seed(1)
+        actor, coach = tiny_actor(OBS, ACT), tiny_actor(OBS, ACT)
+        qvalue = tiny_qvalue(OBS, ACT) if critic == "mlp" else own_critic(OBS, ACT)
+        loss = CoachedSACLoss(actor, qvalue, coach_policy=coach, kl_coef=0.5, policy_kl_class=kl_class)
+        loss.make_value_estimator(gamma=0.99)
+        optimizers = make_optimizers(loss, OptimSection())
+        torch.manual_seed(2)
+        out = gradient_step(loss, optimizers, SoftUpdate(loss, eps=0.995), _batch(), 1e6, "per_optimizer")
+        grads = {name: p.grad.clone() for name, p in loss.named_parameters() if p.grad is not None}
+        results[kl_class] = out, grads
+    (plain, plain_grads), (doubled, doubled_grads) = results[PolicyKLLoss], results[DoubledKL]
+    assert doubled["coach_kl"] == pytest.approx(2 * plain["coach_kl"], rel=1e-5) and plain["coach_kl"] > 0
+    assert doubled["loss_qvalue"] == pytest.approx(plain["loss_qvalue"], rel=1e-6)
+    actor_keys = [k for k in plain_grads if k.startswith("actor_network_params")]
+    assert actor_keys and any(not torch.allclose(plain_grads[k], doubled_grads[k]) for k in actor_keys)
+    for key in (k for k in plain_grads if k.startswith("qvalue_network_params")):
+        torch.testing.assert_close(plain_grads[key], doubled_grads[key])
+
+
+def test_the_kl_class_must_be_a_policy_kl_loss():
+    actor, coach = tiny_actor(OBS, ACT), tiny_actor(OBS, ACT)
+    with pytest.raises(TypeError, match="policy_kl_class must be PolicyKLLoss or a subclass"):
+        CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, policy_kl_class=dict)

@@ -1,4 +1,4 @@
-"""PolicyKLLoss: a TorchRL loss of its own, composed with TorchRL's SACLoss and with FusedSACLoss."""
+"""PolicyKLLoss: a TorchRL loss of its own, composed with TorchRL's SACLoss and with BatchedSACLoss."""
 
 import copy
 import doctest
@@ -12,7 +12,7 @@ from torchrl.modules import ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss
 
 import rus_coach.losses.policy_kl as policy_kl
-from rus_coach.losses import CoachedSACLoss, FusedSACLoss, PolicyKLLoss, normal_kl
+from rus_coach.losses import BatchedSACLoss, CoachedSACLoss, PolicyKLLoss, normal_kl
 from rus_coach.losses.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT, N, MARKED = 5, 3, 16, 6
@@ -118,22 +118,22 @@ def test_constructor_validates_its_arguments():
         PolicyKLLoss(actor, other_keys)
 
 
-@pytest.mark.parametrize("sac_class, fused", [(SACLoss, None), (FusedSACLoss, True), (FusedSACLoss, False)],
-                         ids=["torchrl_sac", "fused_sac", "fused_sac_torchrl_code"])
-def test_composes_with_a_sac_loss_as_coached_sac_loss_does(sac_class, fused):
+@pytest.mark.parametrize("sac_class", [SACLoss, BatchedSACLoss], ids=["torchrl_sac", "batched_sac"])
+def test_composes_with_a_sac_loss_as_coached_sac_loss_does(sac_class):
     """SAC's terms plus the KL, summed: the same values and actor gradients as CoachedSACLoss."""
     actor, coach = _policies()
     qvalue = tiny_qvalue(OBS, ACT)
-    sac = sac_class(actor, qvalue) if fused is None else sac_class(actor, qvalue, fused=fused)
+    sac = sac_class(actor, qvalue)
     kl = PolicyKLLoss(actor, coach, kl_coef=0.7)
     coached = CoachedSACLoss(copy.deepcopy(actor), copy.deepcopy(qvalue), coach_policy=copy.deepcopy(coach),
-                             kl_coef=0.7, fused=fused is not False and sac_class is FusedSACLoss)
+                             kl_coef=0.7)
     coached.load_state_dict({**sac.state_dict(), **{f"coach_policy.{k}": v for k, v in coach.state_dict().items()}})
     gradients = []
     for losses in ((sac, kl), (coached,)):
         for loss in losses:
             if isinstance(loss, SACLoss):
                 loss.make_value_estimator(gamma=0.9)
+        assert coached.batched
         torch.manual_seed(4)
         out = TensorDict({}, [])
         for loss in losses:
@@ -152,7 +152,7 @@ def test_composes_with_a_sac_loss_as_coached_sac_loss_does(sac_class, fused):
 def test_coached_sac_loss_runs_every_reduction_and_any_critic_without_a_flag():
     actor, coach = _policies()
     own = CoachedSACLoss(actor, own_critic(OBS, ACT), coach_policy=coach)
-    assert not own.fused and "is_coach" in own.in_keys
+    assert not own.batched and "is_coach" in own.in_keys
     own.make_value_estimator(gamma=0.9)
     assert float(own(_batch())["coach_fraction"]) == pytest.approx(MARKED / N)
     per_row = CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, reduction="none",

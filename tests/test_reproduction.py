@@ -111,7 +111,8 @@ def test_launcher_configs_compose_for_joblib_submitit_and_slurm():
 
 
 TINY = ["collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
-        "replay_buffer.batch_size=16", "agent.hidden_sizes=[32,32]", "logger.log_every=16",
+        "replay_buffer.batch_size=16", "agent.actor.hidden_sizes=[32,32]", "agent.critic.hidden_sizes=[32,32]",
+        "logger.log_every=16",
         "logger.checkpoint_every=200", "logger.eval_trials=2", "coaching.expert.fit_steps=10",
         "coaching.coach.max_corrections=2"]
 

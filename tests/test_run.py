@@ -6,17 +6,18 @@ import pytest
 import torch
 
 import rus_coach.threads as threads
+from rus_coach.losses.testing import mlp_agent
 from rus_coach.coaching.program import CoachingProgram, NoCoaching
 from rus_coach.coaching.config import CoachingConfig, CoachSection, ExpertSection
-from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
+from rus_coach.config import (CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
                               TrainConfig, WandbSection)
 from rus_coach.scanning import make_env
-from rus_coach.losses import CoachedSACLoss, FusedSACLoss
+from rus_coach.losses import BatchedSACLoss, CoachedSACLoss
 from rus_coach.run import Run
 
 
 def tiny_config(every: int = 0) -> TrainConfig:
-    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=AgentSection(hidden_sizes=[16]),
+    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=mlp_agent(16),
                        collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
                        replay_buffer=ReplayBufferSection(batch_size=8),
                        logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),
@@ -34,7 +35,7 @@ def _collect_and_update(run: Run, batches: int = 3) -> None:
 
 def test_coaching_plug_in_and_loss_follow_coaching_every(tmp_path):
     plain = Run.from_config(tiny_config(), tmp_path / "plain")
-    assert isinstance(plain.coaching, NoCoaching) and type(plain.loss) is FusedSACLoss
+    assert isinstance(plain.coaching, NoCoaching) and type(plain.loss) is BatchedSACLoss
     assert list(plain.coaching.coaching_steps()) == [] and not plain.coaching.due(10**9)
     coached = Run.from_config(tiny_config(every=16), tmp_path / "coached")
     assert isinstance(coached.coaching, CoachingProgram) and isinstance(coached.loss, CoachedSACLoss)

@@ -1,22 +1,21 @@
 """Training, evaluation and resume, run as a user would (subprocesses with tiny settings)."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from rus_coach.losses.testing import mlp_agent
 from rus_coach.checkpoint import load_checkpoint
 from rus_coach.envs import get_phantom
-from rus_coach.evaluate import EvaluationProtocol, evaluate_policy, orientation_error, trial_metrics
+from rus_coach.evaluate import EvaluationProtocol, evaluate_policy, load_policy, orientation_error, trial_metrics
 
-from conftest import COACHED, COACHED_RUN, ROOT, TINY, UNCOACHED_RUN
+from conftest import COACHED, ROOT, TINY, UNCOACHED_RUN
 from conftest import train_tiny as _train
 
 
@@ -52,16 +51,27 @@ def test_same_seed_gives_the_same_training_on_cpu(trained_run, tmp_path):
     assert strip[0] == strip[1] and "loss_qvalue" in losses[0]
 
 
-def test_fused_loss_trains_exactly_as_torchrl_sac_loss(coached_run, tmp_path):
-    """A coached run (SAC, coach steps, KL) logs the same losses with FusedSACLoss as with TorchRL's code."""
-    _train(tmp_path / "torchrl", *COACHED_RUN, "agent.fused_loss=false")
-    runs = {"true": (coached_run / "metrics.csv").read_text().splitlines(),
-            "false": (tmp_path / "torchrl" / "metrics.csv").read_text().splitlines()}
-    header = runs["true"][0].split(",")
-    keep = [i for i, name in enumerate(header) if name != "fps"]
-    rows = {k: [[float(line.split(",")[i] or "nan") for i in keep] for line in v[1:]] for k, v in runs.items()}
-    assert "coach_step_loss_coach_kl" in header and len(rows["true"]) == len(rows["false"]) > 2
-    np.testing.assert_allclose(rows["true"], rows["false"], rtol=1e-4, equal_nan=True)
+USER_CRITIC = ("agent.critic._target_=tests.user_networks.BilinearCritic", "~agent.critic.hidden_sizes",
+               "~agent.critic.layer_norm", "+agent.critic.width=4")
+USER_ACTOR = ("agent.actor._target_=tests.user_networks.GatedActor", "~agent.actor.hidden_sizes")
+
+
+@pytest.mark.parametrize("overrides", [USER_CRITIC, USER_ACTOR, USER_CRITIC + USER_ACTOR],
+                         ids=["own_critic", "own_actor", "both"])
+def test_a_users_own_networks_train_through_the_cli(overrides, tmp_path):
+    """A user's classes, named by ``_target_`` from the command line, are the networks that train and are saved."""
+    _train(tmp_path / "own", *overrides, "logger.video=false", "seed=2")
+    payload = load_checkpoint(tmp_path / "own")
+    assert payload["counters"]["updates"] > 0 and json.loads((tmp_path / "own" / "status.json").read_text())["finished"]
+    keys = " ".join(payload["loss"])
+    if USER_CRITIC[0] in overrides:
+        assert payload["config"]["agent"]["critic"] == {"_target_": "tests.user_networks.BilinearCritic", "width": 4}
+        assert "qvalue_network_params.module.state.weight" in keys and "layer" not in keys.replace("state", "")
+    if USER_ACTOR[0] in overrides:
+        assert payload["config"]["agent"]["actor"] == {"_target_": "tests.user_networks.GatedActor"}
+        assert "module.0.module.gate.weight" in " ".join(payload["actor"])
+    actor, _ = load_policy(tmp_path / "own" / "checkpoint.pt")  # rebuilt from the saved sections, not the defaults
+    assert actor.state_dict().keys() == payload["actor"].keys()
 
 
 BAD_CONFIGS = [
@@ -81,7 +91,8 @@ BAD_CONFIGS = [
     ("coaching.coach.reaction_delay=-1", "coaching.coach.reaction_delay"),
     ("coaching.kl_states=all", "kl_states"),
     ("optim.grad_clip=both", "optim.grad_clip"),
-    ("agent.critic_layer_norm=maybe", "agent.critic_layer_norm"),
+    ("agent.critic._target_=no_such_package.Critic", "agent.critic._target_"),
+    ("agent.actor._target_=rus_coach.EVAL_SEED_NOT_A_NAME", "agent.actor._target_"),
     ("num_threads=0", "num_threads"),
 ]
 """Bad overrides and the key their error must name: Hydra's for unknown names, ``ConfigError`` for values."""
@@ -175,12 +186,11 @@ def test_trial_metrics_on_a_hand_made_trajectory():
 
 
 def test_evaluation_protocol_judges_each_policy_as_a_fresh_env_would():
-    from rus_coach.config import AgentSection
-    from rus_coach.sac import make_sac_models
+    from rus_coach.losses.sac import make_sac_models
     from rus_coach.scanning import make_env
 
     torch.manual_seed(0)
-    actors = [make_sac_models(make_env("p0"), AgentSection(hidden_sizes=[16]))[0] for _ in range(2)]
+    actors = [make_sac_models(make_env("p0"), mlp_agent(16))[0] for _ in range(2)]
     protocol = EvaluationProtocol("p0", trials=2, steps=6, eval_seed=7)
     for actor in (actors[0], actors[1], actors[0]):  # its env reused, by another policy in between
         assert protocol(actor) == evaluate_policy(actor, "p0", trials=2, steps=6, eval_seed=7)

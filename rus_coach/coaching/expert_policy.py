@@ -14,7 +14,7 @@ from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from rus_coach.losses.fused_sac import policy_plan
+from rus_coach.losses.batched_sac import policy_plan
 
 ACTION_EDGE = 0.999
 """Coach actions are clamped to +-ACTION_EDGE for the fit: at +-1 a tanh-Normal's density is infinite."""
@@ -56,7 +56,7 @@ def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor,
     params = [p for p in policy.parameters()]
     for p in params:
         p.requires_grad_(True)
-    # fused Adam: one kernel over the parameters instead of a Python loop over them (docs/performance.md)
+    # fused Adam: one kernel over the parameters instead of a Python loop over them
     optimiser = torch.optim.Adam(params, lr=lr, fused=True)
     generator = torch.Generator().manual_seed(seed)
     target = actions.float().clamp(-action_edge, action_edge)
@@ -76,9 +76,9 @@ def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor,
 def _log_prob_of(policy):
     """log pi(a | s) [B] of ``policy`` for observations [B, D] and actions [B, A], differentiable.
 
-    For the actor's form (``make_sac_models``) its MLP and distribution are called directly
-    (``fused_sac.policy_plan``: the same operations as ``get_dist``, without the TensorDict
-    modules around them); any other policy through ``get_dist``.
+    For the default actor's form (``rus_coach.networks.tanh_normal_actor``) its MLP and distribution are called
+    directly (``batched_sac.policy_plan``: the same operations as ``get_dist``, without the TensorDict modules
+    around them); any other policy through ``get_dist``.
     """
     try:
         plan = policy_plan(policy, "expert policy")

@@ -48,7 +48,7 @@ from rus_coach.envs.ground_truth import HQI
 from rus_coach.envs.task import Q_MAX
 from rus_coach.replay_storage import GatherStorage
 from rus_coach.losses import CoachedSACLoss
-from rus_coach.sac import make_loss
+from rus_coach.losses.sac import make_loss
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
@@ -113,7 +113,7 @@ class NoCoaching:
     """No approximate expert policy without coaching."""
 
     def make_loss(self, actor, qvalue, agent, optim):
-        """The SAC loss and its target updater (``rus_coach.sac.make_loss``)."""
+        """The SAC loss and its target updater (``rus_coach.losses.sac.make_loss``)."""
         return make_loss(actor, qvalue, agent, optim)
 
     def attach_replay(self, replay: TensorDictReplayBuffer) -> None:

@@ -29,7 +29,6 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.cell_stepping import read_cells, read_forces, reading_layout, step_cells
 from rus_coach.envs.geometry import probe_rotation
 from rus_coach.envs.physics import ScannerPhysics
 
@@ -119,7 +118,6 @@ class HybridForcePositionController:
         limits = self.cells[0].joint_limits
         self._q_low, self._q_high = limits[:, 0].copy(), limits[:, 1].copy()
         n = len(self.cells)
-        self._layout = reading_layout(self.cells)  # what the tick's C++ readings need, the same for every tick
         # per-cell scratch (rows [:k] used when k cells are driven)
         self._jac = np.zeros((n, 6, 7))
         self._q = np.zeros((n, 7))
@@ -209,22 +207,21 @@ class HybridForcePositionController:
         k = len(cells)
         jac, q, tip_xy, rotvec = self._jac[:k], self._q[:k], self._tip_xy[:k], self._rotvec[:k]
         target_quat = self._target_quat[index]
-        if not read_cells(cells, self._layout, target_quat, self._jac, self._q, self._tip_xy, self._rotvec):  # C++
-            for row, cell in enumerate(cells):
-                jac[row] = cell.tip_jacobian()
-                q[row] = cell.joint_pos_view()
-                tip_xy[row] = cell.tip_position_view()[:2]
-                cell.tip_rotation_error(target_quat[row], rotvec[row])
+        for row, cell in enumerate(cells):
+            jac[row] = cell.tip_jacobian()
+            q[row] = cell.joint_pos_view()
+            tip_xy[row] = cell.tip_position_view()[:2]
+            cell.tip_rotation_error(target_quat[row], rotvec[row])
         force, targets = self.force[index], self.joint_targets[index]  # views for all cells, else copies
         violation = _control_law(force, self._measured[index], self.target_force[index],
                                  self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
                                  self._q_low, self._q_high, self._gains)
         self.force[index], self.joint_targets[index] = force, targets
-        step_cells(cells, self.substeps, targets)  # servo targets, then physics on torch's threads (as a loop)
         measured = np.empty(k)
-        if not read_forces(cells, self._layout, measured):  # C++
-            for row, cell in enumerate(cells):
-                measured[row] = cell.contact_force()
+        for row, cell in enumerate(cells):  # servo targets, physics, then the wrist's reading
+            cell.set_joint_targets(targets[row])
+            cell.step(self.substeps)
+            measured[row] = cell.contact_force()
         self._measured[index] = measured
         return measured, violation | (measured > self.config.force_ceiling)
 

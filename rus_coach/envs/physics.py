@@ -139,7 +139,6 @@ class ScannerPhysics:
         """
         z = self.data.site_xmat[self._ft].tolist()[6:9]  # third row: z of the site axes in the phantom frame
         sensed = self.data.sensordata[self._force_adr:self._force_adr + 3].tolist()
-        # summed in this order, as the cells' C++ reading (cell_stepping.read_forces) sums it
         return float(self._tool_weight[2]) - (z[0] * sensed[0] + z[1] * sensed[1] + z[2] * sensed[2])
 
     def in_contact(self) -> bool:

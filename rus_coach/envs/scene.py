@@ -40,7 +40,7 @@ def phantom_mjcf(phantom: Phantom) -> str:
     lx, ly = length / 2, width / 2
     block_half = (height - _SKIN) / 2
     parts = [
-        f'<body name="phantom">',
+        '<body name="phantom">',
         f'  <geom name="phantom_block" class="scenery" type="box" size="{_fmt(lx, ly, block_half)}" '
         f'pos="{_fmt(0, 0, -_SKIN - block_half)}" rgba="{_RGBA["tissue"]}"/>',
     ]

@@ -1,32 +1,31 @@
 """``CoachedSACLoss``: SAC plus a KL term towards the approximate expert policy (the paper's eq. 7).
 
-The sum of two loss modules on one actor: ``FusedSACLoss`` (SAC's terms, by direct
-tensor operations where the networks allow it, TorchRL's ``SACLoss`` code
-otherwise) and ``PolicyKLLoss`` (the KL pull on coach rows):
+The sum of two loss modules on one actor: ``BatchedSACLoss`` (TorchRL's ``SACLoss``,
+its critics batched where the networks allow it) and ``PolicyKLLoss`` (the KL pull
+on coach rows):
 
     loss_coach_kl = kl_coef * mean_{coach rows} KL(pi_theta(. | s) || pi(. | s, theta_hat*))
 
-Where the actor term is computed directly, the KL reuses its pi_theta(. | s) (one
-actor pass for both terms). The KL's gradient reaches only the actor.
+Where the SAC terms are batched, the KL reuses their pi_theta(. | s) (one actor
+pass for both terms). The KL's gradient reaches only the actor.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
 from tensordict import TensorDictBase
 from tensordict.nn import dispatch
 from tensordict.utils import NestedKey
 from torchrl.objectives import SACLoss
 
-from rus_coach.losses.fused_sac import FusedSACLoss
-from rus_coach.losses.policy_kl import PolicyKLLoss, normal_kl
+from rus_coach.losses.batched_sac import BatchedSACLoss
+from rus_coach.losses.policy_kl import PolicyKLLoss
 
-__all__ = ["CoachedSACLoss", "normal_kl"]
+__all__ = ["CoachedSACLoss"]
 
 
-class CoachedSACLoss(FusedSACLoss):
+class CoachedSACLoss(BatchedSACLoss):
     """SAC loss with a KL pull towards a coach policy on coach-buffer samples.
 
     Args:
@@ -35,8 +34,9 @@ class CoachedSACLoss(FusedSACLoss):
         coach_policy: the approximate expert policy: a probabilistic actor with the
             actor's in and out keys and distribution; held frozen here.
         kl_coef: weight lambda of the KL term (>= 0).
-        **sac_kwargs: any other ``FusedSACLoss`` / ``SACLoss`` argument (``fused=False``
-            runs TorchRL's SAC code for the SAC terms; ``reduction`` applies to both).
+        policy_kl_class: the KL term's class, ``PolicyKLLoss`` or a subclass (one that overrides
+            ``divergence`` pulls by another divergence).
+        **sac_kwargs: any other ``SACLoss`` argument (``reduction`` applies to both).
 
     Out keys: those of ``SACLoss`` plus ``PolicyKLLoss``'s: ``loss_coach_kl``
     (differentiable, reaches the actor only), ``coach_kl`` (the unweighted mean KL over coach
@@ -51,6 +51,7 @@ class CoachedSACLoss(FusedSACLoss):
         >>> from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
         >>> actor, coach, qvalue = tiny_actor(4, 2), tiny_actor(4, 2), tiny_qvalue(4, 2)
         >>> loss = CoachedSACLoss(actor, qvalue, coach_policy=coach, kl_coef=0.5)
+        >>> loss.make_value_estimator(gamma=0.99)
         >>> batch = tiny_batch(8, 4, 2, coach_rows=3)
         >>> out = loss(batch)
         >>> sorted(k for k in out.keys() if k.startswith("loss_"))
@@ -70,61 +71,40 @@ class CoachedSACLoss(FusedSACLoss):
 
     default_keys = _AcceptedKeys
 
-    def __init__(self, actor_network, qvalue_network, *, coach_policy, kl_coef: float = 1.0, **sac_kwargs) -> None:
-        policy_kl = PolicyKLLoss(actor_network, coach_policy, kl_coef=kl_coef, reduction=sac_kwargs.get("reduction"))
+    def __init__(self, actor_network, qvalue_network, *, coach_policy, kl_coef: float = 1.0,
+                 policy_kl_class: type[PolicyKLLoss] = PolicyKLLoss, **sac_kwargs) -> None:
+        if not (isinstance(policy_kl_class, type) and issubclass(policy_kl_class, PolicyKLLoss)):
+            raise TypeError(f"policy_kl_class must be PolicyKLLoss or a subclass, got {policy_kl_class!r}")
+        policy_kl = policy_kl_class(actor_network, coach_policy, kl_coef=kl_coef,
+                                    reduction=sac_kwargs.get("reduction"))
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
-        self.coach_policy = policy_kl.coach_policy  # its weights in this loss's state dict, as they always were
+        self.coach_policy = policy_kl.coach_policy  # its weights in this loss's state dict
         # kept out of the module tree: it holds the actor's and the coach's own tensors, already registered here
         self.__dict__["policy_kl"] = policy_kl
-        self._set_in_keys()
 
     @property
     def kl_coef(self) -> float:
         """Weight lambda of the KL term."""
         return self.policy_kl.kl_coef
 
-    def _set_in_keys(self) -> None:
-        super()._set_in_keys()
-        if "policy_kl" in self.__dict__:
-            self._in_keys = list(dict.fromkeys([*self._in_keys, self.tensor_keys.is_coach]))
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        if "policy_kl" in self.__dict__:
-            keys = {k: kwargs[k] for k in ("is_coach", "coach_loc", "coach_scale") if k in kwargs}
-            if keys:
-                self.policy_kl.set_keys(**keys)
-        super()._forward_value_estimator_keys(**kwargs)
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        return list(dict.fromkeys([*super().in_keys, self.tensor_keys.is_coach]))
 
     @property
-    def out_keys(self):
-        if self._out_keys is None:
-            self._out_keys = list(super().out_keys) + self.policy_kl.out_keys
-        return self._out_keys
+    def out_keys(self) -> list[str]:
+        return [*super().out_keys, *self.policy_kl.out_keys]
 
-    @out_keys.setter
-    def out_keys(self, values):
-        self._out_keys = values
-
-    def coach_kl(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """KL(pi_theta || pi_coach) per row [B], differentiable w.r.t. the actor's parameters only."""
-        return self.policy_kl.kl(tensordict)
+    def set_keys(self, **kwargs) -> None:
+        """``SACLoss.set_keys``; the coach keys (``is_coach``, ``coach_loc``, ``coach_scale``) reach the KL term too."""
+        super().set_keys(**kwargs)
+        keys = {k: v for k, v in kwargs.items() if k in ("is_coach", "coach_loc", "coach_scale")}
+        if keys and "policy_kl" in self.__dict__:
+            self.policy_kl.set_keys(**keys)
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        if not self._runs_fused():
+        if not self.runs_batched(tensordict):
             return super().forward(tensordict).update(self.policy_kl.terms(tensordict))
-        if self._runs_native(tensordict):
-            return self._native_forward(tensordict)
-        policy, next_policy = self.policy_pair(tensordict)  # pi_theta(. | s): shared by the actor term and the KL
-        return self.sac_terms(tensordict, policy, next_policy).update(self.policy_kl.terms(tensordict, policy))
-
-    direct_gradients = True  # its forward adds the KL term, which the C++ step computes (_native_forward)
-
-    def _native_forward(self, tensordict: TensorDictBase,
-                        gradients: dict[torch.Tensor, torch.Tensor] | None = None) -> TensorDictBase:
-        """The SAC terms and the KL in one C++ step (``gradients``: as in ``FusedSACLoss.native_terms``)."""
-        mask, marked = self.policy_kl.marked_rows(tensordict)
-        coach = self.policy_kl.coach_loc_scale(tensordict) if marked > 0 else None
-        out, loss_kl, kl = self.native_terms(tensordict, coach, mask.float() if coach else None, self.kl_coef,
-                                             gradients=gradients)
-        return out.update(self.policy_kl.terms_from(loss_kl, kl, mask, marked))
+        policy = self.policy_loc_scale(tensordict.get(self.actor_plan.key))  # shared by the actor term and the KL
+        return self.sac_terms(tensordict, policy).update(self.policy_kl.terms(tensordict, policy))

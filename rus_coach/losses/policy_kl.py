@@ -22,8 +22,6 @@ from tensordict.utils import NestedKey
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import LossModule
 
-from rus_coach.losses.fused_sac import policy_plan
-
 REDUCTIONS = ("mean", "sum", "none")
 
 
@@ -31,15 +29,6 @@ def normal_kl(loc_p: torch.Tensor, scale_p: torch.Tensor, loc_q: torch.Tensor, s
     """KL(N(loc_p, scale_p) || N(loc_q, scale_q)) of diagonal Normals, summed over the last dimension."""
     var_ratio = (scale_p / scale_q) ** 2
     return 0.5 * (var_ratio + ((loc_p - loc_q) / scale_q) ** 2 - 1.0 - torch.log(var_ratio)).sum(-1)
-
-
-def _plain_plan(policy, what: str):
-    """The policy's MLP plan when it is a plain tanh-Normal MLP policy (evaluated without its modules), else None."""
-    try:
-        plan = policy_plan(policy, what)
-    except ValueError:
-        return None
-    return plan if plan.plain_tanh_normal else None
 
 
 class PolicyKLLoss(LossModule):
@@ -117,11 +106,6 @@ class PolicyKLLoss(LossModule):
         self.coach_policy = coach_policy.requires_grad_(False)
         self.kl_coef = float(kl_coef)
         self.reduction = reduction
-        # plain MLP tanh-Normal policies are run from their parameters, without TensorDict modules (faster)
-        self._actor_plan = _plain_plan(actor_network, "actor")
-        self._coach_plan = _plain_plan(coach_policy, "coach policy")
-        if self._coach_plan is not None:
-            self._coach_params = TensorDict.from_module(coach_policy)  # the coach's own tensors, refitted in place
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass  # no value estimator: nothing to forward
@@ -140,14 +124,18 @@ class PolicyKLLoss(LossModule):
         ``policy``: (loc, scale) of pi_theta's pre-tanh Normal on these rows, when another term already
         computed it (``CoachedSACLoss`` shares its actor term's).
         """
-        if policy is None and self._actor_plan is not None:
-            policy = self._actor_plan.loc_scale(tensordict.get(self._actor_plan.key), self.actor_network_params)
         if policy is None:
             with set_exploration_type(ExplorationType.RANDOM), \
                     self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
                 actor = self.actor_network.get_dist(tensordict).root_dist
             policy = actor.loc, actor.scale
-        return normal_kl(*policy, *self.coach_loc_scale(tensordict))
+        return self.divergence(*policy, *self.coach_loc_scale(tensordict))
+
+    def divergence(self, loc: torch.Tensor, scale: torch.Tensor, coach_loc: torch.Tensor, coach_scale: torch.Tensor
+                   ) -> torch.Tensor:
+        """Eq. (7)'s divergence per row [B] between pi_theta's and the coach's pre-tanh Normals: KL(pi_theta ||
+        pi_coach) in closed form (override it to pull by another divergence; every caller of the KL reads it)."""
+        return normal_kl(loc, scale, coach_loc, coach_scale)
 
     def coach_loc_scale(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         """(loc, scale) of the coach policy's pre-tanh Normal on these rows (no gradient): the batch's own
@@ -156,8 +144,6 @@ class PolicyKLLoss(LossModule):
         if loc is not None:
             return loc, tensordict.get(self.tensor_keys.coach_scale)
         with torch.no_grad():
-            if self._coach_plan is not None:
-                return self._coach_plan.loc_scale(tensordict.get(self._coach_plan.key), self._coach_params)
             root = self.coach_policy.get_dist(tensordict).root_dist
             return root.loc, root.scale
 
@@ -167,17 +153,6 @@ class PolicyKLLoss(LossModule):
         is_coach = tensordict.get(self.tensor_keys.is_coach, None)
         mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
         return mask, mask.sum()
-
-    def terms_from(self, loss_kl: torch.Tensor | None, kl: torch.Tensor | None, mask: torch.Tensor,
-                   marked: torch.Tensor) -> TensorDictBase:
-        """The out keys (mean or sum reduction) from the reduced KL ``kl`` over the ``marked`` rows of ``mask`` and
-        its term ``loss_kl`` = kl_coef times ``kl`` (computed here by :meth:`terms`, or by
-        ``FusedSACLoss.native_terms``); without marked rows both are a plain 0."""
-        if marked == 0:
-            kl = torch.zeros((), device=mask.device)
-            loss_kl = self.kl_coef * kl
-        return TensorDict({"loss_coach_kl": loss_kl, "coach_kl": kl.detach(),
-                           "coach_fraction": marked.float() / max(mask.numel(), 1)}, batch_size=[])
 
     def terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor] | None = None
               ) -> TensorDictBase:
@@ -189,10 +164,11 @@ class PolicyKLLoss(LossModule):
             return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
                                "coach_fraction": mask.float()}, batch_size=batch)
         if n_marked == 0:  # no KL evaluation (nor coach-policy pass) on batches without marked rows
-            return self.terms_from(None, None, mask, n_marked)
-        total = (self.kl(tensordict, policy) * mask).sum()
-        kl = total / n_marked if self.reduction == "mean" else total
-        return self.terms_from(self.kl_coef * kl, kl, mask, n_marked)
+            kl = torch.zeros((), device=mask.device)
+        else:
+            kl = (self.kl(tensordict, policy) * mask).sum() / (n_marked if self.reduction == "mean" else 1)
+        return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
+                           "coach_fraction": n_marked.float() / max(mask.numel(), 1)}, batch_size=[])
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
