@@ -8,7 +8,10 @@ thread (coached in the paper's form, coached with mixed coach rows, uncoached);
 ``metrics.csv`` (minus the timing columns) and ``coaching.csv`` (minus the
 session's wall time) are the record. ``--check`` prints every column whose
 values differ and exits 1 if any does. CPU, one thread: the same seed gives the
-same numbers bit for bit.
+same numbers bit for bit. ``--rtol R`` accepts numbers within a relative
+difference R (float rounding of a reordered computation) and prints each
+column's largest relative difference; ``--override KEY=VALUE`` adds settings to
+every case (both sides of a comparison must name the same).
 """
 
 from __future__ import annotations
@@ -44,18 +47,32 @@ def read_table(path: Path) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k not in TIMING} for row in csv.DictReader(f)]
 
 
-def run_case(name: str, workdir: Path) -> dict:
+def run_case(name: str, workdir: Path, extra: tuple[str, ...] = ()) -> dict:
     run_dir = workdir / name
     env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "rus_coach.train", *COMMON, *CASES[name], f"hydra.run.dir={run_dir}"]
+    command = [sys.executable, "-m", "rus_coach.train", *COMMON, *CASES[name], *extra, f"hydra.run.dir={run_dir}"]
     subprocess.run(command, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    return {"overrides": [*COMMON, *CASES[name]], "metrics": read_table(run_dir / "metrics.csv"),
+    return {"overrides": [*COMMON, *CASES[name], *extra], "metrics": read_table(run_dir / "metrics.csv"),
             "coaching": read_table(run_dir / "coaching.csv"),
             "eval_p0": json.loads((run_dir / "eval_p0.json").read_text())["mean"]}
 
 
-def differences(recorded: dict, measured: dict) -> list[str]:
-    found = []
+def relative_difference(old: str | None, new: str | None) -> float:
+    """|new - old| / max(|old|, |new|) of two logged numbers (0 for equal text, inf where one is missing or text)."""
+    if old == new:
+        return 0.0
+    try:
+        a, b = float(old), float(new)
+    except (TypeError, ValueError):
+        return float("inf")
+    if a != a and b != b:  # both nan
+        return 0.0
+    return abs(a - b) / max(abs(a), abs(b), 1e-30)
+
+
+def differences(recorded: dict, measured: dict, rtol: float = 0.0) -> tuple[list[str], dict[str, float]]:
+    """The differences beyond ``rtol``, one line each, and each column's largest relative difference."""
+    found, largest = [], {}
     for table in ("metrics", "coaching"):
         before, after = recorded[table], measured[table]
         if len(before) != len(after):
@@ -63,11 +80,16 @@ def differences(recorded: dict, measured: dict) -> list[str]:
             continue
         for row, (old, new) in enumerate(zip(before, after)):
             for key in sorted(old.keys() | new.keys()):
-                if old.get(key) != new.get(key):
+                diff = relative_difference(old.get(key), new.get(key))
+                largest[f"{table}.{key}"] = max(largest.get(f"{table}.{key}", 0.0), diff)
+                if diff > rtol:
                     found.append(f"{table} row {row} {key}: {old.get(key)} -> {new.get(key)}")
-    if recorded["eval_p0"] != measured["eval_p0"]:
-        found.append(f"eval_p0: {recorded['eval_p0']} -> {measured['eval_p0']}")
-    return found
+    for key in sorted(recorded["eval_p0"].keys() | measured["eval_p0"].keys()):
+        diff = relative_difference(str(recorded["eval_p0"].get(key)), str(measured["eval_p0"].get(key)))
+        largest[f"eval_p0.{key}"] = diff
+        if diff > rtol:
+            found.append(f"eval_p0 {key}: {recorded['eval_p0'].get(key)} -> {measured['eval_p0'].get(key)}")
+    return found, largest
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,7 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--record", type=Path, help="folder to write one JSON record per case into")
     mode.add_argument("--check", type=Path, help="folder of records to compare new runs with")
     parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=sorted(CASES))
+    parser.add_argument("--rtol", type=float, default=0.0, help="relative difference accepted (default 0: exact)")
+    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                        help="a training override added to every case (repeatable)")
     args = parser.parse_args(argv)
+    if not args.rtol >= 0:
+        parser.error(f"--rtol must be >= 0, got {args.rtol}")
     folder = args.record or args.check
     if args.check:
         missing = [name for name in args.cases if not (folder / f"{name}.json").is_file()]
@@ -85,17 +112,20 @@ def main(argv: list[str] | None = None) -> int:
     failed = False
     with tempfile.TemporaryDirectory() as workdir:
         for name in args.cases:
-            measured = run_case(name, Path(workdir))
+            measured = run_case(name, Path(workdir), tuple(args.override))
             if args.record:
                 folder.mkdir(parents=True, exist_ok=True)
                 (folder / f"{name}.json").write_text(json.dumps(measured, indent=1))
                 print(f"{name}: recorded {len(measured['metrics'])} metric rows, {len(measured['coaching'])} sessions")
                 continue
-            found = differences(json.loads((folder / f"{name}.json").read_text()), measured)
+            found, largest = differences(json.loads((folder / f"{name}.json").read_text()), measured, args.rtol)
             failed |= bool(found)
-            print(f"{name}: {'same losses' if not found else f'{len(found)} differences'}")
+            print(f"{name}: {'same losses' if not found else f'{len(found)} differences'} (rtol {args.rtol:g})")
             for line in found[:20]:
                 print(f"  {line}")
+            moved = {key: value for key, value in largest.items() if value > 0}
+            for key, value in sorted(moved.items(), key=lambda item: -item[1])[:12]:
+                print(f"  largest relative difference {key}: {value:.2e}")
     return 1 if failed else 0
 
 

@@ -1,6 +1,7 @@
-"""Training throughput, side by side with Stable-Baselines3 and with this machine's matrix-multiply rate.
+"""Training throughput, side by side with Stable-Baselines3 and with TorchRL's plain SAC loss.
 
-    python benchmarks/throughput.py                                   # ~8 min on a 2-core CPU
+    python benchmarks/throughput.py --rounds 2 --update-rounds 10            # ~6 min on a 2-core CPU
+    python benchmarks/throughput.py --before OLD/throughput.json            # an earlier commit's record beside
     python benchmarks/throughput.py --steps 1024 --rounds 1 --update-rounds 5 --out /tmp/tp   # a quick look
 
 Everything runs in one process, one measurement after another, and comparisons
@@ -10,13 +11,9 @@ so that the ratios hold on a noisy machine. Every measurement, ours and SB3's, r
 idle machine):
 
 1. env steps/s of the paper's env (physics, B-mode imaging, quality encoder) at batch 1 and 16;
-2. SAC updates/s of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
-   coach batch of 128): TorchRL's ``SACLoss`` code with foreach Adam (``agent.fused_loss=false
-   optim.fused_adam=false``), the fused terms through autograd op by op (``hand_backward=False``,
-   the default until issue 20), the hand-written MLP backward in Python (``agent.native_loss=false``)
-   and the defaults (the C++ step of ``rus_coach/losses/native_sac.cpp``); the update's FLOPs over the
-   dense matmul rate measured beside each round at the update's own layer shape (256 x 256 x 256):
-   the fraction of this CPU's matmul speed the update reaches (the median of the rounds' fractions);
+2. ms per SAC update of ``CoachedSACLoss`` at the default sizes (a regular batch of 256 and a
+   coach batch of 128): TorchRL's ``SACLoss`` code (``batched`` off) and the default
+   ``BatchedSACLoss`` path, both with fused Adam, and SB3's ``model.train``;
 3. end-to-end ``rus_coach.train`` at UTD 1 (defaults: 8 cells, 16 updates per 16 env steps,
    batch 256) without coaching and with coaching from the first update on (a session every
    ``--warmup`` steps), with the time shares of env (+ encoder), updates, coaching and
@@ -29,15 +26,12 @@ idle machine):
 
 The targets are judged on a 200k-step run projected from the measured per-step, per-update
 and per-session costs (``full_run``), since the benchmark's short runs overweight the
-warm-up and coach 10x more often than the paper's fastest schedule; the measured ratios of
-the runs themselves are reported beside them. Writes ``<out>/throughput.json`` (``ratio_vs_sb3``,
-``coached_over_uncoached`` (with ``coaching_costs_over_uncoached``: coaching's own costs alone), ``env_share``,
-``update_matmul_fraction``, ``update_overhead_ms`` (the same update at trivial sizes: its Python, dispatch and
-autograd time) with ``overhead_free_matmul_fraction`` (what the kernels alone would reach),
-``matmul_sequence_fraction`` (the update's own matrix products run back to back with nothing else: the most any
-update of these shapes could reach), the raw figures and the machine), ``<out>/throughput.md`` and
-``<out>/throughput_profile.txt`` (torch.profiler of the update, cProfile of the env). SB3 is a benchmark dependency
-only: ``pip install -e '.[bench]'``.
+warm-up and coach 10x more often than the paper's fastest schedule. Writes
+``<out>/throughput.json`` (``ratio_vs_sb3``, ``coaching_costs_over_uncoached`` (coaching's own
+gradient steps and sessions over the uncoached run), ``coached_over_uncoached`` (the two runs'
+whole costs, drift included), ``env_share``, the raw figures, the machine and the commit),
+``<out>/throughput.md`` and ``<out>/throughput_profile.txt`` (torch.profiler of the update,
+cProfile of the env). SB3 is a benchmark dependency only: ``pip install -e '.[bench]'``.
 """
 
 from __future__ import annotations
@@ -56,8 +50,6 @@ import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL bac
 
 import numpy as np
 import torch
-from torch.utils._python_dispatch import TorchDispatchMode
-from torch.utils.flop_counter import flop_registry
 
 from env_throughput import measure as env_rate
 
@@ -73,16 +65,13 @@ from rus_coach.losses.sac import gradient_step, make_loss, make_optimizers, make
 from rus_coach.threads import cores_to_itself, machine_cores, machine_load, use_threads
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
-TARGETS = {"ratio_vs_sb3": (">=", 1.6), "coached_over_uncoached": ("<=", 1.10), "env_share": ("<=", 0.15),
-           "update_matmul_fraction": (">=", 0.50), "coached_run_minutes": ("<=", 40.0)}
-"""Issue 20's targets, judged on the projected 200k-step run (the update's fraction on its own timing)."""
+TARGETS = {"ratio_vs_sb3": (">=", 1.5), "coaching_costs_over_uncoached": ("<=", 1.12)}
+"""Issue 38's targets, judged on the projected 200k-step run."""
 
 
 # SB3's critics are plain MLPs and its SAC does not clip gradients: our side runs plain critics too (the default
 # since issue 16 is LayerNorm critics with per-optimiser clipping), with the joint clip the recorded tables used.
-SAME_AS_SB3 = {"agent": {"critic_layer_norm": False}, "optim": {"grad_clip": "joint"}}
-TINY_UPDATE = {"hidden_sizes": (8, 8), "batch": 4}
-"""The update timed at trivial sizes for its overhead (``update_overhead_ms``)."""
+SAME_AS_SB3 = {"agent": {"critic": {**AgentSection().critic, "layer_norm": False}}, "optim": {"grad_clip": "joint"}}
 
 
 def machine() -> dict:
@@ -99,7 +88,7 @@ def machine() -> dict:
 
 def cpu_model() -> str:
     """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere: the
-    machines this benchmark runs on change between sessions, and the matmul rate with them."""
+    machines this benchmark runs on change between sessions, and the figures with them."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -109,82 +98,11 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-# ---------------------------------------------------------------- 2. the update against the matmul rate
-
-def matmul_rate(size: tuple[int, int, int] = (256, 256, 256), seconds: float = 1.0) -> float:
-    """Dense FLOP/s of ``torch.matmul`` on [m, k] x [k, n] (the best of five timed loops)."""
-    m, k, n = size
-    return 2 * m * k * n / matmul_sequence_s([((m, k), (k, n))], seconds)
-
-
-def memory_bandwidth(megabytes: int = 16, seconds: float = 0.1) -> float:
-    """Bytes/s of ``copy_`` between two float tensors of ``megabytes`` each, beyond a core's caches (bytes read
-    plus written; the best of five timed loops): the machine's memory phase, which slows the update's passes
-    (and the env, and TorchRL's update) while the in-cache matmul rate stays put (docs/performance.md)."""
-    source = torch.empty(megabytes * 2**20 // 4).normal_(generator=torch.Generator().manual_seed(0))
-    target = torch.empty_like(source)
-    target.copy_(source)
-    loops = max(int(seconds / 5 / 1e-3), 2)  # about 1 ms per copy at 30 GB/s
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(loops):
-            target.copy_(source)
-        best = min(best, (time.perf_counter() - start) / loops)
-    return 2 * source.numel() * 4 / best
-
-
-class CountFlops(TorchDispatchMode):
-    """Matmul FLOPs of everything run inside, backward included (torch's flop formulas; ``FlopCounterMode``'s
-    module tracker cannot walk TensorDict parameter containers)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.flops = 0
-        self.products: list[tuple[tuple, tuple]] = []
-        """The operand shapes of each matrix product run inside, in order (``matmul_sequence_ms``)."""
-
-    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-        kwargs = kwargs or {}
-        out = func(*args, **kwargs)
-        if func._overloadpacket in flop_registry:
-            self.flops += flop_registry[func._overloadpacket](*args, **kwargs, out_val=out)
-            operands = args[1:3] if func._overloadpacket in (torch.ops.aten.addmm, torch.ops.aten.baddbmm) \
-                else args[:2]
-            if all(isinstance(t, torch.Tensor) and t.dim() in (2, 3) for t in operands):
-                self.products.append(tuple(tuple(t.shape) for t in operands))
-        return out
-
-
-def matmul_sequence_s(products: list[tuple[tuple, tuple]], seconds: float = 1.0) -> float:
-    """Seconds to run these matrix products back to back on contiguous random operands, nothing else in
-    between (the best of five timed loops of about ``seconds`` / 5 each); for the update's products, the floor
-    of its time."""
-    generator = torch.Generator().manual_seed(0)  # not the global stream: the update timing's draws stay put
-    pairs = [(torch.randn(a, generator=generator), torch.randn(b, generator=generator)) for a, b in products]
-
-    def run() -> None:
-        for a, b in pairs:
-            torch.matmul(a, b)
-
-    for _ in range(20):
-        run()
-    start, loops = time.perf_counter(), 0
-    while time.perf_counter() - start < 0.1:
-        run()
-        loops += 1
-    loops = max(loops * int(seconds / 0.1) // 5, 10)
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(loops):
-            run()
-        best = min(best, (time.perf_counter() - start) / loops)
-    return best
-
+# ---------------------------------------------------------------- 2. the update
 
 def update_benchmark(rounds: int, chunk: int = 10) -> dict:
-    """ms per ``CoachedSACLoss`` update, TorchRL's code vs the defaults, regular and coach batches; FLOPs.
+    """ms per ``CoachedSACLoss`` update, TorchRL's ``SACLoss`` code vs the defaults, regular and coach batches,
+    and SB3's update at the same sizes.
 
     ``rounds`` rounds of ``chunk`` updates of each variant in turn; medians over the rounds.
     """
@@ -194,29 +112,20 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     data = storable(env.rollout(64, break_when_any_done=False), is_coach=False)  # 512 transitions
     coach_rows = data[:128].clone()
     coach_rows.set("is_coach", torch.ones(128, 1, dtype=torch.bool))
-    def setup(fused_loss: bool, fused_adam: bool, hand_backward: bool | None, native: bool = True,
-              **agent) -> tuple:
-        """(loss, optimisers, target updater) of one variant, from the same seed."""
-        agent = AgentSection(**{**SAME_AS_SB3["agent"], "fused_loss": fused_loss, "native_loss": native, **agent})
-        torch.manual_seed(1)
-        actor, qvalue = make_sac_models(env, agent)
-        loss, updater = make_loss(actor, qvalue, agent, cfg.optim, loss_class=CoachedSACLoss,
-                                  coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0,
-                                  **({} if hand_backward is None else {"hand_backward": hand_backward}))
-        return loss, make_optimizers(loss, OptimSection(fused_adam=fused_adam, **SAME_AS_SB3["optim"])), updater
 
-    # TorchRL's code; the fused terms through autograd op by op (the default until issue 20); the hand-written
-    # backward in Python (the default until the C++ step); the defaults; and
-    # the defaults at trivial sizes (hidden 8, batch 4): the same calls with kernels of a few microseconds, so
-    # its time stands for the update's Python, dispatch and autograd overhead (an estimate)
-    setups = {"torchrl": setup(False, False, None), "fused_autograd": setup(True, True, False),
-              "fused_python": setup(True, True, True, native=False), "fused": setup(True, True, True),
-              "fused_tiny": setup(True, True, True, hidden_sizes=list(TINY_UPDATE["hidden_sizes"]))}
+    def setup(batched: bool) -> tuple:
+        """(loss, optimisers, target updater) of one variant, from the same seed."""
+        torch.manual_seed(1)
+        actor, qvalue = make_sac_models(env, cfg.agent)
+        loss, updater = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
+                                  coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0)
+        loss.batched = loss.batched and batched  # off: SACLoss's own code on the same networks
+        return loss, make_optimizers(loss, cfg.optim), updater
+
+    setups = {"torchrl": setup(False), "ours": setup(True)}
     generator = torch.Generator().manual_seed(2)
     batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
-               "coach": [coach_rows] * chunk,
-               "tiny": [data[torch.randint(len(data), (TINY_UPDATE["batch"],), generator=generator)]
-                        for _ in range(chunk)]}
+               "coach": [coach_rows] * chunk}
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -235,72 +144,22 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
                 gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
         return (time.perf_counter() - start) / chunk
 
-    full_size = [name for name in setups if name != "fused_tiny"]
-    names = {"regular": [*full_size, "sb3"], "coach": full_size, "tiny": ["fused_tiny"]}
+    names = {"regular": [*setups, "sb3"], "coach": list(setups)}
     for kind, kind_names in names.items():  # warm-up
         for name in kind_names:
             run(name, kind)
-    loss, optimizers, updater = setups["fused"]
-    with CountFlops() as counter:  # one more update of the defaults: its FLOPs and its products' shapes
-        gradient_step(loss, optimizers, updater, batches["regular"][0], 10.0, "joint")
-    flops = counter.flops
     times = {(name, kind): [] for kind, kind_names in names.items() for name in kind_names}
-    rates = []  # the matmul rate beside each round: the rate and the update under the same conditions
-    sequences = []  # and the update's own products back to back
-    bandwidths = []  # and the memory phase (a copy beyond the caches)
     for _ in range(rounds):
-        rates.append(matmul_rate(seconds=0.2))
-        bandwidths.append(memory_bandwidth())
-        sequences.append(matmul_sequence_s(counter.products, seconds=0.2))
         for kind, kind_names in names.items():
             for name in kind_names:
                 times[name, kind].append(run(name, kind))
-
-    def fraction_rounds(name: str) -> list[float]:
-        """The update's FLOPs over the matmul rate of its round, per round."""
-        return [flops / rate / t for rate, t in zip(rates, times[name, "regular"])]
-
-    def fraction(name: str) -> float:
-        return statistics.median(fraction_rounds(name))
-
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
-    result["fused_over_torchrl"] = statistics.median(
-        f / t for f, t in zip(times["fused", "regular"], times["torchrl", "regular"]))
-    result["fused_over_fused_autograd"] = statistics.median(
-        f / t for f, t in zip(times["fused", "regular"], times["fused_autograd", "regular"]))
-    result["fused_over_fused_python"] = statistics.median(
-        f / t for f, t in zip(times["fused", "regular"], times["fused_python", "regular"]))
-    result["native_loss"] = setups["fused"][0].native
-    result["fused_over_sb3"] = statistics.median(
-        f / t for f, t in zip(times["fused", "regular"], times["sb3", "regular"]))
-    result.update(flops_per_update=flops, matmul_flops_per_s=statistics.median(rates),
-                  matmul_flops_per_s_rounds=rates, matmul_shape=[256, 256, 256],
-                  matmul_1024_flops_per_s=matmul_rate((1024, 1024, 1024), seconds=0.5),
-                  memory_bytes_per_s=statistics.median(bandwidths), memory_bytes_per_s_rounds=bandwidths,
-                  updates_per_s=1e3 / result["fused_regular_ms"], rounds=rounds, chunk=chunk)
-    result["update_matmul_fraction"] = fraction("fused")
-    result["update_matmul_fraction_rounds"] = fraction_rounds("fused")
-    result["torchrl_update_matmul_fraction"] = fraction("torchrl")
-    result["fused_autograd_update_matmul_fraction"] = fraction("fused_autograd")
-    result["fused_python_update_matmul_fraction"] = fraction("fused_python")
-    result["sb3_update_matmul_fraction"] = fraction("sb3")
-    # the update's matmuls alone, back to back, against the same rate: the highest fraction the update could
-    # reach with no other work at all (its products are not all of the 256 x 256 x 256 shape)
-    result["matmul_sequence_ms"] = 1e3 * statistics.median(sequences)
-    result["matmul_sequence_fraction"] = statistics.median(flops / rate / t for rate, t in zip(rates, sequences))
-    result["matmul_products_per_update"] = len(counter.products)
-    result["update_overhead_ms"] = 1e3 * statistics.median(times["fused_tiny", "tiny"])
-    # the fraction the default update's kernels would reach with none of that overhead around them: an estimate
-    # of what removing Python and dispatch alone (a compiled update) could give (rounds where noise left no
-    # kernel time are skipped)
-    kernel_fractions = [flops / rate / (t - tiny)
-                        for rate, t, tiny in zip(rates, times["fused", "regular"], times["fused_tiny", "tiny"])
-                        if t > tiny]
-    result["overhead_free_matmul_fraction"] = statistics.median(kernel_fractions) if kernel_fractions \
-        else float("nan")
-    result["tiny_update"] = dict(TINY_UPDATE)
-    result["profile"] = update_profile(*setups["fused"], batches["regular"])
-    result["profile_before"] = update_profile(*setups["fused_python"], batches["regular"])
+    for other in ("torchrl", "sb3"):
+        result[f"ours_over_{other}"] = statistics.median(
+            a / b for a, b in zip(times["ours", "regular"], times[other, "regular"]))
+    result.update(updates_per_s=1e3 / result["ours_regular_ms"], rounds=rounds, chunk=chunk,
+                  batched=setups["ours"][0].batched)
+    result["profile"] = update_profile(*setups["ours"], batches["regular"])
     return result
 
 
@@ -497,120 +356,56 @@ def judge(value: float, target: tuple[str, float]) -> bool:
     return value >= bound if op == ">=" else value <= bound
 
 
-def rate_rounds(update: dict) -> str:
-    """The per-round matmul rates' range, where the record has them (the fraction is taken round by round)."""
-    rates = update.get("matmul_flops_per_s_rounds")
-    if not rates:
-        return ""
-    return (f", the median of one measurement beside each round ({min(rates) / 1e9:.0f}-{max(rates) / 1e9:.0f} "
-            "GFLOP/s), each round's update against its own")
-
-
-def bandwidth_sentence(u: dict) -> str:
-    """The memory phase beside the rounds, where the record has it (records before it do not)."""
-    rounds = u.get("memory_bytes_per_s_rounds")
-    if not rounds:
-        return ""
-    return (f" Memory copy beyond the caches (16 MiB, read plus written) beside each round: "
-            f"{u['memory_bytes_per_s'] / 1e9:.0f} GB/s ({min(rounds) / 1e9:.0f}-{max(rounds) / 1e9:.0f}), the "
-            "machine's memory phase, which the update's passes follow and the matmul rate does not.")
-
-
-def overhead_lines(u: dict) -> list[str]:
-    """The overhead paragraph, where the record has the tiny update (records before it do not)."""
-    if "update_overhead_ms" not in u:
-        return []
-    tiny = u["tiny_update"]
-    return [f"Overhead: the same update at hidden {tiny['hidden_sizes'][0]}, batch {tiny['batch']} (the same calls, "
-            f"trivial kernels) takes {u['update_overhead_ms']:.2f} ms; without it the default update's kernels "
-            f"would reach about {u['overhead_free_matmul_fraction']:.2f} of the matmul rate (median of the "
-            "per-round figures): "
-            + ("what the update's kernels would reach with none of the Python, dispatch and optimiser calls that "
-               "remain around the C++ step " if u.get("native_loss") else
-               "about what a compiled update that leaves the kernels as they are could give ")
-            + "(an estimate: the tiny update stands for the overhead, which the full-size kernels' threading and "
-            "allocations may add to).", ""]
-
-
-def sequence_lines(u: dict) -> list[str]:
-    """The matmul-floor paragraph, where the record has it (records before it do not)."""
-    if "matmul_sequence_ms" not in u:
-        return []
-    return [f"The update's {u['matmul_products_per_update']} matrix products alone, back to back on contiguous "
-            f"operands of their shapes, take {u['matmul_sequence_ms']:.2f} ms: "
-            f"{u['matmul_sequence_fraction']:.2f} of the matmul rate (median of the per-round figures), the "
-            "fraction an update with no other work at all would reach.", ""]
-
-
-def coaching_costs_sentence(result: dict) -> str:
-    """Coaching's own costs over the uncoached run, where the record has them (records before it do not)."""
-    if "coaching_costs_over_uncoached" not in result:
-        return ""
-    rounds = result["coaching_costs_over_uncoached_rounds"]
-    return (f" Coaching's own costs (its gradient steps and sessions, weighed as in the projection) over the same "
-            f"round's uncoached run: {result['coaching_costs_over_uncoached']:.3f} (rounds {min(rounds):.3f}-"
-            f"{max(rounds):.3f}), what `coached_over_uncoached` would be if the coached run's env, bookkeeping and "
-            "regular updates cost what the uncoached run's did (eq. 6's relabelling left out); the target's figure "
-            "compares the two runs' whole costs, which drift between them.")
+def before_cell(before: dict | None, path: tuple, digits: int = 2) -> str:
+    """A figure of the ``--before`` record (an earlier commit's, the same machine), '-' where it has none."""
+    value = before
+    for key in path:
+        value = value.get(key) if isinstance(value, dict) else None
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
 def markdown(result: dict, command: str) -> str:
     m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
+    before = result.get("before")
+    then = f"`{before['commit'][:7]}`" if before and before.get("commit") else "the `--before` record"
     lines = [
         "# Training throughput", "",
-        f"Command: `{command}`  ", f"Machine: {m['processor']}, "
-        + (f"{m['cpu_model']} (torch's {m['cpu_capability']} kernels), " if "cpu_model" in m else "")
-        + f"{m['cpus']} CPUs, torch {m['torch']} "
-        f"({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
+        f"Command: `{command}` at commit `{(result.get('commit') or 'unknown')[:7]}`"
+        + (" (uncommitted changes)" if result.get("dirty") else "") + "  ",
+        f"Machine: {m['processor']}, {m['cpu_model']} (torch's {m['cpu_capability']} kernels), {m['cpus']} CPUs, "
+        f"torch {m['torch']} ({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
         f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
         f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "
         f"{result['steps']} env steps each, the first {result['warmup']} random; ratios are medians of the "
-        "per-round ratios.", "",
+        "per-round ratios."
+        + (f" Beside: {then}, measured {before['date']} on this machine by its own benchmark "
+           f"(`{before['file']}`)." if before else ""), "",
         "## Targets", "",
         "Judged on a 200k-step run (2k warm-up, coaching every 5k: the paper's fastest schedule), projected from "
-        "the per-step, per-update and per-session costs measured in the runs below (`full_run` in the JSON); "
-        "each target's lowest and highest round beside it (the median is the record's figure); the runs' own "
-        "figures are in the last column.", "",
-        "| metric | 200k-step run | target | met | rounds (min-max) | benchmark runs |", "|---|---|---|---|---|---|"]
-    spreads = {**result.get("target_rounds", {}), "update_matmul_fraction": u.get("update_matmul_fraction_rounds")}
-    measured = {"ratio_vs_sb3": result["ratio_vs_sb3_measured"],
-                "coached_over_uncoached": result["coached_over_uncoached_measured"],
-                "env_share": result["env_share_measured"], "update_matmul_fraction": result["update_matmul_fraction"],
-                "coached_run_minutes": float("nan")}
+        "the per-step, per-update and per-session costs measured in the runs below (`full_run` in the JSON), "
+        "each target's lowest and highest round beside it.", "",
+        f"| metric | 200k-step run | target | met | rounds (min-max) | {then} |", "|---|---|---|---|---|---|"]
     for key, target in TARGETS.items():
-        value = result[key]
-        spread = spreads.get(key)
+        value, spread = result[key], result["target_rounds"][key]
         lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
-                     f"| {f'{min(spread):.3f}-{max(spread):.3f}' if spread else '-'} "
-                     f"| {'-' if measured[key] != measured[key] else f'{measured[key]:.3f}'} |")
-    lines += ["", "## 1. Env steps/s (physics, imaging, quality encoder)", "", "| batch | steps/s |", "|---|---|"]
-    lines += [f"| {b} | {r:.0f} |" for b, r in result["env"].items()]
-    lines += ["", "## 2. One SAC update (`CoachedSACLoss`, default sizes)", "",
-              "| implementation | regular batch 256 (ms) | coach batch 128 (ms) | fraction of matmul rate |",
+                     f"| {min(spread):.3f}-{max(spread):.3f} | {before_cell(before, (key,), 3)} |")
+    lines += [f"| `coached_over_uncoached` (whole runs, drift included) | {result['coached_over_uncoached']:.3f} | "
+              f"- | - | - | {before_cell(before, ('coached_over_uncoached',), 3)} |",
+              f"| `env_share` | {result['env_share']:.3f} | - | - | - | {before_cell(before, ('env_share',), 3)} |",
+              "", "## 1. Env steps/s (physics, imaging, quality encoder)", "",
+              f"| batch | steps/s | {then} |", "|---|---|---|"]
+    lines += [f"| {b} | {r:.0f} | {before_cell(before, ('env', str(b)), 0)} |" for b, r in result["env"].items()]
+    lines += ["", "## 2. One SAC update (`CoachedSACLoss`, default sizes, fused Adam)", "",
+              f"| implementation | regular batch 256 (ms) | coach batch 128 (ms) | {then}: its default, regular (ms) |",
               "|---|---|---|---|",
-              f"| TorchRL `SACLoss` code, foreach Adam (before) | {u['torchrl_regular_ms']:.2f} | "
-              f"{u['torchrl_coach_ms']:.2f} | {u['torchrl_update_matmul_fraction']:.2f} |",
-              f"| `FusedSACLoss` through autograd op by op, fused Adam (`hand_backward=False`) | "
-              f"{u['fused_autograd_regular_ms']:.2f} | {u['fused_autograd_coach_ms']:.2f} | "
-              f"{u['fused_autograd_update_matmul_fraction']:.2f} |",
-              *([f"| `FusedSACLoss`, hand-written MLP backward in Python, fused Adam (`agent.native_loss=false`) | "
-                 f"{u['fused_python_regular_ms']:.2f} | {u['fused_python_coach_ms']:.2f} | "
-                 f"{u['fused_python_update_matmul_fraction']:.2f} |"] if "fused_python_regular_ms" in u else []),
-              f"| `FusedSACLoss`, {'the C++ step (`native_sac.cpp`)' if u.get('native_loss') else 'hand-written MLP backward'}"
-              f", fused Adam (defaults) | {u['fused_regular_ms']:.2f} | "
-              f"{u['fused_coach_ms']:.2f} | {u['update_matmul_fraction']:.2f} |",
+              f"| TorchRL's `SACLoss` code (`batched` off) | {u['torchrl_regular_ms']:.2f} | "
+              f"{u['torchrl_coach_ms']:.2f} | - |",
+              f"| `BatchedSACLoss` (the default) | {u['ours_regular_ms']:.2f} | {u['ours_coach_ms']:.2f} | "
+              f"{before_cell(before, ('update', 'fused_regular_ms'))} |",
               f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
-              f"{u['sb3_update_matmul_fraction']:.2f} |", "",
-              f"Time per regular update, medians of per-round ratios: fused / TorchRL {u['fused_over_torchrl']:.2f}, "
-              + (f"defaults / autograd op by op {u['fused_over_fused_autograd']:.2f}, C++ step / Python "
-                 f"{u['fused_over_fused_python']:.2f}, " if "fused_over_fused_python" in u else
-                 f"hand-written backward / autograd {u['fused_over_fused_autograd']:.2f}, ")
-              + f"fused / SB3 {u['fused_over_sb3']:.2f}. "
-              f"{u['flops_per_update'] / 1e9:.3f} GFLOP per regular update (forward and backward matmuls); matmul "
-              f"rate {u['matmul_flops_per_s'] / 1e9:.0f} GFLOP/s at 256x256x256, the update's layer shape"
-              f"{rate_rounds(u)}; {u['matmul_1024_flops_per_s'] / 1e9:.0f} GFLOP/s at 1024^3, measured once."
-              + bandwidth_sentence(u), "",
-              *overhead_lines(u), *sequence_lines(u),
+              f"{before_cell(before, ('update', 'sb3_regular_ms'))} |", "",
+              f"Time per regular update, medians of per-round ratios: ours / TorchRL {u['ours_over_torchrl']:.2f}, "
+              f"ours / SB3 {u['ours_over_sb3']:.2f}.", "",
               "## 3-4. End-to-end training (the median round)", "",
               "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
               "|---|---|---|---|---|---|---|---|"]
@@ -629,17 +424,42 @@ def markdown(result: dict, command: str) -> str:
     in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in parts.items()) + ")"
                 if parts else "")
     lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of "
-              f"coaching gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per env "
-              "step "
-              f"(uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every {result['warmup']} steps "
-              f"({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate)."
-              + coaching_costs_sentence(result), "",
+              f"coaching gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per "
+              f"env step (uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every "
+              f"{result['warmup']} steps ({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate). "
+              "`coaching_costs_over_uncoached` is 1 plus the coached run's coaching gradient steps and sessions, "
+              "weighed as in the projection, over the same round's uncoached run (eq. 6's relabelling left out); "
+              "`coached_over_uncoached` compares the two runs' whole costs, which drift between them.", "",
               "Profiles: `throughput_profile.txt` beside this file.", ""]
     return "\n".join(lines)
 
 
+def code_version() -> dict:
+    """The commit this benchmark measures and whether the checkout has uncommitted changes (None outside git)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                                check=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                                    capture_output=True, text=True, check=True).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit, "dirty": dirty}
+
+
+def read_before(path: Path) -> dict:
+    """The figures of an earlier commit's ``throughput.json`` that the table shows beside this run's."""
+    record = json.loads(path.read_text())
+    keep = {key: record.get(key) for key in ("date", "commit", "ratio_vs_sb3", "coaching_costs_over_uncoached",
+                                             "coached_over_uncoached", "env_share", "env")}
+    keep["update"] = {key: record["update"].get(key) for key in ("fused_regular_ms", "sb3_regular_ms")}
+    return {**keep, "file": path.name}
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description="Training throughput vs SB3 and the machine's matmul rate")
+    parser = argparse.ArgumentParser(description="Training throughput vs SB3 and TorchRL's plain SAC loss")
     parser.add_argument("--steps", type=int, default=2048, help="env steps per end-to-end run (>= 2 x --warmup)")
     parser.add_argument("--warmup", type=int, default=512, help="random warm-up steps (>= 256, the batch size)")
     parser.add_argument("--rounds", type=int, default=3, help="rounds of the four end-to-end runs")
@@ -649,6 +469,9 @@ def main() -> None:
                         help="torch and numba threads of every measurement, ours and SB3's (default: all cores, "
                              "as a lone run takes them on an idle machine)")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON and md")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="an earlier commit's throughput.json, measured on this machine: shown beside")
+    parser.add_argument("--before-commit", default=None, help="the commit that wrote --before (its JSON may not say)")
     args = parser.parse_args()
     if args.warmup < 256 or args.steps < 2 * args.warmup or args.steps % 16 or args.warmup % 16:
         parser.error(f"need --warmup >= 256, --steps >= 2 x --warmup, both multiples of 16 (the collection size); "
@@ -657,6 +480,14 @@ def main() -> None:
         parser.error(f"--rounds and --update-rounds must be >= 1, got {args.rounds} and {args.update_rounds}")
     if not 1 <= args.threads <= machine_cores():
         parser.error(f"--threads must be between 1 and this machine's {machine_cores()} cores, got {args.threads}")
+    if args.before is not None and not args.before.is_file():
+        parser.error(f"--before {args.before}: no such file (an earlier run's throughput.json)")
+    try:
+        before = read_before(args.before) if args.before else None
+    except (ValueError, KeyError) as error:
+        parser.error(f"--before {args.before}: not a throughput.json ({error})")
+    if before is not None and args.before_commit:
+        before["commit"] = before.get("commit") or args.before_commit
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
@@ -677,8 +508,8 @@ def main() -> None:
         env[batch] = env_rate("p0", batch, steps=100 if batch == 1 else 40, trials=3)[0]
         print(f"env batch {batch}: {env[batch]:.0f} steps/s", flush=True)
     update = update_benchmark(args.update_rounds)
-    print(f"update: {update['torchrl_regular_ms']:.2f} ms (TorchRL code) -> {update['fused_regular_ms']:.2f} ms; "
-          f"matmul fraction {update['update_matmul_fraction']:.2f}", flush=True)
+    print(f"update: {update['torchrl_regular_ms']:.2f} ms (TorchRL code) -> {update['ours_regular_ms']:.2f} ms",
+          flush=True)
 
     runs = {"ours": [], "sb3_8_envs": [], "ours_coached": [], "sb3_1_env": []}
     with tempfile.TemporaryDirectory() as workdir:
@@ -692,14 +523,13 @@ def main() -> None:
     result = summarise(runs, env, {k: v for k, v in update.items() if not k.startswith("profile")}, args.steps,
                        args.warmup,
                        date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()), machine=machine())
+    result.update(code_version(), before=before)
     command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
     (out / "throughput_profile.txt").write_text(
-        "# Default SAC update (FusedSACLoss by the C++ step, fused Adam), torch.profiler\n\n"
+        "# Default SAC update (BatchedSACLoss, fused Adam), torch.profiler\n\n"
         + update["profile"]
-        + "\n\n# Before: the hand-written MLP backward in Python (agent.native_loss=false), torch.profiler\n\n"
-        + update["profile_before"]
         + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
     print((out / "throughput.md").read_text())
 
@@ -710,7 +540,7 @@ def target_rounds(full: dict[str, list[dict]]) -> dict[str, list[float]]:
     return {"ratio_vs_sb3": [o["env_steps_per_s"] / b["env_steps_per_s"] for o, b in zip(ours, sb3)],
             "coached_over_uncoached": [c["hours"] / o["hours"] for c, o in zip(coached, ours)],
             "env_share": [o["env_share"] for o in ours],
-            "coached_run_minutes": [60 * c["hours"] for c in coached]}
+            "coaching_costs_over_uncoached": coaching_cost_rounds(full)}
 
 
 def coaching_cost_rounds(full: dict[str, list[dict]]) -> list[float]:
@@ -737,7 +567,6 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
         return statistics.median(numerator(r) / denominator(r) for r in range(rounds))
 
     per_round = target_rounds(full)
-    coaching_rounds = coaching_cost_rounds(full)
 
     median_round = sorted(range(rounds), key=lambda r: runs["ours"][r]["wall_s"])[(rounds - 1) // 2]
     return {
@@ -750,13 +579,10 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
         "coached_over_uncoached": statistics.median(per_round["coached_over_uncoached"]),
         "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
                                                         lambda r: runs["ours"][r]["wall_s"]),
-        "coaching_costs_over_uncoached": statistics.median(coaching_rounds),
-        "coaching_costs_over_uncoached_rounds": coaching_rounds,
+        "coaching_costs_over_uncoached": statistics.median(per_round["coaching_costs_over_uncoached"]),
         "env_share": statistics.median(per_round["env_share"]),
         "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
                                                 for r in range(rounds)),
-        "update_matmul_fraction": update["update_matmul_fraction"],
-        "coached_run_minutes": statistics.median(per_round["coached_run_minutes"]),
         "target_rounds": per_round,
         "env": env, "update": update,
         "end_to_end": {name: runs[name][median_round] for name in runs},

@@ -41,32 +41,19 @@ def test_coaching_costs_alone_weigh_the_coached_runs_steps_and_sessions_against_
     assert throughput.coaching_cost_rounds(full) == pytest.approx([1 + extra / 1800, 1.0])
 
 
-def test_update_flops_are_counted_forward_and_backward():
-    import torch
-
-    layer = torch.nn.Linear(64, 32)
-    x = torch.randn(16, 64)
-    with throughput.CountFlops() as counter:
-        layer(x).sum().backward()
-    # forward 2*16*64*32, backward the weight gradient and no input gradient (x needs none)
-    assert counter.flops == 2 * (2 * 16 * 64 * 32)
-
-
 def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
     """The summary and the markdown table are a function of the measured rounds: the record rebuilds exactly."""
     results = ROOT / "benchmarks" / "results"
     recorded = json.loads((results / "throughput.json").read_text())
     rebuilt = throughput.summarise(recorded["all_rounds"], recorded["env"], recorded["update"], recorded["steps"],
                                    recorded["warmup"], date=recorded["date"], machine=recorded["machine"])
+    rebuilt.update({key: recorded[key] for key in ("commit", "dirty", "before")})
     assert json.loads(json.dumps(rebuilt)) == recorded
     table = (results / "throughput.md").read_text()
     command = table.split("Command: `", 1)[1].split("`", 1)[0]
     assert throughput.markdown(rebuilt, command) == table
-    for key in ("ratio_vs_sb3", "coached_over_uncoached", "env_share", "update_matmul_fraction"):
-        assert f"| `{key}` | {rebuilt[key]:.3f} |" in table
-    rounds = rebuilt["coaching_costs_over_uncoached_rounds"]
-    assert min(rounds) <= rebuilt["coaching_costs_over_uncoached"] <= max(rounds)
-    assert f"over the same round's uncoached run: {rebuilt['coaching_costs_over_uncoached']:.3f}" in table
+    for key in (*throughput.TARGETS, "coached_over_uncoached", "env_share"):
+        assert f"| `{key}`" in table and f"| {rebuilt[key]:.3f} |" in table
     for key, values in rebuilt["target_rounds"].items():  # each round's value, the median the record's figure
         assert len(values) == recorded["rounds"] and min(values) <= rebuilt[key] <= max(values)
         assert f"| {min(values):.3f}-{max(values):.3f} |" in table
@@ -87,12 +74,9 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     sb3 = throughput.sb3(512, 256, 1, 0)
     assert sb3["updates"] == 256 and 0 < sb3["env_s"] < sb3["wall_s"] and sb3["train_s"] > 0
     update = throughput.update_benchmark(1)
-    assert update["flops_per_update"] > 1e8 and 0 < update["update_matmul_fraction"] < 1
-    assert "baddbmm" in update["profile"]
-    assert 0 < update["update_overhead_ms"] < update["fused_regular_ms"]
-    assert update["update_matmul_fraction"] < update["overhead_free_matmul_fraction"]
-    assert update["update_matmul_fraction_rounds"] == [update["update_matmul_fraction"]]  # one round
-    assert update["memory_bytes_per_s_rounds"] == [update["memory_bytes_per_s"]] and update["memory_bytes_per_s"] > 1e8
+    assert update["batched"] and "baddbmm" in update["profile"]  # the default path batches the critics
+    assert all(update[f"{name}_{kind}_ms"] > 0 for name in ("ours", "torchrl") for kind in ("regular", "coach"))
+    assert update["sb3_regular_ms"] > 0 and update["ours_over_torchrl"] > 0
     assert not list(scratch.glob("SB3-*"))
 
 
@@ -121,3 +105,17 @@ def test_busy_machine_warning_names_the_load_it_judged(tmp_path, monkeypatch, ca
     with pytest.raises(KeyboardInterrupt):
         throughput.main()
     assert "(load 0.6)" in capsys.readouterr().err
+
+
+def test_an_earlier_commits_record_is_shown_beside_this_runs_figures(tmp_path):
+    """``--before``: the figures of another commit's throughput.json, as it wrote them, in the table's last column."""
+    results = ROOT / "benchmarks" / "results"
+    recorded = json.loads((results / "throughput.json").read_text())
+    earlier = {"date": "2026-01-01 00:00", "ratio_vs_sb3": 2.345, "coaching_costs_over_uncoached": 1.111,
+               "coached_over_uncoached": 1.2, "env_share": 0.15, "env": {"1": 99.0, "16": 461.0},
+               "update": {"fused_regular_ms": 10.8, "sb3_regular_ms": 20.5, "other": 1}}
+    (tmp_path / "throughput.json").write_text(json.dumps(earlier))
+    before = throughput.read_before(tmp_path / "throughput.json")
+    assert before["file"] == "throughput.json" and before["commit"] is None and "other" not in before["update"]
+    table = throughput.markdown({**recorded, "before": {**before, "commit": "88672cbdeadbeef"}}, "cmd")
+    assert "| `ratio_vs_sb3` |" in table and "| 2.345 |" in table and "`88672cb`" in table and "| 10.80 |" in table
