@@ -10,6 +10,9 @@ and ``README.md``. ``full`` is the paper's 200k steps; ``quick`` scales the step
 and the schedules down together (20k steps; coaching every 2k / 1k / 500 steps
 stand for every 20k / 10k / 5k). Rerunning skips finished runs and continues
 killed ones (``resume=auto``); each run's ``status.json`` says it finished.
+``--report-only`` rebuilds the report from the runs' folders or from their packed
+record (``python -m rus_coach.analysis.pack``; the quick scale's runs are packed in
+``benchmarks/results/quick/``).
 
 Launchers are Hydra's: ``local`` (joblib, two jobs at a time, one thread each),
 ``submitit_local`` (submitit local processes) and ``slurm`` (submitit on a SLURM
@@ -33,7 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rus_coach.checkpoint import run_finished  # noqa: E402
+from rus_coach.analysis import records  # noqa: E402
 from rus_coach.analysis.curves import PAPER_CONVERGENCE, plot_learning_curves  # noqa: E402
 from rus_coach.analysis.table import (  # noqa: E402
     LABELS, PHANTOMS, POLICIES, claims_markdown, collect, latex, markdown, read_csv, write_csv)
@@ -54,6 +57,11 @@ VERSIONS = ("torch", "torchrl", "tensordict", "mujoco", "numpy", "numba", "hydra
 
 def run_dir(out: Path, scale: str, policy: str, seed: int) -> Path:
     return out / "runs" / SCALES[scale]["schedules"][policy] / f"seed{seed}"
+
+
+def run_finished(run: Path) -> bool:
+    """Whether the run at ``run`` (its folder or its packed record's) has finished."""
+    return records.finished(records.run_at(run))
 
 
 def sweep(scale: str, policies: list[str], seeds: list[int], launcher: str, out: Path, steps: int,
@@ -81,7 +89,7 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
            steps: int, info: dict) -> Path:
     """table1.{csv,md,tex}, learning_curves.png and README.md in ``out``; ``info``: the machine that trained the
     runs and ``sweep_s`` its sweep's wall time."""
-    runs = {p: [run_dir(out, scale, p, s) for s in seeds] for p in policies}
+    runs = {p: [records.run_at(run_dir(out, scale, p, s)) for s in seeds] for p in policies}
     rows = collect(runs)
     paper = read_csv(PAPER_TABLE)
     write_csv(rows, out / "table1.csv")
@@ -90,9 +98,9 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
     step_scale = SCALES[scale]["step_scale"]
     converged = plot_learning_curves(runs, out / "learning_curves.png", step_scale=step_scale,
                                      title=f"{scale} scale: normalised average reward, mean +- std over seeds")
-    statuses = {p: [json.loads((d / "status.json").read_text()) for d in runs[p]] for p in policies}
+    statuses = {p: [records.status(run) for run in runs[p]] for p in policies}
     run_hours = sum(s["train_wall_s"] for group in statuses.values() for s in group) / 3600
-    trials = json.loads((runs[policies[0]][0] / "eval_p0.json").read_text())["trials_n"]
+    trials = records.evaluation(runs[policies[0]][0], "p0")["trials_n"]
     summary = {"scale": scale, "steps": steps, "seeds": seeds, "policies": policies, "command": command, "machine": info,
                "sweep_wall_s_this_invocation": sweep_s, "sum_train_wall_h": run_hours,
                "convergence_step": converged, "table": rows}

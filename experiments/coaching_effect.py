@@ -16,7 +16,9 @@ trains exactly these runs, so the two reports share them); finished runs
 schedule, the evaluation's number of high-quality images (ground truth) and
 first HQI step on P0 (mean +- std over seeds of the per-seed means over 10
 trials), written to ``benchmarks/results/coaching_effect/summary.{json,md}``.
-``--report-only`` rebuilds the summary from the recorded runs without launching any.
+``--report-only`` rebuilds the summary from the recorded runs without launching any: their run folders, or their
+packed record (``python -m rus_coach.analysis.pack``: the recorded quick and medium runs are packed in
+``benchmarks/results/quick/`` and ``benchmarks/results/medium/``).
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], f
     return run_dir
 
 
-def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = None,
+def evaluate_expert(run_dir: records.Run, phantom: str = "p0", *, trials: int | None = None,
                     eval_seed: int | None = None) -> dict | None:
     """The run's final approximate expert policy under the protocol (the run's own trials and eval seed unless
     given; None without coaching).
@@ -77,11 +79,14 @@ def evaluate_expert(run_dir: Path, phantom: str = "p0", *, trials: int | None = 
     A diagnostic: if the expert scans better than the actor, the coach's knowledge reached
     pi(a | s, theta_hat*) but not the policy it is meant to pull.
     """
-    path = records.evaluation_path(run_dir, phantom, trials=trials, eval_seed=eval_seed, policy="expert")
-    if path.is_file():
-        return json.loads(path.read_text())
+    which = {"trials": trials, "eval_seed": eval_seed, "policy": "expert"}
+    if records.has_evaluation(run_dir, phantom, **which):
+        return records.evaluation(run_dir, phantom, **which)
     if not records.coaching(run_dir):  # an uncoached run has no expert (and needs no checkpoint to say so)
         return None
+    path = records.evaluation_path(run_dir, phantom, **which)
+    if isinstance(run_dir, records.PackedRun):
+        raise FileNotFoundError(f"{path} is missing, and a packed run keeps no checkpoint to evaluate its expert")
     import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
     from rus_coach.checkpoint import load_checkpoint
     from rus_coach.config import saved_config
@@ -138,9 +143,8 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     from rus_coach.analysis.curves import plot_learning_curves
 
     which = {"trials": SCALES["medium"]["final_trials"], "eval_seed": FINAL_EVAL_SEED}
-    runs = {arm: [runs_dir / arm / f"seed{k}" for k in seeds] for arm in schedules}
-    missing = [str(run) for group in runs.values() for run in group
-               if not records.evaluation_path(run, "p1", **which).is_file()]
+    runs = {arm: [records.run_at(runs_dir / arm / f"seed{k}") for k in seeds] for arm in schedules}
+    missing = [str(run) for group in runs.values() for run in group if not records.has_evaluation(run, "p1", **which)]
     if missing:
         raise SystemExit(f"these runs have not finished their final evaluation (rerun the same command to "
                          f"continue them): {missing}")
@@ -174,7 +178,7 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
                   "first HQI earlier, p < 0.05": p0["tests"]["first_hqi_step_gt"]["p"] < 0.05,
                   "means ordered 1.25k >= 2.5k >= 5k >= none": all(x >= y for x, y in zip(order, order[1:]))}
         # a trial holds one image per step: 2x none's mean beyond that is out of reach whatever coaching does
-        trial_steps = json.loads(records.evaluation_path(runs[none][0], "p0", **which).read_text())["steps"]
+        trial_steps = records.evaluation(runs[none][0], "p0", **which)["steps"]
         none_mean = float(np.mean(summary["arms"][none]["p0"]["seed_means"]["n_hqi_gt"]))
         summary["target"] = {"ratio_to_none": float(ratio), "trial_steps": trial_steps,
                              "two_x_none_reachable": bool(2 * none_mean <= trial_steps), **checks}
@@ -195,7 +199,7 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     return out / "README.md"
 
 
-def arm_tables(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[str]:
+def arm_tables(runs: dict[str, list[records.Run]], which: dict, summary: dict) -> list[str]:
     """The report's P0 and P1 tables (every arm's seed means, the primary tests against none) and the secondary
     table of the errors against none; the seed means and tests also go into ``summary``."""
     from rus_coach.analysis.compare import MEASURES, seed_means, seed_statistics
@@ -232,7 +236,7 @@ def arm_tables(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[
     return lines + ([*errors, *error_rows, ""] if error_rows else [])
 
 
-def seed_table(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+def seed_table(runs: dict[str, list[records.Run]], summary: dict) -> list[str]:
     """The report's table of each seed's HQIs per trial (the values the tests run on) and its training HQI rate
     past ``LATE_TRAINING`` env steps (``metrics.csv``'s ground-truth ``hqi_rate_gt``)."""
     lines = ["## Each seed", "",
@@ -265,7 +269,7 @@ def _window_table(per_arm: dict[str, np.ndarray], window: int, decimals: int) ->
               for arm, values in per_arm.items())]
 
 
-def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> list[str]:
+def expert_section(runs: dict[str, list[records.Run]], which: dict, summary: dict) -> list[str]:
     """The report's pi_hat figures: under the final protocol on P0 and P1, against its own run's actor (paired
     by seed, two-sided), and its per-session short evaluation (``coaching.csv``) per ``EXPERT_WINDOW``."""
     from rus_coach.analysis.compare import seed_means, seed_statistics
@@ -307,7 +311,7 @@ def expert_section(runs: dict[str, list[Path]], which: dict, summary: dict) -> l
     return lines + [""]
 
 
-def coaching_sessions(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+def coaching_sessions(runs: dict[str, list[records.Run]], summary: dict) -> list[str]:
     """The report's table of each coached arm's sessions from ``coaching.csv``: how many, the share that ended
     at q >= 4, and at the last session R^c's rows and their q >= 4 share, the learnt weights w_c and w_pi of
     eq. 6 (seed mean +- sd), and a session's wall time; also into ``summary``."""
@@ -339,7 +343,7 @@ HQI_WINDOW = 5000
 """Env steps per window of the report's training HQI rates."""
 
 
-def training_hqi_windows(runs: dict[str, list[Path]], summary: dict) -> list[str]:
+def training_hqi_windows(runs: dict[str, list[records.Run]], summary: dict) -> list[str]:
     """The report's table of each arm's training HQI rate (``metrics.csv``'s ``hqi_rate_gt``: the share of
     collected steps rated q >= 4 by the ground truth) per ``HQI_WINDOW`` env steps, seed mean +- sd; the seed
     means also go into ``summary``. It shows when each arm learnt to scan, not only where it ended."""
@@ -354,15 +358,14 @@ def training_hqi_windows(runs: dict[str, list[Path]], summary: dict) -> list[str
             f"{HQI_WINDOW}-step window, seed mean +- sd.", "", *_window_table(per_arm, HQI_WINDOW, 2), ""]
 
 
-def reference_policies(runs: dict[str, list[Path]]) -> list[str]:
+def reference_policies(runs: dict[str, list[records.Run]]) -> list[str]:
     """The report's lines on the fixed policies each run evaluates beside its own at the end of training (its
     default protocol, ``eval_scripted_<p>.json`` and ``eval_random_<p>.json``): the scripted coach scanning on its
     own, the skill the corrections come from, and random actions. Left out where no run has them."""
     lines = []
     for policy, what in (("scripted", "the scripted coach scanning on its own (the expert whose corrections the "
                                       "coached arms get)"), ("random", "random actions")):
-        found = [run for group in runs.values() for run in group
-                 if records.evaluation_path(run, "p1", policy=policy).is_file()]
+        found = [run for group in runs.values() for run in group if records.has_evaluation(run, "p1", policy=policy)]
         if not found:
             continue
         first = records.evaluation(found[0], "p0", policy=policy)
@@ -377,8 +380,8 @@ def reference_policies(runs: dict[str, list[Path]]) -> list[str]:
 
 
 def configurations_run(runs_dir: Path) -> list[str]:
-    """The report's section listing every run folder under ``runs_dir`` (any arm, planned or not): finished or
-    not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
+    """The report's section listing every run under ``runs_dir`` (any arm, planned or not; folders or packed):
+    finished or not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
     lines = ["## Every configuration run for this comparison", "",
              "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
              "started again after each working session that ended it (a session's end kills its jobs): a run killed "
@@ -391,22 +394,23 @@ def configurations_run(runs_dir: Path) -> list[str]:
              "state's in [../informative_state/README.md](../informative_state/README.md).", "",
              "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
              "|---|---|---|---|---|---|"]
-    for arm in sorted(path for path in runs_dir.iterdir() if path.is_dir()):
-        for run in sorted(path for path in arm.iterdir() if path.is_dir()):
-            log_file = run / "train.log"
-            text = log_file.read_text() if log_file.is_file() else ""
-            resumed = text.count("] - resuming ")  # a line per start from a checkpoint
-            over = max(0, text.count("] - training ") - 1)  # a line per start from nothing, after the first
-            done = (run / "status.json").is_file()
-            wall = f"{records.status(run)['train_wall_s'] / 3600:.2f}" if done else "-"
-            lines.append(f"| {arm.name} | {run.name} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} |")
+    for arm, by_seed in records.runs_in(runs_dir).items():
+        for seed, run in by_seed.items():
+            starts = records.starts(run)
+            resumed = sum("] - resuming " in line for line in starts)  # a line per start from a checkpoint
+            over = max(0, sum("] - training " in line for line in starts) - 1)  # from nothing, after the first
+            try:
+                wall, done = f"{records.status(run)['train_wall_s'] / 3600:.2f}", True
+            except FileNotFoundError:
+                wall, done = "-", False
+            lines.append(f"| {arm} | seed{seed} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} |")
     return lines
 
 
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
     summary = {}
     for schedule in schedules:
-        runs = [out / schedule / f"seed{s}" for s in seeds]
+        runs = [records.run_at(out / schedule / f"seed{s}") for s in seeds]
         per_seed = [records.evaluation(run, "p0")["mean"] for run in runs]
         summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
                                  "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}

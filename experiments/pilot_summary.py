@@ -35,7 +35,15 @@ from rus_coach.analysis.compare import compare
 from rus_coach.analysis.summary import WINDOW, summarise_run
 
 
-def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str, str], out: Path,
+def _has_metrics(run: records.Run) -> bool:
+    try:
+        records.metrics(run)
+    except FileNotFoundError:
+        return False
+    return True
+
+
+def plot_comparison(group_a: list[records.Run], group_b: list[records.Run], labels: tuple[str, str], out: Path,
                     comparison: dict) -> None:
     """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side.
 
@@ -73,7 +81,8 @@ def plot_comparison(group_a: list[Path], group_b: list[Path], labels: tuple[str,
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="*", type=Path, help="run directories holding metrics.csv")
+    parser.add_argument("runs", nargs="*", type=Path,
+                        help="run directories holding metrics.csv, or RECORD/runs/<arm>/seed<k> of a packed record")
     parser.add_argument("--compare", nargs=2, metavar=("A_RUNS", "B_RUNS"),
                         help="two comma-separated groups of runs with eval_<phantom>_50trials.json")
     parser.add_argument("--phantom", choices=("p0", "p1"), default="p0",
@@ -91,13 +100,13 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--plot needs --compare and a .png path, got {args.plot}")
     if args.permutations < 1:
         parser.error(f"--permutations must be >= 1, got {args.permutations}")
-    groups = [[Path(p) for p in group.split(",") if p] for group in args.compare or []]
-    missing = [str(r) for r in args.runs if not (r / "metrics.csv").is_file()]
-    missing += [str(r) for group in groups for r in group
-                if not records.evaluation_path(r, args.phantom, trials=50).is_file()]
+    runs = [records.run_at(run) for run in args.runs]  # a run folder, or a run of a packed record
+    groups = [[records.run_at(p) for p in group.split(",") if p] for group in args.compare or []]
+    missing = [str(r) for r in runs if not _has_metrics(r)]
+    missing += [str(r) for group in groups for r in group if not records.has_evaluation(r, args.phantom, trials=50)]
     if missing:
         parser.error(f"missing metrics.csv / eval_{args.phantom}_50trials.json in: {', '.join(missing)}")
-    for run in args.runs:
+    for run in runs:
         print(json.dumps(summarise_run(run, args.phantom)))
     if groups:
         comparison = compare(*groups, args.phantom, resamples=args.permutations)

@@ -11,7 +11,6 @@ given beside it as a secondary figure, never tested: trials of one seed are not 
 from __future__ import annotations
 
 from math import comb
-from pathlib import Path
 
 import numpy as np
 from scipy import stats
@@ -22,7 +21,7 @@ MEASURES = {"n_hqi_gt": "greater", "first_hqi_step_gt": "less"}
 """Per-trial key -> the alternative under which group A is better."""
 
 
-def seed_means(runs: list[Path], phantom: str, key: str, **which) -> np.ndarray:
+def seed_means(runs: list[records.Run], phantom: str, key: str, **which) -> np.ndarray:
     """One mean per run (seed) of a per-trial column of its evaluation."""
     return np.array([records.trials(run, phantom, key, **which).mean() for run in runs])
 
@@ -67,7 +66,7 @@ def seed_statistics(a: np.ndarray, b: np.ndarray, alternative: str, *, resamples
     return result
 
 
-def compare(group_a: list[Path], group_b: list[Path], phantom: str = "p0", *, trials: int | None = 50,
+def compare(group_a: list[records.Run], group_b: list[records.Run], phantom: str = "p0", *, trials: int | None = 50,
             resamples: int = 9999, seed: int = 0) -> dict:
     """Per measure: seed means of both groups, their mean, the test on them and the pooled-trial means."""
     which = {"trials": trials}

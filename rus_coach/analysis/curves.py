@@ -28,7 +28,7 @@ PAPER_CONVERGENCE = {"none": None, "every_20k": 150_000, "every_10k": 120_000, "
 """The paper's convergence steps (its Fig. 4 and text; 'none' did not converge within 200k)."""
 
 
-def seed_band(run_dirs: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def seed_band(run_dirs: list[records.Run]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(steps, mean, std) over seeds, on the logging steps all runs share."""
     curves = [records.curve(d) for d in run_dirs]
     common = curves[0][0]
@@ -58,7 +58,7 @@ def convergence_step(steps: np.ndarray, values: np.ndarray, *, window: int = 5, 
     return int(smooth_steps[first]) if first < len(smooth) else None
 
 
-def plot_learning_curves(runs: dict[str, list[Path]], path: Path, *, title: str = "",
+def plot_learning_curves(runs: dict[str, list[records.Run]], path: Path, *, title: str = "",
                          step_scale: float = 1.0, labels: dict[str, str] | None = None) -> dict[str, int | None]:
     """The figure at ``path``; returns each policy's convergence step.
 

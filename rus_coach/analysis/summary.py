@@ -8,8 +8,6 @@ per ``WINDOW`` env steps; the critic loss is ``loss_qvalue`` of the regular upda
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from rus_coach.analysis import records
@@ -25,14 +23,14 @@ def reward_windows(steps: np.ndarray, reward: np.ndarray, window: int = WINDOW) 
     return [float(reward[(steps > lo) & (steps <= lo + window)].mean()) for lo in range(0, int(steps.max()), window)]
 
 
-def hqi_figures(run: Path, phantom: str = "p0", **which) -> dict:
+def hqi_figures(run: records.Run, phantom: str = "p0", **which) -> dict:
     """HQIs per trial, trials with an HQI, trials and the mean first HQI step (ground truth) of an evaluation."""
     n_hqi = records.trials(run, phantom, "n_hqi_gt", **which)
     return {"hqi_per_trial": float(n_hqi.mean()), "trials_with_hqi": int((n_hqi > 0).sum()), "trials": len(n_hqi),
             "first_hqi_step": float(records.trials(run, phantom, "first_hqi_step_gt", **which).mean())}
 
 
-def summarise_run(run: Path, phantom: str = "p0", trials: int | None = 50) -> dict:
+def summarise_run(run: records.Run, phantom: str = "p0", trials: int | None = 50) -> dict:
     """Reward per window, critic-loss extremes and (where evaluated so) the HQI figures of one run."""
     rows = records.metrics(run)
     steps, reward = records.column(rows, "normalized_avg_reward")
@@ -40,6 +38,6 @@ def summarise_run(run: Path, phantom: str = "p0", trials: int | None = 50) -> di
     summary = {"run": str(run), "env_steps": int(steps.max()), "reward_windows": reward_windows(steps, reward),
                "max_critic_loss": max((float(v) for _, v in losses), default=float("nan")),
                "critic_loss_over_100_from": next((int(s) for s, v in losses if v > RUNAWAY_LOSS), None)}
-    if records.evaluation_path(run, phantom, trials=trials).is_file():
+    if records.has_evaluation(run, phantom, trials=trials):
         summary.update(hqi_figures(run, phantom, trials=trials))
     return summary

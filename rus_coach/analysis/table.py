@@ -30,8 +30,9 @@ LABELS = {"none": "No coaching", "every_20k": "Coached every 20k", "every_10k": 
           "every_5k": "Coached every 5k"}
 
 
-def collect(runs: dict[str, list[Path]]) -> list[dict]:
-    """Table rows (phantom x policy, in Table I's order) from ``{policy: [run folders, one per seed]}``."""
+def collect(runs: dict[str, list[records.Run]]) -> list[dict]:
+    """Table rows (phantom x policy, in Table I's order) from ``{policy: [runs, one per seed]}`` (run folders or
+    packed runs)."""
     unknown = sorted(set(runs) - set(POLICIES))
     if unknown:
         raise ValueError(f"unknown policies {unknown}; valid: {list(POLICIES)}")
