@@ -449,7 +449,9 @@ def main() -> None:
         if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
             parser.error(f"unknown schedule {schedule!r}; valid: "
                          f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
-    pending = [] if args.report_only else [(schedule, seed) for seed in args.seeds for schedule in args.schedules]
+    pending = [] if args.report_only else [
+        (schedule, seed) for seed in args.seeds for schedule in args.schedules  # a packed run is a finished record
+        if not isinstance(records.run_at(args.runs / schedule / f"seed{seed}"), records.PackedRun)]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:  # each job a subprocess on one thread
         for done in [pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides,
                                  preset["final_trials"]) for schedule, seed in pending]:
