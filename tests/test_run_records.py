@@ -33,11 +33,14 @@ def test_evaluation_files_are_named_by_phantom_trials_seed_and_policy(tmp_path):
 
 
 def test_recorded_runs_keep_their_config_and_no_absolute_paths():
-    runs = sorted(path.parent for path in RESULTS.rglob("metrics.csv"))
-    assert len(runs) >= 20
+    # the recorded comparisons' runs, packed (rus_coach.analysis.pack) beside their reports
+    runs = [run for index in sorted(RESULTS.rglob("runs.jsonl"))
+            for by_seed in records.runs_in(index.parent / records.RUNS).values() for run in by_seed.values()]
+    assert len(runs) >= 40 and all(isinstance(run, records.PackedRun) for run in runs)
     for run in runs:
         cfg = records.config(run)
         assert {"seed", "total_steps", "env"} <= set(cfg), run
+        assert cfg["seed"] == run.seed, run
     for path in RESULTS.rglob("*"):
         if path.is_file() and path.suffix in (".json", ".md", ".csv", ".log", ".yaml", ".txt", ".jsonl"):
             assert not ABSOLUTE.search(path.read_text()), path

@@ -1,7 +1,0 @@
-- total_steps=50000
-- seed=1
-- num_threads=1
-- logger.video=false
-- logger.wandb.mode=disabled
-- agent.critic_layer_norm=true
-- optim.grad_clip=per_optimizer

@@ -1,5 +1,0 @@
-- total_steps=50000
-- seed=0
-- num_threads=1
-- logger.video=false
-- logger.wandb.mode=disabled

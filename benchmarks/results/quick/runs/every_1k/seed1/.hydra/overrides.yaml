@@ -1,6 +1,0 @@
-- +schedule=every_1k
-- total_steps=20000
-- seed=1
-- logger.video=false
-- logger.wandb.mode=disabled
-- resume=auto

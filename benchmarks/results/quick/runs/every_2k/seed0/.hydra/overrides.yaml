@@ -1,6 +1,0 @@
-- +schedule=every_2k
-- total_steps=20000
-- seed=0
-- logger.video=false
-- logger.wandb.mode=disabled
-- resume=auto
