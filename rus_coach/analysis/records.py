@@ -89,7 +89,7 @@ def run_at(path: Path | str) -> Run:
 
 def runs_in(runs_dir: Path) -> dict[str, dict[int, Run]]:
     """Every run under ``runs_dir`` (a comparison's ``runs/``): its run folders ``<arm>/seed<k>/`` and the runs
-    packed in ``runs_dir``'s parent, by arm and seed, both sorted (a packed run before a folder of the same name)."""
+    packed in ``runs_dir``'s parent (the packed run where a run is both), by arm and seed, both sorted."""
     runs_dir = Path(runs_dir)
     found: dict[str, dict[int, Run]] = defaultdict(dict)
     if runs_dir.is_dir():
