@@ -141,7 +141,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         else:
             loss, optimizers, updater = setups[name]
             for batch in batches[kind]:
-                gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
+                gradient_step(loss, optimizers, updater, batch, 10.0, joint_clip=True)
         return (time.perf_counter() - start) / chunk
 
     names = {"regular": [*setups, "sb3"], "coach": list(setups)}
@@ -169,7 +169,7 @@ def update_profile(loss, optimizers, updater, batches) -> str:
 
     with profiler.profile(activities=[profiler.ProfilerActivity.CPU]) as prof:
         for batch in batches:
-            gradient_step(loss, optimizers, updater, batch, 10.0, "joint")
+            gradient_step(loss, optimizers, updater, batch, 10.0, joint_clip=True)
     return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=15)
 
 

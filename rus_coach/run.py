@@ -199,7 +199,7 @@ class Run:
         """One gradient step on ``batch`` (all ``loss_*`` terms); returns its logged values."""
         self.counters["updates"] += 1
         return gradient_step(self.loss, self.optimizers, self.target_updater, batch.to(self.cfg.device),
-                             self.cfg.optim.max_grad_norm, self.cfg.optim.grad_clip)
+                             self.cfg.optim.max_grad_norm, joint_clip=self.cfg.optim.grad_clip == "joint")
 
     def sac_batch(self) -> TensorDict:
         """A batch from R as the SAC update sees it (coaching's ``sac_batch``: eq. 6 once coaching has started)."""

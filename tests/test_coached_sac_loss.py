@@ -107,7 +107,7 @@ def test_a_coaching_gradient_step_moves_actor_critics_temperature_and_targets():
     optimizers = make_optimizers(loss, OptimSection())
     before = {name: p.detach().clone() for name, p in loss.named_parameters()}
     before.update({name: b.detach().clone() for name, b in loss.named_buffers()})
-    out = gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0, grad_clip="per_optimizer")
+    out = gradient_step(loss, optimizers, updater, _batch(), max_grad_norm=10.0)
     assert out["loss_coach_kl"] > 0
     after = dict(loss.named_parameters()) | dict(loss.named_buffers())
     moved = {name for name, value in before.items() if not torch.equal(value, after[name])}
@@ -168,7 +168,7 @@ def test_a_subclass_of_the_kl_term_changes_the_coached_updates_actor_gradients(c
         loss.make_value_estimator(gamma=0.99)
         optimizers = make_optimizers(loss, OptimSection())
         torch.manual_seed(2)
-        out = gradient_step(loss, optimizers, SoftUpdate(loss, eps=0.995), _batch(), 1e6, "per_optimizer")
+        out = gradient_step(loss, optimizers, SoftUpdate(loss, eps=0.995), _batch(), 1e6)
         grads = {name: p.grad.clone() for name, p in loss.named_parameters() if p.grad is not None}
         results[kl_class] = out, grads
     (plain, plain_grads), (doubled, doubled_grads) = results[PolicyKLLoss], results[DoubledKL]

@@ -28,7 +28,7 @@ def _clipped_norms(grad_clip):
     torch.manual_seed(1)
     loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
     optimizers = make_optimizers(loss, OptimSection())
-    out = gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip=grad_clip)
+    out = gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, joint_clip=grad_clip == "joint")
     stepped = {name: float(torch.nn.utils.get_total_norm(
         [p.grad for g in opt.param_groups for p in g["params"]])) for name, opt in optimizers.items()}
     return {name: out[f"grad_norm_{name}"] for name in optimizers}, stepped
@@ -52,22 +52,13 @@ def test_per_optimizer_clip_leaves_the_actor_gradient_whole_when_the_critics_exp
     assert stepped["actor"] > 0
 
 
-def test_unknown_grad_clip_is_refused_before_any_step():
-    loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
-    optimizers = make_optimizers(loss, OptimSection())
-    before = [p.detach().clone() for p in loss.parameters()]
-    with pytest.raises(ValueError, match="grad_clip='both'.*joint, per_optimizer"):
-        gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip="both")
-    assert all(torch.equal(b, p) for b, p in zip(before, loss.parameters()))
-
-
 def test_a_step_moves_each_target_critic_by_polyak_averaging_towards_its_updated_critic():
     torch.manual_seed(1)
     optim = OptimSection(target_update_polyak=0.9)
     loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), optim)
     optimizers = make_optimizers(loss, optim)
     targets = {k: v.detach().clone() for k, v in loss.target_qvalue_network_params.flatten_keys().items()}
-    gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, grad_clip="per_optimizer")
+    gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM)
     critics = loss.qvalue_network_params.flatten_keys()
     moved = 0
     for key, after in loss.target_qvalue_network_params.flatten_keys().items():

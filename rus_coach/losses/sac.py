@@ -13,7 +13,6 @@ import torch
 from hydra.utils import instantiate
 from torchrl.objectives import SoftUpdate
 
-from rus_coach.config import GRAD_CLIPS
 from rus_coach.losses.batched_sac import BatchedSACLoss
 from rus_coach.networks import as_actor, as_critic
 
@@ -60,15 +59,13 @@ def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
 
 
 def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
-                  max_grad_norm: float, grad_clip: str) -> dict[str, float]:
+                  max_grad_norm: float, joint_clip: bool = False) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
 
-    ``grad_clip``: ``joint`` rescales all gradients by one norm, so a critic's large gradient also shrinks the
-    actor's and the temperature's; ``per_optimizer`` clips each optimiser's parameters by their own norm.
+    ``joint_clip``: rescale all gradients by one norm, so a critic's large gradient also shrinks the actor's
+    and the temperature's (``optim.grad_clip=joint``); else each optimiser's parameters by their own norm.
     The returned values are the loss's out keys and ``grad_norm_<optimiser>``, each norm before clipping.
     """
-    if grad_clip not in GRAD_CLIPS:
-        raise ValueError(f"grad_clip={grad_clip!r}: expected one of {', '.join(GRAD_CLIPS)}")
     out = loss(batch)
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
@@ -76,7 +73,7 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     params = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
               for name, opt in optimizers.items()}
     norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) for name, group in params.items()}
-    if grad_clip == "joint":
+    if joint_clip:
         torch.nn.utils.clip_grads_with_norm_([p for group in params.values() for p in group], max_grad_norm,
                                              torch.linalg.vector_norm(torch.stack(list(norms.values()))))
     else:
