@@ -2,6 +2,7 @@
 
     python benchmarks/same_losses.py --record benchmarks/results/same_losses   # write the record (before)
     python benchmarks/same_losses.py --check benchmarks/results/same_losses    # compare with it (after)
+    python benchmarks/same_losses.py --compare A B [C ...]  # records side by side: relative differences per row
 
 Each case is a 2,000-step run of ``python -m rus_coach.train`` at seed 0 on one
 thread (coached in the paper's form, coached with mixed coach rows, uncoached);
@@ -92,11 +93,34 @@ def differences(recorded: dict, measured: dict, rtol: float = 0.0) -> tuple[list
     return found, largest
 
 
+def loss_columns(row: dict[str, str]) -> list[str]:
+    return [key for key in row if key.startswith(("loss_", "coach_step_loss_"))]
+
+
+def compare(folders: list[Path], cases: list[str]) -> str:
+    """A markdown table: per case and logged row, the largest relative difference of the ``loss_*`` columns of
+    each record against the first (the rows are the runs' logging windows, in env steps)."""
+    lines = ["| case | env steps | " + " | ".join(f"{f.name} vs {folders[0].name}" for f in folders[1:]) + " |",
+             "|---|---|" + "---|" * (len(folders) - 1)]
+    for case in cases:
+        records = [json.loads((folder / f"{case}.json").read_text()) for folder in folders]
+        for row, first in enumerate(records[0]["metrics"]):
+            cells = []
+            for other in records[1:]:
+                theirs = other["metrics"][row] if row < len(other["metrics"]) else {}
+                largest = max((relative_difference(first.get(k), theirs.get(k)) for k in loss_columns(first)),
+                              default=0.0)
+                cells.append(f"{largest:.1e}")
+            lines.append(f"| {case} | {first['env_steps']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     mode = parser.add_mutually_exclusive_group(required=True)
     mode.add_argument("--record", type=Path, help="folder to write one JSON record per case into")
     mode.add_argument("--check", type=Path, help="folder of records to compare new runs with")
+    mode.add_argument("--compare", type=Path, nargs="+", help="record folders: the first against each of the others")
     parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=sorted(CASES))
     parser.add_argument("--rtol", type=float, default=0.0, help="relative difference accepted (default 0: exact)")
     parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
@@ -104,6 +128,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.rtol >= 0:
         parser.error(f"--rtol must be >= 0, got {args.rtol}")
+    if args.compare:
+        missing = [f"{folder}/{name}.json" for folder in args.compare for name in args.cases
+                   if not (folder / f"{name}.json").is_file()]
+        if len(args.compare) < 2 or missing:
+            parser.error(f"--compare needs two or more record folders with every case; missing: {', '.join(missing)}")
+        print(compare(args.compare, args.cases), end="")
+        return 0
     folder = args.record or args.check
     if args.check:
         missing = [name for name in args.cases if not (folder / f"{name}.json").is_file()]
