@@ -64,14 +64,15 @@ def _number(text: str) -> int | float:
         return float(text)
 
 
-def write_config(run_dir: Path, cfg) -> Path:
-    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``; a resumed run's ``resume`` folder is written
-    relative to the run folder, so that records hold no absolute paths."""
+def write_config(run_dir: Path, cfg, code: dict | None = None) -> Path:
+    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``, with ``code`` (``rus_coach.provenance``: the
+    commits the run ran under) as a ``code`` block beside the config's fields; a resumed run's ``resume`` folder
+    is written relative to the run folder, so that records hold no absolute paths."""
     resolved = OmegaConf.structured(cfg)
     if cfg.resume not in (None, "auto"):
         resolved.resume = os.path.relpath(cfg.resume, run_dir)
     path = Path(run_dir) / records.CONFIG
-    path.write_text(OmegaConf.to_yaml(resolved))
+    path.write_text(OmegaConf.to_yaml(resolved) + (OmegaConf.to_yaml({records.CODE: code}) if code else ""))
     return path
 
 

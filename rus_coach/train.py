@@ -40,6 +40,7 @@ from rus_coach.cli_help import CONF_DIR, config_groups, config_help, exit_with_h
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
+from rus_coach.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
 from rus_coach.report import write_report
 from rus_coach.run import MetricsWindow, Run
 from rus_coach.run_logger import log_to_file, write_config, write_json
@@ -58,14 +59,39 @@ def next_multiple(steps: int, every: int) -> int:
     return (steps // every + 1) * every
 
 
-def open_run_folder(run_dir: Path, cfg: TrainConfig) -> None:
-    """The run folder before any work: its log file, its resolved config, and a warning for each setting under
-    which the run would do less than it seems to promise."""
+def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> None:
+    """The run folder before any work: its log file, its resolved config with the commits it ran under, and a
+    warning for each setting under which the run would do less than it seems to promise."""
     run_dir.mkdir(parents=True, exist_ok=True)
     log_to_file(run_dir)  # train.log: the run's own log lines, also when resumed from another folder
-    write_config(run_dir, cfg)
+    write_config(run_dir, cfg, code=run_code(run_dir, resuming))
     for message in run_warnings(cfg):
         log.warning(message)
+
+
+def run_code(run_dir: Path, resuming: bool) -> dict:
+    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.provenance``): this checkout's commit and dirty
+    flag, after the commits the run was trained under before when ``resuming``; said in the log."""
+    now = code_version()
+    if now["commit"] is None:
+        (log.info if now["note"] == NOT_A_CHECKOUT else log.warning)("code: %s; the run records commit null",
+                                                                      now["note"])
+    elif now["dirty"]:
+        log.warning("code: commit %s with uncommitted changes to tracked files: the commit does not name the run's "
+                    "code exactly (config.yaml: code.dirty)", now["commit"])
+    else:
+        log.info("code: commit %s", now["commit"])
+    if not resuming:
+        return now
+    previous = records.code(run_dir)  # read before write_config replaces the file
+    last = last_entry(previous)
+    if last.get("dirty"):
+        log.warning("resuming a run last trained with uncommitted changes to commit %s: the code it was trained "
+                    "with is not known exactly", last["commit"])
+    if None not in (last.get("commit"), now["commit"]) and last["commit"] != now["commit"]:
+        log.warning("resuming a run last trained under commit %s under commit %s (resume_other_commit=true)",
+                    last["commit"], now["commit"])
+    return continued(previous, now)
 
 
 def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, run: Run | None = None) -> dict:
@@ -75,7 +101,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     here, continued from ``resume_payload``. Either way its coaching is closed at the end (a person's console
     stops serving). Returns the summary written to ``status.json``.
     """
-    open_run_folder(run_dir, cfg)
+    open_run_folder(run_dir, cfg, resuming=resume_payload is not None)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     run = run or Run.from_config(cfg, run_dir, resume_payload)
     try:

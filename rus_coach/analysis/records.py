@@ -41,6 +41,9 @@ import numpy as np
 
 CONFIG = "config.yaml"
 """The resolved config of the run, written by ``rus_coach.train`` at its start (``run_logger.write_config``)."""
+CODE = "code"
+"""The block of ``config.yaml`` beside the config's fields: the git commits the run ran under
+(``rus_coach.provenance``); absent in runs recorded before it."""
 RUNS = "runs"
 """The folder of a recorded comparison that holds its run folders, ``<arm>/seed<k>/``."""
 TABLES = ("metrics", "coaching")
@@ -241,10 +244,24 @@ def config_text(run: Run) -> str:
 
 
 def config(run: Run) -> dict:
-    """The run's resolved config as a plain dict (from ``config.yaml``)."""
+    """The run's resolved config as a plain dict (from ``config.yaml``, without its ``code`` block)."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.to_container(OmegaConf.load(io.StringIO(config_text(run))))
+    config = OmegaConf.to_container(OmegaConf.load(io.StringIO(config_text(run))))
+    config.pop(CODE, None)
+    return config
+
+
+def code(run: Run) -> dict | None:
+    """The git commits the run ran under (``config.yaml``'s ``code`` block: ``commit``, ``dirty``, ``resumed``);
+    None where the run keeps no config or recorded none."""
+    from omegaconf import OmegaConf
+
+    try:
+        text = config_text(run)
+    except FileNotFoundError:
+        return None
+    return OmegaConf.to_container(OmegaConf.load(io.StringIO(text))).get(CODE)
 
 
 def corrections(run: Run) -> list[dict]:
