@@ -22,9 +22,10 @@ def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
     import matplotlib.pyplot as plt
 
     steps = [r["env_steps"] for r in rows]
+    marker = "o" if len(rows) == 1 else None  # a run shorter than logger.log_every: one row, a line of no length
     fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
-    ax.plot(steps, [r["normalized_avg_reward"] for r in rows], label="normalised average reward")
-    ax.plot(steps, [r["hqi_rate"] for r in rows], label="HQI rate (predicted q >= 4)", alpha=0.7)
+    ax.plot(steps, [r["normalized_avg_reward"] for r in rows], label="normalised average reward", marker=marker)
+    ax.plot(steps, [r["hqi_rate"] for r in rows], label="HQI rate (predicted q >= 4)", alpha=0.7, marker=marker)
     ax.set_xlabel("env steps")
     ax.set_ylim(bottom=0)
     ax.set_title(title)

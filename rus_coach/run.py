@@ -133,6 +133,22 @@ class MetricsWindow:
                 row[f"coach_step_{key}"] = float(np.mean([entry[key] for entry in self.coach_losses]))
         return row
 
+    def state_dict(self) -> dict:
+        """The window as a checkpoint keeps it: a resumed run's next row averages the same steps as it would have
+        without the resume (its wall time so far kept, not a clock reading)."""
+        return {"steps": self.steps, "elapsed_s": time.perf_counter() - self.start,
+                **{name: list(getattr(self, name)) for name in WINDOW_LISTS}}
+
+    @classmethod
+    def from_state(cls, state: dict, max_reward: float) -> MetricsWindow:
+        """The window of a checkpoint's :meth:`state_dict`, its clock going on from the wall time it held."""
+        return cls(state["steps"], max_reward, start=time.perf_counter() - state["elapsed_s"],
+                   **{name: list(state[name]) for name in WINDOW_LISTS})
+
+
+WINDOW_LISTS = ("rewards", "hqi", "hqi_gt", "losses", "coach_losses")
+"""What a :class:`MetricsWindow` collects, per batch or per update."""
+
 
 class Run:
     """The objects of one training run and the steps the training loop takes with them.

@@ -121,6 +121,9 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         return evaluate_and_report(run)
     counters, coaching, timer = run.counters, run.coaching, run.timer
     window = MetricsWindow(counters["env_steps"], max_reward=1.0 + cfg.env.eta)
+    if resume_payload and "metrics_window" in resume_payload:  # the row open at the checkpoint goes on
+        window = MetricsWindow.from_state(resume_payload["metrics_window"]["window"], window.max_reward)
+        run.episodes.finished = list(resume_payload["metrics_window"]["finished_episodes"])
     next_log = next_multiple(counters["env_steps"], cfg.logger.log_every)
     next_checkpoint = next_multiple(counters["env_steps"], cfg.logger.checkpoint_every)
     collector = run.collector()
@@ -130,7 +133,20 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
 
     def checkpoint(finished: bool = False) -> None:
         counters["wall_s"] = time.perf_counter() - started
-        save_checkpoint(run_dir, run.state_dict(finished))
+        save_checkpoint(run_dir, run.state_dict(finished) | {"metrics_window": {
+            "window": window.state_dict(), "finished_episodes": list(run.episodes.finished)}})
+
+    def log_row() -> MetricsWindow:
+        """The window's row into metrics.csv and the log; returns the next window."""
+        finished_episodes = run.episodes.pop()
+        counters["episodes"] += len(finished_episodes)
+        row = window.row(counters, finished_episodes)
+        run.logger.log(row)
+        log.info("step %d: normalised reward %.4f, HQI rate %.3f, %.0f steps/s", counters["env_steps"],
+                 row["normalized_avg_reward"], row["hqi_rate"], row["fps"])
+        progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
+                             hqi=f"{row['hqi_rate']:.3f}")
+        return MetricsWindow(counters["env_steps"], max_reward=window.max_reward)
 
     for batch in timer.iterate(collector, "collect"):
         with timer("store"):
@@ -149,23 +165,18 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         progress.update(batch.numel())
         if counters["env_steps"] >= next_log:
             with timer("logging"):
-                finished_episodes = run.episodes.pop()
-                counters["episodes"] += len(finished_episodes)
-                row = window.row(counters, finished_episodes)
-                run.logger.log(row)
-                log.info("step %d: normalised reward %.4f, HQI rate %.3f, %.0f steps/s", counters["env_steps"],
-                         row["normalized_avg_reward"], row["hqi_rate"], row["fps"])
-                progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
-                                     hqi=f"{row['hqi_rate']:.3f}")
-                window = MetricsWindow(counters["env_steps"], max_reward=window.max_reward)
+                window = log_row()
             next_log += cfg.logger.log_every
         if counters["env_steps"] >= next_checkpoint:
             with timer("checkpoint"):
                 checkpoint()
             next_checkpoint += cfg.logger.checkpoint_every
+    if counters["env_steps"] > window.steps:  # the steps since the last row (a run shorter than log_every too)
+        with timer("logging"):
+            window = log_row()
     progress.close()
     collector.shutdown()
-    checkpoint(finished=True)
+    checkpoint(finished=True)  # after the last row: a resume from it keeps that row and logs no other
     return evaluate_and_report(run)
 
 
