@@ -218,6 +218,9 @@ class TrainConfig:
     resume: str | None = None
     """Run directory of a killed run to continue (its config is reused), or 'auto': continue
     this run's own directory if it holds a checkpoint, skip it if it finished (sweeps rerun safely)."""
+    resume_other_commit: bool = False
+    """Let ``resume`` (auto or a run folder) continue a run last trained under another git commit (refused
+    otherwise; never refused where either commit is unknown; uncommitted changes are warned of, not refused)."""
     device: str = "cpu"
     """Torch device of the networks."""
     num_threads: int | None = None
@@ -238,6 +241,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         positive_int("total_steps", self.total_steps)
         require(isinstance(self.seed, int) and not isinstance(self.seed, bool), "seed", self.seed, "an integer")
+        boolean("resume_other_commit", self.resume_other_commit)
         if self.num_threads is not None:
             positive_int("num_threads", self.num_threads)
         # torchrl 0.15's Collector dies with SIGFPE when each cell contributes a single step per batch

@@ -224,7 +224,7 @@ def evaluate_and_report(run: Run) -> dict:
     return status
 
 
-RESUME_FREE = ("resume", "num_threads")
+RESUME_FREE = ("resume", "resume_other_commit", "num_threads")
 """Fields a ``resume=auto`` rerun may change: how it starts and where it runs, not what it trains."""
 
 
@@ -265,9 +265,22 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
         raise ValueError(f"resume=auto: {run_dir} holds a run trained with other settings: {'; '.join(changed)}. "
                          "Drop those overrides to continue it, or give the new settings a run folder of their "
                          "own (hydra.run.dir / hydra.sweep.dir)")
+    if not cfg.resume_other_commit and not run_finished(run_dir):  # a finished run is only skipped
+        refuse_other_commit(run_dir, "resume=auto" if cfg.resume == "auto" else "resume")
+    saved.resume_other_commit = cfg.resume_other_commit  # how this start was asked, as config.yaml records it
     if cfg.num_threads is not None:  # where it runs now, not a property of the run
         saved.num_threads = cfg.num_threads
     return saved, run_dir, payload
+
+
+def refuse_other_commit(run_dir: Path, how: str) -> None:
+    """Stop (``ValueError``, before anything is written) a resume of a run last trained under another commit than
+    this checkout's; a run or checkout whose commit is unknown is not stopped (a dirty tree is said in the log)."""
+    recorded, current = last_entry(records.code(run_dir)).get("commit"), code_version()["commit"]
+    if None not in (recorded, current) and recorded != current:
+        raise ValueError(f"{how}: {run_dir} was last trained under commit {recorded}, this checkout is at commit "
+                         f"{current}; continue it under this commit with resume_other_commit=true, or check out "
+                         f"{recorded[:12]} to continue it with the code it was trained with")
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="train")

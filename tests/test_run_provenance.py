@@ -1,18 +1,24 @@
-"""Run records name their code (the git commit and a dirty flag in config.yaml), and a run shorter than
-logger.log_every still logs its steps."""
+"""Run records name their code (the git commit and a dirty flag in config.yaml), a resume under another commit
+stops unless asked to go on, and a run shorter than logger.log_every still logs its steps."""
 
+import json
+import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-from conftest import ROOT, train_tiny
+from conftest import ROOT, TINY, train_tiny
 from rus_coach.analysis import records
 from rus_coach.checkpoint import load_checkpoint
 from rus_coach.provenance import NOT_A_CHECKOUT, code_version
 from rus_coach.run import MetricsWindow
+from rus_coach.train import refuse_other_commit
 
+OTHER_COMMIT = "0123456789abcdef" * 2 + "01234567"
+"""A commit no run of the suite is trained under."""
 SHORT_RUN = ("total_steps=300", "collector.frames_per_batch=12", "logger.log_every=500",
              "logger.checkpoint_every=96", "logger.video=false", "resume=auto")
 """300 env steps logged every 500: the run's one metrics row is its final partial window."""
@@ -27,6 +33,10 @@ def _checkout_code() -> dict:
     """This checkout's commit and dirty flag, as git itself tells them."""
     return {"commit": _git(ROOT, "rev-parse", "HEAD").strip(),
             "dirty": bool(_git(ROOT, "status", "--porcelain", "--untracked-files=no").strip())}
+
+
+def _files(run: Path) -> dict[str, bytes]:
+    return {str(path.relative_to(run)): path.read_bytes() for path in sorted(run.rglob("*")) if path.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +83,43 @@ def test_a_run_shorter_than_log_every_logs_its_steps_as_one_row_with_a_curve(sho
     assert "![learning curve](learning_curve.png)" in (short_run / "report.md").read_text()
     window = load_checkpoint(short_run)["metrics_window"]["window"]  # nothing left open after the final row
     assert window["steps"] == 300 and window["rewards"] == []
+
+
+def test_resume_under_another_commit_is_refused_and_changes_nothing_unless_allowed(short_run, tmp_path):
+    run = Path(shutil.copytree(short_run, tmp_path / "run"))  # killed before its report
+    for name in ("status.json", "report.md"):
+        (run / name).unlink()
+    now = _checkout_code()
+    config = run / records.CONFIG
+    config.write_text(config.read_text().replace(f"commit: {now['commit']}", f"commit: {OTHER_COMMIT}"))
+    before = _files(run)
+    auto = [sys.executable, "-m", "rus_coach.train", *TINY, *SHORT_RUN, f"hydra.run.dir={run}",
+            "hydra.output_subdir=null"]  # Hydra's own copy of the command, rewritten by any start, left out
+    for command, how in ((auto, "resume=auto: "), ([sys.executable, "-m", "rus_coach.train", f"resume={run}",
+                                                     f"hydra.run.dir={tmp_path / 'resume_call'}"], "resume: ")):
+        refused = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+        assert refused.returncode != 0 and f"invalid training config: {how}" in refused.stderr
+        assert (f"was last trained under commit {OTHER_COMMIT}, this checkout is at commit {now['commit']}; "
+                "continue it under this commit with resume_other_commit=true") in refused.stderr
+        assert _files(run) == before
+    allowed = subprocess.run([*auto, "resume_other_commit=true"], cwd=ROOT, capture_output=True, text=True,
+                             timeout=600)
+    assert allowed.returncode == 0, allowed.stderr[-2000:]
+    assert json.loads((run / "status.json").read_text())["finished"]
+    assert records.code(run) == {"commit": OTHER_COMMIT, "dirty": now["dirty"], "resumed": [now]}
+    assert (run / "metrics.csv").read_bytes() == before["metrics.csv"]  # its final row kept, not logged again
+    assert f"resuming a run last trained under commit {OTHER_COMMIT}" in (run / "train.log").read_text()
+
+
+def test_a_run_whose_commit_is_unknown_or_the_same_is_not_refused(tmp_path):
+    now = code_version()["commit"]
+    for code in ("", "code:\n  commit: null\n  dirty: null\n", f"code:\n  commit: {now}\n  dirty: true\n",
+                 f"code:\n  commit: {OTHER_COMMIT}\n  dirty: false\n  resumed:\n  - commit: {now}\n    dirty: false\n"):
+        (tmp_path / records.CONFIG).write_text("seed: 0\n" + code)
+        refuse_other_commit(tmp_path, "resume=auto")  # older runs, installed packages, this very commit
+    (tmp_path / records.CONFIG).write_text(f"seed: 0\ncode:\n  commit: {OTHER_COMMIT}\n  dirty: false\n")
+    with pytest.raises(ValueError, match=f"last trained under commit {OTHER_COMMIT}.*resume_other_commit=true"):
+        refuse_other_commit(tmp_path, "resume=auto")
 
 
 def test_a_metrics_window_kept_in_a_checkpoint_gives_the_row_it_would_have_given(tmp_path):

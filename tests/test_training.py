@@ -94,6 +94,7 @@ BAD_CONFIGS = [
     ("agent.critic._target_=no_such_package.Critic", "agent.critic._target_"),
     ("agent.actor._target_=rus_coach.EVAL_SEED_NOT_A_NAME", "agent.actor._target_"),
     ("num_threads=0", "num_threads"),
+    ("resume_other_commit=maybe", "resume_other_commit"),
 ]
 """Bad overrides and the key their error must name: Hydra's for unknown names, ``ConfigError`` for values."""
 
