@@ -57,6 +57,7 @@ import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import SESSION_PARTS, storable
+from rus_coach.provenance import code_version
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
                               ReplayBufferSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
@@ -434,21 +435,6 @@ def markdown(result: dict, command: str) -> str:
     return "\n".join(lines)
 
 
-def code_version() -> dict:
-    """The commit this benchmark measures and whether the checkout has uncommitted changes (None outside git)."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                                check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                                    capture_output=True, text=True, check=True).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        return {"commit": None, "dirty": None}
-    return {"commit": commit, "dirty": dirty}
-
-
 def read_before(path: Path) -> dict:
     """The figures of an earlier commit's ``throughput.json`` that the table shows beside this run's."""
     record = json.loads(path.read_text())
@@ -523,7 +509,8 @@ def main() -> None:
     result = summarise(runs, env, {k: v for k, v in update.items() if not k.startswith("profile")}, args.steps,
                        args.warmup,
                        date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()), machine=machine())
-    result.update(code_version(), before=before)
+    code = code_version()
+    result.update(commit=code["commit"], dirty=code["dirty"], before=before)
     command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
