@@ -25,9 +25,9 @@ from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.session import run_session
 from rus_coach.config import AgentSection
-from rus_coach.envs import HQI, PHANTOMS
+from rus_coach.sim import HQI, PHANTOMS
 from rus_coach.losses.sac import make_sac_models
-from rus_coach.scanning import make_env
+from rus_coach.envs import make_env
 
 
 def measure(phantom: str, sessions: int, seed: int) -> dict:

@@ -24,7 +24,7 @@ import threading
 import time
 from pathlib import Path
 
-import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
 import aiohttp
 import torch
@@ -33,7 +33,7 @@ from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.coaching.human_coach import HumanCoach
 from rus_coach.coaching.session import run_session
 from rus_coach.run_logger import write_json
-from rus_coach.scanning import make_env
+from rus_coach.envs import make_env
 
 
 def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thread:

@@ -22,7 +22,7 @@ import torch
 
 from timing import rate, rate_table
 
-from rus_coach.scanning import make_env
+from rus_coach.envs import make_env
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 

@@ -17,8 +17,8 @@ import numba
 import numpy as np
 from timing import rate, rate_table
 
-from rus_coach.envs import ACTION_LIMITS
-from rus_coach.envs.imaging import BModeSimulator
+from rus_coach.sim import ACTION_LIMITS
+from rus_coach.sim.imaging import BModeSimulator
 
 
 def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, trials: int = 3,

@@ -39,8 +39,8 @@ from tensordict.nn import TensorDictModuleBase
 
 from rus_coach.analysis.paths import portable
 from rus_coach.config import AgentSection
-from rus_coach.envs import PHANTOMS
-from rus_coach.scanning import make_env
+from rus_coach.sim import PHANTOMS
+from rus_coach.envs import make_env
 from rus_coach.evaluate import METRICS, evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
 from rus_coach.losses.sac import make_sac_models

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from rus_coach.analysis.paths import portable
-from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.sim.phantoms import PHANTOMS
 from rus_coach.quality.dataset import generate_dataset
 from rus_coach.quality.pretrained import load_pretrained, load_quality_net
 from rus_coach.quality.train import evaluate

@@ -19,14 +19,14 @@ import statistics
 import time
 from pathlib import Path
 
-import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
 import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from rus_coach.coaching.program import replay_keys, storable
 from rus_coach.config import TrainConfig
-from rus_coach.replay_storage import GatherStorage
+from rus_coach.storage.replay_storage import GatherStorage
 from rus_coach.run import make_train_env
 from rus_coach.run_logger import write_json
 from rus_coach.losses.sac import make_loss, make_sac_models

@@ -34,9 +34,9 @@ import numpy as np
 import torch
 
 from rus_coach.analysis.paths import portable
-from rus_coach.envs.imaging import BModeSimulator
-from rus_coach.envs.phantoms import PHANTOMS, get_phantom
-from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES
+from rus_coach.sim.imaging import BModeSimulator
+from rus_coach.sim.phantoms import PHANTOMS, get_phantom
+from rus_coach.sim.task import ACTION_LIMITS, ACTION_NAMES
 from rus_coach.quality.pretrained import load_pretrained, load_quality_net
 
 SCALE = 0.35

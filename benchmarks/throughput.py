@@ -46,7 +46,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
 import numpy as np
 import torch
@@ -57,13 +57,13 @@ import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import SESSION_PARTS, storable
-from rus_coach.provenance import code_version
+from rus_coach.runtime.provenance import code_version
 from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
                               ReplayBufferSection, TrainConfig, WandbSection)
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
 from rus_coach.losses.sac import gradient_step, make_loss, make_optimizers, make_sac_models
-from rus_coach.threads import cores_to_itself, machine_cores, machine_load, use_threads
+from rus_coach.runtime.threads import cores_to_itself, machine_cores, machine_load, use_threads
 
 PAPER_STEPS, PAPER_WARMUP, PAPER_FASTEST_EVERY = 200_000, 2_000, 5_000
 TARGETS = {"ratio_vs_sb3": (">=", 1.5), "coaching_costs_over_uncoached": ("<=", 1.12)}
@@ -130,7 +130,7 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from rus_coach.scanning.gym_env import UltrasoundScanGymEnv
+    from rus_coach.envs.gym_env import UltrasoundScanGymEnv
 
     sb3_model = make_sb3(DummyVecEnv([lambda: UltrasoundScanGymEnv("p0", seed=0)]), warmup=400, seed=0)
     sb3_model.learn(total_timesteps=400)  # fills its buffer; no gradient step before learning_starts
@@ -271,7 +271,7 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from rus_coach.scanning.gym_env import UltrasoundScanGymEnv
+    from rus_coach.envs.gym_env import UltrasoundScanGymEnv
 
     totals = {"env_s": 0.0, "train_s": 0.0}
 

@@ -6,7 +6,7 @@ import statistics
 import time
 from collections.abc import Callable
 
-from rus_coach.envs.phantoms import PHANTOMS
+from rus_coach.sim.phantoms import PHANTOMS
 
 
 def rate(run: Callable[[], None], units: float, trials: int = 3) -> tuple[float, float]:

@@ -15,9 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rus_coach.envs.imaging import LABEL_NAMES, BModeSimulator
-from rus_coach.envs.phantoms import PHANTOMS, get_phantom
-from rus_coach.figures import require_image_path
+from rus_coach.sim.imaging import LABEL_NAMES, BModeSimulator
+from rus_coach.sim.phantoms import PHANTOMS, get_phantom
+from rus_coach.cli.figures import require_image_path
 
 SWEEPS = (("y", 1, 0.008, "mm", 1000.0), ("roll", 2, 0.08, "rad", 1.0), ("yaw", 4, 0.2, "rad", 1.0))
 """(axis name, index, offset, unit, display scale)."""

@@ -30,13 +30,13 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import rus_coach.rendering  # noqa: E402,F401  (GL backend before mujoco)
+import rus_coach.runtime.rendering  # noqa: E402,F401  (GL backend before mujoco)
 from tensordict import TensorDict  # noqa: E402
 
 from rus_coach.analysis.paths import portable  # noqa: E402
-from rus_coach.checkpoint import load_checkpoint  # noqa: E402
+from rus_coach.storage.checkpoint import load_checkpoint  # noqa: E402
 from rus_coach.config import saved_config  # noqa: E402
-from rus_coach.envs.ground_truth import Q_MAX  # noqa: E402
+from rus_coach.sim.ground_truth import Q_MAX  # noqa: E402
 
 
 def rebuild(run_dir: Path, scratch: Path):

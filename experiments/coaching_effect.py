@@ -87,8 +87,8 @@ def evaluate_expert(run_dir: records.Run, phantom: str = "p0", *, trials: int | 
     path = records.evaluation_path(run_dir, phantom, **which)
     if isinstance(run_dir, records.PackedRun):
         raise FileNotFoundError(f"{path} is missing, and a packed run keeps no checkpoint to evaluate its expert")
-    import rus_coach.rendering  # noqa: F401  (GL backend before mujoco)
-    from rus_coach.checkpoint import load_checkpoint
+    import rus_coach.runtime.rendering  # noqa: F401  (GL backend before mujoco)
+    from rus_coach.storage.checkpoint import load_checkpoint
     from rus_coach.config import saved_config
     from rus_coach.evaluate import policy_from_checkpoint
     from rus_coach.coaching.expert_policy import make_expert_policy

@@ -1,6 +1,6 @@
 """Pictures for the README: the scanning cell and the ground-truth quality landscape.
 
-    python experiments/render_scene.py --out docs/images        # OSMesa where installed (rus_coach.rendering)
+    python experiments/render_scene.py --out docs/images        # OSMesa where installed (rus_coach.runtime.rendering)
 
 Writes ``scanner.png`` (the arm holding the probe at each phantom's optimum,
 rendered offscreen by MuJoCo; needs a GL backend, e.g. Debian's libosmesa6) and
@@ -16,8 +16,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
-from rus_coach.scanning import make_env
+from rus_coach.sim import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
+from rus_coach.envs import make_env
 
 _COLOURS = np.array([[40, 40, 40], [60, 60, 160], [60, 130, 220], [70, 200, 230], [110, 220, 120], [40, 170, 40]],
                     dtype=np.uint8)  # BGR per quality 0..5

@@ -3,7 +3,7 @@
     python experiments/video_frames.py RUN_DIR/evaluation.mp4 --out docs/images/evaluation_frames.png [--frames 3]
 
 Takes ``--frames`` frames evenly spread from the first to the last (the robot
-view beside the B-mode image and both ratings, as ``rus_coach.rendering``
+view beside the B-mode image and both ratings, as ``rus_coach.runtime.rendering``
 writes them) and stacks them top to bottom.
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rus_coach.figures import require_image_path
+from rus_coach.cli.figures import require_image_path
 
 
 def read_frames(video: Path) -> list[np.ndarray]:

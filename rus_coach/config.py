@@ -18,10 +18,10 @@ from hydra.utils import get_object
 from omegaconf import OmegaConf
 
 from rus_coach.coaching.config import CoachingConfig
-from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.envs.phantoms import PHANTOMS
-from rus_coach.quality.state import REWARD_SOURCES, STATES
-from rus_coach.validation import ConfigError, boolean, positive_int, require
+from rus_coach.sim.ground_truth import Q_MAX
+from rus_coach.sim.phantoms import PHANTOMS
+from rus_coach.quality import REWARD_SOURCES, STATES
+from rus_coach.cli.validation import ConfigError, boolean, positive_int, require
 
 
 GRAD_CLIPS = ("joint", "per_optimizer")
@@ -33,7 +33,7 @@ __all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "run_w
 
 @dataclass
 class EnvSection:
-    """The scanning env (``rus_coach.scanning.make_env``)."""
+    """The scanning env (``rus_coach.envs.make_env``)."""
 
     phantom: str = "p0"
     """Training phantom: 'p0' (the paper's) or 'p1'."""
@@ -100,6 +100,12 @@ class AgentSection:
     num_qvalue_nets: int = 2
     """Number of Q networks (clipped double Q)."""
 
+    @classmethod
+    def of_widths(cls, *hidden: int, layer_norm: bool = True, **fields) -> "AgentSection":
+        """The section with the default networks at ``hidden`` widths (small networks for tests and examples)."""
+        return cls(actor={**cls().actor, "hidden_sizes": list(hidden)},
+                   critic={**cls().critic, "hidden_sizes": list(hidden), "layer_norm": layer_norm}, **fields)
+
     def __post_init__(self) -> None:
         for name in NETWORK_SECTIONS:
             network_section(f"agent.{name}", getattr(self, name))
@@ -124,7 +130,7 @@ class CollectorSection:
 
 @dataclass
 class ReplayBufferSection:
-    """Replay buffer (``TensorDictReplayBuffer`` on a ``LazyTensorStorage``: ``rus_coach.replay_storage.GatherStorage``)."""
+    """Replay buffer (``TensorDictReplayBuffer`` on a ``LazyTensorStorage``: ``rus_coach.storage.replay_storage.GatherStorage``)."""
 
     size: int = 200_000
     """Capacity in transitions (the whole 200k-step run)."""
@@ -225,7 +231,7 @@ class TrainConfig:
     """Torch device of the networks."""
     num_threads: int | None = None
     """CPU threads of torch and numba for this run (None: the cores the machine's load leaves free, see
-    rus_coach/threads.py; 1 for parallel sweep jobs)."""
+    rus_coach/runtime/threads.py; 1 for parallel sweep jobs)."""
     eval_seed: int = EVAL_SEED
     """Seed of the evaluation's initial poses: the same for every policy."""
     env: EnvSection = field(default_factory=EnvSection)

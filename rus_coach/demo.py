@@ -14,9 +14,9 @@ import argparse
 import numpy as np
 import torch
 
-from rus_coach.envs import PHANTOMS
-from rus_coach.scanning import make_env
-from rus_coach.envs.task import ACTION_NAMES
+from rus_coach.sim import PHANTOMS
+from rus_coach.envs import make_env
+from rus_coach.sim.task import ACTION_NAMES
 from rus_coach.policies import scripted_action
 
 

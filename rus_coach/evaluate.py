@@ -28,12 +28,12 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from rus_coach.checkpoint import CheckpointError, load_checkpoint
-from rus_coach.cli_help import config_help, exit_with_help
+from rus_coach.storage.checkpoint import CheckpointError, load_checkpoint
+from rus_coach.cli.help import config_help, exit_with_help
 from rus_coach.config import EVAL_SEED, ConfigError, saved_config
-from rus_coach.envs import HQI, PHANTOMS, get_phantom
-from rus_coach.scanning import make_env
-from rus_coach.envs.geometry import probe_rotation
+from rus_coach.sim import HQI, PHANTOMS, get_phantom
+from rus_coach.envs import make_env
+from rus_coach.sim.geometry import probe_rotation
 from rus_coach.losses.sac import make_sac_models
 
 

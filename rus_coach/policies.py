@@ -17,8 +17,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from rus_coach.envs.phantoms import Phantom, get_phantom
-from rus_coach.envs.task import TaskConfig
+from rus_coach.sim.phantoms import Phantom, get_phantom
+from rus_coach.sim.task import TaskConfig
 
 
 def scripted_action(target_pose: np.ndarray, optimum: np.ndarray, max_increment) -> np.ndarray:

@@ -11,7 +11,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.evaluate import METRICS
-from rus_coach.rendering import offscreen_renderer
+from rus_coach.runtime.rendering import offscreen_renderer
 
 
 def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
@@ -43,7 +43,7 @@ def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 
     The robot view needs an offscreen GL backend (OSMesa on CPU, EGL on GPU machines);
     without one it is left out with a warning and the video shows the ultrasound alone.
     """
-    from rus_coach.scanning import make_env
+    from rus_coach.envs import make_env
 
     env = make_env(phantom, batch_size=1, seed=cfg.eval_seed, state=cfg.env.state,
                    reward_source=cfg.env.reward_source, eta=cfg.env.eta, terminate_quality=None,

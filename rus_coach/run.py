@@ -21,16 +21,16 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.data import TensorDictReplayBuffer
 
-from rus_coach.checkpoint import buffer_contents, restore_buffer
+from rus_coach.storage.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys, storable
 from rus_coach.config import TrainConfig
-from rus_coach.envs import HQI
+from rus_coach.sim import HQI
 from rus_coach.evaluate import EvaluationProtocol
-from rus_coach.scanning import make_env
-from rus_coach.phase_timer import PhaseTimer
+from rus_coach.envs import make_env
+from rus_coach.runtime.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
-from rus_coach.replay_storage import GatherStorage
+from rus_coach.storage.replay_storage import GatherStorage
 from rus_coach.run_logger import RunLogger
 from rus_coach.losses.sac import gradient_step, make_optimizers, make_sac_models
 
@@ -227,7 +227,7 @@ class Run:
 
     # ------------------------------------------------------------------ checkpoint
     def state_dict(self, finished: bool = False) -> dict:
-        """The whole checkpoint (``rus_coach.checkpoint.save_checkpoint`` writes it atomically)."""
+        """The whole checkpoint (``rus_coach.storage.checkpoint.save_checkpoint`` writes it atomically)."""
         self.counters["phase_s"] = self.timer.totals
         return {"config": self.config, "actor": self.actor.state_dict(), "loss": self.loss.state_dict(),
                 "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},

@@ -65,7 +65,7 @@ def _number(text: str) -> int | float:
 
 
 def write_config(run_dir: Path, cfg, code: dict | None = None) -> Path:
-    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``, with ``code`` (``rus_coach.provenance``: the
+    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``, with ``code`` (``rus_coach.runtime.provenance``: the
     commits the run ran under) as a ``code`` block beside the config's fields; a resumed run's ``resume`` folder
     is written relative to the run folder, so that records hold no absolute paths."""
     resolved = OmegaConf.structured(cfg)

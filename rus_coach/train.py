@@ -18,7 +18,7 @@ what is done.
 
 from __future__ import annotations
 
-import rus_coach.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
+import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
 import dataclasses
 import json
@@ -34,17 +34,17 @@ from tqdm import tqdm
 
 from rus_coach.analysis import records
 from rus_coach.analysis.paths import portable
-from rus_coach.checkpoint import load_checkpoint, run_finished, save_checkpoint
+from rus_coach.storage.checkpoint import load_checkpoint, run_finished, save_checkpoint
 from rus_coach.coaching.replay_coach import check_source
-from rus_coach.cli_help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
+from rus_coach.cli.help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
 from rus_coach.evaluate import evaluate_policy
 from rus_coach.policies import RandomPolicy, ScriptedSonographer
-from rus_coach.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
+from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
 from rus_coach.report import write_report
 from rus_coach.run import MetricsWindow, Run
 from rus_coach.run_logger import log_to_file, write_config, write_json
-from rus_coach.threads import use_threads
+from rus_coach.runtime.threads import use_threads
 
 register_configs()
 log = logging.getLogger("rus_coach.train")  # not __name__: "__main__" under python -m
@@ -70,7 +70,7 @@ def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> 
 
 
 def run_code(run_dir: Path, resuming: bool) -> dict:
-    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.provenance``): this checkout's commit and dirty
+    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.runtime.provenance``): this checkout's commit and dirty
     flag, after the commits the run was trained under before when ``resuming``; said in the log."""
     now = code_version()
     if now["commit"] is None:

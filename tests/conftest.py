@@ -16,7 +16,7 @@ import os
 for _variable in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-import rus_coach.rendering  # noqa: E402,F401  (before any test module imports mujoco: the GL backend is read once)
+import rus_coach.runtime.rendering  # noqa: E402,F401  (before any test module imports mujoco: the GL backend is read once)
 
 import subprocess  # noqa: E402
 import sys  # noqa: E402

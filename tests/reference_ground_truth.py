@@ -1,13 +1,13 @@
 """The ground-truth score as vectorised NumPy formulas over the batch: the oracle that
-``rus_coach.envs.ground_truth``'s per-pose kernel is tested against (the same factors, the same order)."""
+``rus_coach.sim.ground_truth``'s per-pose kernel is tested against (the same factors, the same order)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from rus_coach.envs.ground_truth import _DISK, ALIGNMENT_SIGMA, CENTRING_SIGMA, QualityScore
-from rus_coach.envs.phantoms import Bar, Phantom, get_phantom
-from rus_coach.envs.probe import coupled_arc, imaging_frame
+from rus_coach.sim.ground_truth import _DISK, ALIGNMENT_SIGMA, CENTRING_SIGMA, QualityScore
+from rus_coach.sim.phantoms import Bar, Phantom, get_phantom
+from rus_coach.sim.probe import coupled_arc, imaging_frame
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import PHANTOMS, get_phantom, ground_truth_quality
-from rus_coach.scanning import make_env
-from rus_coach.envs.imaging import (
+from rus_coach.sim import PHANTOMS, get_phantom, ground_truth_quality
+from rus_coach.envs import make_env
+from rus_coach.sim.imaging import (
     BLADDER_BASE, BLOOD, GAS, LABEL_NAMES, MUSCLE, NONE, PROSTATE, SEMINAL_VESICLE, SMALL_BOWEL, TISSUE, URETHRA, URINE,
     BModeSimulator,
 )
-from rus_coach.envs.phantoms import BladderLandmark, Ellipsoid, Inclusion
+from rus_coach.sim.phantoms import BladderLandmark, Ellipsoid, Inclusion
 
 AXES = {"x": 0, "y": 1, "roll": 2, "pitch": 3, "yaw": 4, "fz": 5}
 
@@ -91,7 +91,7 @@ def test_unknown_tissues_are_refused_with_the_valid_ones():
 
 
 def test_inclusions_that_the_simulator_cannot_handle_are_refused_when_declared():
-    from rus_coach.envs.phantoms import GAS, URINE, Bar, Box
+    from rus_coach.sim.phantoms import GAS, URINE, Bar, Box
 
     with pytest.raises(ValueError, match="half_size"):
         Box(centre=(0, 0, -0.01), half_size=(0.01, 0.0, 0.01))

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import torch
 
-from rus_coach.envs import get_phantom
-from rus_coach.envs.imaging import GEL, BModeSimulator
-from rus_coach.envs.phantoms import Acoustics
+from rus_coach.sim import get_phantom
+from rus_coach.sim.imaging import GEL, BModeSimulator
+from rus_coach.sim.phantoms import Acoustics
 from rus_coach.quality.augment import AugmentConfig, ImageAugment
 from rus_coach.quality.dataset import STANDOFF_ACOUSTICS, generate_dataset, view_offsets, with_standoff
 
@@ -62,7 +62,7 @@ def test_a_standoff_pad_pushes_the_anatomy_down_and_keeps_the_optimal_force():
 
 
 def test_padded_batches_carry_their_own_labels_and_offsets():
-    from rus_coach.envs import ground_truth_quality
+    from rus_coach.sim import ground_truth_quality
 
     data = generate_dataset("p0", 48, seed=4, batch_size=8, standoff_probability=0.5)
     padded = data["standoff_mm"] > 0

@@ -170,7 +170,7 @@ def test_doctest_example_runs():
 def test_layer_norm_critics_from_the_config_normalise_every_hidden_layer_in_the_batched_loss():
     """agent.critic.layer_norm=true: Linear -> LayerNorm -> ReLU per hidden layer, batched by BatchedSACLoss."""
     from rus_coach.losses.sac import make_sac_models
-    from rus_coach.scanning import make_env
+    from rus_coach.envs import make_env
 
     env = make_env("p0", batch_size=1, seed=0)
     agent = AgentSection(actor={"_target_": "rus_coach.networks.tanh_normal_actor", "hidden_sizes": [16, 8]},

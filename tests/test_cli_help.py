@@ -53,7 +53,7 @@ class _Tiny:
 
 
 def test_generator_lists_every_field_by_dotted_key_with_doc_and_default():
-    from rus_coach.cli_help import config_fields, field_docs, fields_help
+    from rus_coach.cli.help import config_fields, field_docs, fields_help
 
     assert field_docs(_Tiny) == {"name": "The name, over two lines.", "flags": "Some flags.",
                                  "required": "Must be given."}
@@ -73,7 +73,7 @@ def test_generator_lists_every_field_by_dotted_key_with_doc_and_default():
 
 
 def test_config_groups_are_the_yaml_folders_with_the_primary_defaults(tmp_path):
-    from rus_coach.cli_help import config_groups
+    from rus_coach.cli.help import config_groups
 
     for path in ("env/a.yaml", "env/b.yaml", "schedule/x.yaml", "hydra/launcher/l.yaml", "other/train.yaml"):
         (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
@@ -91,7 +91,7 @@ def _help(module, flag):
 
 
 def test_train_help_documents_every_field_its_default_and_the_groups():
-    from rus_coach.cli_help import field_docs
+    from rus_coach.cli.help import field_docs
     from rus_coach.coaching.config import CoachUpdateSection
     from rus_coach.config import EnvSection
 
@@ -107,7 +107,7 @@ def test_train_help_documents_every_field_its_default_and_the_groups():
 
 
 def test_evaluate_help_documents_every_field_and_its_default():
-    from rus_coach.cli_help import field_docs
+    from rus_coach.cli.help import field_docs
     from rus_coach.evaluate import EvaluateConfig
 
     out = _help("rus_coach.evaluate", "-h")
@@ -118,7 +118,7 @@ def test_evaluate_help_documents_every_field_and_its_default():
 
 
 def test_quality_train_help_documents_the_nested_model_fields():
-    from rus_coach.cli_help import field_docs
+    from rus_coach.cli.help import field_docs
     from rus_coach.quality.model import QualityNetConfig
 
     out = _help("rus_coach.quality.train", "--help")

@@ -16,7 +16,7 @@ from rus_coach.coaching.coach import Coach, SessionSkipped
 from rus_coach.coaching.console.server import ConsoleServer, check_message
 from rus_coach.coaching.human_coach import HumanCoach, correction_group
 from rus_coach.coaching.session import run_session
-from rus_coach.scanning import make_env
+from rus_coach.envs import make_env
 
 LIMITS = [[-0.05, 0.05], [-0.03, 0.03], [-0.2, 0.2], [-0.2, 0.2], [-0.5, 0.5], [-12.5, 12.5]]
 VIEW = {"type": "rollout", "session": 1, "steps": 50, "limits": LIMITS}
@@ -60,7 +60,7 @@ def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, 
 ])
 def test_the_console_settings_are_checked_before_any_work(field, value, message):
     from rus_coach.coaching.config import CoachSection
-    from rus_coach.validation import ConfigError
+    from rus_coach.cli.validation import ConfigError
 
     with pytest.raises(ConfigError, match=message):
         CoachSection(kind="human", **{field: value})
@@ -305,8 +305,8 @@ def test_without_a_display_glfw_is_not_tried_and_the_robot_view_is_left_out(tmp_
     """MuJoCo imported before rus_coach could choose its backend falls back to GLFW, which without a display
     fails to open a context and aborts the process at the second try: the robot view is then skipped, said each time."""
     script = ("import warnings, mujoco\n"  # mujoco first: rus_coach cannot choose any more
-              "from rus_coach.rendering import why_no_offscreen_gl\n"
-              "from rus_coach.scanning import make_env\n"
+              "from rus_coach.runtime.rendering import why_no_offscreen_gl\n"
+              "from rus_coach.envs import make_env\n"
               "from rus_coach.coaching.human_coach import RobotView\n"
               "physics = make_env('p0', batch_size=1, seed=0).physics(0)\n"
               "with warnings.catch_warnings(record=True) as caught:\n"

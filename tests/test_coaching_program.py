@@ -5,12 +5,11 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from rus_coach.losses.testing import mlp_agent
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram
 from rus_coach.coaching.config import CoachingConfig, CoachRewardSection, ExpertSection
-from rus_coach.config import OptimSection
-from rus_coach.scanning import make_env
+from rus_coach.config import AgentSection, OptimSection
+from rus_coach.envs import make_env
 from rus_coach.losses.sac import make_sac_models
 
 DIM = 256
@@ -27,7 +26,7 @@ def _transitions(n, generator, is_coach=False):
 
 def _program(tmp_path, cache: bool):
     env = make_env("p0", batch_size=1, seed=0)
-    actor, _ = make_sac_models(env, mlp_agent(16))
+    actor, _ = make_sac_models(env, AgentSection.of_widths(16))
     program = CoachingProgram(CoachingConfig(every=100, reward=CoachRewardSection(cache=cache)), lambda: env,
                               make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
     replay = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64)
@@ -201,7 +200,7 @@ def _program_with_loss(tmp_path, cache: bool = True, with_actor: bool = False):
     """A program whose loss is made (``make_loss``: it then knows how the loss's KL term evaluates pi_hat), on a
     coaching env as training makes it (batch 1, never terminated)."""
     env = make_env("p0", batch_size=1, seed=0, terminate_quality=None)
-    agent = mlp_agent(16)
+    agent = AgentSection.of_widths(16)
     actor, qvalue = make_sac_models(env, agent)
     program = CoachingProgram(CoachingConfig(every=100, expert=ExpertSection(cache=cache)), lambda: env,
                               make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)

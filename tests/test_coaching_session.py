@@ -2,12 +2,11 @@ import numpy as np
 import pytest
 import torch
 
-from rus_coach.losses.testing import mlp_agent
 from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.session import actions_along, preferred_segment, run_session
 from rus_coach.config import AgentSection
-from rus_coach.envs import ACTION_LIMITS, get_phantom
-from rus_coach.scanning import make_env
+from rus_coach.sim import ACTION_LIMITS, get_phantom
+from rus_coach.envs import make_env
 from rus_coach.losses.sac import make_sac_models
 
 
@@ -36,7 +35,7 @@ def test_actions_along_reproduce_a_reachable_trajectory():
 def test_a_coaching_session_raises_the_ground_truth_quality_of_a_bad_trajectory():
     torch.manual_seed(0)
     env = make_env("p0", batch_size=1, seed=5, terminate_quality=None)
-    actor, _ = make_sac_models(env, mlp_agent(32))
+    actor, _ = make_sac_models(env, AgentSection.of_widths(32))
     coach = SyntheticCoach(env.base_env.phantom, seed=0)
     gains = []
     for _ in range(3):
@@ -56,7 +55,7 @@ def test_a_coaching_session_raises_the_ground_truth_quality_of_a_bad_trajectory(
 def test_session_restores_the_same_start_for_robot_and_coach():
     torch.manual_seed(0)
     env = make_env("p1", batch_size=1, seed=9, terminate_quality=None)
-    actor, _ = make_sac_models(env, mlp_agent(32))
+    actor, _ = make_sac_models(env, AgentSection.of_widths(32))
     result = run_session(env, actor, SyntheticCoach(env.phantom), training_step=7, mu=1.0, max_corrections=1)
     assert torch.equal(result.robot_transitions["target_pose"][0], result.coach_transitions["target_pose"][0])
     assert torch.equal(result.robot_transitions["observation"][0], result.coach_transitions["observation"][0])
@@ -76,7 +75,7 @@ def test_preferred_segment_runs_from_the_window_start_to_the_best_image_within_t
 def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_training_would_terminate():
     torch.manual_seed(0)
     env = make_env("p0", batch_size=1, seed=5, terminate_quality=None)
-    actor, _ = make_sac_models(env, mlp_agent(32))
+    actor, _ = make_sac_models(env, AgentSection.of_widths(32))
     coach = SyntheticCoach(env.base_env.phantom, seed=0)
     for _ in range(3):
         result = run_session(env, actor, coach, training_step=0, mu=1.0, max_corrections=8, terminate_quality=4)
@@ -96,7 +95,7 @@ def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_traini
 def test_sessions_on_p0_end_at_a_high_quality_image_nine_times_in_ten():
     """The default coach with corrections that arrive whole (issue 19; 67 % of sessions before, 30 on P0)."""
     from rus_coach.coaching.config import CoachSection
-    from rus_coach.envs import HQI
+    from rus_coach.sim import HQI
     from rus_coach.losses.sac import make_sac_models
 
     torch.manual_seed(3)

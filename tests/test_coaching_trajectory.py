@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from rus_coach.coaching.trajectory import correction_span, deform, min_jerk, offset, quintic_coefficients
-from rus_coach.envs import ACTION_LIMITS
+from rus_coach.sim import ACTION_LIMITS
 
 
 def _derivatives(k, t):

@@ -162,7 +162,7 @@ def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
     from rus_coach.coaching.console.server import ConsoleServer
     from rus_coach.coaching.human_coach import HumanCoach
     from rus_coach.coaching.session import run_session
-    from rus_coach.scanning import make_env
+    from rus_coach.envs import make_env
 
     server = ConsoleServer()
     try:

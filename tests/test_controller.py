@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from rus_coach.envs import PHANTOMS, get_phantom
-from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController
-from rus_coach.envs.geometry import probe_rotation
-from rus_coach.envs.scanner import BatchedScanner
+from rus_coach.sim import PHANTOMS, get_phantom
+from rus_coach.sim.controller import ControllerConfig, HybridForcePositionController
+from rus_coach.sim.geometry import probe_rotation
+from rus_coach.sim.scanner import BatchedScanner
 
 
 @pytest.fixture(params=sorted(PHANTOMS))

@@ -62,7 +62,7 @@ def test_imaging_throughput_benchmark_runs():
 
 def test_gallery_writes_a_labelled_grid(tmp_path):
     out = tmp_path / "gallery.png"
-    _run("-m", "rus_coach.envs.gallery", "--phantom", "p1", "--out", str(out), "--columns", "2",
+    _run("-m", "rus_coach.sim.gallery", "--phantom", "p1", "--out", str(out), "--columns", "2",
          "--image-size", "32")
     import cv2
 
@@ -71,9 +71,9 @@ def test_gallery_writes_a_labelled_grid(tmp_path):
 
 
 def test_gallery_rejects_a_bad_output_path(tmp_path):
-    result = _run("-m", "rus_coach.envs.gallery", "--out", str(tmp_path / "missing" / "g.png"), check=False)
+    result = _run("-m", "rus_coach.sim.gallery", "--out", str(tmp_path / "missing" / "g.png"), check=False)
     assert result.returncode != 0 and "does not exist" in result.stderr
-    result = _run("-m", "rus_coach.envs.gallery", "--out", str(tmp_path / "g.txt"), check=False)
+    result = _run("-m", "rus_coach.sim.gallery", "--out", str(tmp_path / "g.txt"), check=False)
     assert result.returncode != 0 and ".png" in result.stderr
 
 
@@ -141,7 +141,7 @@ def test_cloning_pairs_hold_the_clean_scripted_action_of_their_own_step():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from oracle import collect_pairs
 
-    from rus_coach.envs import get_phantom
+    from rus_coach.sim import get_phantom
     from rus_coach.policies import scripted_action
 
     data = collect_pairs("ground_truth", 64, noise=0.3, seed=3, num_envs=4)
@@ -150,7 +150,7 @@ def test_cloning_pairs_hold_the_clean_scripted_action_of_their_own_step():
     assert np.allclose(data["expert_action"].numpy(), clean, atol=1e-6)
     assert not np.allclose(data["action"].numpy(), clean, atol=1e-3)  # what ran was the noisy action
     # the observation is of the same step: the measured pose and force the row's own target was tracked to
-    from rus_coach.envs.task import ACTION_LIMITS
+    from rus_coach.sim.task import ACTION_LIMITS
 
     low, high = ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1]
     measured = data["observation"].double().numpy() * (high - low) / 2 + (high + low) / 2

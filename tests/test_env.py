@@ -5,8 +5,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, paper_reward
-from rus_coach.scanning import GYM_IDS, make_env
+from rus_coach.sim import ACTION_LIMITS, PHANTOMS, get_phantom, paper_reward
+from rus_coach.envs import GYM_IDS, make_env
 
 
 def gt_env(*args, **kwargs):
@@ -160,7 +160,7 @@ def test_set_seed_reproduces_the_start():
 
 
 def test_image_observation_matches_the_imaging_simulator():
-    from rus_coach.envs.imaging import BModeSimulator
+    from rus_coach.sim.imaging import BModeSimulator
 
     env = gt_env("p1", batch_size=2, seed=0, image_size=64)
     td = env.reset()

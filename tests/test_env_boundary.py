@@ -10,8 +10,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import NONFINITE_ACTIONS, OBSERVATION_BOUND
-from rus_coach.scanning import UltrasoundScanGymEnv, make_env
+from rus_coach.sim import NONFINITE_ACTIONS, OBSERVATION_BOUND
+from rus_coach.envs import UltrasoundScanGymEnv, make_env
 
 NAN, INF = float("nan"), float("inf")
 
@@ -132,8 +132,8 @@ def test_gymnasium_zero_mode_reports_action_repaired_in_info():
 
 
 def test_gymnasium_ids_work_after_importing_rus_coach_scanning():
-    """The README's Gymnasium example, in a fresh interpreter: ``import rus_coach.scanning`` registers the ids."""
-    code = ("import gymnasium as gym\nimport rus_coach.scanning\n"
+    """The README's Gymnasium example, in a fresh interpreter: ``import rus_coach.envs`` registers the ids."""
+    code = ("import gymnasium as gym\nimport rus_coach.envs\n"
             "env = gym.make('RUSCoach-P0-v0')\nobs, info = env.reset(seed=0)\n"
             "obs, reward, terminated, truncated, info = env.step(env.action_space.sample())\n"
             "print(env.spec.id, obs.shape, 0 <= info['quality'] <= 5)")

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality, ground_truth_score
+from rus_coach.sim import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality, ground_truth_score
 
 AXES = ["x", "y", "roll", "pitch", "yaw", "fz"]
 
@@ -74,7 +74,7 @@ def test_score_kernel_matches_the_vectorised_formulas(phantom):
     whole action space and near the optimum (planes that miss the bladder, shadowed and clipped sections)."""
     from reference_ground_truth import reference_score
 
-    from rus_coach.envs.ground_truth import quality_from_score
+    from rus_coach.sim.ground_truth import quality_from_score
 
     rng = np.random.default_rng(7)
     wide = rng.uniform(ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1], size=(3000, 6))

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from rus_coach.envs import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
-from rus_coach.envs.imaging import BLADDER_BASE, GEL, NONE, TISSUE, URINE, BModeSimulator, ImagingConfig
+from rus_coach.sim import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
+from rus_coach.sim.imaging import BLADDER_BASE, GEL, NONE, TISSUE, URINE, BModeSimulator, ImagingConfig
 
 
 @pytest.fixture(scope="module")
@@ -193,7 +193,7 @@ def test_no_nan_or_overflow_anywhere_in_the_workspace(simulators, name):
 
 
 def test_image_size_and_probe_are_configurable():
-    from rus_coach.envs.probe import ProbeSpec
+    from rus_coach.sim.probe import ProbeSpec
 
     sim = BModeSimulator("p0", image_size=64, probe=ProbeSpec(fov_deg=80.0, depth=0.10))
     pose, force = _optimum("p0")

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from rus_coach.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from rus_coach.storage.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from rus_coach.quality.dataset import load_dataset, save_dataset
 from rus_coach.quality.pretrained import load_quality_net
 

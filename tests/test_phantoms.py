@@ -3,8 +3,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rus_coach.envs import PHANTOMS, get_phantom
-from rus_coach.envs.phantoms import Ellipsoid
+from rus_coach.sim import PHANTOMS, get_phantom
+from rus_coach.sim.phantoms import Ellipsoid
 
 
 def test_unknown_phantom_lists_valid_names():
@@ -44,7 +44,7 @@ def test_optimal_pose_is_derived_from_the_anatomy():
 
 
 def test_optimal_pose_lies_inside_the_paper_limits():
-    from rus_coach.envs import ACTION_LIMITS
+    from rus_coach.sim import ACTION_LIMITS
 
     for name in PHANTOMS:
         pose = get_phantom(name).optimal_pose

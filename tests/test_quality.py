@@ -7,9 +7,10 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from rus_coach.envs import ground_truth_quality, paper_reward
-from rus_coach.scanning import make_env
-from rus_coach.quality import QualityNet, QualityNetConfig, generate_dataset
+from rus_coach.sim import ground_truth_quality, paper_reward
+from rus_coach.envs import make_env
+from rus_coach.quality.dataset import generate_dataset
+from rus_coach.quality.model import QualityNet, QualityNetConfig
 from rus_coach.quality.model import (CovarianceRowConv, PairMaxPool2d, PointwiseConv2d, SecondOrderAttention,
                                      matrix_sqrt_newton_schulz)
 from rus_coach.quality.pretrained import load_pretrained, pretrained_path
@@ -292,7 +293,7 @@ def test_old_checkpoints_without_view_head_still_load(tmp_path):
 
 
 def test_view_offsets_are_zero_at_the_optimum_and_signed():
-    from rus_coach.envs import get_phantom
+    from rus_coach.sim import get_phantom
     from rus_coach.quality.dataset import view_offsets
 
     opt = get_phantom("p1").optimal_pose

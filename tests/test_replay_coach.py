@@ -10,7 +10,7 @@ from rus_coach.coaching.coach import SessionEnded, SessionSkipped
 from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.replay_coach import ReplayCoach, ReplayError, read_corrections
 from rus_coach.run_logger import WALL_CLOCK_COLUMNS
-from rus_coach.validation import ConfigError
+from rus_coach.cli.validation import ConfigError
 
 LOGGED = [{"training_step": 48, "t_c": 10, "t_c_asked": 9, "a_c": [0.01, 0, 0, 0, 0, 0], "group": "position"},
           {"training_step": 48, "t_c": 10, "t_c_asked": 10, "a_c": [0.005, 0, 0, 0, 0, 0], "group": "position"},

@@ -5,8 +5,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from rus_coach.checkpoint import buffer_contents, restore_buffer
-from rus_coach.replay_storage import GatherStorage
+from rus_coach.storage.checkpoint import buffer_contents, restore_buffer
+from rus_coach.storage.replay_storage import GatherStorage
 
 
 def _rows(n: int, start: int = 0) -> TensorDict:

@@ -5,19 +5,18 @@ import warnings
 import pytest
 import torch
 
-import rus_coach.threads as threads
-from rus_coach.losses.testing import mlp_agent
+import rus_coach.runtime.threads as threads
 from rus_coach.coaching.program import CoachingProgram, NoCoaching
 from rus_coach.coaching.config import CoachingConfig, CoachSection, ExpertSection
-from rus_coach.config import (CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
+from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
                               TrainConfig, WandbSection)
-from rus_coach.scanning import make_env
+from rus_coach.envs import make_env
 from rus_coach.losses import BatchedSACLoss, CoachedSACLoss
 from rus_coach.run import Run
 
 
 def tiny_config(every: int = 0) -> TrainConfig:
-    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=mlp_agent(16),
+    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=AgentSection.of_widths(16),
                        collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
                        replay_buffer=ReplayBufferSection(batch_size=8),
                        logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),

@@ -12,7 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from conftest import ROOT, TINY
-from rus_coach.checkpoint import load_checkpoint
+from rus_coach.storage.checkpoint import load_checkpoint
 from rus_coach.config import TrainConfig, run_warnings
 
 END_OF_LIFE = ("eval_p1.json", "eval_scripted_p0.json", "eval_scripted_p1.json", "eval_random_p0.json",

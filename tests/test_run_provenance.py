@@ -12,8 +12,8 @@ import torch
 
 from conftest import ROOT, TINY, train_tiny
 from rus_coach.analysis import records
-from rus_coach.checkpoint import load_checkpoint
-from rus_coach.provenance import NOT_A_CHECKOUT, code_version
+from rus_coach.storage.checkpoint import load_checkpoint
+from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version
 from rus_coach.run import MetricsWindow
 from rus_coach.train import refuse_other_commit
 

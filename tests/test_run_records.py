@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 from rus_coach.analysis import records
-from rus_coach.checkpoint import load_checkpoint
+from rus_coach.storage.checkpoint import load_checkpoint
 from rus_coach.config import saved_config
 
 ABSOLUTE = re.compile(r"(?<![\w.])/(tmp|work|home|root|Users|private|var|mnt)/")

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from rus_coach.losses.testing import mlp_agent
-from rus_coach.checkpoint import load_checkpoint
-from rus_coach.envs import get_phantom
+from rus_coach.storage.checkpoint import load_checkpoint
+from rus_coach.sim import get_phantom
 from rus_coach.evaluate import EvaluationProtocol, evaluate_policy, load_policy, orientation_error, trial_metrics
 
 from conftest import COACHED, ROOT, TINY, UNCOACHED_RUN
@@ -188,10 +187,11 @@ def test_trial_metrics_on_a_hand_made_trajectory():
 
 def test_evaluation_protocol_judges_each_policy_as_a_fresh_env_would():
     from rus_coach.losses.sac import make_sac_models
-    from rus_coach.scanning import make_env
+    from rus_coach.config import AgentSection
+    from rus_coach.envs import make_env
 
     torch.manual_seed(0)
-    actors = [make_sac_models(make_env("p0"), mlp_agent(16))[0] for _ in range(2)]
+    actors = [make_sac_models(make_env("p0"), AgentSection.of_widths(16))[0] for _ in range(2)]
     protocol = EvaluationProtocol("p0", trials=2, steps=6, eval_seed=7)
     for actor in (actors[0], actors[1], actors[0]):  # its env reused, by another policy in between
         assert protocol(actor) == evaluate_policy(actor, "p0", trials=2, steps=6, eval_seed=7)

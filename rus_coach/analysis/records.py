@@ -43,7 +43,7 @@ CONFIG = "config.yaml"
 """The resolved config of the run, written by ``rus_coach.train`` at its start (``run_logger.write_config``)."""
 CODE = "code"
 """The block of ``config.yaml`` beside the config's fields: the git commits the run ran under
-(``rus_coach.provenance``); absent in runs recorded before it."""
+(``rus_coach.runtime.provenance``); absent in runs recorded before it."""
 RUNS = "runs"
 """The folder of a recorded comparison that holds its run folders, ``<arm>/seed<k>/``."""
 TABLES = ("metrics", "coaching")

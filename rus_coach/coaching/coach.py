@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rus_coach.envs.ground_truth import ground_truth_score
-from rus_coach.envs.phantoms import Phantom
-from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.sim.ground_truth import ground_truth_score
+from rus_coach.sim.phantoms import Phantom
+from rus_coach.sim.task import ACTION_LIMITS
 
 GROUPS = {"position": (0, 1), "orientation": (2, 3, 4), "force": (5,)}
 """Components a correction adjusts together: the coach moves the probe, tilts it, or presses."""

@@ -15,11 +15,15 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rus_coach.cli.validation import boolean, positive_int, positive_number, require
 from rus_coach.coaching.coach import SyntheticCoach
-from rus_coach.coaching.expert_policy import ACTION_EDGE
 from rus_coach.coaching.replay_coach import read_corrections
-from rus_coach.coaching.reward import MAX_AUX_WEIGHT
-from rus_coach.validation import boolean, positive_int, positive_number, require
+from rus_coach.sim.ground_truth import Q_MAX
+
+ACTION_EDGE = 0.999
+"""Coach actions are clamped to +-ACTION_EDGE for the expert's fit: at +-1 a tanh-Normal's density is infinite."""
+MAX_AUX_WEIGHT = 1.0 / Q_MAX
+"""Default bound of eq. (6)'s w_c and w_Pi: one rating step of eq. (2)."""
 
 COACH_KINDS = ("synthetic", "human", "replay")
 """Who coaches (``coaching.coach.kind``): the scripted sonographer, a person at the coaching console, or a replay

@@ -14,10 +14,9 @@ from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from rus_coach.coaching.config import ACTION_EDGE
 from rus_coach.losses.batched_sac import policy_plan
 
-ACTION_EDGE = 0.999
-"""Coach actions are clamped to +-ACTION_EDGE for the fit: at +-1 a tanh-Normal's density is infinite."""
 
 
 def make_expert_policy(actor, min_scale: float):

@@ -22,8 +22,8 @@ import numpy as np
 
 from rus_coach.coaching.coach import GROUPS, Coach, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.console.server import ConsoleServer
-from rus_coach.envs.task import ACTION_LIMITS
-from rus_coach.rendering import offscreen_renderer
+from rus_coach.sim.task import ACTION_LIMITS
+from rus_coach.runtime.rendering import offscreen_renderer
 
 
 def correction_group(a_c: np.ndarray) -> str:

@@ -34,7 +34,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import TensorDictReplayBuffer
 
-from rus_coach.checkpoint import buffer_contents, restore_buffer
+from rus_coach.storage.checkpoint import buffer_contents, restore_buffer
 from rus_coach.coaching.coach import Coach, SessionSkipped, SyntheticCoach
 from rus_coach.coaching.config import COACH_KINDS
 from rus_coach.coaching.console.server import ConsoleServer
@@ -44,9 +44,9 @@ from rus_coach.coaching.replay_coach import ReplayCoach, check_source
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
 from rus_coach.coaching.config import CoachingConfig
-from rus_coach.envs.ground_truth import HQI
-from rus_coach.envs.task import Q_MAX
-from rus_coach.replay_storage import GatherStorage
+from rus_coach.sim.ground_truth import HQI
+from rus_coach.sim.task import Q_MAX
+from rus_coach.storage.replay_storage import GatherStorage
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.losses.sac import make_loss
 

@@ -30,11 +30,9 @@ from __future__ import annotations
 
 import torch
 
-from rus_coach.envs.ground_truth import Q_MAX
+from rus_coach.coaching.config import MAX_AUX_WEIGHT
 
 TERMS = ("r_u", "r_c", "r_pi")
-MAX_AUX_WEIGHT = 1.0 / Q_MAX
-"""Default bound of w_c and w_Pi: one rating step of eq. (2)."""
 PRIOR_FRACTION = 0.1
 """w_c and w_Pi before any preference, and where the fit's L2 prior pulls them: a tenth of their bound."""
 

@@ -33,7 +33,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from rus_coach.coaching.coach import Coach, Correction, SessionEnded, SessionSkipped, UndoCorrection
 from rus_coach.coaching.trajectory import correction_span, deform
-from rus_coach.envs.ground_truth import HQI
+from rus_coach.sim.ground_truth import HQI
 from rus_coach.quality.state import reward_rating
 
 

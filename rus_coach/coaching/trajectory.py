@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.sim.task import ACTION_LIMITS
 
 
 def quintic_coefficients(x0, v0, a0, x1, v1, a1, duration) -> np.ndarray:

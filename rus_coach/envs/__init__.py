@@ -1,20 +1,12 @@
-"""MuJoCo ultrasound-scanning simulator.
+"""The scanning envs a user makes: the simulator (``rus_coach.sim``) observed through the quality network.
 
-Parts, dm_control style: ``phantoms`` (anatomy and mechanics), ``scene`` (MJCF),
-``physics`` (named accessors), ``controller`` (hybrid force-position control),
-``ground_truth`` (image quality from geometry), ``task`` (actions, reward,
-termination), ``scanner`` (a batch of cells) and ``ultrasound_env`` (the TorchRL
-env of the plain simulator). ``rus_coach.scanning`` adds the quality network on top
-(``make_env``, the Gymnasium envs).
+``make_env`` builds the batched TorchRL env (``scanning``); ``gym_env`` registers the
+same code with Gymnasium as ``RUSCoach-P0-v0`` and ``RUSCoach-P1-v0`` on import;
+``UltrasoundScanEnv`` is the TorchRL env of the plain simulator under both.
 """
 
-from rus_coach.envs.ground_truth import HQI, Q_MAX, ground_truth_quality, ground_truth_score
-from rus_coach.envs.phantoms import PHANTOMS, Phantom, get_phantom
-from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES, NONFINITE_ACTIONS, OBSERVATION_BOUND, paper_reward
+from rus_coach.envs.gym_env import GYM_IDS, UltrasoundScanGymEnv  # registers RUSCoach-P0/P1-v0
+from rus_coach.envs.scanning import SECTION_FIELDS, make_env
 from rus_coach.envs.ultrasound_env import EnvConfig, UltrasoundScanEnv
 
-__all__ = [
-    "ACTION_LIMITS", "ACTION_NAMES", "EnvConfig", "HQI", "NONFINITE_ACTIONS", "OBSERVATION_BOUND", "PHANTOMS",
-    "Phantom", "Q_MAX", "UltrasoundScanEnv",
-    "get_phantom", "ground_truth_quality", "ground_truth_score", "paper_reward",
-]
+__all__ = ["GYM_IDS", "SECTION_FIELDS", "EnvConfig", "UltrasoundScanEnv", "UltrasoundScanGymEnv", "make_env"]

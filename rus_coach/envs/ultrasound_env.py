@@ -18,10 +18,10 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from rus_coach.envs.episodes import ScanningEpisodes
-from rus_coach.envs.ground_truth import Q_MAX
-from rus_coach.envs.phantoms import PHANTOMS, Phantom
-from rus_coach.envs.task import OBSERVATION_BOUND, TaskConfig
+from rus_coach.sim.episodes import ScanningEpisodes
+from rus_coach.sim.ground_truth import Q_MAX
+from rus_coach.sim.phantoms import PHANTOMS, Phantom
+from rus_coach.sim.task import OBSERVATION_BOUND, TaskConfig
 
 
 @dataclass(frozen=True)

@@ -52,11 +52,3 @@ def tiny_batch(n: int, obs_dim: int, action_dim: int, coach_rows: int = 0) -> Te
         ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
         ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
 
-
-def mlp_agent(*hidden: int, layer_norm: bool = True, **fields):
-    """An ``agent`` section (``rus_coach.config.AgentSection``) whose default networks have ``hidden`` widths."""
-    from rus_coach.config import AgentSection
-
-    return AgentSection(actor={"_target_": "rus_coach.networks.tanh_normal_actor", "hidden_sizes": list(hidden)},
-                        critic={"_target_": "rus_coach.networks.mlp_critic", "hidden_sizes": list(hidden),
-                                "layer_norm": layer_norm}, **fields)

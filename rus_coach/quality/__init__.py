@@ -1,6 +1,6 @@
 """Image-quality network: the RL state (features) and reward (rating) of the paper."""
 
-from rus_coach.quality.dataset import generate_dataset
-from rus_coach.quality.model import QualityNet, QualityNetConfig
-
-__all__ = ["QualityNet", "QualityNetConfig", "generate_dataset"]
+STATES = ("quality_features", "ground_truth", "features_and_proprio")
+"""RL state choices: network features (paper), proprioceptive ground truth, or both concatenated."""
+REWARD_SOURCES = ("predicted", "ground_truth")
+"""Rating that eq. (2) uses: the network's (paper) or the ground-truth one."""

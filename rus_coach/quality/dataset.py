@@ -26,11 +26,11 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rus_coach.checkpoint import read_torch_file
-from rus_coach.envs.ground_truth import Q_MAX, ground_truth_quality
-from rus_coach.envs.imaging import BModeSimulator, ImagingConfig
-from rus_coach.envs.phantoms import PHANTOMS, Acoustics, Layer, Phantom, get_phantom
-from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.storage.checkpoint import read_torch_file
+from rus_coach.sim.ground_truth import Q_MAX, ground_truth_quality
+from rus_coach.sim.imaging import BModeSimulator, ImagingConfig
+from rus_coach.sim.phantoms import PHANTOMS, Acoustics, Layer, Phantom, get_phantom
+from rus_coach.sim.task import ACTION_LIMITS
 
 RATINGS = tuple(range(1, Q_MAX + 1))
 """Ratings the classifier learns (0 comes from the force rule, not from images)."""

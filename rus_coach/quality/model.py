@@ -30,7 +30,7 @@ from torch import nn
 from torch.nn import functional as F
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from rus_coach.envs.ground_truth import Q_MAX
+from rus_coach.sim.ground_truth import Q_MAX
 
 PRESETS = ("light", "resnet50")
 

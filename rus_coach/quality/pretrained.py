@@ -6,7 +6,7 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-from rus_coach.checkpoint import read_torch_file
+from rus_coach.storage.checkpoint import read_torch_file
 from rus_coach.quality.model import QualityNet, QualityNetConfig
 
 PRETRAINED_FILE = "quality_net_p0.pt"

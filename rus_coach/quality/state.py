@@ -11,13 +11,11 @@ from typing import NamedTuple
 
 import torch
 
-from rus_coach.envs.ground_truth import Q_MAX
+from rus_coach.sim.ground_truth import Q_MAX
+from rus_coach.quality import REWARD_SOURCES, STATES
 from rus_coach.quality.model import QualityNet
 
-STATES = ("quality_features", "ground_truth", "features_and_proprio")
-"""RL state choices: network features (paper), proprioceptive ground truth, or both concatenated."""
-REWARD_SOURCES = ("predicted", "ground_truth")
-"""Rating that eq. (2) uses: the network's (paper) or the ground-truth one."""
+__all__ = ["REWARD_SOURCES", "STATES", "QualityState", "StateOutput", "check_choice"]
 
 
 def check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:

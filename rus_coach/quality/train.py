@@ -41,10 +41,10 @@ from omegaconf import OmegaConf
 from torch import nn
 from tqdm import tqdm
 
-from rus_coach.checkpoint import CheckpointError
-from rus_coach.envs.imaging import BModeSimulator, ImagingConfig
-from rus_coach.envs.phantoms import PHANTOMS
-from rus_coach.envs.task import ACTION_LIMITS
+from rus_coach.storage.checkpoint import CheckpointError
+from rus_coach.sim.imaging import BModeSimulator, ImagingConfig
+from rus_coach.sim.phantoms import PHANTOMS
+from rus_coach.sim.task import ACTION_LIMITS
 from rus_coach.quality.augment import AugmentConfig, ImageAugment
 from rus_coach.quality.dataset import generate_dataset, load_dataset, view_offsets
 from rus_coach.quality.model import QualityNet, QualityNetConfig
@@ -277,7 +277,7 @@ def main(raw) -> None:
 
 
 if __name__ == "__main__":
-    from rus_coach.cli_help import config_help, exit_with_help
+    from rus_coach.cli.help import config_help, exit_with_help
 
     exit_with_help(lambda: config_help("python -m rus_coach.quality.train [KEY=VALUE ...] [hydra options]",
                                        "Train the image-quality network on simulated images (QualityTrainConfig, "

@@ -15,7 +15,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
-from rus_coach.envs.ground_truth import Q_MAX
+from rus_coach.sim.ground_truth import Q_MAX
 from rus_coach.quality.state import REWARD_SOURCES, QualityState, StateOutput, check_choice, predicted_outcome
 
 

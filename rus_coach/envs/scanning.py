@@ -1,4 +1,4 @@
-"""The scanning env as RL sees it: the simulator (``rus_coach.envs``) observed through the quality network.
+"""The scanning env as RL sees it: the simulator (``rus_coach.sim``) observed through the quality network.
 
 ``make_env`` is the one way training, evaluation, coaching and the benchmarks
 build an env: the paper's setting by default (the quality network's features as
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from torchrl.envs import TransformedEnv
 
-from rus_coach.envs.phantoms import Phantom
+from rus_coach.sim.phantoms import Phantom
 from rus_coach.envs.ultrasound_env import UltrasoundScanEnv, make_config
 from rus_coach.quality.state import quality_setup
 from rus_coach.quality.transform import QualityTransform

@@ -14,7 +14,7 @@ import os
 import subprocess
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 """The folder of the imported ``rus_coach`` package: its checkout is the code a run runs."""
 NOT_A_CHECKOUT = "not a git checkout (an installed package): its commit is unknown"
 

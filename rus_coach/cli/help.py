@@ -19,7 +19,7 @@ import textwrap
 import typing
 from pathlib import Path
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 HELP_FLAGS = ("--help", "-h")
 WIDTH = 100
 

@@ -12,7 +12,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from rus_coach.envs.geometry import probe_rotation
+from rus_coach.sim.geometry import probe_rotation
 
 
 
@@ -64,7 +64,7 @@ class ImagingFrame(NamedTuple):
 
 
 class ProbedTissue(Protocol):
-    """What the fan geometry needs of a phantom (``rus_coach.envs.phantoms.Phantom`` is one)."""
+    """What the fan geometry needs of a phantom (``rus_coach.sim.phantoms.Phantom`` is one)."""
 
     probe: ProbeSpec
 

@@ -13,9 +13,9 @@ import copy
 import mujoco
 import numpy as np
 
-from rus_coach.envs.geometry import probe_pose_from
-from rus_coach.envs.phantoms import Phantom
-from rus_coach.envs.scene import build_mjcf, layer_joint_names
+from rus_coach.sim.geometry import probe_pose_from
+from rus_coach.sim.phantoms import Phantom
+from rus_coach.sim.scene import build_mjcf, layer_joint_names
 
 ARM_JOINTS = tuple(f"right_j{i}" for i in range(7))
 """The arm's joint names, base to wrist (Sawyer naming)."""

@@ -71,8 +71,8 @@ import cv2
 import numpy as np
 from numba import njit, prange
 
-from rus_coach.envs.phantoms import TISSUES, Acoustics, Box, Ellipsoid, Phantom, get_phantom
-from rus_coach.envs.probe import ProbeSpec, coupled_arc, imaging_frame
+from rus_coach.sim.phantoms import TISSUES, Acoustics, Box, Ellipsoid, Phantom, get_phantom
+from rus_coach.sim.probe import ProbeSpec, coupled_arc, imaging_frame
 
 # The images are small: OpenCV's own thread pool only contends with Numba's kernel
 # threads there, so it is off (the measurement: docs/performance.md, "Measured once").

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rus_coach.envs.controller import ControllerConfig
-from rus_coach.envs.imaging import BModeSimulator
-from rus_coach.envs.phantoms import get_phantom
-from rus_coach.envs.scanner import BatchedScanner
-from rus_coach.envs.task import ScanningTask
+from rus_coach.sim.controller import ControllerConfig
+from rus_coach.sim.imaging import BModeSimulator
+from rus_coach.sim.phantoms import get_phantom
+from rus_coach.sim.scanner import BatchedScanner
+from rus_coach.sim.task import ScanningTask
 
 
 class ScanningEpisodes:

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rus_coach.envs.controller import ControllerConfig, HybridForcePositionController, checked_rows
-from rus_coach.envs.geometry import probe_pose_from, probe_rotation
-from rus_coach.envs.phantoms import Phantom
-from rus_coach.envs.physics import ScannerPhysics
+from rus_coach.sim.controller import ControllerConfig, HybridForcePositionController, checked_rows
+from rus_coach.sim.geometry import probe_pose_from, probe_rotation
+from rus_coach.sim.phantoms import Phantom
+from rus_coach.sim.physics import ScannerPhysics
 
 _HOME_SEED = np.array([0.0, 0.3, 0.0, 1.9, 0.0, 0.94, 0.0])
 

@@ -2,7 +2,7 @@
 
 The arm, probe holder and table live in ``assets/sawyer_like_scanner.xml``; the
 phantom (block, compliant layers, visual anatomy) is written here from a
-:class:`~rus_coach.envs.phantoms.Phantom`, so its geometry and stiffness are
+:class:`~rus_coach.sim.phantoms.Phantom`, so its geometry and stiffness are
 declared exactly once.
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from importlib import resources
 
-from rus_coach.envs.phantoms import Bar, Box, Phantom
+from rus_coach.sim.phantoms import Bar, Box, Phantom
 
 _SKIN = 0.01  # visual thickness (m) of the base block's compliant top slab
 
@@ -96,7 +96,7 @@ def _matrix_to_quat(rot) -> tuple[float, float, float, float]:
 def build_mjcf(phantom: Phantom, timestep: float = 0.002) -> str:
     """Complete MJCF string of the scanning cell with ``phantom`` on the table."""
     probe = phantom.probe
-    template = resources.files("rus_coach.envs").joinpath("assets/sawyer_like_scanner.xml").read_text()
+    template = resources.files("rus_coach.sim").joinpath("assets/sawyer_like_scanner.xml").read_text()
     tip_z = 0.04 + probe.handle_length
     return template.format(
         timestep=f"{timestep:.6g}",

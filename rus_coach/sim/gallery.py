@@ -1,6 +1,6 @@
 """Gallery of simulated B-mode images across sweeps of the six action axes.
 
-    python -m rus_coach.envs.gallery --phantom p0 --out gallery.png [--columns 7] [--image-size 128]
+    python -m rus_coach.sim.gallery --phantom p0 --out gallery.png [--columns 7] [--image-size 128]
 
 Each row sweeps one of x, y, roll, pitch, yaw and fz over the paper's limits
 with the other five at the phantom's optimum; each tile is labelled with the
@@ -15,11 +15,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rus_coach.envs.ground_truth import ground_truth_quality
-from rus_coach.envs.imaging import BModeSimulator
-from rus_coach.envs.phantoms import PHANTOMS, get_phantom
-from rus_coach.envs.task import ACTION_LIMITS, ACTION_NAMES
-from rus_coach.figures import require_image_path
+from rus_coach.sim.ground_truth import ground_truth_quality
+from rus_coach.sim.imaging import BModeSimulator
+from rus_coach.sim.phantoms import PHANTOMS, get_phantom
+from rus_coach.sim.task import ACTION_LIMITS, ACTION_NAMES
+from rus_coach.cli.figures import require_image_path
 
 _UNITS = ("m", "m", "rad", "rad", "rad", "N")
 _FORMATS = ("{:+.3f}", "{:+.3f}", "{:+.2f}", "{:+.2f}", "{:+.2f}", "{:.1f}")

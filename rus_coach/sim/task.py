@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rus_coach.envs.ground_truth import Q_MAX, ground_truth_quality
-from rus_coach.envs.phantoms import Phantom
+from rus_coach.sim.ground_truth import Q_MAX, ground_truth_quality
+from rus_coach.sim.phantoms import Phantom
 
 ACTION_NAMES = ("x", "y", "roll", "pitch", "yaw", "fz")
 """Order of the action / target components."""

@@ -10,8 +10,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from rus_coach.envs.episodes import ScanningEpisodes
-from rus_coach.envs.task import OBSERVATION_BOUND
+from rus_coach.sim.episodes import ScanningEpisodes
+from rus_coach.sim.task import OBSERVATION_BOUND
 from rus_coach.envs.ultrasound_env import make_config
 from rus_coach.quality.state import predicted_outcome, quality_setup
 
@@ -96,7 +96,7 @@ def register_gym_envs() -> None:
     """Register ``RUSCoach-P0-v0`` and ``RUSCoach-P1-v0`` with Gymnasium (idempotent)."""
     for phantom, env_id in GYM_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="rus_coach.scanning.gym_env:UltrasoundScanGymEnv",
+            gym.register(env_id, entry_point="rus_coach.envs.gym_env:UltrasoundScanGymEnv",
                          kwargs={"phantom": phantom})
 
 

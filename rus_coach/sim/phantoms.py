@@ -102,8 +102,8 @@ from typing import Union
 
 import numpy as np
 
-from rus_coach.envs.geometry import euler_to_matrix
-from rus_coach.envs.probe import ProbeSpec
+from rus_coach.sim.geometry import euler_to_matrix
+from rus_coach.sim.probe import ProbeSpec
 
 
 @dataclass(frozen=True)

@@ -30,8 +30,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.phantoms import Phantom, get_phantom
-from rus_coach.envs.probe import coupled_arc, imaging_frame
+from rus_coach.sim.phantoms import Phantom, get_phantom
+from rus_coach.sim.probe import coupled_arc, imaging_frame
 
 Q_MAX = 5
 """Highest quality rating."""

@@ -29,8 +29,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rus_coach.envs.geometry import probe_rotation
-from rus_coach.envs.physics import ScannerPhysics
+from rus_coach.sim.geometry import probe_rotation
+from rus_coach.sim.physics import ScannerPhysics
 
 
 @dataclass(frozen=True)

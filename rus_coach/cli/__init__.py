@@ -1,0 +1,1 @@
+"""The command line's face: help text, the one way a bad value is refused, output-path checks."""
