@@ -32,8 +32,9 @@ import torch
 from rus_coach.coaching.console.server import ConsoleServer
 from rus_coach.coaching.human_coach import HumanCoach
 from rus_coach.coaching.session import run_session
-from rus_coach.run_logger import write_json
 from rus_coach.envs import make_env
+
+from timing import finish
 
 
 def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thread:
@@ -96,11 +97,8 @@ def main() -> None:
     # per session two answers: a correction after a preview, then done; the round trip of the second has no preview
     result = {"round_trip": summary(coach.round_trip_s[1::2]), "rollout_frames": summary(timings["frames_s"]),
               "preview": summary(timings["preview_s"]), "sessions": args.sessions, "steps": args.steps,
-              "torch_threads": torch.get_num_threads(), "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "console_latency.json", result)
-    print(json.dumps(result, indent=2))
+              "torch_threads": torch.get_num_threads()}
+    finish(result, args.out, "console_latency.json")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ Writes ``<out>/replay_sampling.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 from pathlib import Path
@@ -28,8 +27,9 @@ from rus_coach.coaching.program import replay_keys, storable
 from rus_coach.config import TrainConfig
 from rus_coach.storage.replay_storage import GatherStorage
 from rus_coach.run import make_train_env
-from rus_coach.run_logger import write_json
 from rus_coach.losses.sac import make_loss, make_sac_models
+
+from timing import finish
 
 
 def main() -> None:
@@ -72,11 +72,8 @@ def main() -> None:
     result["gathered_over_replay_keys"] = statistics.median(
         a / b for a, b in zip(times["replay_keys_gathered"], times["replay_keys"]))
     result.update(rows_per_buffer=args.rows, batch_size=cfg.replay_buffer.batch_size, rounds=args.rounds,
-                  torch_threads=torch.get_num_threads(), date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "replay_sampling.json", result)
-    print(json.dumps(result, indent=2))
+                  torch_threads=torch.get_num_threads())
+    finish(result, args.out, "replay_sampling.json")
 
 
 if __name__ == "__main__":

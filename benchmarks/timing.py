@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import json
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
+from rus_coach.run_logger import write_json
 from rus_coach.sim.phantoms import PHANTOMS
+
+
+def finish(result: dict, out: str, name: str) -> None:
+    """Stamp ``result`` with the time (UTC), write it as ``out/name`` (atomically) and print it."""
+    result["date"] = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(Path(out) / name, result)
+    print(json.dumps(result, indent=2))
 
 
 def rate(run: Callable[[], None], units: float, trials: int = 3) -> tuple[float, float]:

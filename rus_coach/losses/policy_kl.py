@@ -107,9 +107,6 @@ class PolicyKLLoss(LossModule):
         self.kl_coef = float(kl_coef)
         self.reduction = reduction
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass  # no value estimator: nothing to forward
-
     @property
     def in_keys(self) -> list[NestedKey]:
         return [*self.actor_network.in_keys, self.tensor_keys.is_coach]
