@@ -7,7 +7,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install demo scripted-demo test bench clean
+.PHONY: install demo scripted-demo test lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -41,6 +41,11 @@ scripted-demo: install
 # One worker per core, the tests that read a shared tiny run on one of them (tests/conftest.py).
 test: install
 	$(BIN)/python -m pytest -n auto --dist loadgroup
+
+# ruff's lint and format check ([tool.ruff] in pyproject.toml); .ci/run runs it before the tests.
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py

@@ -36,26 +36,41 @@ def measure(phantom: str, sessions: int, seed: int) -> dict:
     env = make_env(phantom, batch_size=1, seed=seed, terminate_quality=None)
     actor, _ = make_sac_models(env, AgentSection())
     coach_config = CoachSection()
-    coach = SyntheticCoach(env.phantom, noise=coach_config.noise, bias=coach_config.bias,
-                           max_magnitude=coach_config.max_magnitude, reaction_delay=coach_config.reaction_delay,
-                           seed=seed)
+    coach = SyntheticCoach(
+        env.phantom,
+        noise=coach_config.noise,
+        bias=coach_config.bias,
+        max_magnitude=coach_config.max_magnitude,
+        reaction_delay=coach_config.reaction_delay,
+        seed=seed,
+    )
     outcomes = []
     for step in range(sessions):
-        result = run_session(env, actor, coach, training_step=step, mu=coach_config.mu,
-                             max_corrections=coach_config.max_corrections)
+        result = run_session(
+            env, actor, coach, training_step=step, mu=coach_config.mu, max_corrections=coach_config.max_corrections
+        )
         segment = result.preferred_segment()["next", "quality_gt"].reshape(-1)
-        outcomes.append({"reached_hqi": result.corrections[-1].quality_after >= HQI,
-                         "corrections": len(result.corrections),
-                         "quality_before": result.corrections[0].quality_before,
-                         "quality_after": result.corrections[-1].quality_after,
-                         "segment_rows": len(segment), "segment_hqi_rows": int((segment >= HQI).sum())})
+        outcomes.append(
+            {
+                "reached_hqi": result.corrections[-1].quality_after >= HQI,
+                "corrections": len(result.corrections),
+                "quality_before": result.corrections[0].quality_before,
+                "quality_after": result.corrections[-1].quality_after,
+                "segment_rows": len(segment),
+                "segment_hqi_rows": int((segment >= HQI).sum()),
+            }
+        )
     reached = np.array([o["reached_hqi"] for o in outcomes])
     rows = sum(o["segment_rows"] for o in outcomes)
-    return {"phantom": phantom, "sessions": sessions, "seed": seed,
-            "share_reaching_hqi": float(reached.mean()),
-            "corrections_per_session": float(np.mean([o["corrections"] for o in outcomes])),
-            "segment_hqi_share": sum(o["segment_hqi_rows"] for o in outcomes) / max(rows, 1),
-            "outcomes": outcomes}
+    return {
+        "phantom": phantom,
+        "sessions": sessions,
+        "seed": seed,
+        "share_reaching_hqi": float(reached.mean()),
+        "corrections_per_session": float(np.mean([o["corrections"] for o in outcomes])),
+        "segment_hqi_share": sum(o["segment_hqi_rows"] for o in outcomes) / max(rows, 1),
+        "outcomes": outcomes,
+    }
 
 
 def main() -> None:
@@ -71,10 +86,14 @@ def main() -> None:
         parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
     phantoms = sorted(PHANTOMS) if args.phantom == "all" else [args.phantom]
     results = [measure(phantom, args.sessions, args.seed) for phantom in phantoms]
-    print("| phantom | sessions | reach q >= 4 | corrections per session | preferred rows q >= 4 |\n|---|---|---|---|---|")
+    print(
+        "| phantom | sessions | reach q >= 4 | corrections per session | preferred rows q >= 4 |\n|---|---|---|---|---|"
+    )
     for r in results:
-        print(f"| {r['phantom']} | {r['sessions']} | {r['share_reaching_hqi']:.0%} | "
-              f"{r['corrections_per_session']:.2f} | {r['segment_hqi_share']:.0%} |")
+        print(
+            f"| {r['phantom']} | {r['sessions']} | {r['share_reaching_hqi']:.0%} | "
+            f"{r['corrections_per_session']:.2f} | {r['segment_hqi_share']:.0%} |"
+        )
     if args.json:
         args.json.write_text(json.dumps({"machine": platform.platform(), "results": results}, indent=2))
 

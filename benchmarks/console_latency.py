@@ -39,6 +39,7 @@ from timing import finish
 
 def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thread:
     """Per rollout: fetch its frames, then preview, apply, done; times the frames and the previews' waits."""
+
     async def run():
         base = f"http://127.0.0.1:{server.port}"
         async with aiohttp.ClientSession() as client:
@@ -53,8 +54,11 @@ def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thr
                         async with client.get(f"{base}/frame/{k}.png?token={server.token}") as response:
                             await response.read()
                     timings["frames_s"].append(time.perf_counter() - start)
-                    answer = {"t_c": message["steps"] // 2, "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
-                              "session": message["session"]}
+                    answer = {
+                        "t_c": message["steps"] // 2,
+                        "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
+                        "session": message["session"],
+                    }
                     if message["focus"] is None:  # the session's first rollout: preview, then apply
                         start = time.perf_counter()
                         await socket.send_str(json.dumps({"type": "preview", **answer}))
@@ -65,6 +69,7 @@ def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thr
                     else:
                         await socket.send_str(json.dumps({"type": "done", "session": message["session"]}))
                         done += 1
+
     thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
     thread.start()
     return thread
@@ -85,8 +90,15 @@ def main() -> None:
     try:
         helper = person(server, args.sessions, timings)
         for k in range(args.sessions):
-            run_session(env, lambda td: td.set("action", torch.zeros(1, 6)), coach, training_step=k, mu=1.0,
-                        max_corrections=3, steps=args.steps)
+            run_session(
+                env,
+                lambda td: td.set("action", torch.zeros(1, 6)),
+                coach,
+                training_step=k,
+                mu=1.0,
+                max_corrections=3,
+                steps=args.steps,
+            )
         helper.join(timeout=120)
     finally:
         server.close()
@@ -95,9 +107,14 @@ def main() -> None:
         return {"median_ms": 1e3 * statistics.median(values), "max_ms": 1e3 * max(values), "n": len(values)}
 
     # per session two answers: a correction after a preview, then done; the round trip of the second has no preview
-    result = {"round_trip": summary(coach.round_trip_s[1::2]), "rollout_frames": summary(timings["frames_s"]),
-              "preview": summary(timings["preview_s"]), "sessions": args.sessions, "steps": args.steps,
-              "torch_threads": torch.get_num_threads()}
+    result = {
+        "round_trip": summary(coach.round_trip_s[1::2]),
+        "rollout_frames": summary(timings["frames_s"]),
+        "preview": summary(timings["preview_s"]),
+        "sessions": args.sessions,
+        "steps": args.steps,
+        "torch_threads": torch.get_num_threads(),
+    }
     finish(result, args.out, "console_latency.json")
 
 

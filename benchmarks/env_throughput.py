@@ -26,8 +26,9 @@ from rus_coach.envs import make_env
 from rus_coach.quality.state import REWARD_SOURCES, STATES
 
 
-def measure(phantom: str, batch_size: int, steps: int, image_size: int = 128, trials: int = 3,
-            seed: int = 0, **options) -> tuple[float, float]:
+def measure(
+    phantom: str, batch_size: int, steps: int, image_size: int = 128, trials: int = 3, seed: int = 0, **options
+) -> tuple[float, float]:
     """(best, median) env steps per second, summed over the batch, of ``trials`` runs of ``steps``."""
     env = make_env(phantom, batch_size=batch_size, seed=seed, image_size=image_size, **options)
     torch.manual_seed(seed)
@@ -41,16 +42,27 @@ def main() -> None:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--image-size", type=int, default=128, help="B-mode image side; 0 leaves imaging out")
     parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
-    parser.add_argument("--state", default="quality_features", choices=STATES,
-                        help="RL state; 'ground_truth' with --reward-source ground_truth skips the network")
+    parser.add_argument(
+        "--state",
+        default="quality_features",
+        choices=STATES,
+        help="RL state; 'ground_truth' with --reward-source ground_truth skips the network",
+    )
     parser.add_argument("--reward-source", default="predicted", choices=REWARD_SOURCES)
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
-    results = rate_table(lambda phantom, batch: measure(phantom, batch, args.steps, args.image_size, args.trials,
-                                                        state=args.state, reward_source=args.reward_source),
-                         args.batch_sizes, "env steps/s", "steps_per_s")
-    print(f"state {args.state}, reward {args.reward_source}, image size {args.image_size or 'none'}; "
-          f"machine: {platform.machine()}")
+    results = rate_table(
+        lambda phantom, batch: measure(
+            phantom, batch, args.steps, args.image_size, args.trials, state=args.state, reward_source=args.reward_source
+        ),
+        args.batch_sizes,
+        "env steps/s",
+        "steps_per_s",
+    )
+    print(
+        f"state {args.state}, reward {args.reward_source}, image size {args.image_size or 'none'}; "
+        f"machine: {platform.machine()}"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": platform.platform(), "results": results}, f, indent=2)

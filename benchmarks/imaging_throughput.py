@@ -21,8 +21,9 @@ from rus_coach.sim import ACTION_LIMITS
 from rus_coach.sim.imaging import BModeSimulator
 
 
-def measure(phantom: str, batch_size: int, repeats: int, image_size: int = 128, trials: int = 3,
-            seed: int = 0) -> tuple[float, float]:
+def measure(
+    phantom: str, batch_size: int, repeats: int, image_size: int = 128, trials: int = 3, seed: int = 0
+) -> tuple[float, float]:
     """(best, median) images per second of ``trials`` runs of ``repeats`` ``render`` calls."""
     sim = BModeSimulator(phantom, image_size)
     rng = np.random.default_rng(seed)
@@ -44,14 +45,19 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
     parser.add_argument("--json", help="also write the results to this JSON file")
     args = parser.parse_args()
-    results = rate_table(lambda phantom, batch: measure(phantom, batch, args.repeats, args.image_size, args.trials),
-                         args.batch_sizes, "images/s", "images_per_s")
-    print(f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
-          f"{numba.get_num_threads()} numba thread(s)")
+    results = rate_table(
+        lambda phantom, batch: measure(phantom, batch, args.repeats, args.image_size, args.trials),
+        args.batch_sizes,
+        "images/s",
+        "images_per_s",
+    )
+    print(
+        f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
+        f"{numba.get_num_threads()} numba thread(s)"
+    )
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"machine": platform.platform(), "image_size": args.image_size, "results": results}, f,
-                      indent=2)
+            json.dump({"machine": platform.platform(), "image_size": args.image_size, "results": results}, f, indent=2)
 
 
 if __name__ == "__main__":

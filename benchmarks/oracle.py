@@ -68,23 +68,39 @@ class NoisyExpert(TensorDictModuleBase):
         return tensordict
 
 
-def collect_pairs(state: str, pairs: int, noise: float, seed: int, num_envs: int = 16,
-                  quality_checkpoint: str | None = None) -> TensorDict:
+def collect_pairs(
+    state: str, pairs: int, noise: float, seed: int, num_envs: int = 16, quality_checkpoint: str | None = None
+) -> TensorDict:
     """``pairs`` rows on P0 from the env's random starts, 50-step episodes: the ``observation``, the clean
     ``expert_action`` (the label), the ``action`` executed (noisy) and the ``target_pose`` both act on."""
-    env = make_env("p0", batch_size=num_envs, seed=seed, state=state, terminate_quality=None, max_episode_steps=50,
-                   quality_checkpoint=quality_checkpoint)
+    env = make_env(
+        "p0",
+        batch_size=num_envs,
+        seed=seed,
+        state=state,
+        terminate_quality=None,
+        max_episode_steps=50,
+        quality_checkpoint=quality_checkpoint,
+    )
     expert = NoisyExpert(ScriptedSonographer("p0"), noise, torch.Generator().manual_seed(seed))
     steps = -(-pairs // num_envs)
     with torch.no_grad():
         rollout = env.rollout(steps, expert, break_when_any_done=False)
     rows = rollout.reshape(-1)[:pairs]
-    return TensorDict({key: rows[key] for key in ("observation", "expert_action", "action", "target_pose")},
-                      batch_size=[len(rows)])
+    return TensorDict(
+        {key: rows[key] for key in ("observation", "expert_action", "action", "target_pose")}, batch_size=[len(rows)]
+    )
 
 
-def behaviour_cloning(state: str, data: TensorDict, epochs: int, seed: int, batch_size: int = 256,
-                      lr: float = 1e-3, quality_checkpoint: str | None = None):
+def behaviour_cloning(
+    state: str,
+    data: TensorDict,
+    epochs: int,
+    seed: int,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    quality_checkpoint: str | None = None,
+):
     """The SAC actor fitted by maximum likelihood to ``data``; returns (actor, final mean negative log-likelihood)."""
     torch.manual_seed(seed)
     env = make_env("p0", batch_size=1, seed=seed, state=state, quality_checkpoint=quality_checkpoint)  # the specs
@@ -97,7 +113,7 @@ def behaviour_cloning(state: str, data: TensorDict, epochs: int, seed: int, batc
         order = torch.randperm(len(data), generator=generator)
         total = 0.0
         for start in range(0, len(data), batch_size):
-            rows = order[start:start + batch_size]
+            rows = order[start : start + batch_size]
             dist = actor.get_dist(TensorDict({"observation": data["observation"][rows]}, batch_size=[len(rows)]))
             loss = -dist.log_prob(target[rows]).mean()
             optimiser.zero_grad(set_to_none=True)
@@ -110,15 +126,26 @@ def behaviour_cloning(state: str, data: TensorDict, epochs: int, seed: int, batc
 
 def evaluate_all(policy, state: str, trials: list[int], eval_seed: int, quality_checkpoint: str | None = None) -> dict:
     """{phantom: {trials: summary}} under the protocol."""
-    return {phantom: {str(n): evaluate_policy(policy, phantom, trials=n, eval_seed=eval_seed, state=state,
-                                              quality_checkpoint=quality_checkpoint)
-                      for n in trials} for phantom in sorted(PHANTOMS)}
+    return {
+        phantom: {
+            str(n): evaluate_policy(
+                policy, phantom, trials=n, eval_seed=eval_seed, state=state, quality_checkpoint=quality_checkpoint
+            )
+            for n in trials
+        }
+        for phantom in sorted(PHANTOMS)
+    }
 
 
 def table(results: dict, trials: list[int]) -> str:
     """Markdown: HQIs per trial and first HQI step per policy, phantom and trial count."""
-    head = "| policy | state | " + " | ".join(f"{p.upper()} HQI/trial ({n}) | {p.upper()} first HQI ({n})"
-                                            for p in sorted(PHANTOMS) for n in trials) + " |"
+    head = (
+        "| policy | state | "
+        + " | ".join(
+            f"{p.upper()} HQI/trial ({n}) | {p.upper()} first HQI ({n})" for p in sorted(PHANTOMS) for n in trials
+        )
+        + " |"
+    )
     lines = [head, "|---|---|" + "---|---|" * len(PHANTOMS) * len(trials)]
     for row in results["policies"]:
         cells = []
@@ -139,8 +166,9 @@ def main(argv=None) -> None:
     parser.add_argument("--states", nargs="+", default=list(STATES), choices=STATES, help="states to clone on")
     parser.add_argument("--seed", type=int, default=7, help="seed of collection, initialisation and minibatches")
     parser.add_argument("--eval-seed", type=int, default=2024, help="the protocol's initial-pose seed")
-    parser.add_argument("--quality-checkpoint", type=Path,
-                        help="quality network of the state and reward (default: the shipped one)")
+    parser.add_argument(
+        "--quality-checkpoint", type=Path, help="quality network of the state and reward (default: the shipped one)"
+    )
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args(argv)
     if args.quality_checkpoint is not None and not args.quality_checkpoint.is_file():
@@ -150,22 +178,46 @@ def main(argv=None) -> None:
     if args.json is not None and not args.json.parent.is_dir():
         parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
     start = time.perf_counter()
-    scripted = {p: {str(n): evaluate_policy(ScriptedSonographer(p), p, trials=n, eval_seed=args.eval_seed,
-                                            state="ground_truth") for n in args.trials} for p in sorted(PHANTOMS)}
+    scripted = {
+        p: {
+            str(n): evaluate_policy(ScriptedSonographer(p), p, trials=n, eval_seed=args.eval_seed, state="ground_truth")
+            for n in args.trials
+        }
+        for p in sorted(PHANTOMS)
+    }
     rows = [{"policy": "scripted sonographer (knows the optimum)", "state": "-", "evaluation": scripted}]
     checkpoint = str(args.quality_checkpoint) if args.quality_checkpoint else None
     for state in args.states:
         data = collect_pairs(state, args.pairs, args.action_noise, args.seed, quality_checkpoint=checkpoint)
         actor, nll = behaviour_cloning(state, data, args.epochs, args.seed, quality_checkpoint=checkpoint)
-        rows.append({"policy": "behaviour cloning of the scripted sonographer", "state": state, "train_nll": nll,
-                     "evaluation": evaluate_all(actor, state, args.trials, args.eval_seed, checkpoint)})
-    rows.append({"policy": "random", "state": "-",
-                 "evaluation": evaluate_all(RandomPolicy(args.seed), "ground_truth", args.trials, args.eval_seed)})
+        rows.append(
+            {
+                "policy": "behaviour cloning of the scripted sonographer",
+                "state": state,
+                "train_nll": nll,
+                "evaluation": evaluate_all(actor, state, args.trials, args.eval_seed, checkpoint),
+            }
+        )
+    rows.append(
+        {
+            "policy": "random",
+            "state": "-",
+            "evaluation": evaluate_all(RandomPolicy(args.seed), "ground_truth", args.trials, args.eval_seed),
+        }
+    )
     arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-    results = {"command": " ".join(["python benchmarks/oracle.py", *arguments]),
-               "machine": platform.platform(), "pairs": args.pairs, "action_noise": args.action_noise,
-               "epochs": args.epochs, "seed": args.seed, "eval_seed": args.eval_seed, "metrics": list(METRICS),
-               "seconds": time.perf_counter() - start, "policies": rows}
+    results = {
+        "command": " ".join(["python benchmarks/oracle.py", *arguments]),
+        "machine": platform.platform(),
+        "pairs": args.pairs,
+        "action_noise": args.action_noise,
+        "epochs": args.epochs,
+        "seed": args.seed,
+        "eval_seed": args.eval_seed,
+        "metrics": list(METRICS),
+        "seconds": time.perf_counter() - start,
+        "policies": rows,
+    }
     print(table(results, args.trials))
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")

@@ -55,11 +55,16 @@ def main(argv=None) -> None:
         print(f"{phantom}: exact {result['exact']:.4f}, within +-1 {result['within_one']:.4f}, n={result['n']}")
     if args.json:
         arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-        record = {"command": " ".join(["python benchmarks/quality_accuracy.py", *arguments]),
-                  "machine": platform.platform(), "n": args.n, "seed": args.seed,
-                  "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped",
-                  "confusion_rows": "ground-truth rating 1..5", "confusion_columns": "predicted rating 1..5",
-                  "results": results}
+        record = {
+            "command": " ".join(["python benchmarks/quality_accuracy.py", *arguments]),
+            "machine": platform.platform(),
+            "n": args.n,
+            "seed": args.seed,
+            "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped",
+            "confusion_rows": "ground-truth rating 1..5",
+            "confusion_columns": "predicted rating 1..5",
+            "results": results,
+        }
         args.json.write_text(json.dumps(record, indent=2) + "\n")
 
 

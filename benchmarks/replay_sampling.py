@@ -46,19 +46,25 @@ def main() -> None:
     rollout = env.rollout(64, break_when_any_done=False)  # 8 cells x 64 steps = 512 rows
     actor, qvalue = make_sac_models(env, cfg.agent)
     loss, _ = make_loss(actor, qvalue, cfg.agent, cfg.optim)
-    variants = {"every_key": (None, LazyTensorStorage), "replay_keys": (replay_keys(loss), LazyTensorStorage),
-                "replay_keys_gathered": (replay_keys(loss), GatherStorage)}
+    variants = {
+        "every_key": (None, LazyTensorStorage),
+        "replay_keys": (replay_keys(loss), LazyTensorStorage),
+        "replay_keys_gathered": (replay_keys(loss), GatherStorage),
+    }
     buffers, rows = {}, {}
     for name, (keys, storage) in variants.items():
-        buffer = TensorDictReplayBuffer(storage=storage(cfg.replay_buffer.size),
-                                        batch_size=cfg.replay_buffer.batch_size)
+        buffer = TensorDictReplayBuffer(
+            storage=storage(cfg.replay_buffer.size), batch_size=cfg.replay_buffer.batch_size
+        )
         stored = storable(rollout, is_coach=False, keys=keys)
         for _ in range(args.rows // 512):
             buffer.extend(stored)
         buffer.sample()
         buffers[name] = buffer
-        rows[name] = {"keys": len(list(stored.keys(True, True))),
-                      "bytes_per_row": sum(v[0].numel() * v.element_size() for v in stored.values(True, True))}
+        rows[name] = {
+            "keys": len(list(stored.keys(True, True))),
+            "bytes_per_row": sum(v[0].numel() * v.element_size() for v in stored.values(True, True)),
+        }
     times = {name: [] for name in buffers}
     for _ in range(args.rounds):
         for name, buffer in buffers.items():
@@ -68,11 +74,17 @@ def main() -> None:
             times[name].append((time.perf_counter() - start) / 50 * 1e3)
     result = {name: {**rows[name], "sample_ms": statistics.median(times[name])} for name in buffers}
     result["replay_keys_over_every_key"] = statistics.median(
-        a / b for a, b in zip(times["replay_keys"], times["every_key"]))
+        a / b for a, b in zip(times["replay_keys"], times["every_key"])
+    )
     result["gathered_over_replay_keys"] = statistics.median(
-        a / b for a, b in zip(times["replay_keys_gathered"], times["replay_keys"]))
-    result.update(rows_per_buffer=args.rows, batch_size=cfg.replay_buffer.batch_size, rounds=args.rounds,
-                  torch_threads=torch.get_num_threads())
+        a / b for a, b in zip(times["replay_keys_gathered"], times["replay_keys"])
+    )
+    result.update(
+        rows_per_buffer=args.rows,
+        batch_size=cfg.replay_buffer.batch_size,
+        rounds=args.rounds,
+        torch_threads=torch.get_num_threads(),
+    )
     finish(result, args.out, "replay_sampling.json")
 
 

@@ -39,14 +39,28 @@ sys.path.insert(0, str(ROOT))
 from rus_coach.analysis import records  # noqa: E402
 from rus_coach.analysis.curves import PAPER_CONVERGENCE, plot_learning_curves  # noqa: E402
 from rus_coach.analysis.table import (  # noqa: E402
-    LABELS, PHANTOMS, POLICIES, claims_markdown, collect, latex, markdown, read_csv, write_csv)
+    LABELS,
+    PHANTOMS,
+    POLICIES,
+    claims_markdown,
+    collect,
+    latex,
+    markdown,
+    read_csv,
+    write_csv,
+)
 
 SCALES = {
-    "quick": {"total_steps": 20_000, "step_scale": 0.1,
-              "schedules": {"none": "none", "every_20k": "every_2k", "every_10k": "every_1k", "every_5k": "every_500"}},
-    "full": {"total_steps": 200_000, "step_scale": 1.0,
-             "schedules": {"none": "none", "every_20k": "every_20k", "every_10k": "every_10k",
-                           "every_5k": "every_5k"}},
+    "quick": {
+        "total_steps": 20_000,
+        "step_scale": 0.1,
+        "schedules": {"none": "none", "every_20k": "every_2k", "every_10k": "every_1k", "every_5k": "every_500"},
+    },
+    "full": {
+        "total_steps": 200_000,
+        "step_scale": 1.0,
+        "schedules": {"none": "none", "every_20k": "every_20k", "every_10k": "every_10k", "every_5k": "every_5k"},
+    },
 }
 """Per scale: training steps, the factor from the paper's steps to ours, and policy -> conf/schedule file."""
 LAUNCHERS = {"local": "local", "submitit_local": "local_submitit", "slurm": "slurm"}
@@ -64,14 +78,26 @@ def run_finished(run: Path) -> bool:
     return records.finished(records.run_at(run))
 
 
-def sweep(scale: str, policies: list[str], seeds: list[int], launcher: str, out: Path, steps: int,
-          extra: list[str]) -> None:
+def sweep(
+    scale: str, policies: list[str], seeds: list[int], launcher: str, out: Path, steps: int, extra: list[str]
+) -> None:
     """One Hydra multirun over policies x seeds; finished runs return at once (resume=auto)."""
     schedules = ",".join(SCALES[scale]["schedules"][p] for p in policies)
-    command = [sys.executable, "-m", "rus_coach.train", "-m", f"+schedule={schedules}",
-               f"seed={','.join(str(s) for s in seeds)}", f"total_steps={steps}", "resume=auto",
-               "logger.video=false", "logger.wandb.mode=disabled", f"hydra/launcher={LAUNCHERS[launcher]}",
-               f"hydra.sweep.dir={out / 'runs'}", "hydra.sweep.subdir=${hydra.runtime.choices.schedule}/seed${seed}"]
+    command = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        "-m",
+        f"+schedule={schedules}",
+        f"seed={','.join(str(s) for s in seeds)}",
+        f"total_steps={steps}",
+        "resume=auto",
+        "logger.video=false",
+        "logger.wandb.mode=disabled",
+        f"hydra/launcher={LAUNCHERS[launcher]}",
+        f"hydra.sweep.dir={out / 'runs'}",
+        "hydra.sweep.subdir=${hydra.runtime.choices.schedule}/seed${seed}",
+    ]
     if launcher != "slurm":  # jobs share this machine's cores
         command.append("num_threads=1")
     subprocess.run([*command, *extra], cwd=ROOT, check=True)
@@ -80,13 +106,18 @@ def sweep(scale: str, policies: list[str], seeds: list[int], launcher: str, out:
 def machine() -> dict:
     import os
 
-    return {"python": platform.python_version(), "platform": platform.platform(), "processor": platform.processor(),
-            "cpu_count": os.cpu_count(),
-            "versions": {name: metadata.version(name) for name in VERSIONS}}
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+        "versions": {name: metadata.version(name) for name in VERSIONS},
+    }
 
 
-def report(scale: str, policies: list[str], seeds: list[int], out: Path, command: str, sweep_s: float,
-           steps: int, info: dict) -> Path:
+def report(
+    scale: str, policies: list[str], seeds: list[int], out: Path, command: str, sweep_s: float, steps: int, info: dict
+) -> Path:
     """table1.{csv,md,tex}, learning_curves.png and README.md in ``out``; ``info``: the machine that trained the
     runs and ``sweep_s`` its sweep's wall time."""
     runs = {p: [records.run_at(run_dir(out, scale, p, s)) for s in seeds] for p in policies}
@@ -96,44 +127,77 @@ def report(scale: str, policies: list[str], seeds: list[int], out: Path, command
     (out / "table1.md").write_text(markdown(rows, paper))
     (out / "table1.tex").write_text(latex(rows, paper))
     step_scale = SCALES[scale]["step_scale"]
-    converged = plot_learning_curves(runs, out / "learning_curves.png", step_scale=step_scale,
-                                     title=f"{scale} scale: normalised average reward, mean +- std over seeds")
+    converged = plot_learning_curves(
+        runs,
+        out / "learning_curves.png",
+        step_scale=step_scale,
+        title=f"{scale} scale: normalised average reward, mean +- std over seeds",
+    )
     statuses = {p: [records.status(run) for run in runs[p]] for p in policies}
     run_hours = sum(s["train_wall_s"] for group in statuses.values() for s in group) / 3600
     trials = records.evaluation(runs[policies[0]][0], "p0")["trials_n"]
-    summary = {"scale": scale, "steps": steps, "seeds": seeds, "policies": policies, "command": command, "machine": info,
-               "sweep_wall_s_this_invocation": sweep_s, "sum_train_wall_h": run_hours,
-               "convergence_step": converged, "table": rows}
+    summary = {
+        "scale": scale,
+        "steps": steps,
+        "seeds": seeds,
+        "policies": policies,
+        "command": command,
+        "machine": info,
+        "sweep_wall_s_this_invocation": sweep_s,
+        "sum_train_wall_h": run_hours,
+        "convergence_step": converged,
+        "table": rows,
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
 
     conv_lines = ["| policy | our convergence step | paper's (x scale) |", "|---|---|---|"]
     for policy in policies:
         paper_step = PAPER_CONVERGENCE[policy]
-        conv_lines.append(f"| {LABELS[policy]} | {converged[policy] if converged[policy] is not None else 'not converged'}"
-                          f" | {'not within 200k' if paper_step is None else int(paper_step * step_scale)} |")
+        conv_lines.append(
+            f"| {LABELS[policy]} | {converged[policy] if converged[policy] is not None else 'not converged'}"
+            f" | {'not within 200k' if paper_step is None else int(paper_step * step_scale)} |"
+        )
     schedules = ", ".join(f"{LABELS[p]} = `conf/schedule/{SCALES[scale]['schedules'][p]}.yaml`" for p in policies)
     notes = out / "discussion.md"
     lines = [
-        f"# Table I reproduction, {scale} scale", "",
-        f"Command: `{command}`", "",
+        f"# Table I reproduction, {scale} scale",
+        "",
+        f"Command: `{command}`",
+        "",
         f"{len(seeds)} seeds ({', '.join(map(str, seeds))}) x {len(policies)} policies, "
         f"{steps} env steps each on P0; "
         f"{schedules}. Evaluation: {trials} trials x 50 steps per run on P0 and on the unseen P1 "
         "(`rus_coach/evaluate.py`); a cell is mean +- std over all trials of all seeds; HQI by the ground-truth "
-        "rating (q >= 4); a trial without HQI counts first-HQI step 51.", "",
+        "rating (q >= 4); a trial without HQI counts first-HQI step 51.",
+        "",
         f"Machine: {info['platform']}, {info['cpu_count']} CPUs, Python {info['python']}; "
-        + ", ".join(f"{k} {v}" for k, v in info["versions"].items()) + ".", "",
+        + ", ".join(f"{k} {v}" for k, v in info["versions"].items())
+        + ".",
+        "",
         f"Wall time: {run_hours:.2f} h of training summed over runs (plus evaluation); "
-        f"this invocation {sweep_s / 60:.1f} min.", "",
+        f"this invocation {sweep_s / 60:.1f} min.",
+        "",
         *full_scale_lines(scale, statuses, steps),
-        "## Table I (ours, with the paper's beneath)", "", (out / "table1.md").read_text(),
-        "## The paper's derived claims, recomputed", "", claims_markdown(rows, paper),
-        "## Learning curves", "", "![learning curves](learning_curves.png)", "",
+        "## Table I (ours, with the paper's beneath)",
+        "",
+        (out / "table1.md").read_text(),
+        "## The paper's derived claims, recomputed",
+        "",
+        claims_markdown(rows, paper),
+        "## Learning curves",
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
         "Convergence step: the first step from which the 5-log moving average of the seed-mean curve stays at "
         "or above 90 % of the way from its start to its plateau (mean of the last 10 % of training); not "
-        "converged if the plateau is less than 0.05 above the start (`rus_coach/analysis/curves.py`).", "",
-        *conv_lines, "",
-        "## Does our ordering match the paper's?", "", *ordering_lines(rows, policies), "",
+        "converged if the plateau is less than 0.05 above the start (`rus_coach/analysis/curves.py`).",
+        "",
+        *conv_lines,
+        "",
+        "## Does our ordering match the paper's?",
+        "",
+        *ordering_lines(rows, policies),
+        "",
     ]
     if notes.is_file():  # the human-written discussion (why), kept beside the generated report
         lines += ["## Discussion", "", notes.read_text()]
@@ -150,12 +214,16 @@ def full_scale_lines(scale: str, statuses: dict[str, list[dict]], steps: int) ->
     longest = max(s["train_wall_s"] for group in statuses.values() for s in group)
     if scale == "full":
         return []
-    lines = [f"Expected full scale ({SCALES['full']['total_steps']:,} steps per run), from these runs' measured "
-             f"training time x {factor:g} on the same machine and thread setting: "
-             + ", ".join(f"{LABELS[p]} {factor * t / 3600:.1f} h" for p, t in per_run.items())
-             + f" per run; all {n_runs} runs on 2 cores (2 jobs at a time): {factor * max(total / 2, longest) / 3600:.0f} h. Coaching sessions are as many as here "
-             "(the schedules scale with the steps). On a GPU (`device=cuda`) only the SAC update moves off the "
-             "CPU; the env, imaging and quality network stay on it: not measured yet.", ""]
+    lines = [
+        f"Expected full scale ({SCALES['full']['total_steps']:,} steps per run), from these runs' measured "
+        f"training time x {factor:g} on the same machine and thread setting: "
+        + ", ".join(f"{LABELS[p]} {factor * t / 3600:.1f} h" for p, t in per_run.items())
+        + f" per run; all {n_runs} runs on 2 cores (2 jobs at a time): "
+        f"{factor * max(total / 2, longest) / 3600:.0f} h. Coaching sessions are as many as here "
+        "(the schedules scale with the steps). On a GPU (`device=cuda`) only the SAC update moves off the "
+        "CPU; the env, imaging and quality network stay on it: not measured yet.",
+        "",
+    ]
     return lines
 
 
@@ -164,8 +232,10 @@ def ordering_lines(rows: list[dict], policies: list[str]) -> list[str]:
     by = {(r["phantom"], r["policy"]): r for r in rows}
     order = [p for p in POLICIES if p in policies]  # none, then less to more coaching
     better_high = {"n_hqi": True, "first_hqi": False, "err_p": False, "err_o": False, "err_f": False}
-    lines = ["| phantom | metric | none -> " + " -> ".join(order[1:]) + " | paper's ordering holds |",
-             "|---|---|---|---|"]
+    lines = [
+        "| phantom | metric | none -> " + " -> ".join(order[1:]) + " | paper's ordering holds |",
+        "|---|---|---|---|",
+    ]
     for phantom in PHANTOMS:
         for metric, high in better_high.items():
             values = [by[(phantom, p)][f"{metric}_mean"] for p in order]
@@ -173,8 +243,9 @@ def ordering_lines(rows: list[dict], policies: list[str]) -> list[str]:
             holds = all((b > a) if high else (b < a) for a, b in pairs)  # strictly better with more coaching
             vs_none = all((v > values[0]) if high else (v < values[0]) for v in values[1:])
             verdict = "yes" if holds else ("coaching beats none, not monotone" if vs_none else "no")
-            lines.append(f"| {phantom.upper()} | {metric} | " + " -> ".join(_fmt(v) for v in values)
-                         + f" | {verdict} |")
+            lines.append(
+                f"| {phantom.upper()} | {metric} | " + " -> ".join(_fmt(v) for v in values) + f" | {verdict} |"
+            )
     return lines
 
 
@@ -190,8 +261,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--policies", nargs="+", default=list(POLICIES), help=f"subset of {list(POLICIES)}")
     parser.add_argument("--steps", type=int, default=None, help="env steps per run (default: the scale's)")
     parser.add_argument("--out", type=Path, default=None, help="default: benchmarks/results/<scale>")
-    parser.add_argument("--report-only", action="store_true",
-                        help="rebuild the report from finished runs (machine and sweep time as recorded)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rebuild the report from finished runs (machine and sweep time as recorded)",
+    )
     parser.add_argument("overrides", nargs="*", help="key=value overrides for every training run")
     args = parser.parse_args(argv)
     if args.seeds < 1:
@@ -217,8 +291,12 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{len(policies) * len(seeds) - len(pending)} runs finished, {len(pending)} to run", flush=True)
         if pending:
             sweep(args.scale, policies, seeds, args.launcher, out, steps, args.overrides)
-    missing = [str(run_dir(out, args.scale, p, s)) for p in policies for s in seeds
-               if not run_finished(run_dir(out, args.scale, p, s))]
+    missing = [
+        str(run_dir(out, args.scale, p, s))
+        for p in policies
+        for s in seeds
+        if not run_finished(run_dir(out, args.scale, p, s))
+    ]
     if missing:
         raise SystemExit(f"these runs did not finish (rerun to continue them): {missing}")
     sweep_s, info = time.perf_counter() - started, machine()

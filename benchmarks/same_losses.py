@@ -30,8 +30,16 @@ from rus_coach.run_logger import WALL_CLOCK_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 
-COMMON = ("total_steps=2000", "collector.init_random_frames=500", "seed=0", "num_threads=1", "logger.video=false",
-          "logger.eval_trials=2", "logger.log_every=250", "logger.wandb.mode=disabled")
+COMMON = (
+    "total_steps=2000",
+    "collector.init_random_frames=500",
+    "seed=0",
+    "num_threads=1",
+    "logger.video=false",
+    "logger.eval_trials=2",
+    "logger.log_every=250",
+    "logger.wandb.mode=disabled",
+)
 CASES = {
     "coached_sac_steps": ("+schedule=every_1k",),
     "coached_mixed_rows": ("coaching=mixed_rows", "+schedule=every_1k"),
@@ -53,9 +61,12 @@ def run_case(name: str, workdir: Path, extra: tuple[str, ...] = ()) -> dict:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "rus_coach.train", *COMMON, *CASES[name], *extra, f"hydra.run.dir={run_dir}"]
     subprocess.run(command, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    return {"overrides": [*COMMON, *CASES[name], *extra], "metrics": read_table(run_dir / "metrics.csv"),
-            "coaching": read_table(run_dir / "coaching.csv"),
-            "eval_p0": json.loads((run_dir / "eval_p0.json").read_text())["mean"]}
+    return {
+        "overrides": [*COMMON, *CASES[name], *extra],
+        "metrics": read_table(run_dir / "metrics.csv"),
+        "coaching": read_table(run_dir / "coaching.csv"),
+        "eval_p0": json.loads((run_dir / "eval_p0.json").read_text())["mean"],
+    }
 
 
 def relative_difference(old: str | None, new: str | None) -> float:
@@ -100,16 +111,19 @@ def loss_columns(row: dict[str, str]) -> list[str]:
 def compare(folders: list[Path], cases: list[str]) -> str:
     """A markdown table: per case and logged row, the largest relative difference of the ``loss_*`` columns of
     each record against the first (the rows are the runs' logging windows, in env steps)."""
-    lines = ["| case | env steps | " + " | ".join(f"{f.name} vs {folders[0].name}" for f in folders[1:]) + " |",
-             "|---|---|" + "---|" * (len(folders) - 1)]
+    lines = [
+        "| case | env steps | " + " | ".join(f"{f.name} vs {folders[0].name}" for f in folders[1:]) + " |",
+        "|---|---|" + "---|" * (len(folders) - 1),
+    ]
     for case in cases:
         records = [json.loads((folder / f"{case}.json").read_text()) for folder in folders]
         for row, first in enumerate(records[0]["metrics"]):
             cells = []
             for other in records[1:]:
                 theirs = other["metrics"][row] if row < len(other["metrics"]) else {}
-                largest = max((relative_difference(first.get(k), theirs.get(k)) for k in loss_columns(first)),
-                              default=0.0)
+                largest = max(
+                    (relative_difference(first.get(k), theirs.get(k)) for k in loss_columns(first)), default=0.0
+                )
                 cells.append(f"{largest:.1e}")
             lines.append(f"| {case} | {first['env_steps']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -123,14 +137,23 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--compare", type=Path, nargs="+", help="record folders: the first against each of the others")
     parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=sorted(CASES))
     parser.add_argument("--rtol", type=float, default=0.0, help="relative difference accepted (default 0: exact)")
-    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
-                        help="a training override added to every case (repeatable)")
+    parser.add_argument(
+        "--override",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a training override added to every case (repeatable)",
+    )
     args = parser.parse_args(argv)
     if not args.rtol >= 0:
         parser.error(f"--rtol must be >= 0, got {args.rtol}")
     if args.compare:
-        missing = [f"{folder}/{name}.json" for folder in args.compare for name in args.cases
-                   if not (folder / f"{name}.json").is_file()]
+        missing = [
+            f"{folder}/{name}.json"
+            for folder in args.compare
+            for name in args.cases
+            if not (folder / f"{name}.json").is_file()
+        ]
         if len(args.compare) < 2 or missing:
             parser.error(f"--compare needs two or more record folders with every case; missing: {', '.join(missing)}")
         print(compare(args.compare, args.cases), end="")

@@ -66,7 +66,7 @@ def features(net, phantom, targets: np.ndarray, batch_size: int = 250) -> np.nda
     inference = net.for_inference()
     out = []
     for start in range(0, len(targets), batch_size):
-        chunk = targets[start:start + batch_size]
+        chunk = targets[start : start + batch_size]
         images = torch.from_numpy(simulator.render(chunk[:, :5], chunk[:, 5])).unsqueeze(1)
         out.append(inference.features(images).numpy())
     return np.concatenate(out)
@@ -118,8 +118,9 @@ def table(results: dict) -> str:
     lines = ["| phantom | metric | " + " | ".join(ACTION_NAMES) + " |", "|---|---|" + "---|" * len(ACTION_NAMES)]
     for name, result in results.items():
         for metric in ("sign_accuracy", "r2"):
-            lines.append(f"| {name} | {metric} | " + " | ".join(f"{result[a][metric]:.2f}" for a in ACTION_NAMES)
-                         + " |")
+            lines.append(
+                f"| {name} | {metric} | " + " | ".join(f"{result[a][metric]:.2f}" for a in ACTION_NAMES) + " |"
+            )
     return "\n".join(lines)
 
 
@@ -145,9 +146,15 @@ def main(argv=None) -> None:
     print(table(results))
     if args.json:
         arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-        record = {"command": " ".join(["python benchmarks/state_probe.py", *arguments]), "machine": platform.platform(),
-                  "n_train": args.n_train, "n_test": args.n_test, "seed": args.seed,
-                  "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped", "results": results}
+        record = {
+            "command": " ".join(["python benchmarks/state_probe.py", *arguments]),
+            "machine": platform.platform(),
+            "n_train": args.n_train,
+            "n_test": args.n_test,
+            "seed": args.seed,
+            "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped",
+            "results": results,
+        }
         args.json.write_text(json.dumps(record, indent=2) + "\n")
 
 

@@ -58,8 +58,16 @@ from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import SESSION_PARTS, storable
 from rus_coach.runtime.provenance import code_version
-from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, OptimSection,
-                              ReplayBufferSection, TrainConfig, WandbSection)
+from rus_coach.config import (
+    AgentSection,
+    CollectorSection,
+    EnvSection,
+    LoggerSection,
+    OptimSection,
+    ReplayBufferSection,
+    TrainConfig,
+    WandbSection,
+)
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.run import Run, make_train_env
 from rus_coach.losses.sac import gradient_step, make_loss, make_optimizers, make_sac_models
@@ -80,11 +88,17 @@ def machine() -> dict:
 
     import numba
 
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpu_model": cpu_model(), "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-            "cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(),
-            "numba_threads": numba.get_num_threads(), "torch": torch.__version__,
-            "python": platform.python_version()}
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_model": cpu_model(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "cpus": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "numba_threads": numba.get_num_threads(),
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+    }
 
 
 def cpu_model() -> str:
@@ -100,6 +114,7 @@ def cpu_model() -> str:
 
 
 # ---------------------------------------------------------------- 2. the update
+
 
 def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     """ms per ``CoachedSACLoss`` update, TorchRL's ``SACLoss`` code vs the defaults, regular and coach batches,
@@ -118,15 +133,24 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
         """(loss, optimisers, target updater) of one variant, from the same seed."""
         torch.manual_seed(1)
         actor, qvalue = make_sac_models(env, cfg.agent)
-        loss, updater = make_loss(actor, qvalue, cfg.agent, cfg.optim, loss_class=CoachedSACLoss,
-                                  coach_policy=make_expert_policy(actor, ExpertSection().min_scale), kl_coef=1.0)
+        loss, updater = make_loss(
+            actor,
+            qvalue,
+            cfg.agent,
+            cfg.optim,
+            loss_class=CoachedSACLoss,
+            coach_policy=make_expert_policy(actor, ExpertSection().min_scale),
+            kl_coef=1.0,
+        )
         loss.batched = loss.batched and batched  # off: SACLoss's own code on the same networks
         return loss, make_optimizers(loss, cfg.optim), updater
 
     setups = {"torchrl": setup(False), "ours": setup(True)}
     generator = torch.Generator().manual_seed(2)
-    batches = {"regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
-               "coach": [coach_rows] * chunk}
+    batches = {
+        "regular": [data[torch.randint(len(data), (256,), generator=generator)] for _ in range(chunk)],
+        "coach": [coach_rows] * chunk,
+    }
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -157,9 +181,11 @@ def update_benchmark(rounds: int, chunk: int = 10) -> dict:
     result = {f"{name}_{kind}_ms": 1e3 * statistics.median(v) for (name, kind), v in times.items()}
     for other in ("torchrl", "sb3"):
         result[f"ours_over_{other}"] = statistics.median(
-            a / b for a, b in zip(times["ours", "regular"], times[other, "regular"]))
-    result.update(updates_per_s=1e3 / result["ours_regular_ms"], rounds=rounds, chunk=chunk,
-                  batched=setups["ours"][0].batched)
+            a / b for a, b in zip(times["ours", "regular"], times[other, "regular"])
+        )
+    result.update(
+        updates_per_s=1e3 / result["ours_regular_ms"], rounds=rounds, chunk=chunk, batched=setups["ours"][0].batched
+    )
     result["profile"] = update_profile(*setups["ours"], batches["regular"])
     return result
 
@@ -195,6 +221,7 @@ def env_profile(steps: int = 50) -> str:
 
 # ---------------------------------------------------------------- 3. our end-to-end training
 
+
 def time_env_steps(env, totals: dict) -> None:
     """Make ``env`` (physics, imaging, encoder) add its step and reset time to ``totals['env_s']``."""
     for method in ("_step", "_reset"):
@@ -206,6 +233,7 @@ def time_env_steps(env, totals: dict) -> None:
                 return _inner(*args, **kwargs)
             finally:
                 totals["env_s"] = totals.get("env_s", 0.0) + time.perf_counter() - start
+
         setattr(env, method, timed)
 
 
@@ -213,12 +241,20 @@ def train_config(steps: int, warmup: int, coached: bool, seed: int) -> TrainConf
     coaching = CoachingConfig(every=warmup if coached else 0)
     # every run on the benchmark's thread count (--threads), like SB3 and the update timing, rather than the
     # load-based choice (which once took the benchmark's own load for another job's and gave its runs one core)
-    return TrainConfig(total_steps=steps, seed=seed, num_threads=torch.get_num_threads(),
-                       env=EnvSection(), agent=AgentSection(**SAME_AS_SB3["agent"]),
-                       collector=CollectorSection(init_random_frames=warmup), replay_buffer=ReplayBufferSection(),
-                       optim=OptimSection(**SAME_AS_SB3["optim"]), coaching=coaching,
-                       logger=LoggerSection(video=False, eval_trials=1, checkpoint_every=10 * steps,
-                                            wandb=WandbSection(mode="disabled")))
+    return TrainConfig(
+        total_steps=steps,
+        seed=seed,
+        num_threads=torch.get_num_threads(),
+        env=EnvSection(),
+        agent=AgentSection(**SAME_AS_SB3["agent"]),
+        collector=CollectorSection(init_random_frames=warmup),
+        replay_buffer=ReplayBufferSection(),
+        optim=OptimSection(**SAME_AS_SB3["optim"]),
+        coaching=coaching,
+        logger=LoggerSection(
+            video=False, eval_trials=1, checkpoint_every=10 * steps, wandb=WandbSection(mode="disabled")
+        ),
+    )
 
 
 def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> dict:
@@ -231,9 +267,15 @@ def ours(steps: int, warmup: int, coached: bool, seed: int, workdir: Path) -> di
     status = train_module.train(cfg, run_dir, run=run)
     wall = status["train_wall_s"]
     phases = dict(status["phase_s"])
-    return {"wall_s": wall, "env_steps_per_s": steps / wall, "phase_s": phases, "env_s": totals["env_s"],
-            "sessions": status["coaching_sessions"], "updates": status["updates"],
-            "session_parts_s": session_parts(run_dir)}
+    return {
+        "wall_s": wall,
+        "env_steps_per_s": steps / wall,
+        "phase_s": phases,
+        "env_s": totals["env_s"],
+        "sessions": status["coaching_sessions"],
+        "updates": status["updates"],
+        "session_parts_s": session_parts(run_dir),
+    }
 
 
 def session_parts(run_dir: Path) -> dict[str, float]:
@@ -243,11 +285,13 @@ def session_parts(run_dir: Path) -> dict[str, float]:
         return {}
     with open(path, newline="") as f:
         rows = [row for row in csv.DictReader(f) if row.get("coach_rollouts_s")]  # skipped sessions have no parts
-    return {part: statistics.mean(float(row[f"coach_{part}_s"]) for row in rows) for part in SESSION_PARTS} if rows \
-        else {}
+    return (
+        {part: statistics.mean(float(row[f"coach_{part}_s"]) for row in rows) for part in SESSION_PARTS} if rows else {}
+    )
 
 
 # ---------------------------------------------------------------- 4. Stable-Baselines3
+
 
 def make_sb3(vec_env, warmup: int, seed: int):
     """SB3 SAC with our networks, batch, buffer, learning rate, Polyak rate, entropy tuning and UTD 1."""
@@ -256,11 +300,23 @@ def make_sb3(vec_env, warmup: int, seed: int):
 
     # our schedule with 8 cells: per collection 2 steps of each, then 16 updates (UTD 1)
     train_freq, gradient_steps = (2, 16) if vec_env.num_envs == 8 else (1, vec_env.num_envs)
-    model = SAC("MlpPolicy", vec_env, learning_rate=OptimSection().lr, buffer_size=ReplayBufferSection().size,
-                learning_starts=warmup, batch_size=ReplayBufferSection().batch_size, tau=0.005, gamma=0.99,
-                train_freq=train_freq, gradient_steps=gradient_steps, ent_coef="auto",
-                policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
-                seed=seed, device="cpu", verbose=0)
+    model = SAC(
+        "MlpPolicy",
+        vec_env,
+        learning_rate=OptimSection().lr,
+        buffer_size=ReplayBufferSection().size,
+        learning_starts=warmup,
+        batch_size=ReplayBufferSection().batch_size,
+        tau=0.005,
+        gamma=0.99,
+        train_freq=train_freq,
+        gradient_steps=gradient_steps,
+        ent_coef="auto",
+        policy_kwargs={"net_arch": [256, 256], "activation_fn": torch.nn.ReLU, "n_critics": 2},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
     # a logger of its own: without one, every learn() leaves an empty SB3-<date> folder in the temp directory
     model.set_logger(Logger(folder=None, output_formats=[]))
     return model
@@ -301,16 +357,26 @@ def sb3(steps: int, warmup: int, n_envs: int, seed: int) -> dict:
             return inner_train(*args, **kwargs)
         finally:
             totals["train_s"] += time.perf_counter() - start
+
     model.train = timed_train
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
     wall = time.perf_counter() - start
     updates = int(model._n_updates)
-    return {"wall_s": wall, "env_steps_per_s": steps / wall, "env_s": totals["env_s"], "train_s": totals["train_s"],
-            "updates": updates, "n_envs": n_envs, "train_freq": train_freq, "gradient_steps": gradient_steps}
+    return {
+        "wall_s": wall,
+        "env_steps_per_s": steps / wall,
+        "env_s": totals["env_s"],
+        "train_s": totals["train_s"],
+        "updates": updates,
+        "n_envs": n_envs,
+        "train_freq": train_freq,
+        "gradient_steps": gradient_steps,
+    }
 
 
 # ---------------------------------------------------------------- the full-run projection
+
 
 def full_run(run: dict, steps: int, warmup: int, uncoached_update_ms: float | None = None) -> dict:
     """Per-step costs of a measured run and the wall time of a 200k-step run (2k warm-up) they imply.
@@ -327,9 +393,13 @@ def full_run(run: dict, steps: int, warmup: int, uncoached_update_ms: float | No
         per_update = run["train_s"] / trained
         per_step = (run["wall_s"] - run["train_s"]) / steps
         hours = (per_step * PAPER_STEPS + per_update * (PAPER_STEPS - PAPER_WARMUP)) / 3600
-        return {"per_step_ms": 1e3 * per_step, "update_ms": 1e3 * per_update, "hours": hours,
-                "env_steps_per_s": PAPER_STEPS / (3600 * hours), "env_share": run["env_s"] / steps * PAPER_STEPS
-                / (3600 * hours)}
+        return {
+            "per_step_ms": 1e3 * per_step,
+            "update_ms": 1e3 * per_update,
+            "hours": hours,
+            "env_steps_per_s": PAPER_STEPS / (3600 * hours),
+            "env_share": run["env_s"] / steps * PAPER_STEPS / (3600 * hours),
+        }
     phases = run["phase_s"]
     per_step = sum(phases.get(k, 0.0) for k in ("collect", "store", "logging", "checkpoint")) / steps
     update = phases.get("update", 0.0) / trained
@@ -337,13 +407,23 @@ def full_run(run: dict, steps: int, warmup: int, uncoached_update_ms: float | No
     session = phases.get("coaching", 0.0) / max(run["sessions"], 1)
     if run["sessions"]:  # a session every 5k steps; coaching steps and relabelling from the first one on
         uncoached_update = uncoached_update_ms / 1e3
-        seconds = (per_step * PAPER_STEPS + uncoached_update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
-                   + update * (PAPER_STEPS - PAPER_FASTEST_EVERY) + coaching_seconds(coach_update, session))
+        seconds = (
+            per_step * PAPER_STEPS
+            + uncoached_update * (PAPER_FASTEST_EVERY - PAPER_WARMUP)
+            + update * (PAPER_STEPS - PAPER_FASTEST_EVERY)
+            + coaching_seconds(coach_update, session)
+        )
     else:
         seconds = per_step * PAPER_STEPS + update * (PAPER_STEPS - PAPER_WARMUP)
-    return {"per_step_ms": 1e3 * per_step, "update_ms": 1e3 * update, "coach_update_ms": 1e3 * coach_update,
-            "session_s": session, "hours": seconds / 3600, "env_steps_per_s": PAPER_STEPS / seconds,
-            "env_share": run["env_s"] / steps * PAPER_STEPS / seconds}
+    return {
+        "per_step_ms": 1e3 * per_step,
+        "update_ms": 1e3 * update,
+        "coach_update_ms": 1e3 * coach_update,
+        "session_s": session,
+        "hours": seconds / 3600,
+        "env_steps_per_s": PAPER_STEPS / seconds,
+        "env_share": run["env_s"] / steps * PAPER_STEPS / seconds,
+    }
 
 
 def coaching_seconds(coach_update_s: float, session_s: float) -> float:
@@ -370,76 +450,123 @@ def markdown(result: dict, command: str) -> str:
     before = result.get("before")
     then = f"`{before['commit'][:7]}`" if before and before.get("commit") else "the `--before` record"
     lines = [
-        "# Training throughput", "",
+        "# Training throughput",
+        "",
         f"Command: `{command}` at commit `{(result.get('commit') or 'unknown')[:7]}`"
-        + (" (uncommitted changes)" if result.get("dirty") else "") + "  ",
+        + (" (uncommitted changes)" if result.get("dirty") else "")
+        + "  ",
         f"Machine: {m['processor']}, {m['cpu_model']} (torch's {m['cpu_capability']} kernels), {m['cpus']} CPUs, "
         f"torch {m['torch']} ({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
         f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
         f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "
         f"{result['steps']} env steps each, the first {result['warmup']} random; ratios are medians of the "
         "per-round ratios."
-        + (f" Beside: {then}, measured {before['date']} on this machine by its own benchmark "
-           f"(`{before['file']}`)." if before else ""), "",
-        "## Targets", "",
+        + (
+            f" Beside: {then}, measured {before['date']} on this machine by its own benchmark (`{before['file']}`)."
+            if before
+            else ""
+        ),
+        "",
+        "## Targets",
+        "",
         "Judged on a 200k-step run (2k warm-up, coaching every 5k: the paper's fastest schedule), projected from "
         "the per-step, per-update and per-session costs measured in the runs below (`full_run` in the JSON), "
-        "each target's lowest and highest round beside it.", "",
-        f"| metric | 200k-step run | target | met | rounds (min-max) | {then} |", "|---|---|---|---|---|---|"]
+        "each target's lowest and highest round beside it.",
+        "",
+        f"| metric | 200k-step run | target | met | rounds (min-max) | {then} |",
+        "|---|---|---|---|---|---|",
+    ]
     for key, target in TARGETS.items():
         value, spread = result[key], result["target_rounds"][key]
-        lines.append(f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
-                     f"| {min(spread):.3f}-{max(spread):.3f} | {before_cell(before, (key,), 3)} |")
-    lines += [f"| `coached_over_uncoached` (whole runs, drift included) | {result['coached_over_uncoached']:.3f} | "
-              f"- | - | - | {before_cell(before, ('coached_over_uncoached',), 3)} |",
-              f"| `env_share` | {result['env_share']:.3f} | - | - | - | {before_cell(before, ('env_share',), 3)} |",
-              "", "## 1. Env steps/s (physics, imaging, quality encoder)", "",
-              f"| batch | steps/s | {then} |", "|---|---|---|"]
+        lines.append(
+            f"| `{key}` | {value:.3f} | {target[0]} {target[1]} | {'yes' if judge(value, target) else 'no'} "
+            f"| {min(spread):.3f}-{max(spread):.3f} | {before_cell(before, (key,), 3)} |"
+        )
+    lines += [
+        f"| `coached_over_uncoached` (whole runs, drift included) | {result['coached_over_uncoached']:.3f} | "
+        f"- | - | - | {before_cell(before, ('coached_over_uncoached',), 3)} |",
+        f"| `env_share` | {result['env_share']:.3f} | - | - | - | {before_cell(before, ('env_share',), 3)} |",
+        "",
+        "## 1. Env steps/s (physics, imaging, quality encoder)",
+        "",
+        f"| batch | steps/s | {then} |",
+        "|---|---|---|",
+    ]
     lines += [f"| {b} | {r:.0f} | {before_cell(before, ('env', str(b)), 0)} |" for b, r in result["env"].items()]
-    lines += ["", "## 2. One SAC update (`CoachedSACLoss`, default sizes, fused Adam)", "",
-              f"| implementation | regular batch 256 (ms) | coach batch 128 (ms) | {then}: its default, regular (ms) |",
-              "|---|---|---|---|",
-              f"| TorchRL's `SACLoss` code (`batched` off) | {u['torchrl_regular_ms']:.2f} | "
-              f"{u['torchrl_coach_ms']:.2f} | - |",
-              f"| `BatchedSACLoss` (the default) | {u['ours_regular_ms']:.2f} | {u['ours_coach_ms']:.2f} | "
-              f"{before_cell(before, ('update', 'fused_regular_ms'))} |",
-              f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
-              f"{before_cell(before, ('update', 'sb3_regular_ms'))} |", "",
-              f"Time per regular update, medians of per-round ratios: ours / TorchRL {u['ours_over_torchrl']:.2f}, "
-              f"ours / SB3 {u['ours_over_sb3']:.2f}.", "",
-              "## 3-4. End-to-end training (the median round)", "",
-              "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## 2. One SAC update (`CoachedSACLoss`, default sizes, fused Adam)",
+        "",
+        f"| implementation | regular batch 256 (ms) | coach batch 128 (ms) | {then}: its default, regular (ms) |",
+        "|---|---|---|---|",
+        f"| TorchRL's `SACLoss` code (`batched` off) | {u['torchrl_regular_ms']:.2f} | "
+        f"{u['torchrl_coach_ms']:.2f} | - |",
+        f"| `BatchedSACLoss` (the default) | {u['ours_regular_ms']:.2f} | {u['ours_coach_ms']:.2f} | "
+        f"{before_cell(before, ('update', 'fused_regular_ms'))} |",
+        f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
+        f"{before_cell(before, ('update', 'sb3_regular_ms'))} |",
+        "",
+        f"Time per regular update, medians of per-round ratios: ours / TorchRL {u['ours_over_torchrl']:.2f}, "
+        f"ours / SB3 {u['ours_over_sb3']:.2f}.",
+        "",
+        "## 3-4. End-to-end training (the median round)",
+        "",
+        "| run | env-steps/s | wall (s) | env + encoder | updates | coaching | other | 200k-step run (h) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name, run in e.items():
         wall = run["wall_s"]
         if name.startswith("sb3"):
             shares = (run["env_s"] / wall, run["train_s"] / wall, 0.0)
         else:
             p = run["phase_s"]
-            shares = (run["env_s"] / wall, (p.get("update", 0) + p.get("coach_update", 0)) / wall,
-                      p.get("coaching", 0) / wall)
-        lines.append(f"| {name} | {run['env_steps_per_s']:.1f} | {wall:.1f} | {shares[0]:.1%} | {shares[1]:.1%} | "
-                     f"{shares[2]:.1%} | {1 - sum(shares):.1%} | {f[name]['hours']:.2f} |")
+            shares = (
+                run["env_s"] / wall,
+                (p.get("update", 0) + p.get("coach_update", 0)) / wall,
+                p.get("coaching", 0) / wall,
+            )
+        lines.append(
+            f"| {name} | {run['env_steps_per_s']:.1f} | {wall:.1f} | {shares[0]:.1%} | {shares[1]:.1%} | "
+            f"{shares[2]:.1%} | {1 - sum(shares):.1%} | {f[name]['hours']:.2f} |"
+        )
     c = f["ours_coached"]
     parts = result["end_to_end"]["ours_coached"].get("session_parts_s") or {}
-    in_parts = (" (by `coaching.csv`: " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in parts.items()) + ")"
-                if parts else "")
-    lines += ["", f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of "
-              f"coaching gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per "
-              f"env step (uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every "
-              f"{result['warmup']} steps ({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate). "
-              "`coaching_costs_over_uncoached` is 1 plus the coached run's coaching gradient steps and sessions, "
-              "weighed as in the projection, over the same round's uncoached run (eq. 6's relabelling left out); "
-              "`coached_over_uncoached` compares the two runs' whole costs, which drift between them.", "",
-              "Profiles: `throughput_profile.txt` beside this file.", ""]
+    in_parts = (
+        " (by `coaching.csv`: " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in parts.items()) + ")"
+        if parts
+        else ""
+    )
+    lines += [
+        "",
+        f"Coached runs: {c['session_s']:.2f} s per session{in_parts}, {c['coach_update_ms']:.2f} ms of "
+        f"coaching gradient steps per env step, updates with eq. 6's relabelling {c['update_ms']:.2f} ms per "
+        f"env step (uncoached {f['ours']['update_ms']:.2f}). The benchmark runs coach every "
+        f"{result['warmup']} steps ({PAPER_FASTEST_EVERY / result['warmup']:.0f}x the paper's fastest rate). "
+        "`coaching_costs_over_uncoached` is 1 plus the coached run's coaching gradient steps and sessions, "
+        "weighed as in the projection, over the same round's uncoached run (eq. 6's relabelling left out); "
+        "`coached_over_uncoached` compares the two runs' whole costs, which drift between them.",
+        "",
+        "Profiles: `throughput_profile.txt` beside this file.",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def read_before(path: Path) -> dict:
     """The figures of an earlier commit's ``throughput.json`` that the table shows beside this run's."""
     record = json.loads(path.read_text())
-    keep = {key: record.get(key) for key in ("date", "commit", "ratio_vs_sb3", "coaching_costs_over_uncoached",
-                                             "coached_over_uncoached", "env_share", "env")}
+    keep = {
+        key: record.get(key)
+        for key in (
+            "date",
+            "commit",
+            "ratio_vs_sb3",
+            "coaching_costs_over_uncoached",
+            "coached_over_uncoached",
+            "env_share",
+            "env",
+        )
+    }
     keep["update"] = {key: record["update"].get(key) for key in ("fused_regular_ms", "sb3_regular_ms")}
     return {**keep, "file": path.name}
 
@@ -451,17 +578,27 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="rounds of the four end-to-end runs")
     parser.add_argument("--update-rounds", type=int, default=20, help="interleaved rounds of the update timing")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=machine_cores(),
-                        help="torch and numba threads of every measurement, ours and SB3's (default: all cores, "
-                             "as a lone run takes them on an idle machine)")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=machine_cores(),
+        help="torch and numba threads of every measurement, ours and SB3's (default: all cores, "
+        "as a lone run takes them on an idle machine)",
+    )
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON and md")
-    parser.add_argument("--before", type=Path, default=None,
-                        help="an earlier commit's throughput.json, measured on this machine: shown beside")
+    parser.add_argument(
+        "--before",
+        type=Path,
+        default=None,
+        help="an earlier commit's throughput.json, measured on this machine: shown beside",
+    )
     parser.add_argument("--before-commit", default=None, help="the commit that wrote --before (its JSON may not say)")
     args = parser.parse_args()
     if args.warmup < 256 or args.steps < 2 * args.warmup or args.steps % 16 or args.warmup % 16:
-        parser.error(f"need --warmup >= 256, --steps >= 2 x --warmup, both multiples of 16 (the collection size); "
-                     f"got --steps {args.steps} --warmup {args.warmup}")
+        parser.error(
+            f"need --warmup >= 256, --steps >= 2 x --warmup, both multiples of 16 (the collection size); "
+            f"got --steps {args.steps} --warmup {args.warmup}"
+        )
     if args.rounds < 1 or args.update_rounds < 1:
         parser.error(f"--rounds and --update-rounds must be >= 1, got {args.rounds} and {args.update_rounds}")
     if not 1 <= args.threads <= machine_cores():
@@ -483,8 +620,11 @@ def main() -> None:
     load = machine_load()  # measured once: the check and the message must name the same load
     # other jobs hold cores: the figures would be theirs as much as ours
     if cores_to_itself(machine_cores(), load) < args.threads:
-        print(f"warning: other processes are using this machine's cores (load {load:.1f}); the figures "
-              f"will be slower than on an idle machine", file=sys.stderr)
+        print(
+            f"warning: other processes are using this machine's cores (load {load:.1f}); the figures "
+            f"will be slower than on an idle machine",
+            file=sys.stderr,
+        )
     use_threads(args.threads)
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
@@ -494,8 +634,10 @@ def main() -> None:
         env[batch] = env_rate("p0", batch, steps=100 if batch == 1 else 40, trials=3)[0]
         print(f"env batch {batch}: {env[batch]:.0f} steps/s", flush=True)
     update = update_benchmark(args.update_rounds)
-    print(f"update: {update['torchrl_regular_ms']:.2f} ms (TorchRL code) -> {update['ours_regular_ms']:.2f} ms",
-          flush=True)
+    print(
+        f"update: {update['torchrl_regular_ms']:.2f} ms (TorchRL code) -> {update['ours_regular_ms']:.2f} ms",
+        flush=True,
+    )
 
     runs = {"ours": [], "sb3_8_envs": [], "ours_coached": [], "sb3_1_env": []}
     with tempfile.TemporaryDirectory() as workdir:
@@ -506,9 +648,15 @@ def main() -> None:
             runs["sb3_1_env"].append(sb3(args.steps, args.warmup, 1, args.seed))
             for name, values in runs.items():
                 print(f"round {round_}: {name} {values[-1]['env_steps_per_s']:.1f} env-steps/s", flush=True)
-    result = summarise(runs, env, {k: v for k, v in update.items() if not k.startswith("profile")}, args.steps,
-                       args.warmup,
-                       date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()), machine=machine())
+    result = summarise(
+        runs,
+        env,
+        {k: v for k, v in update.items() if not k.startswith("profile")},
+        args.steps,
+        args.warmup,
+        date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+        machine=machine(),
+    )
     code = code_version()
     result.update(commit=code["commit"], dirty=code["dirty"], before=before)
     command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
@@ -517,17 +665,21 @@ def main() -> None:
     (out / "throughput_profile.txt").write_text(
         "# Default SAC update (BatchedSACLoss, fused Adam), torch.profiler\n\n"
         + update["profile"]
-        + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n" + env_profile())
+        + "\n\n# Training env, batch 8 (physics, imaging, quality encoder), cProfile\n\n"
+        + env_profile()
+    )
     print((out / "throughput.md").read_text())
 
 
 def target_rounds(full: dict[str, list[dict]]) -> dict[str, list[float]]:
     """Each end-to-end target's value in each round's 200k-step projection (the record's figure is the median)."""
     ours, coached, sb3 = full["ours"], full["ours_coached"], full["sb3_8_envs"]
-    return {"ratio_vs_sb3": [o["env_steps_per_s"] / b["env_steps_per_s"] for o, b in zip(ours, sb3)],
-            "coached_over_uncoached": [c["hours"] / o["hours"] for c, o in zip(coached, ours)],
-            "env_share": [o["env_share"] for o in ours],
-            "coaching_costs_over_uncoached": coaching_cost_rounds(full)}
+    return {
+        "ratio_vs_sb3": [o["env_steps_per_s"] / b["env_steps_per_s"] for o, b in zip(ours, sb3)],
+        "coached_over_uncoached": [c["hours"] / o["hours"] for c, o in zip(coached, ours)],
+        "env_share": [o["env_share"] for o in ours],
+        "coaching_costs_over_uncoached": coaching_cost_rounds(full),
+    }
 
 
 def coaching_cost_rounds(full: dict[str, list[dict]]) -> list[float]:
@@ -535,12 +687,15 @@ def coaching_cost_rounds(full: dict[str, list[dict]]) -> list[float]:
     same round's uncoached 200k-step run: ``coached_over_uncoached`` as it would be if the coached run's env,
     bookkeeping and regular updates cost what the uncoached run's did (they are the same work but for eq. 6's
     relabelling, which this leaves out). Unlike the target's ratio, it does not carry the two runs' drift."""
-    return [1.0 + coaching_seconds(coached["coach_update_ms"] / 1e3, coached["session_s"]) / (3600 * uncoached["hours"])
-            for coached, uncoached in zip(full["ours_coached"], full["ours"])]
+    return [
+        1.0 + coaching_seconds(coached["coach_update_ms"] / 1e3, coached["session_s"]) / (3600 * uncoached["hours"])
+        for coached, uncoached in zip(full["ours_coached"], full["ours"])
+    ]
 
 
-def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str,
-              machine: dict) -> dict:
+def summarise(
+    runs: dict[str, list[dict]], env: dict, update: dict, steps: int, warmup: int, *, date: str, machine: dict
+) -> dict:
     """The JSON record of the measured rounds: each run projected to 200k steps, medians of per-round ratios."""
     rounds = len(runs["ours"])
     trained = steps - warmup
@@ -557,24 +712,34 @@ def summarise(runs: dict[str, list[dict]], env: dict, update: dict, steps: int, 
 
     median_round = sorted(range(rounds), key=lambda r: runs["ours"][r]["wall_s"])[(rounds - 1) // 2]
     return {
-        "date": date, "machine": machine, "steps": steps, "warmup": warmup, "rounds": rounds,
+        "date": date,
+        "machine": machine,
+        "steps": steps,
+        "warmup": warmup,
+        "rounds": rounds,
         "ratio_vs_sb3": statistics.median(per_round["ratio_vs_sb3"]),
-        "ratio_vs_sb3_measured": median_ratio(lambda r: runs["ours"][r]["env_steps_per_s"],
-                                              lambda r: runs["sb3_8_envs"][r]["env_steps_per_s"]),
-        "ratio_vs_sb3_1_env": median_ratio(lambda r: full["ours"][r]["env_steps_per_s"],
-                                           lambda r: full["sb3_1_env"][r]["env_steps_per_s"]),
+        "ratio_vs_sb3_measured": median_ratio(
+            lambda r: runs["ours"][r]["env_steps_per_s"], lambda r: runs["sb3_8_envs"][r]["env_steps_per_s"]
+        ),
+        "ratio_vs_sb3_1_env": median_ratio(
+            lambda r: full["ours"][r]["env_steps_per_s"], lambda r: full["sb3_1_env"][r]["env_steps_per_s"]
+        ),
         "coached_over_uncoached": statistics.median(per_round["coached_over_uncoached"]),
-        "coached_over_uncoached_measured": median_ratio(lambda r: runs["ours_coached"][r]["wall_s"],
-                                                        lambda r: runs["ours"][r]["wall_s"]),
+        "coached_over_uncoached_measured": median_ratio(
+            lambda r: runs["ours_coached"][r]["wall_s"], lambda r: runs["ours"][r]["wall_s"]
+        ),
         "coaching_costs_over_uncoached": statistics.median(per_round["coaching_costs_over_uncoached"]),
         "env_share": statistics.median(per_round["env_share"]),
-        "env_share_measured": statistics.median(runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"]
-                                                for r in range(rounds)),
+        "env_share_measured": statistics.median(
+            runs["ours"][r]["env_s"] / runs["ours"][r]["wall_s"] for r in range(rounds)
+        ),
         "target_rounds": per_round,
-        "env": env, "update": update,
+        "env": env,
+        "update": update,
         "end_to_end": {name: runs[name][median_round] for name in runs},
         "full_run": {name: full[name][median_round] for name in runs},
-        "all_rounds": runs, "all_full_runs": full,
+        "all_rounds": runs,
+        "all_full_runs": full,
     }
 
 

@@ -30,8 +30,9 @@ def rate(run: Callable[[], None], units: float, trials: int = 3) -> tuple[float,
     return max(rates), statistics.median(rates)
 
 
-def rate_table(measure: Callable[[str, int], tuple[float, float]], batch_sizes: list[int], unit: str,
-               key: str) -> list[dict]:
+def rate_table(
+    measure: Callable[[str, int], tuple[float, float]], batch_sizes: list[int], unit: str, key: str
+) -> list[dict]:
     """Print a markdown table of ``measure(phantom, batch)`` (best, median) over every phantom and batch size;
     returns its rows (``key``: the best rate's name in them)."""
     results = []

@@ -22,11 +22,26 @@ from rus_coach.cli.figures import require_image_path
 SWEEPS = (("y", 1, 0.008, "mm", 1000.0), ("roll", 2, 0.08, "rad", 1.0), ("yaw", 4, 0.2, "rad", 1.0))
 """(axis name, index, offset, unit, display scale)."""
 
-_PALETTE = np.array([
-    [0, 0, 0], [150, 150, 150], [210, 200, 120], [230, 200, 40], [250, 250, 250], [60, 60, 60], [40, 120, 230],
-    [180, 100, 200], [60, 60, 255], [90, 200, 150], [40, 80, 140], [200, 255, 255], [30, 30, 200], [120, 120, 230],
-    [100, 220, 240],
-], dtype=np.uint8)  # BGR per label of LABEL_NAMES
+_PALETTE = np.array(
+    [
+        [0, 0, 0],
+        [150, 150, 150],
+        [210, 200, 120],
+        [230, 200, 40],
+        [250, 250, 250],
+        [60, 60, 60],
+        [40, 120, 230],
+        [180, 100, 200],
+        [60, 60, 255],
+        [90, 200, 150],
+        [40, 80, 140],
+        [200, 255, 255],
+        [30, 30, 200],
+        [120, 120, 230],
+        [100, 220, 240],
+    ],
+    dtype=np.uint8,
+)  # BGR per label of LABEL_NAMES
 
 
 def tiles(phantom_name: str, size: int) -> np.ndarray:
@@ -61,8 +76,9 @@ def legend(width: int) -> np.ndarray:
         x, y = 6 + (k % per_row) * step, 6 + (k // per_row) * 22
         cv2.rectangle(canvas, (x, y), (x + 14, y + 14), tuple(int(c) for c in _PALETTE[index]), -1)
         cv2.rectangle(canvas, (x, y), (x + 14, y + 14), (0, 0, 0), 1)
-        cv2.putText(canvas, name.replace("_", " "), (x + 18, y + 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1,
-                    cv2.LINE_AA)
+        cv2.putText(
+            canvas, name.replace("_", " "), (x + 18, y + 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA
+        )
     return canvas
 
 
@@ -77,8 +93,16 @@ def main(argv=None) -> None:
     require_image_path(parser, args.out)
     grid = tiles(args.phantom, args.size)
     title = np.full((24, grid.shape[1], 3), 255, np.uint8)
-    cv2.putText(title, f"{args.phantom.upper()}: B-mode (top) and tissues (bottom) either side of the optimum",
-                (6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(
+        title,
+        f"{args.phantom.upper()}: B-mode (top) and tissues (bottom) either side of the optimum",
+        (6, 17),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.5,
+        (0, 0, 0),
+        1,
+        cv2.LINE_AA,
+    )
     figure = np.vstack([title, grid, legend(grid.shape[1])])
     if not cv2.imwrite(str(args.out), figure):
         raise SystemExit(f"could not write {args.out}")

@@ -63,12 +63,18 @@ def value_table(loss, rows: TensorDict) -> dict[str, torch.Tensor]:
         reward = rows["next", "reward"].reshape(-1).float()
         terminal = rows["next", "terminated"].reshape(-1)
         soft_value = (target - reward) / loss.value_estimator.gamma  # V(s'), 0 where terminal
-    return {"reward": reward, "q_sa": q_sa, "v_next": soft_value, "td_abs": (q_sa - target).abs(),
-            "terminal": terminal.float()}
+    return {
+        "reward": reward,
+        "q_sa": q_sa,
+        "v_next": soft_value,
+        "td_abs": (q_sa - target).abs(),
+        "terminal": terminal.float(),
+    }
 
 
-def summarise(table: dict[str, torch.Tensor], rating: torch.Tensor, counts: dict[int, int],
-              coach_reward: torch.Tensor | None) -> list[dict]:
+def summarise(
+    table: dict[str, torch.Tensor], rating: torch.Tensor, counts: dict[int, int], coach_reward: torch.Tensor | None
+) -> list[dict]:
     out = []
     for k in range(Q_MAX + 1):
         mask = rating == k
@@ -90,23 +96,32 @@ def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
     everything = replay[: len(replay)]
     rating = everything["next", "quality_gt"].reshape(-1)
     counts = {k: int((rating == k).sum()) for k in range(Q_MAX + 1)}
-    picked = torch.cat([torch.nonzero(rating == k).flatten()[
-        torch.randperm(counts[k], generator=generator)[:rows_per_rating]] for k in range(Q_MAX + 1)])
+    picked = torch.cat(
+        [
+            torch.nonzero(rating == k).flatten()[torch.randperm(counts[k], generator=generator)[:rows_per_rating]]
+            for k in range(Q_MAX + 1)
+        ]
+    )
     rows = everything[picked].clone()
     coach_reward = None
     if coaching is not None and coaching.started:
         coach_reward = coaching.reward.coach_reward(rows["next", "observation"])
         rows = coaching.relabel(rows, from_replay=False)
-    report = {"run": portable(str(run_dir)), "env_steps": len(replay), "alpha": float(loss.log_alpha.detach().exp()),
-              "replay": summarise(value_table(loss, rows),
-                                  rows["next", "quality_gt"].reshape(-1), counts, coach_reward)}
+    report = {
+        "run": portable(str(run_dir)),
+        "env_steps": len(replay),
+        "alpha": float(loss.log_alpha.detach().exp()),
+        "replay": summarise(value_table(loss, rows), rows["next", "quality_gt"].reshape(-1), counts, coach_reward),
+    }
     if coaching is not None and len(coaching.buffer):
         coach_rows = coaching.relabel(coaching.buffer[: len(coaching.buffer)].clone())
         coach_rating = coach_rows["next", "quality_gt"].reshape(-1)
         report["coach_buffer"] = summarise(
-            value_table(loss, coach_rows), coach_rating,
+            value_table(loss, coach_rows),
+            coach_rating,
             {k: int((coach_rating == k).sum()) for k in range(Q_MAX + 1)},
-            coaching.reward.coach_reward(coach_rows["next", "observation"]))
+            coaching.reward.coach_reward(coach_rows["next", "observation"]),
+        )
         report["weights"] = dict(zip(("w_u", "w_c", "w_pi"), coaching.reward.weights.tolist()))
         report["coach_reward_sigma"] = coaching.reward.sigma
         report["coach_bank_states"] = len(coaching.reward.bank)
@@ -114,9 +129,14 @@ def diagnose(run_dir: Path, rows_per_rating: int = 400, seed: int = 0) -> dict:
 
 
 def print_report(report: dict) -> None:
-    print(f"\n{report['run']}: {report['env_steps']} transitions in R, alpha {report['alpha']:.4g}"
-          + (f", weights {report['weights']}, r_c width {report['coach_reward_sigma']:.3g}"
-             if "weights" in report else ""))
+    print(
+        f"\n{report['run']}: {report['env_steps']} transitions in R, alpha {report['alpha']:.4g}"
+        + (
+            f", weights {report['weights']}, r_c width {report['coach_reward_sigma']:.3g}"
+            if "weights" in report
+            else ""
+        )
+    )
     for part in ("replay", "coach_buffer"):
         if part not in report:
             continue
@@ -124,8 +144,10 @@ def print_report(report: dict) -> None:
         keys = [k for k in report[part][0] if k not in ("rating",)]
         print("    rating " + " ".join(f"{k:>10}" for k in keys))
         for row in report[part]:
-            print(f"    {row['rating']:>6} " + " ".join(f"{row[k]:>10.3f}" if isinstance(row[k], float)
-                                                  else f"{row[k]:>10}" for k in keys))
+            print(
+                f"    {row['rating']:>6} "
+                + " ".join(f"{row[k]:>10.3f}" if isinstance(row[k], float) else f"{row[k]:>10}" for k in keys)
+            )
 
 
 def main(argv: list[str] | None = None) -> None:

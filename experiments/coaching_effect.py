@@ -41,10 +41,22 @@ RESULTS = ROOT / "benchmarks" / "results"
 FINAL_EVAL_SEED = 60417
 """The medium comparison's final evaluation seed (benchmarks/results/medium/PLAN.md): used for nothing else."""
 SCALES = {
-    "quick": {"steps": 20000, "seeds": [0, 1, 2], "schedules": ["none", "every_2k", "every_1k", "every_500"],
-              "runs": RESULTS / "quick" / "runs", "out": RESULTS / "coaching_effect", "final_trials": None},
-    "medium": {"steps": 50000, "seeds": [0, 1, 2, 3, 4], "schedules": ["none", "every_5k", "every_2500", "every_1250"],
-               "runs": RESULTS / "medium" / "runs", "out": RESULTS / "medium", "final_trials": 50},
+    "quick": {
+        "steps": 20000,
+        "seeds": [0, 1, 2],
+        "schedules": ["none", "every_2k", "every_1k", "every_500"],
+        "runs": RESULTS / "quick" / "runs",
+        "out": RESULTS / "coaching_effect",
+        "final_trials": None,
+    },
+    "medium": {
+        "steps": 50000,
+        "seeds": [0, 1, 2, 3, 4],
+        "schedules": ["none", "every_5k", "every_2500", "every_1250"],
+        "runs": RESULTS / "medium" / "runs",
+        "out": RESULTS / "medium",
+        "final_trials": 50,
+    },
 }
 """Per scale: steps, seeds, schedules (conf/schedule/), run folders, report folder, final-evaluation trials."""
 
@@ -55,24 +67,46 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], f
     run_dir = out / schedule / f"seed{seed}"
     inside = Path(os.path.relpath(run_dir, ROOT)) if run_dir.resolve().is_relative_to(ROOT) else run_dir
     # the run folder as the run's own records name it: relative to the repository, no absolute paths
-    overrides = [f"+schedule={schedule}", f"total_steps={steps}", f"seed={seed}", "logger.video=false",
-                 "logger.wandb.mode=disabled", "resume=auto", f"hydra.run.dir={inside}",
-                 "hydra.output_subdir=null", *extra]  # config.yaml is the run's config record; Hydra's copy holds cwd
+    overrides = [
+        f"+schedule={schedule}",
+        f"total_steps={steps}",
+        f"seed={seed}",
+        "logger.video=false",
+        "logger.wandb.mode=disabled",
+        "resume=auto",
+        f"hydra.run.dir={inside}",
+        "hydra.output_subdir=null",
+        *extra,
+    ]  # config.yaml is the run's config record; Hydra's copy holds cwd
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True, env=one_thread)
     for phantom in ("p0", "p1") if final_trials else ():
         which = {"trials": final_trials, "eval_seed": FINAL_EVAL_SEED}
         path = records.evaluation_path(run_dir, phantom, **which)
         if not path.is_file():
-            subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run_dir}", f"env={phantom}",
-                            f"trials={final_trials}", f"eval_seed={FINAL_EVAL_SEED}", f"out={path}"], cwd=ROOT,
-                           check=True, env=one_thread, stdout=subprocess.DEVNULL)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "rus_coach.evaluate",
+                    f"checkpoint={run_dir}",
+                    f"env={phantom}",
+                    f"trials={final_trials}",
+                    f"eval_seed={FINAL_EVAL_SEED}",
+                    f"out={path}",
+                ],
+                cwd=ROOT,
+                check=True,
+                env=one_thread,
+                stdout=subprocess.DEVNULL,
+            )
         evaluate_expert(run_dir, phantom, **which)
     return run_dir
 
 
-def evaluate_expert(run_dir: records.Run, phantom: str = "p0", *, trials: int | None = None,
-                    eval_seed: int | None = None) -> dict | None:
+def evaluate_expert(
+    run_dir: records.Run, phantom: str = "p0", *, trials: int | None = None, eval_seed: int | None = None
+) -> dict | None:
     """The run's final approximate expert policy under the protocol (the run's own trials and eval seed unless
     given; None without coaching).
 
@@ -100,23 +134,37 @@ def evaluate_expert(run_dir: records.Run, phantom: str = "p0", *, trials: int | 
     cfg = saved_config(payload)
     expert = make_expert_policy(policy_from_checkpoint(payload), cfg.coaching.expert.min_scale)
     expert.load_state_dict(payload["coaching"]["expert"])
-    result = evaluate_policy(expert, phantom, trials=trials or cfg.logger.eval_trials,
-                             eval_seed=cfg.eval_seed if eval_seed is None else eval_seed, env=cfg.env)
+    result = evaluate_policy(
+        expert,
+        phantom,
+        trials=trials or cfg.logger.eval_trials,
+        eval_seed=cfg.eval_seed if eval_seed is None else eval_seed,
+        env=cfg.env,
+    )
     path.write_text(json.dumps(result, indent=2))
     return result
 
 
 MEDIUM_AS_PAPER = {"none": "none", "every_5k": "every_20k", "every_2500": "every_10k", "every_1250": "every_5k"}
 """The medium arms as the paper's policies (its schedules at a quarter of its steps)."""
-MEDIUM_LABELS = {"none": "No coaching", "every_20k": "Coached every 5k (the paper's 20k)",
-                 "every_10k": "Coached every 2.5k (the paper's 10k)", "every_5k": "Coached every 1.25k (the paper's 5k)"}
+MEDIUM_LABELS = {
+    "none": "No coaching",
+    "every_20k": "Coached every 5k (the paper's 20k)",
+    "every_10k": "Coached every 2.5k (the paper's 10k)",
+    "every_5k": "Coached every 1.25k (the paper's 5k)",
+}
 """The figure's legend: each medium arm's own schedule, the paper's policy it stands for."""
 MEDIUM_TARGET = ("every_1250", "none")
 """The plan's primary comparison: coached every 1.25k against no coaching, on P0."""
 
 
-COLUMNS = {"n_hqi_gt": ("HQIs per trial", 1.0, 1), "first_hqi_step_gt": ("first HQI step (51: none)", 1.0, 1),
-           "err_p": ("err_p (mm)", 1e3, 2), "err_o": ("err_o (rad)", 1.0, 3), "err_f": ("err_f (N)", 1.0, 2)}
+COLUMNS = {
+    "n_hqi_gt": ("HQIs per trial", 1.0, 1),
+    "first_hqi_step_gt": ("first HQI step (51: none)", 1.0, 1),
+    "err_p": ("err_p (mm)", 1e3, 2),
+    "err_o": ("err_o (rad)", 1.0, 3),
+    "err_f": ("err_f (N)", 1.0, 2),
+}
 """Per-trial measure -> (column title, unit scale, decimals) of the report's tables."""
 ERRORS = ("err_p", "err_o", "err_f")
 LATE_TRAINING = 20000
@@ -132,7 +180,9 @@ def _mean_sd(values, decimals: int, scale: float = 1.0) -> str:
 
 def _test_cell(test: dict, decimals: int, scale: float = 1.0) -> str:
     low, high = (scale * x for x in test["ci"])
-    return f"{scale * test['difference']:+.{decimals}f} [{low:+.{decimals}f}, {high:+.{decimals}f}], p = {test['p']:.3f}"
+    return (
+        f"{scale * test['difference']:+.{decimals}f} [{low:+.{decimals}f}, {high:+.{decimals}f}], p = {test['p']:.3f}"
+    )
 
 
 def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[int]) -> Path:
@@ -146,54 +196,87 @@ def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[i
     runs = {arm: [records.run_at(runs_dir / arm / f"seed{k}") for k in seeds] for arm in schedules}
     missing = [str(run) for group in runs.values() for run in group if not records.has_evaluation(run, "p1", **which)]
     if missing:
-        raise SystemExit(f"these runs have not finished their final evaluation (rerun the same command to "
-                         f"continue them): {missing}")
+        raise SystemExit(
+            f"these runs have not finished their final evaluation (rerun the same command to continue them): {missing}"
+        )
     summary: dict = {"seeds": seeds, "eval_seed": FINAL_EVAL_SEED, "trials": which["trials"], "arms": {}}
-    lines = ["# Coaching at 50k env steps: the pre-registered comparison", "",
-             "Plan (written before the runs): [PLAN.md](PLAN.md), copied at the end of this page. Command: "
-             "`python experiments/coaching_effect.py --scale medium --jobs 2`. "
-             f"{len(seeds)} seeds per arm; each run's {which['trials']} trials from eval seed {FINAL_EVAL_SEED} "
-             "reduced to their mean; a cell is the mean +- sd (n - 1) of the seed means. Differences to `none` are "
-             "tested on the seed means: one-sided exact permutation p in the direction that favours coaching (more "
-             "HQIs, an earlier first HQI, smaller errors) and a seed-bootstrap 95 % CI of the difference.", ""]
+    lines = [
+        "# Coaching at 50k env steps: the pre-registered comparison",
+        "",
+        "Plan (written before the runs): [PLAN.md](PLAN.md), copied at the end of this page. Command: "
+        "`python experiments/coaching_effect.py --scale medium --jobs 2`. "
+        f"{len(seeds)} seeds per arm; each run's {which['trials']} trials from eval seed {FINAL_EVAL_SEED} "
+        "reduced to their mean; a cell is the mean +- sd (n - 1) of the seed means. Differences to `none` are "
+        "tested on the seed means: one-sided exact permutation p in the direction that favours coaching (more "
+        "HQIs, an earlier first HQI, smaller errors) and a seed-bootstrap 95 % CI of the difference.",
+        "",
+    ]
     lines += arm_tables(runs, which, summary)
     lines += seed_table(runs, summary)
     lines += expert_section(runs, which, summary)
-    curves = plot_learning_curves({MEDIUM_AS_PAPER[arm]: group for arm, group in runs.items()},
-                                  out / "learning_curves.png", step_scale=0.25, labels=MEDIUM_LABELS,
-                                  title="50k steps on P0, mean +- std over seeds\n(dashed: the paper's "
-                                        "convergence steps at a quarter)")
+    curves = plot_learning_curves(
+        {MEDIUM_AS_PAPER[arm]: group for arm, group in runs.items()},
+        out / "learning_curves.png",
+        step_scale=0.25,
+        labels=MEDIUM_LABELS,
+        title="50k steps on P0, mean +- std over seeds\n(dashed: the paper's convergence steps at a quarter)",
+    )
     summary["convergence_step"] = curves
-    lines += [*coaching_sessions(runs, summary), "## Learning curves", "", "![learning curves](learning_curves.png)", "",
-              *training_hqi_windows(runs, summary),
-              *reference_policies(runs), "## The plan's target", ""]
+    lines += [
+        *coaching_sessions(runs, summary),
+        "## Learning curves",
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
+        *training_hqi_windows(runs, summary),
+        *reference_policies(runs),
+        "## The plan's target",
+        "",
+    ]
     coached, none = MEDIUM_TARGET
     if coached in runs and none in runs:
         p0 = summary["arms"][coached]["p0"]
-        ratio = np.mean(p0["seed_means"]["n_hqi_gt"]) / max(np.mean(summary["arms"][none]["p0"]["seed_means"]
-                                                                    ["n_hqi_gt"]), 1e-12)
-        order = [np.mean(summary["arms"][a]["p0"]["seed_means"]["n_hqi_gt"])
-                 for a in ("every_1250", "every_2500", "every_5k", "none") if a in runs]
-        checks = {"HQIs >= 2x none": bool(ratio >= 2), "HQIs p < 0.05": p0["tests"]["n_hqi_gt"]["p"] < 0.05,
-                  "first HQI earlier, p < 0.05": p0["tests"]["first_hqi_step_gt"]["p"] < 0.05,
-                  "means ordered 1.25k >= 2.5k >= 5k >= none": all(x >= y for x, y in zip(order, order[1:]))}
+        ratio = np.mean(p0["seed_means"]["n_hqi_gt"]) / max(
+            np.mean(summary["arms"][none]["p0"]["seed_means"]["n_hqi_gt"]), 1e-12
+        )
+        order = [
+            np.mean(summary["arms"][a]["p0"]["seed_means"]["n_hqi_gt"])
+            for a in ("every_1250", "every_2500", "every_5k", "none")
+            if a in runs
+        ]
+        checks = {
+            "HQIs >= 2x none": bool(ratio >= 2),
+            "HQIs p < 0.05": p0["tests"]["n_hqi_gt"]["p"] < 0.05,
+            "first HQI earlier, p < 0.05": p0["tests"]["first_hqi_step_gt"]["p"] < 0.05,
+            "means ordered 1.25k >= 2.5k >= 5k >= none": all(x >= y for x, y in zip(order, order[1:])),
+        }
         # a trial holds one image per step: 2x none's mean beyond that is out of reach whatever coaching does
         trial_steps = records.evaluation(runs[none][0], "p0", **which)["steps"]
         none_mean = float(np.mean(summary["arms"][none]["p0"]["seed_means"]["n_hqi_gt"]))
-        summary["target"] = {"ratio_to_none": float(ratio), "trial_steps": trial_steps,
-                             "two_x_none_reachable": bool(2 * none_mean <= trial_steps), **checks}
+        summary["target"] = {
+            "ratio_to_none": float(ratio),
+            "trial_steps": trial_steps,
+            "two_x_none_reachable": bool(2 * none_mean <= trial_steps),
+            **checks,
+        }
         lines += [f"- {name}: {'met' if ok else 'missed'}" for name, ok in checks.items()]
         lines.append(f"- every_1250 / none HQIs per trial on P0: {ratio:.2f}")
-        lines.append(f"- a trial has {trial_steps} steps, one image each, so at most {trial_steps} HQIs: 2x none's "
-                     f"{none_mean:.3g} is {2 * none_mean:.3g}, "
-                     + ("within reach" if 2 * none_mean <= trial_steps else "beyond any policy at this scale"))
+        lines.append(
+            f"- a trial has {trial_steps} steps, one image each, so at most {trial_steps} HQIs: 2x none's "
+            f"{none_mean:.3g} is {2 * none_mean:.3g}, "
+            + ("within reach" if 2 * none_mean <= trial_steps else "beyond any policy at this scale")
+        )
     lines += ["", *configurations_run(runs_dir)]
     discussion, plan = out / "discussion.md", out / "PLAN.md"
     if discussion.is_file():  # written by hand once the numbers are in: why they came out as they did
         lines += ["", "## Discussion", "", discussion.read_text()]
     if plan.is_file():  # the plan itself, as written before the runs, its headings one level down
-        lines += ["", "## The plan, as written before the runs", "",
-                  *(f"##{line}" if line.startswith("#") else line for line in plan.read_text().splitlines())]
+        lines += [
+            "",
+            "## The plan, as written before the runs",
+            "",
+            *(f"##{line}" if line.startswith("#") else line for line in plan.read_text().splitlines()),
+        ]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return out / "README.md"
@@ -206,32 +289,56 @@ def arm_tables(runs: dict[str, list[records.Run]], which: dict, summary: dict) -
 
     alternatives = {**MEASURES, **{key: "less" for key in ERRORS}}  # the direction that favours coaching
     trials_per_arm = {arm: len(group) * which["trials"] for arm, group in runs.items()}
-    lines, error_rows, errors = [], [], ["## Secondary: the errors against none", "",
-                         "The pose and force errors at each trial's best-reward step, coached arm - none on the seed "
-                         "means, [95 % CI], one-sided p (smaller errors); named secondary in the plan, not corrected "
-                         "for multiplicity.", "",
-                         "| arm | phantom | " + " | ".join(f"{COLUMNS[key][0]} - none" for key in ERRORS) + " |",
-                         "|---|---|---|---|---|"]
+    lines, error_rows, errors = (
+        [],
+        [],
+        [
+            "## Secondary: the errors against none",
+            "",
+            "The pose and force errors at each trial's best-reward step, coached arm - none on the seed "
+            "means, [95 % CI], one-sided p (smaller errors); named secondary in the plan, not corrected "
+            "for multiplicity.",
+            "",
+            "| arm | phantom | " + " | ".join(f"{COLUMNS[key][0]} - none" for key in ERRORS) + " |",
+            "|---|---|---|---|---|",
+        ],
+    )
     for phantom in ("p0", "p1"):
-        lines += [f"## {phantom.upper()}", "",
-                  "| arm | " + " | ".join(title for title, _, _ in COLUMNS.values()) + " | trials with an HQI | "
-                  "HQIs - none [95 % CI], p (more) | first HQI - none [95 % CI], p (earlier) |",
-                  "|---|" + "---|" * (len(COLUMNS) + 3)]
+        lines += [
+            f"## {phantom.upper()}",
+            "",
+            "| arm | " + " | ".join(title for title, _, _ in COLUMNS.values()) + " | trials with an HQI | "
+            "HQIs - none [95 % CI], p (more) | first HQI - none [95 % CI], p (earlier) |",
+            "|---|" + "---|" * (len(COLUMNS) + 3),
+        ]
         baseline = {key: seed_means(runs["none"], phantom, key, **which) for key in COLUMNS} if "none" in runs else {}
         for arm, group in runs.items():
             means = {key: seed_means(group, phantom, key, **which) for key in COLUMNS}
             with_hqi = sum(int((records.trials(run, phantom, "n_hqi_gt", **which) > 0).sum()) for run in group)
-            tests = {key: seed_statistics(means[key], baseline[key], alternative)
-                     for key, alternative in alternatives.items() if arm != "none" and baseline}
+            tests = {
+                key: seed_statistics(means[key], baseline[key], alternative)
+                for key, alternative in alternatives.items()
+                if arm != "none" and baseline
+            }
             summary["arms"].setdefault(arm, {})[phantom] = {
-                "seed_means": {k: v.tolist() for k, v in means.items()}, "trials_with_hqi": with_hqi, "tests": tests}
+                "seed_means": {k: v.tolist() for k, v in means.items()},
+                "trials_with_hqi": with_hqi,
+                "tests": tests,
+            }
             primary = [_test_cell(tests[key], 2) for key in MEASURES] if tests else ["-", "-"]
-            lines.append(f"| {arm} | " + " | ".join(_mean_sd(means[key], decimals, scale)
-                                                    for key, (_, scale, decimals) in COLUMNS.items())
-                         + f" | {with_hqi} / {trials_per_arm[arm]} | " + " | ".join(primary) + " |")
+            lines.append(
+                f"| {arm} | "
+                + " | ".join(_mean_sd(means[key], decimals, scale) for key, (_, scale, decimals) in COLUMNS.items())
+                + f" | {with_hqi} / {trials_per_arm[arm]} | "
+                + " | ".join(primary)
+                + " |"
+            )
             if tests:
-                error_rows.append(f"| {arm} | {phantom.upper()} | " + " | ".join(
-                    _test_cell(tests[key], COLUMNS[key][2], COLUMNS[key][1]) for key in ERRORS) + " |")
+                error_rows.append(
+                    f"| {arm} | {phantom.upper()} | "
+                    + " | ".join(_test_cell(tests[key], COLUMNS[key][2], COLUMNS[key][1]) for key in ERRORS)
+                    + " |"
+                )
         lines.append("")
     return lines + ([*errors, *error_rows, ""] if error_rows else [])
 
@@ -239,11 +346,16 @@ def arm_tables(runs: dict[str, list[records.Run]], which: dict, summary: dict) -
 def seed_table(runs: dict[str, list[records.Run]], summary: dict) -> list[str]:
     """The report's table of each seed's HQIs per trial (the values the tests run on) and its training HQI rate
     past ``LATE_TRAINING`` env steps (``metrics.csv``'s ground-truth ``hqi_rate_gt``)."""
-    lines = ["## Each seed", "",
-             "HQIs per trial of each seed (seed 0 first), the values the tests above run on, and each seed's "
-             f"training HQI rate after {LATE_TRAINING // 1000}k env steps (the share of its collected steps at "
-             "ground-truth q >= 4, `metrics.csv`).", "",
-             "| arm | P0 | P1 | training HQI rate after 20k |", "|---|---|---|---|"]
+    lines = [
+        "## Each seed",
+        "",
+        "HQIs per trial of each seed (seed 0 first), the values the tests above run on, and each seed's "
+        f"training HQI rate after {LATE_TRAINING // 1000}k env steps (the share of its collected steps at "
+        "ground-truth q >= 4, `metrics.csv`).",
+        "",
+        "| arm | P0 | P1 | training HQI rate after 20k |",
+        "|---|---|---|---|",
+    ]
     for arm, group in runs.items():
         late = []
         for run in group:
@@ -263,10 +375,14 @@ EXPERT_WINDOW = 10000
 def _window_table(per_arm: dict[str, np.ndarray], window: int, decimals: int) -> list[str]:
     """A markdown table of per-window values ([seeds, windows] per arm): a column per window, seed mean +- sd."""
     width = max(values.shape[1] for values in per_arm.values())
-    return ["| arm | " + " | ".join(f"{k * window // 1000}-{(k + 1) * window // 1000}k" for k in range(width)) + " |",
-            "|---|" + "---|" * width,
-            *(f"| {arm} | " + " | ".join(_mean_sd(column, decimals) for column in values.T) + " |"
-              for arm, values in per_arm.items())]
+    return [
+        "| arm | " + " | ".join(f"{k * window // 1000}-{(k + 1) * window // 1000}k" for k in range(width)) + " |",
+        "|---|" + "---|" * width,
+        *(
+            f"| {arm} | " + " | ".join(_mean_sd(column, decimals) for column in values.T) + " |"
+            for arm, values in per_arm.items()
+        ),
+    ]
 
 
 def expert_section(runs: dict[str, list[records.Run]], which: dict, summary: dict) -> list[str]:
@@ -280,34 +396,53 @@ def expert_section(runs: dict[str, list[records.Run]], which: dict, summary: dic
     if not coached:
         return []
     seeds = len(next(iter(coached.values())))
-    lines = ["## pi_hat, the approximate expert", "",
-             "pi_hat after the last session under the final protocol, and against the actor of the same run "
-             "(pi_hat - actor on P0, paired by seed: exact sign-flip permutation test, two-sided, and a seed "
-             f"bootstrap; with {seeds} seeds the smallest two-sided p is {2 / 2 ** seeds:.3f}); its short "
-             "evaluation after each session (5 trials x 50 steps, its own eval seed).", "",
-             "| arm | HQIs per trial, P0 | first HQI step, P0 | HQIs per trial, P1 | pi_hat - actor, P0 HQIs "
-             "[95 % CI], p | short evaluation, mean over sessions | at the last session |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "## pi_hat, the approximate expert",
+        "",
+        "pi_hat after the last session under the final protocol, and against the actor of the same run "
+        "(pi_hat - actor on P0, paired by seed: exact sign-flip permutation test, two-sided, and a seed "
+        f"bootstrap; with {seeds} seeds the smallest two-sided p is {2 / 2**seeds:.3f}); its short "
+        "evaluation after each session (5 trials x 50 steps, its own eval seed).",
+        "",
+        "| arm | HQIs per trial, P0 | first HQI step, P0 | HQIs per trial, P1 | pi_hat - actor, P0 HQIs "
+        "[95 % CI], p | short evaluation, mean over sessions | at the last session |",
+        "|---|---|---|---|---|---|---|",
+    ]
     windows = {}
     for arm, group in coached.items():
-        expert = {(p, key): seed_means(group, p, key, policy="expert", **which)
-                  for p in ("p0", "p1") for key in ("n_hqi_gt", "first_hqi_step_gt")}
+        expert = {
+            (p, key): seed_means(group, p, key, policy="expert", **which)
+            for p in ("p0", "p1")
+            for key in ("n_hqi_gt", "first_hqi_step_gt")
+        }
         actor = np.array(summary["arms"][arm]["p0"]["seed_means"]["n_hqi_gt"])
-        against = (seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True) if len(group) > 1
-                   else None)  # one seed: nothing to permute
+        against = (
+            seed_statistics(expert["p0", "n_hqi_gt"], actor, "two-sided", paired=True) if len(group) > 1 else None
+        )  # one seed: nothing to permute
         sessions = [records.column(rows, "expert_hqi_per_trial") for rows in logs[arm]]
         last = np.array([hqis[-1] for _, hqis in sessions])
         windows[arm] = np.array([reward_windows(steps, hqis, window=EXPERT_WINDOW) for steps, hqis in sessions])
         summary["arms"][arm]["expert"] = {
-            "p0": expert["p0", "n_hqi_gt"].tolist(), "p1": expert["p1", "n_hqi_gt"].tolist(),
-            "first_hqi_step_p0": expert["p0", "first_hqi_step_gt"].tolist(), "against_actor_p0": against,
-            "per_session": [float(v) for _, hqis in sessions for v in hqis], "last_session": last.tolist(),
-            "per_window": windows[arm].mean(axis=0).tolist()}
-        lines.append(f"| {arm} | {_mean_sd(expert['p0', 'n_hqi_gt'], 1)} | {_mean_sd(expert['p0', 'first_hqi_step_gt'], 1)}"
-                     f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1) if against else '-'} | "
-                     f"{np.mean(np.concatenate([h for _, h in sessions])):.1f} | {_mean_sd(last, 1)} |")
-    lines += ["", f"pi_hat's short evaluation per {EXPERT_WINDOW // 1000}k env steps (the sessions after lo and "
-              "up to hi env steps), HQIs per trial, seed mean +- sd:", "", *_window_table(windows, EXPERT_WINDOW, 1)]
+            "p0": expert["p0", "n_hqi_gt"].tolist(),
+            "p1": expert["p1", "n_hqi_gt"].tolist(),
+            "first_hqi_step_p0": expert["p0", "first_hqi_step_gt"].tolist(),
+            "against_actor_p0": against,
+            "per_session": [float(v) for _, hqis in sessions for v in hqis],
+            "last_session": last.tolist(),
+            "per_window": windows[arm].mean(axis=0).tolist(),
+        }
+        lines.append(
+            f"| {arm} | {_mean_sd(expert['p0', 'n_hqi_gt'], 1)} | {_mean_sd(expert['p0', 'first_hqi_step_gt'], 1)}"
+            f" | {_mean_sd(expert['p1', 'n_hqi_gt'], 1)} | {_test_cell(against, 1) if against else '-'} | "
+            f"{np.mean(np.concatenate([h for _, h in sessions])):.1f} | {_mean_sd(last, 1)} |"
+        )
+    lines += [
+        "",
+        f"pi_hat's short evaluation per {EXPERT_WINDOW // 1000}k env steps (the sessions after lo and "
+        "up to hi env steps), HQIs per trial, seed mean +- sd:",
+        "",
+        *_window_table(windows, EXPERT_WINDOW, 1),
+    ]
     return lines + [""]
 
 
@@ -315,27 +450,38 @@ def coaching_sessions(runs: dict[str, list[records.Run]], summary: dict) -> list
     """The report's table of each coached arm's sessions from ``coaching.csv``: how many, the share that ended
     at q >= 4, and at the last session R^c's rows and their q >= 4 share, the learnt weights w_c and w_pi of
     eq. 6 (seed mean +- sd), and a session's wall time; also into ``summary``."""
-    lines = ["## Coaching sessions", "",
-             "From each run's `coaching.csv`: sessions ending at the coach's q >= 4, and at the last session R^c's "
-             "rows, their share at q >= 4 and the learnt weights of eq. 6 (seed mean +- sd; w_c and w_pi start at their "
-             "prior 0.02 and are bounded by 0.2, `rus_coach/coaching/reward.py`); a session's wall time is "
-             "the median over all sessions (a few sessions ran while the sweep was paused for timings).", "",
-             "| arm | sessions | ending at q >= 4 | R^c rows | R^c q >= 4 share | w_c | w_pi | session (s, median) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Coaching sessions",
+        "",
+        "From each run's `coaching.csv`: sessions ending at the coach's q >= 4, and at the last session R^c's "
+        "rows, their share at q >= 4 and the learnt weights of eq. 6 (seed mean +- sd; w_c and w_pi start at their "
+        "prior 0.02 and are bounded by 0.2, `rus_coach/coaching/reward.py`); a session's wall time is "
+        "the median over all sessions (a few sessions ran while the sweep was paused for timings).",
+        "",
+        "| arm | sessions | ending at q >= 4 | R^c rows | R^c q >= 4 share | w_c | w_pi | session (s, median) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     rows = []
     for arm, group in runs.items():
         sessions = [records.coaching(run) for run in group]
         if not all(sessions):
             continue
         after = np.array([float(row["coach_quality_after"]) for rows in sessions for row in rows])
-        last = {key: np.array([float(rows[-1][key]) for rows in sessions])
-                for key in ("coach_buffer_rows", "coach_buffer_hqi_share", "w_c", "w_pi")}
+        last = {
+            key: np.array([float(rows[-1][key]) for rows in sessions])
+            for key in ("coach_buffer_rows", "coach_buffer_hqi_share", "w_c", "w_pi")
+        }
         seconds = np.array([float(row["coach_session_s"]) for rows in sessions for row in rows])
-        summary["arms"][arm]["sessions"] = {"count": int(after.size), "ending_q4": float((after >= 4).mean()),
-                                            **{k: v.tolist() for k, v in last.items()}}
-        rows.append(f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'], 0)} | "
-                     f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 3)} | "
-                     f"{_mean_sd(last['w_pi'], 3)} | {np.median(seconds):.1f} |")
+        summary["arms"][arm]["sessions"] = {
+            "count": int(after.size),
+            "ending_q4": float((after >= 4).mean()),
+            **{k: v.tolist() for k, v in last.items()},
+        }
+        rows.append(
+            f"| {arm} | {after.size} | {(after >= 4).mean():.1%} | {_mean_sd(last['coach_buffer_rows'], 0)} | "
+            f"{_mean_sd(last['coach_buffer_hqi_share'], 2)} | {_mean_sd(last['w_c'], 3)} | "
+            f"{_mean_sd(last['w_pi'], 3)} | {np.median(seconds):.1f} |"
+        )
     return [*lines, *rows, ""] if rows else []
 
 
@@ -349,13 +495,21 @@ def training_hqi_windows(runs: dict[str, list[records.Run]], summary: dict) -> l
     means also go into ``summary``. It shows when each arm learnt to scan, not only where it ended."""
     from rus_coach.analysis.summary import reward_windows
 
-    per_arm = {arm: np.array([reward_windows(*records.curve(run, "hqi_rate_gt"), window=HQI_WINDOW) for run in group])
-               for arm, group in runs.items()}
+    per_arm = {
+        arm: np.array([reward_windows(*records.curve(run, "hqi_rate_gt"), window=HQI_WINDOW) for run in group])
+        for arm, group in runs.items()
+    }
     for arm, per_seed in per_arm.items():
         summary["arms"][arm]["training_hqi_rate"] = per_seed.mean(axis=0).tolist()
-    return ["## Training HQI rate per 5k env steps", "",
-            "The share of the collected steps with ground-truth q >= 4 (`metrics.csv`'s `hqi_rate_gt`), mean per "
-            f"{HQI_WINDOW}-step window, seed mean +- sd.", "", *_window_table(per_arm, HQI_WINDOW, 2), ""]
+    return [
+        "## Training HQI rate per 5k env steps",
+        "",
+        "The share of the collected steps with ground-truth q >= 4 (`metrics.csv`'s `hqi_rate_gt`), mean per "
+        f"{HQI_WINDOW}-step window, seed mean +- sd.",
+        "",
+        *_window_table(per_arm, HQI_WINDOW, 2),
+        "",
+    ]
 
 
 def reference_policies(runs: dict[str, list[records.Run]]) -> list[str]:
@@ -363,37 +517,49 @@ def reference_policies(runs: dict[str, list[records.Run]]) -> list[str]:
     default protocol, ``eval_scripted_<p>.json`` and ``eval_random_<p>.json``): the scripted coach scanning on its
     own, the skill the corrections come from, and random actions. Left out where no run has them."""
     lines = []
-    for policy, what in (("scripted", "the scripted coach scanning on its own (the expert whose corrections the "
-                                      "coached arms get)"), ("random", "random actions")):
+    for policy, what in (
+        ("scripted", "the scripted coach scanning on its own (the expert whose corrections the coached arms get)"),
+        ("random", "random actions"),
+    ):
         found = [run for group in runs.values() for run in group if records.has_evaluation(run, "p1", policy=policy)]
         if not found:
             continue
         first = records.evaluation(found[0], "p0", policy=policy)
-        figures = [tuple(records.evaluation(run, p, policy=policy)["mean"]["n_hqi_gt"] for p in ("p0", "p1"))
-                   for run in found]
+        figures = [
+            tuple(records.evaluation(run, p, policy=policy)["mean"]["n_hqi_gt"] for p in ("p0", "p1")) for run in found
+        ]
         hqis = {p: float(np.mean([f[i] for f in figures])) for i, p in enumerate(("p0", "p1"))}
-        lines.append(f"- {what}: {hqis['p0']:.3g} HQIs per trial on P0, {hqis['p1']:.3g} on P1 ({first['trials_n']} "
-                     f"trials from eval seed {first['eval_seed']}, each run's end-of-training evaluation; "
-                     + (f"the same figure in all {len(found)} runs)" if len(set(figures)) == 1
-                        else f"mean over {len(found)} runs)"))
+        lines.append(
+            f"- {what}: {hqis['p0']:.3g} HQIs per trial on P0, {hqis['p1']:.3g} on P1 ({first['trials_n']} "
+            f"trials from eval seed {first['eval_seed']}, each run's end-of-training evaluation; "
+            + (
+                f"the same figure in all {len(found)} runs)"
+                if len(set(figures)) == 1
+                else f"mean over {len(found)} runs)"
+            )
+        )
     return ["## Reference policies", "", *lines, ""] if lines else []
 
 
 def configurations_run(runs_dir: Path) -> list[str]:
     """The report's section listing every run under ``runs_dir`` (any arm, planned or not; folders or packed):
     finished or not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
-    lines = ["## Every configuration run for this comparison", "",
-             "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
-             "started again after each working session that ended it (a session's end kills its jobs): a run killed "
-             "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
-             "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). "
-             "No other configuration was trained for this comparison: every arm is the shipped default but for "
-             "its schedule, and nothing was tuned on these runs (the plan, below). The "
-             "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
-             "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
-             "state's in [../informative_state/README.md](../informative_state/README.md).", "",
-             "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "## Every configuration run for this comparison",
+        "",
+        "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
+        "started again after each working session that ended it (a session's end kills its jobs): a run killed "
+        "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
+        "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). "
+        "No other configuration was trained for this comparison: every arm is the shipped default but for "
+        "its schedule, and nothing was tuned on these runs (the plan, below). The "
+        "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
+        "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
+        "state's in [../informative_state/README.md](../informative_state/README.md).",
+        "",
+        "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
+        "|---|---|---|---|---|---|",
+    ]
     for arm, by_seed in records.runs_in(runs_dir).items():
         for seed, run in by_seed.items():
             starts = records.starts(run)
@@ -412,14 +578,17 @@ def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
     for schedule in schedules:
         runs = [records.run_at(out / schedule / f"seed{s}") for s in seeds]
         per_seed = [records.evaluation(run, "p0")["mean"] for run in runs]
-        summary[schedule] = {m: {"mean": float(np.mean([r[m] for r in per_seed])),
-                                 "std": float(np.std([r[m] for r in per_seed]))} for m in METRICS}
+        summary[schedule] = {
+            m: {"mean": float(np.mean([r[m] for r in per_seed])), "std": float(np.std([r[m] for r in per_seed]))}
+            for m in METRICS
+        }
         status = [records.status(run) for run in runs]
         summary[schedule]["per_seed_n_hqi_gt"] = [r["n_hqi_gt"] for r in per_seed]
         experts = [evaluate_expert(run) for run in runs]
         if all(e is not None for e in experts):
-            summary[schedule]["expert"] = {m: float(np.mean([e["mean"][m] for e in experts]))
-                                           for m in ("n_hqi_gt", "first_hqi_step_gt")}
+            summary[schedule]["expert"] = {
+                m: float(np.mean([e["mean"][m] for e in experts])) for m in ("n_hqi_gt", "first_hqi_step_gt")
+            }
         summary[schedule]["train_wall_s"] = float(np.mean([s["train_wall_s"] for s in status]))
         summary[schedule]["coaching_wall_s"] = float(np.mean([s["coaching_wall_s"] for s in status]))
     return summary
@@ -447,14 +616,25 @@ def main() -> None:
         parser.error(f"--jobs must be between 1 and the {os.cpu_count()} cores, got {args.jobs}")
     for schedule in args.schedules:
         if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
-            parser.error(f"unknown schedule {schedule!r}; valid: "
-                         f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}")
-    pending = [] if args.report_only else [
-        (schedule, seed) for seed in args.seeds for schedule in args.schedules  # a packed run is a finished record
-        if not isinstance(records.run_at(args.runs / schedule / f"seed{seed}"), records.PackedRun)]
+            parser.error(
+                f"unknown schedule {schedule!r}; valid: "
+                f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}"
+            )
+    pending = (
+        []
+        if args.report_only
+        else [
+            (schedule, seed)
+            for seed in args.seeds
+            for schedule in args.schedules  # a packed run is a finished record
+            if not isinstance(records.run_at(args.runs / schedule / f"seed{seed}"), records.PackedRun)
+        ]
+    )
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:  # each job a subprocess on one thread
-        for done in [pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides,
-                                 preset["final_trials"]) for schedule, seed in pending]:
+        for done in [
+            pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides, preset["final_trials"])
+            for schedule, seed in pending
+        ]:
             done.result()
     if args.scale == "medium":  # its report: tests on seed means, once every run has finished
         args.out.mkdir(parents=True, exist_ok=True)
@@ -462,22 +642,33 @@ def main() -> None:
         return
     summary = summarise(args.runs, args.schedules, args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary},
-                                                      indent=2))
-    lines = [f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)", "",
-             "| schedule | " + " | ".join(METRICS) + " | n_hqi_gt per seed | train s (coaching s) |",
-             "|---" * (len(METRICS) + 3) + "|"]
+    (args.out / "summary.json").write_text(json.dumps({"steps": args.steps, "seeds": args.seeds, **summary}, indent=2))
+    lines = [
+        f"{args.steps} env steps on P0, seeds {args.seeds}; evaluation on P0 (10 trials x 50 steps)",
+        "",
+        "| schedule | " + " | ".join(METRICS) + " | n_hqi_gt per seed | train s (coaching s) |",
+        "|---" * (len(METRICS) + 3) + "|",
+    ]
     for schedule, values in summary.items():
-        lines.append(f"| {schedule} | " + " | ".join(f"{values[m]['mean']:.3g} +- {values[m]['std']:.2g}"
-                                                     for m in METRICS)
-                     + f" | {', '.join(f'{n:.1f}' for n in values['per_seed_n_hqi_gt'])}"
-                     + f" | {values['train_wall_s']:.0f} ({values['coaching_wall_s']:.0f}) |")
-    lines += ["", "The approximate expert policy pi(a | s, theta_hat*) of each coached run, same protocol on P0 "
-              "(mean over seeds):", "", "| schedule | expert n_hqi_gt | expert first_hqi_step_gt |", "|---|---|---|"]
+        lines.append(
+            f"| {schedule} | "
+            + " | ".join(f"{values[m]['mean']:.3g} +- {values[m]['std']:.2g}" for m in METRICS)
+            + f" | {', '.join(f'{n:.1f}' for n in values['per_seed_n_hqi_gt'])}"
+            + f" | {values['train_wall_s']:.0f} ({values['coaching_wall_s']:.0f}) |"
+        )
+    lines += [
+        "",
+        "The approximate expert policy pi(a | s, theta_hat*) of each coached run, same protocol on P0 "
+        "(mean over seeds):",
+        "",
+        "| schedule | expert n_hqi_gt | expert first_hqi_step_gt |",
+        "|---|---|---|",
+    ]
     for schedule, values in summary.items():
         if "expert" in values:
-            lines.append(f"| {schedule} | {values['expert']['n_hqi_gt']:.3g} | "
-                         f"{values['expert']['first_hqi_step_gt']:.3g} |")
+            lines.append(
+                f"| {schedule} | {values['expert']['n_hqi_gt']:.3g} | {values['expert']['first_hqi_step_gt']:.3g} |"
+            )
     (args.out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

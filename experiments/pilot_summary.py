@@ -43,20 +43,23 @@ def _has_metrics(run: records.Run) -> bool:
     return True
 
 
-def plot_comparison(group_a: list[records.Run], group_b: list[records.Run], labels: tuple[str, str], out: Path,
-                    comparison: dict) -> None:
+def plot_comparison(
+    group_a: list[records.Run], group_b: list[records.Run], labels: tuple[str, str], out: Path, comparison: dict
+) -> None:
     """Training reward per 10k window and 50-trial HQI figures per run, the two groups side by side.
 
     ``comparison``: ``compare``'s result for the two groups (its pooled means are the dashed lines).
     """
     phantom = comparison["phantom"]
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (curve, hqi, first) = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [2, 1, 1]})
-    for index, (group, label, colour, offset) in enumerate(((group_a, labels[0], "tab:blue", -0.15),
-                                                            (group_b, labels[1], "tab:grey", 0.15))):
+    for index, (group, label, colour, offset) in enumerate(
+        ((group_a, labels[0], "tab:blue", -0.15), (group_b, labels[1], "tab:grey", 0.15))
+    ):
         summaries = [summarise_run(run, phantom) for run in group]
         windows = np.array([s["reward_windows"] for s in summaries])
         centres = (np.arange(windows.shape[1]) + 0.5) * WINDOW / 1000
@@ -70,7 +73,9 @@ def plot_comparison(group_a: list[records.Run], group_b: list[records.Run], labe
         first.axhline(comparison["first_hqi_step_gt"]["pooled_mean"][index], color=colour, ls="--", lw=1)
     curve.set(xlabel="env steps (k)", ylabel="normalised training reward", title="training reward per 10k steps")
     curve.legend(fontsize=8)
-    hqi.set(xlabel="run (seed order)", ylabel="HQIs per trial", title=f"{phantom.upper()} HQIs, 50 trials (dashed: pooled)")
+    hqi.set(
+        xlabel="run (seed order)", ylabel="HQIs per trial", title=f"{phantom.upper()} HQIs, 50 trials (dashed: pooled)"
+    )
     first.set(xlabel="run (seed order)", ylabel="step", title=f"{phantom.upper()} first HQI step (51: none)")
     for axis in (hqi, first):
         axis.set_xticks(np.arange(max(len(group_a), len(group_b))))
@@ -81,18 +86,34 @@ def plot_comparison(group_a: list[records.Run], group_b: list[records.Run], labe
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="*", type=Path,
-                        help="run directories holding metrics.csv, or RECORD/runs/<arm>/seed<k> of a packed record")
-    parser.add_argument("--compare", nargs=2, metavar=("A_RUNS", "B_RUNS"),
-                        help="two comma-separated groups of runs with eval_<phantom>_50trials.json")
-    parser.add_argument("--phantom", choices=("p0", "p1"), default="p0",
-                        help="whose 50-trial evaluation to read: eval_<phantom>_50trials.json")
-    parser.add_argument("--permutations", type=int, default=9999,
-                        help="resamples of the permutation test (exact when the seed assignments are fewer) and "
-                             "of the bootstrap")
+    parser.add_argument(
+        "runs",
+        nargs="*",
+        type=Path,
+        help="run directories holding metrics.csv, or RECORD/runs/<arm>/seed<k> of a packed record",
+    )
+    parser.add_argument(
+        "--compare",
+        nargs=2,
+        metavar=("A_RUNS", "B_RUNS"),
+        help="two comma-separated groups of runs with eval_<phantom>_50trials.json",
+    )
+    parser.add_argument(
+        "--phantom",
+        choices=("p0", "p1"),
+        default="p0",
+        help="whose 50-trial evaluation to read: eval_<phantom>_50trials.json",
+    )
+    parser.add_argument(
+        "--permutations",
+        type=int,
+        default=9999,
+        help="resamples of the permutation test (exact when the seed assignments are fewer) and of the bootstrap",
+    )
     parser.add_argument("--plot", type=Path, help="with --compare: write the two groups' figure to this .png")
-    parser.add_argument("--labels", nargs=2, default=("A", "B"), metavar=("A_NAME", "B_NAME"),
-                        help="the groups' names in the figure")
+    parser.add_argument(
+        "--labels", nargs=2, default=("A", "B"), metavar=("A_NAME", "B_NAME"), help="the groups' names in the figure"
+    )
     args = parser.parse_args(argv)
     if not args.runs and not args.compare:
         parser.error("give run directories, or --compare A_RUNS B_RUNS")

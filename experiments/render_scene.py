@@ -19,8 +19,9 @@ import numpy as np
 from rus_coach.sim import ACTION_LIMITS, PHANTOMS, get_phantom, ground_truth_quality
 from rus_coach.envs import make_env
 
-_COLOURS = np.array([[40, 40, 40], [60, 60, 160], [60, 130, 220], [70, 200, 230], [110, 220, 120], [40, 170, 40]],
-                    dtype=np.uint8)  # BGR per quality 0..5
+_COLOURS = np.array(
+    [[40, 40, 40], [60, 60, 160], [60, 130, 220], [70, 200, 230], [110, 220, 120], [40, 170, 40]], dtype=np.uint8
+)  # BGR per quality 0..5
 
 
 def quality_panel(phantom_name: str, axes: tuple[int, int], size: int = 220) -> np.ndarray:
@@ -37,14 +38,24 @@ def quality_panel(phantom_name: str, axes: tuple[int, int], size: int = 220) -> 
     img = _COLOURS[q]
     names = ["x", "y", "roll", "pitch", "yaw", "fz"]
     canvas = cv2.copyMakeBorder(img, 28, 22, 8, 8, cv2.BORDER_CONSTANT, value=(255, 255, 255))
-    cv2.putText(canvas, f"{phantom_name.upper()}: {names[a]} (horiz.) vs {names[b]}", (8, 19),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(
+        canvas,
+        f"{phantom_name.upper()}: {names[a]} (horiz.) vs {names[b]}",
+        (8, 19),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45,
+        (0, 0, 0),
+        1,
+        cv2.LINE_AA,
+    )
     return canvas
 
 
 def quality_map(out: Path) -> Path:
-    rows = [np.hstack([quality_panel(p, (0, 1)), quality_panel(p, (4, 5)), quality_panel(p, (2, 3))])
-            for p in sorted(PHANTOMS)]
+    rows = [
+        np.hstack([quality_panel(p, (0, 1)), quality_panel(p, (4, 5)), quality_panel(p, (2, 3))])
+        for p in sorted(PHANTOMS)
+    ]
     legend = np.full((30, rows[0].shape[1], 3), 255, np.uint8)
     for q in range(6):
         x = 10 + q * 110
@@ -60,8 +71,15 @@ def scanner_picture(out: Path) -> Path:
 
     frames = []
     for name in sorted(PHANTOMS):
-        env = make_env(name, batch_size=1, seed=0, action_mode="absolute", terminate_quality=None,
-                       state="ground_truth", reward_source="ground_truth")
+        env = make_env(
+            name,
+            batch_size=1,
+            seed=0,
+            action_mode="absolute",
+            terminate_quality=None,
+            state="ground_truth",
+            reward_source="ground_truth",
+        )
         env.reset()
         opt = env.phantom.optimal_pose
         action = 2 * (opt - ACTION_LIMITS[:, 0]) / (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) - 1
@@ -73,8 +91,16 @@ def scanner_picture(out: Path) -> Path:
             renderer.update_scene(cell.data, camera="overview")
             rgb = renderer.render()
         frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-        cv2.putText(frame, f"{name.upper()}  fz = {cell.contact_force():.1f} N", (10, 24),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(
+            frame,
+            f"{name.upper()}  fz = {cell.contact_force():.1f} N",
+            (10, 24),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.6,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
         frames.append(frame)
     path = out / "scanner.png"
     cv2.imwrite(str(path), np.hstack(frames))

@@ -54,13 +54,21 @@ class EnvSection:
         require(self.phantom in PHANTOMS, "env.phantom", self.phantom, f"one of {sorted(PHANTOMS)}")
         positive_int("env.num_envs", self.num_envs)
         require(self.state in STATES, "env.state", self.state, f"one of {list(STATES)}")
-        require(self.reward_source in REWARD_SOURCES, "env.reward_source", self.reward_source,
-                 f"one of {list(REWARD_SOURCES)}")
+        require(
+            self.reward_source in REWARD_SOURCES,
+            "env.reward_source",
+            self.reward_source,
+            f"one of {list(REWARD_SOURCES)}",
+        )
         positive_int("env.max_episode_steps", self.max_episode_steps)
         require(isinstance(self.eta, (int, float)) and self.eta >= 0, "env.eta", self.eta, "a number >= 0")
-        require(self.terminate_quality is None or (isinstance(self.terminate_quality, int)
-                                                    and 1 <= self.terminate_quality <= Q_MAX),
-                 "env.terminate_quality", self.terminate_quality, f"null or an integer rating in 1..{Q_MAX}")
+        require(
+            self.terminate_quality is None
+            or (isinstance(self.terminate_quality, int) and 1 <= self.terminate_quality <= Q_MAX),
+            "env.terminate_quality",
+            self.terminate_quality,
+            f"null or an integer rating in 1..{Q_MAX}",
+        )
 
 
 NETWORK_SECTIONS = ("actor", "critic")
@@ -69,13 +77,18 @@ NETWORK_SECTIONS = ("actor", "critic")
 
 def network_section(key: str, section) -> None:
     """Check an ``agent.actor`` / ``agent.critic`` section: a dict whose ``_target_`` names an importable callable."""
-    require(isinstance(section, dict) and isinstance(section.get("_target_"), str), key, section,
-            "a mapping with a '_target_' naming a factory or class (and its keyword arguments)")
+    require(
+        isinstance(section, dict) and isinstance(section.get("_target_"), str),
+        key,
+        section,
+        "a mapping with a '_target_' naming a factory or class (and its keyword arguments)",
+    )
     try:
         factory = get_object(section["_target_"])
     except Exception as error:  # its import failed: the reason, in one line
-        raise ConfigError(f"{key}._target_={section['_target_']!r} cannot be imported: "
-                          f"{str(error).splitlines()[0]}") from None
+        raise ConfigError(
+            f"{key}._target_={section['_target_']!r} cannot be imported: {str(error).splitlines()[0]}"
+        ) from None
     require(callable(factory), f"{key}._target_", section["_target_"], "a callable (a factory or a class)")
 
 
@@ -83,12 +96,18 @@ def network_section(key: str, section) -> None:
 class AgentSection:
     """SAC actor and critics."""
 
-    actor: dict[str, Any] = field(default_factory=lambda: {"_target_": "rus_coach.networks.tanh_normal_actor",
-                                                           "hidden_sizes": [256, 256]})
+    actor: dict[str, Any] = field(
+        default_factory=lambda: {"_target_": "rus_coach.networks.tanh_normal_actor", "hidden_sizes": [256, 256]}
+    )
     """The actor: ``_target_`` (a factory called with ``action_spec`` and this section's other keys) and its
     arguments (rus_coach/networks.py; default: a 256-256 ReLU MLP to a tanh-Normal, standard SAC)."""
-    critic: dict[str, Any] = field(default_factory=lambda: {"_target_": "rus_coach.networks.mlp_critic",
-                                                            "hidden_sizes": [256, 256], "layer_norm": True})
+    critic: dict[str, Any] = field(
+        default_factory=lambda: {
+            "_target_": "rus_coach.networks.mlp_critic",
+            "hidden_sizes": [256, 256],
+            "layer_norm": True,
+        }
+    )
     """Each Q network: ``_target_`` and its arguments (default: a 256-256 ReLU MLP with LayerNorm, as in RLPD:
     bounds Q off the data; the paper does not say; measured in benchmarks/results/informative_state/)."""
     gamma: float = 0.99
@@ -103,8 +122,11 @@ class AgentSection:
     @classmethod
     def of_widths(cls, *hidden: int, layer_norm: bool = True, **fields) -> "AgentSection":
         """The section with the default networks at ``hidden`` widths (small networks for tests and examples)."""
-        return cls(actor={**cls().actor, "hidden_sizes": list(hidden)},
-                   critic={**cls().critic, "hidden_sizes": list(hidden), "layer_norm": layer_norm}, **fields)
+        return cls(
+            actor={**cls().actor, "hidden_sizes": list(hidden)},
+            critic={**cls().critic, "hidden_sizes": list(hidden), "layer_norm": layer_norm},
+            **fields,
+        )
 
     def __post_init__(self) -> None:
         for name in NETWORK_SECTIONS:
@@ -130,7 +152,8 @@ class CollectorSection:
 
 @dataclass
 class ReplayBufferSection:
-    """Replay buffer (``TensorDictReplayBuffer`` on a ``LazyTensorStorage``: ``rus_coach.storage.replay_storage.GatherStorage``)."""
+    """Replay buffer (``TensorDictReplayBuffer`` on a ``LazyTensorStorage``:
+    ``rus_coach.storage.replay_storage.GatherStorage``)."""
 
     size: int = 200_000
     """Capacity in transitions (the whole 200k-step run)."""
@@ -163,8 +186,12 @@ class OptimSection:
     def __post_init__(self) -> None:
         require(self.lr > 0, "optim.lr", self.lr, "a number > 0")
         require(self.utd_ratio > 0, "optim.utd_ratio", self.utd_ratio, "a number > 0")
-        require(0.0 < self.target_update_polyak < 1.0, "optim.target_update_polyak", self.target_update_polyak,
-                 "a number in (0, 1)")
+        require(
+            0.0 < self.target_update_polyak < 1.0,
+            "optim.target_update_polyak",
+            self.target_update_polyak,
+            "a number in (0, 1)",
+        )
         require(self.max_grad_norm > 0, "optim.max_grad_norm", self.max_grad_norm, "a number > 0")
         require(self.grad_clip in GRAD_CLIPS, "optim.grad_clip", self.grad_clip, " or ".join(GRAD_CLIPS))
         boolean("optim.fused_adam", self.fused_adam)
@@ -180,8 +207,12 @@ class WandbSection:
     """Project name."""
 
     def __post_init__(self) -> None:
-        require(self.mode in ("offline", "online", "disabled"), "logger.wandb.mode", self.mode,
-                 "one of ['offline', 'online', 'disabled']")
+        require(
+            self.mode in ("offline", "online", "disabled"),
+            "logger.wandb.mode",
+            self.mode,
+            "one of ['offline', 'online', 'disabled']",
+        )
 
 
 @dataclass
@@ -251,12 +282,19 @@ class TrainConfig:
         if self.num_threads is not None:
             positive_int("num_threads", self.num_threads)
         # torchrl 0.15's Collector dies with SIGFPE when each cell contributes a single step per batch
-        require(self.collector.frames_per_batch % self.env.num_envs == 0
-                 and self.collector.frames_per_batch >= 2 * self.env.num_envs, "collector.frames_per_batch",
-                 self.collector.frames_per_batch,
-                 f"a multiple of env.num_envs={self.env.num_envs} and at least {2 * self.env.num_envs}")
-        require(self.total_steps >= self.collector.frames_per_batch, "total_steps", self.total_steps,
-                 f">= collector.frames_per_batch={self.collector.frames_per_batch}")
+        require(
+            self.collector.frames_per_batch % self.env.num_envs == 0
+            and self.collector.frames_per_batch >= 2 * self.env.num_envs,
+            "collector.frames_per_batch",
+            self.collector.frames_per_batch,
+            f"a multiple of env.num_envs={self.env.num_envs} and at least {2 * self.env.num_envs}",
+        )
+        require(
+            self.total_steps >= self.collector.frames_per_batch,
+            "total_steps",
+            self.total_steps,
+            f">= collector.frames_per_batch={self.collector.frames_per_batch}",
+        )
 
 
 def run_warnings(cfg: TrainConfig) -> list[str]:
@@ -264,16 +302,21 @@ def run_warnings(cfg: TrainConfig) -> list[str]:
     work: a run that cannot train should not look like a result)."""
     found = []
     if cfg.total_steps <= cfg.collector.init_random_frames:
-        found.append(f"total_steps={cfg.total_steps} <= collector.init_random_frames="
-                     f"{cfg.collector.init_random_frames}: the whole run is random warm-up, no gradient update")
+        found.append(
+            f"total_steps={cfg.total_steps} <= collector.init_random_frames="
+            f"{cfg.collector.init_random_frames}: the whole run is random warm-up, no gradient update"
+        )
     if cfg.coaching.every > cfg.total_steps:
-        found.append(f"coaching.every={cfg.coaching.every} > total_steps={cfg.total_steps}: no coaching session "
-                     "will happen")
+        found.append(
+            f"coaching.every={cfg.coaching.every} > total_steps={cfg.total_steps}: no coaching session will happen"
+        )
     batch = cfg.collector.frames_per_batch
     if cfg.total_steps % batch:
         collected = -(-cfg.total_steps // batch) * batch
-        found.append(f"total_steps={cfg.total_steps} is not a whole number of collections of "
-                     f"collector.frames_per_batch={batch}: the run collects {collected} env steps")
+        found.append(
+            f"total_steps={cfg.total_steps} is not a whole number of collections of "
+            f"collector.frames_per_batch={batch}: the run collects {collected} env steps"
+        )
     return found
 
 
@@ -292,9 +335,11 @@ def saved_config(payload: dict) -> TrainConfig:
     config = dict(payload["config"])
     schedule = config.pop("schedule", None)
     if schedule and schedule.get("every"):
-        raise ConfigError(f"schedule={schedule} is not allowed: this checkpoint was coached under the 'schedule' "
-                          f"section of commit 4f627d8 and earlier; read it with that version (the pilot runs: git "
-                          f"checkout {PILOT_RECORDS_TAG}), or retrain with coaching.* (conf/coaching/)")
+        raise ConfigError(
+            f"schedule={schedule} is not allowed: this checkpoint was coached under the 'schedule' "
+            f"section of commit 4f627d8 and earlier; read it with that version (the pilot runs: git "
+            f"checkout {PILOT_RECORDS_TAG}), or retrain with coaching.* (conf/coaching/)"
+        )
     merged = OmegaConf.merge(OmegaConf.structured(TrainConfig), config)
     for name in NETWORK_SECTIONS:  # a network's arguments are its own: the saved section replaces the default's
         if name in config.get("agent", {}):

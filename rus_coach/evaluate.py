@@ -47,8 +47,14 @@ def orientation_error(pose: np.ndarray, optimum: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
-def trial_metrics(quality_gt: np.ndarray, quality_pred: np.ndarray, reward: np.ndarray, probe_pose: np.ndarray,
-                  force: np.ndarray, optimum: np.ndarray) -> dict[str, np.ndarray]:
+def trial_metrics(
+    quality_gt: np.ndarray,
+    quality_pred: np.ndarray,
+    reward: np.ndarray,
+    probe_pose: np.ndarray,
+    force: np.ndarray,
+    optimum: np.ndarray,
+) -> dict[str, np.ndarray]:
     """Table I metrics per trial from step records [trials, steps] (probe_pose [trials, steps, 6])."""
     trials, steps = quality_gt.shape
 
@@ -88,15 +94,33 @@ class EvaluationProtocol:
     Arguments: those of :func:`evaluate_policy`.
     """
 
-    def __init__(self, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
-                 state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
-                 quality_checkpoint: str | None = None, env=None) -> None:
+    def __init__(
+        self,
+        phantom: str,
+        *,
+        trials: int = 10,
+        steps: int = 50,
+        eval_seed: int = EVAL_SEED,
+        state: str = "quality_features",
+        reward_source: str = "predicted",
+        eta: float = 10.0,
+        quality_checkpoint: str | None = None,
+        env=None,
+    ) -> None:
         if env is not None:
             state, reward_source, eta = env.state, env.reward_source, env.eta
         self.phantom, self.trials, self.steps, self.eval_seed = phantom, trials, steps, eval_seed
-        self.env = make_env(phantom, batch_size=trials, seed=eval_seed, state=state, reward_source=reward_source,
-                            eta=eta, terminate_quality=None, max_episode_steps=steps,
-                            quality_checkpoint=quality_checkpoint)
+        self.env = make_env(
+            phantom,
+            batch_size=trials,
+            seed=eval_seed,
+            state=state,
+            reward_source=reward_source,
+            eta=eta,
+            terminate_quality=None,
+            max_episode_steps=steps,
+            quality_checkpoint=quality_checkpoint,
+        )
         self._seeded = self.env.rng_state()  # the generator as seeded: every call's initial poses
 
     def __call__(self, policy) -> dict:
@@ -107,24 +131,53 @@ class EvaluationProtocol:
         nxt = rollout["next"]
         quality_gt = nxt["quality_gt"][..., 0].numpy()
         quality_pred = nxt["quality"][..., 0].numpy() if "quality" in nxt.keys() else quality_gt
-        per_trial = trial_metrics(quality_gt, quality_pred, nxt["reward"][..., 0].numpy(),
-                                  nxt["probe_pose"].double().numpy(), nxt["force"][..., 0].double().numpy(),
-                                  get_phantom(self.phantom).optimal_pose)
-        return {"phantom": self.phantom, "trials_n": self.trials, "steps": self.steps, "eval_seed": self.eval_seed,
-                "first_hqi_when_none": self.steps + 1, **summarise(per_trial)}
+        per_trial = trial_metrics(
+            quality_gt,
+            quality_pred,
+            nxt["reward"][..., 0].numpy(),
+            nxt["probe_pose"].double().numpy(),
+            nxt["force"][..., 0].double().numpy(),
+            get_phantom(self.phantom).optimal_pose,
+        )
+        return {
+            "phantom": self.phantom,
+            "trials_n": self.trials,
+            "steps": self.steps,
+            "eval_seed": self.eval_seed,
+            "first_hqi_when_none": self.steps + 1,
+            **summarise(per_trial),
+        }
 
 
-def evaluate_policy(policy, phantom: str, *, trials: int = 10, steps: int = 50, eval_seed: int = EVAL_SEED,
-                    state: str = "quality_features", reward_source: str = "predicted", eta: float = 10.0,
-                    quality_checkpoint: str | None = None, env=None) -> dict:
+def evaluate_policy(
+    policy,
+    phantom: str,
+    *,
+    trials: int = 10,
+    steps: int = 50,
+    eval_seed: int = EVAL_SEED,
+    state: str = "quality_features",
+    reward_source: str = "predicted",
+    eta: float = 10.0,
+    quality_checkpoint: str | None = None,
+    env=None,
+) -> dict:
     """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary.
 
     ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one).
     ``env``: a training config's env section, whose state, reward source and eta replace the three arguments
     (a run's policies are judged under the state and reward they were trained with)."""
-    return EvaluationProtocol(phantom, trials=trials, steps=steps, eval_seed=eval_seed, state=state,
-                              reward_source=reward_source, eta=eta, quality_checkpoint=quality_checkpoint,
-                              env=env)(policy)
+    return EvaluationProtocol(
+        phantom,
+        trials=trials,
+        steps=steps,
+        eval_seed=eval_seed,
+        state=state,
+        reward_source=reward_source,
+        eta=eta,
+        quality_checkpoint=quality_checkpoint,
+        env=env,
+    )(policy)
 
 
 def policy_from_checkpoint(payload: dict):
@@ -176,23 +229,34 @@ def main(argv: list[str] | None = None) -> None:
     from omegaconf import OmegaConf
 
     argv = sys.argv[1:] if argv is None else argv
-    exit_with_help(lambda: config_help("python -m rus_coach.evaluate checkpoint=PATH [KEY=VALUE ...]",
-                                       "The paper's evaluation protocol (Table I) of a trained policy on one "
-                                       "phantom: per-trial metrics, their mean and standard deviation, as JSON "
-                                       "(rus_coach/evaluate.py documents each metric).", EvaluateConfig), argv)
+    exit_with_help(
+        lambda: config_help(
+            "python -m rus_coach.evaluate checkpoint=PATH [KEY=VALUE ...]",
+            "The paper's evaluation protocol (Table I) of a trained policy on one "
+            "phantom: per-trial metrics, their mean and standard deviation, as JSON "
+            "(rus_coach/evaluate.py documents each metric).",
+            EvaluateConfig,
+        ),
+        argv,
+    )
     try:
-        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(EvaluateConfig),
-                                                  OmegaConf.from_dotlist(argv)))
+        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(EvaluateConfig), OmegaConf.from_dotlist(argv)))
     except Exception as error:
         raise SystemExit(f"invalid evaluation arguments: {error}") from None
     try:
         policy, train_cfg = load_policy(cfg.checkpoint)
     except (CheckpointError, ConfigError, FileNotFoundError) as error:  # missing, corrupt, foreign or of an older
         raise SystemExit(f"invalid evaluation arguments: {error}") from None  # version: one line naming why
-    result = evaluate_policy(policy, cfg.env, trials=cfg.trials, steps=cfg.steps,
-                             eval_seed=train_cfg["eval_seed"] if cfg.eval_seed is None else cfg.eval_seed,
-                             state=train_cfg["env"]["state"], reward_source=train_cfg["env"]["reward_source"],
-                             eta=train_cfg["env"]["eta"])
+    result = evaluate_policy(
+        policy,
+        cfg.env,
+        trials=cfg.trials,
+        steps=cfg.steps,
+        eval_seed=train_cfg["eval_seed"] if cfg.eval_seed is None else cfg.eval_seed,
+        state=train_cfg["env"]["state"],
+        reward_source=train_cfg["env"]["reward_source"],
+        eta=train_cfg["env"]["eta"],
+    )
     out = Path(cfg.out) if cfg.out else Path(cfg.checkpoint).parent / f"eval_{cfg.env}.json"
     out.write_text(json.dumps(result, indent=2))
     mean, std = result["mean"], result["std"]

@@ -30,26 +30,37 @@ def tanh_normal_policy(module: nn.Module, action_spec) -> ProbabilisticActor:
     """``module`` (observation -> (loc, scale)) as a tanh-Normal actor within ``action_spec``'s bounds."""
     return ProbabilisticActor(
         TensorDictModule(module, in_keys=[OBSERVATION], out_keys=["loc", "scale"]),
-        in_keys=["loc", "scale"], spec=action_spec, distribution_class=TanhNormal,
+        in_keys=["loc", "scale"],
+        spec=action_spec,
+        distribution_class=TanhNormal,
         distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
-        return_log_prob=False, default_interaction_type="random")
+        return_log_prob=False,
+        default_interaction_type="random",
+    )
 
 
-def tanh_normal_actor(action_spec, hidden_sizes: Sequence[int] = (256, 256), min_scale: float = 1e-4
-                      ) -> ProbabilisticActor:
+def tanh_normal_actor(
+    action_spec, hidden_sizes: Sequence[int] = (256, 256), min_scale: float = 1e-4
+) -> ProbabilisticActor:
     """pi(a | s): an MLP (ReLU) to the pre-tanh Normal's (loc, scale), scale = softplus + ``min_scale``."""
-    net = nn.Sequential(MLP(num_cells=list(hidden_sizes), out_features=2 * action_spec.shape[-1],
-                            activation_class=nn.ReLU),
-                        NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=min_scale))
+    net = nn.Sequential(
+        MLP(num_cells=list(hidden_sizes), out_features=2 * action_spec.shape[-1], activation_class=nn.ReLU),
+        NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=min_scale),
+    )
     return tanh_normal_policy(net, action_spec)
 
 
 def mlp_critic(hidden_sizes: Sequence[int] = (256, 256), layer_norm: bool = True) -> ValueOperator:
     """Q(s, a): an MLP (ReLU) on [observation, action]; ``layer_norm``: Linear -> LayerNorm -> ReLU per layer."""
-    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h} for h in hidden_sizes]} \
-        if layer_norm else {}
-    return ValueOperator(MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=nn.ReLU, **norm),
-                         in_keys=[OBSERVATION, ACTION])
+    norm = (
+        {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h} for h in hidden_sizes]}
+        if layer_norm
+        else {}
+    )
+    return ValueOperator(
+        MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=nn.ReLU, **norm),
+        in_keys=[OBSERVATION, ACTION],
+    )
 
 
 def as_actor(network, action_spec) -> ProbabilisticActor:
@@ -58,8 +69,10 @@ def as_actor(network, action_spec) -> ProbabilisticActor:
         return network
     if isinstance(network, nn.Module):
         return tanh_normal_policy(network, action_spec)
-    raise TypeError(f"agent.actor built a {type(network).__name__}: expected a ProbabilisticActor or an nn.Module "
-                    "from the observation to (loc, scale)")
+    raise TypeError(
+        f"agent.actor built a {type(network).__name__}: expected a ProbabilisticActor or an nn.Module "
+        "from the observation to (loc, scale)"
+    )
 
 
 def as_critic(network) -> TensorDictModuleBase:
@@ -69,5 +82,7 @@ def as_critic(network) -> TensorDictModuleBase:
         return network
     if isinstance(network, nn.Module):
         return ValueOperator(network, in_keys=[OBSERVATION, ACTION])
-    raise TypeError(f"agent.critic built a {type(network).__name__}: expected a TensorDictModule or an nn.Module "
-                    "of (observation, action)")
+    raise TypeError(
+        f"agent.critic built a {type(network).__name__}: expected a TensorDictModule or an nn.Module "
+        "of (observation, action)"
+    )

@@ -45,9 +45,16 @@ def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 
     """
     from rus_coach.envs import make_env
 
-    env = make_env(phantom, batch_size=1, seed=cfg.eval_seed, state=cfg.env.state,
-                   reward_source=cfg.env.reward_source, eta=cfg.env.eta, terminate_quality=None,
-                   max_episode_steps=steps)
+    env = make_env(
+        phantom,
+        batch_size=1,
+        seed=cfg.eval_seed,
+        state=cfg.env.state,
+        reward_source=cfg.env.reward_source,
+        eta=cfg.env.eta,
+        terminate_quality=None,
+        max_episode_steps=steps,
+    )
     cell = env.physics(0)
     renderer = None
     try:
@@ -79,18 +86,29 @@ def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 
     return path
 
 
-UNITS = {"n_hqi_gt": "images", "n_hqi_pred": "images", "first_hqi_step_gt": "step", "first_hqi_step_pred": "step",
-         "err_p": "m", "err_o": "rad", "err_f": "N"}
+UNITS = {
+    "n_hqi_gt": "images",
+    "n_hqi_pred": "images",
+    "first_hqi_step_gt": "step",
+    "first_hqi_step_pred": "step",
+    "err_p": "m",
+    "err_o": "rad",
+    "err_f": "N",
+}
 """The unit of each evaluation metric (``rus_coach.evaluate.METRICS``)."""
-REFERENCE_LABELS = {"scripted": "scripted sonographer (knows the optimum: the ceiling)",
-                    "random": "random actions (the floor)",
-                    "expert": "approximate expert pi_hat (fitted to the coach's actions)"}
+REFERENCE_LABELS = {
+    "scripted": "scripted sonographer (knows the optimum: the ceiling)",
+    "random": "random actions (the floor)",
+    "expert": "approximate expert pi_hat (fitted to the coach's actions)",
+}
 
 
 def table_rows(evaluations: dict, references: dict | None = None) -> list[str]:
     """Markdown rows of mean +- std per metric: the trained policy on each phantom, then the reference policies."""
-    lines = ["| policy | phantom | " + " | ".join(f"{m} ({UNITS[m]})" for m in METRICS) + " |",
-             "|---|---" + "|---" * len(METRICS) + "|"]
+    lines = [
+        "| policy | phantom | " + " | ".join(f"{m} ({UNITS[m]})" for m in METRICS) + " |",
+        "|---|---" + "|---" * len(METRICS) + "|",
+    ]
     groups = {"trained": evaluations, **{REFERENCE_LABELS.get(k, k): v for k, v in (references or {}).items()}}
     for name, results in groups.items():
         for phantom, result in results.items():
@@ -99,25 +117,38 @@ def table_rows(evaluations: dict, references: dict | None = None) -> list[str]:
     return lines
 
 
-def write_report(run_dir: Path, cfg, rows: list[dict], evaluations: dict, policy, references: dict | None = None,
-                 status: dict | None = None) -> Path:
+def write_report(
+    run_dir: Path,
+    cfg,
+    rows: list[dict],
+    evaluations: dict,
+    policy,
+    references: dict | None = None,
+    status: dict | None = None,
+) -> Path:
     """``report.md``: what the run was (steps, updates, coaching sessions), the evaluation table with the
     reference policies' rows, the learning curve and the video."""
     run_dir = Path(run_dir)
     figure = learning_curve(rows, run_dir / "learning_curve.png", f"SAC on {cfg.env.phantom}") if rows else None
     video = evaluation_video(policy, cfg, run_dir / "evaluation.mp4") if cfg.logger.video else None
     status = status or {}
-    lines = [f"# Run report: {run_dir.name}", "",
-             f"{status.get('env_steps', cfg.total_steps)} env steps on {cfg.env.phantom} "
-             f"({cfg.collector.init_random_frames} of them random warm-up), {status.get('updates', '?')} gradient "
-             f"updates, {status.get('coaching', 'coaching not recorded')}, "
-             f"{status.get('coaching_sessions', 0)} coaching sessions; seed {cfg.seed}, state `{cfg.env.state}`, "
-             f"reward `{cfg.env.reward_source}`.", "",
-             "Evaluation (paper's protocol: deterministic policy, "
-             f"{cfg.logger.eval_trials} trials x 50 steps, initial-pose seed {cfg.eval_seed}; HQI: ground-truth "
-             "(gt) or predicted (pred) rating q >= 4; first HQI step 51 = none; errors to the phantom's optimum "
-             "at the best-reward step, position in m, orientation as a rotation angle in rad, force in N):", "",
-             *table_rows(evaluations, references), ""]
+    lines = [
+        f"# Run report: {run_dir.name}",
+        "",
+        f"{status.get('env_steps', cfg.total_steps)} env steps on {cfg.env.phantom} "
+        f"({cfg.collector.init_random_frames} of them random warm-up), {status.get('updates', '?')} gradient "
+        f"updates, {status.get('coaching', 'coaching not recorded')}, "
+        f"{status.get('coaching_sessions', 0)} coaching sessions; seed {cfg.seed}, state `{cfg.env.state}`, "
+        f"reward `{cfg.env.reward_source}`.",
+        "",
+        "Evaluation (paper's protocol: deterministic policy, "
+        f"{cfg.logger.eval_trials} trials x 50 steps, initial-pose seed {cfg.eval_seed}; HQI: ground-truth "
+        "(gt) or predicted (pred) rating q >= 4; first HQI step 51 = none; errors to the phantom's optimum "
+        "at the best-reward step, position in m, orientation as a rotation angle in rad, force in N):",
+        "",
+        *table_rows(evaluations, references),
+        "",
+    ]
     if figure:
         lines += ["![learning curve](learning_curve.png)", ""]
     if video:

@@ -52,28 +52,39 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     def judge_expert(policy) -> dict:  # the protocol in short, on the training phantom, from the expert's own seed
         nonlocal protocol
         if protocol is None:
-            protocol = EvaluationProtocol(cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed,
-                                          env=cfg.env)
+            protocol = EvaluationProtocol(
+                cfg.env.phantom, trials=short.eval_trials, eval_seed=short.eval_seed, env=cfg.env
+            )
         return protocol(policy)
 
-    return CoachingProgram(cfg.coaching, lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1,
-                                                          terminate_quality=None),
-                           expert, run_dir, cfg.seed, terminate_quality=cfg.env.terminate_quality,
-                           judge_expert=judge_expert if short.eval_trials else None)
+    return CoachingProgram(
+        cfg.coaching,
+        lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1, terminate_quality=None),
+        expert,
+        run_dir,
+        cfg.seed,
+        terminate_quality=cfg.env.terminate_quality,
+        judge_expert=judge_expert if short.eval_trials else None,
+    )
 
 
 def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
     """Uniform replay over the last ``replay_buffer.size`` transitions (sampling drawn from torch's seeded RNG;
     batches gathered by ``GatherStorage``)."""
-    return TensorDictReplayBuffer(storage=GatherStorage(cfg.replay_buffer.size),
-                                  batch_size=cfg.replay_buffer.batch_size)
+    return TensorDictReplayBuffer(
+        storage=GatherStorage(cfg.replay_buffer.size), batch_size=cfg.replay_buffer.batch_size
+    )
 
 
 def make_collector(env, policy, cfg: TrainConfig, steps_done: int) -> Collector:
     """Single-process collector over the batched env; random actions during the warm-up."""
-    return Collector(env, policy, frames_per_batch=cfg.collector.frames_per_batch,
-                     total_frames=cfg.total_steps - steps_done,
-                     init_random_frames=max(cfg.collector.init_random_frames - steps_done, 0))
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=cfg.collector.frames_per_batch,
+        total_frames=cfg.total_steps - steps_done,
+        init_random_frames=max(cfg.collector.init_random_frames - steps_done, 0),
+    )
 
 
 class EpisodeTracker:
@@ -120,11 +131,16 @@ class MetricsWindow:
     def row(self, counters: dict, finished_episodes: list[float]) -> dict[str, float]:
         """The window's ``metrics.csv`` row (rewards, HQI rates, mean losses, env-steps/s)."""
         elapsed = time.perf_counter() - self.start
-        row = {"env_steps": counters["env_steps"], "updates": counters["updates"], "episodes": counters["episodes"],
-               "episode_reward": float(np.mean(finished_episodes)) if finished_episodes else float("nan"),
-               "normalized_avg_reward": float(np.mean(self.rewards)) / self.max_reward,
-               "hqi_rate": float(np.mean(self.hqi)), "hqi_rate_gt": float(np.mean(self.hqi_gt)),
-               "fps": (counters["env_steps"] - self.steps) / max(elapsed, 1e-9)}
+        row = {
+            "env_steps": counters["env_steps"],
+            "updates": counters["updates"],
+            "episodes": counters["episodes"],
+            "episode_reward": float(np.mean(finished_episodes)) if finished_episodes else float("nan"),
+            "normalized_avg_reward": float(np.mean(self.rewards)) / self.max_reward,
+            "hqi_rate": float(np.mean(self.hqi)),
+            "hqi_rate_gt": float(np.mean(self.hqi_gt)),
+            "fps": (counters["env_steps"] - self.steps) / max(elapsed, 1e-9),
+        }
         if self.losses:
             for key in self.losses[0]:
                 row[key] = float(np.mean([entry[key] for entry in self.losses]))
@@ -136,14 +152,21 @@ class MetricsWindow:
     def state_dict(self) -> dict:
         """The window as a checkpoint keeps it: a resumed run's next row averages the same steps as it would have
         without the resume (its wall time so far kept, not a clock reading)."""
-        return {"steps": self.steps, "elapsed_s": time.perf_counter() - self.start,
-                **{name: list(getattr(self, name)) for name in WINDOW_LISTS}}
+        return {
+            "steps": self.steps,
+            "elapsed_s": time.perf_counter() - self.start,
+            **{name: list(getattr(self, name)) for name in WINDOW_LISTS},
+        }
 
     @classmethod
     def from_state(cls, state: dict, max_reward: float) -> MetricsWindow:
         """The window of a checkpoint's :meth:`state_dict`, its clock going on from the wall time it held."""
-        return cls(state["steps"], max_reward, start=time.perf_counter() - state["elapsed_s"],
-                   **{name: list(state[name]) for name in WINDOW_LISTS})
+        return cls(
+            state["steps"],
+            max_reward,
+            start=time.perf_counter() - state["elapsed_s"],
+            **{name: list(state[name]) for name in WINDOW_LISTS},
+        )
 
 
 WINDOW_LISTS = ("rewards", "hqi", "hqi_gt", "losses", "coach_losses")
@@ -157,8 +180,18 @@ class Run:
     checkpoint (networks, optimisers, buffers, random states, counters, coaching).
     """
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, env, actor, loss, target_updater, optimizers: dict,
-                 replay: TensorDictReplayBuffer, coaching) -> None:
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: Path,
+        env,
+        actor,
+        loss,
+        target_updater,
+        optimizers: dict,
+        replay: TensorDictReplayBuffer,
+        coaching,
+    ) -> None:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.env, self.actor, self.loss, self.target_updater = env, actor, loss, target_updater
         self.optimizers, self.replay, self.coaching = optimizers, replay, coaching
@@ -171,7 +204,8 @@ class Run:
 
     @classmethod
     def from_config(cls, cfg: TrainConfig, run_dir: Path, resume: dict | None = None) -> "Run":
-        """Seed everything from ``cfg.seed``, build the run (continued from the checkpoint ``resume``) and its logger."""
+        """Seed everything from ``cfg.seed``, build the run (continued from the checkpoint ``resume``) and its
+        logger."""
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)
         env = make_train_env(cfg)
@@ -214,8 +248,14 @@ class Run:
     def update(self, batch: TensorDict) -> dict[str, float]:
         """One gradient step on ``batch`` (all ``loss_*`` terms); returns its logged values."""
         self.counters["updates"] += 1
-        return gradient_step(self.loss, self.optimizers, self.target_updater, batch.to(self.cfg.device),
-                             self.cfg.optim.max_grad_norm, joint_clip=self.cfg.optim.grad_clip == "joint")
+        return gradient_step(
+            self.loss,
+            self.optimizers,
+            self.target_updater,
+            batch.to(self.cfg.device),
+            self.cfg.optim.max_grad_norm,
+            joint_clip=self.cfg.optim.grad_clip == "joint",
+        )
 
     def sac_batch(self) -> TensorDict:
         """A batch from R as the SAC update sees it (coaching's ``sac_batch``: eq. 6 once coaching has started)."""
@@ -223,18 +263,27 @@ class Run:
 
     def coaching_session(self) -> dict[str, float]:
         """One coaching session now; its ``coaching.csv`` row."""
-        return {"env_steps": self.counters["env_steps"], **self.coaching.session(self.actor, self.counters["env_steps"])}
+        return {
+            "env_steps": self.counters["env_steps"],
+            **self.coaching.session(self.actor, self.counters["env_steps"]),
+        }
 
     # ------------------------------------------------------------------ checkpoint
     def state_dict(self, finished: bool = False) -> dict:
         """The whole checkpoint (``rus_coach.storage.checkpoint.save_checkpoint`` writes it atomically)."""
         self.counters["phase_s"] = self.timer.totals
-        return {"config": self.config, "actor": self.actor.state_dict(), "loss": self.loss.state_dict(),
-                "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
-                "replay_buffer": buffer_contents(self.replay),
-                "rng": {"torch": torch.get_rng_state(), "env": self.env.rng_state()},
-                "counters": self.counters, "logger_rows": self.logger.positions() if self.logger else {},
-                "finished": finished, "coaching": self.coaching.state_dict()}
+        return {
+            "config": self.config,
+            "actor": self.actor.state_dict(),
+            "loss": self.loss.state_dict(),
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
+            "replay_buffer": buffer_contents(self.replay),
+            "rng": {"torch": torch.get_rng_state(), "env": self.env.rng_state()},
+            "counters": self.counters,
+            "logger_rows": self.logger.positions() if self.logger else {},
+            "finished": finished,
+            "coaching": self.coaching.state_dict(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         """Continue from a :meth:`state_dict` of the same config."""

@@ -38,8 +38,10 @@ def log_to_file(run_dir: Path) -> Path:
     for handler in [h for h in package.handlers if getattr(h, "rus_coach_run_log", False)]:
         package.removeHandler(handler)
         handler.close()
-    if not any(isinstance(h, logging.FileHandler) and Path(h.baseFilename).resolve() == path
-               for h in logging.getLogger().handlers):
+    if not any(
+        isinstance(h, logging.FileHandler) and Path(h.baseFilename).resolve() == path
+        for h in logging.getLogger().handlers
+    ):
         handler = logging.FileHandler(path, mode="a")
         handler.setFormatter(logging.Formatter(LOG_FORMAT))
         handler.rus_coach_run_log = True
@@ -65,9 +67,10 @@ def _number(text: str) -> int | float:
 
 
 def write_config(run_dir: Path, cfg, code: dict | None = None) -> Path:
-    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``, with ``code`` (``rus_coach.runtime.provenance``: the
-    commits the run ran under) as a ``code`` block beside the config's fields; a resumed run's ``resume`` folder
-    is written relative to the run folder, so that records hold no absolute paths."""
+    """Write ``cfg`` (a ``TrainConfig``) as the run's ``config.yaml``, with ``code``
+    (``rus_coach.runtime.provenance``: the commits the run ran under) as a ``code`` block beside the config's
+    fields; a resumed run's ``resume`` folder is written relative to the run folder, so that records hold no
+    absolute paths."""
     resolved = OmegaConf.structured(cfg)
     if cfg.resume not in (None, "auto"):
         resolved.resume = os.path.relpath(cfg.resume, run_dir)
@@ -108,19 +111,28 @@ class RunLogger:
         resume_rows: rows per table to keep from before a resume ({"metrics": n, "coaching": m}).
     """
 
-    def __init__(self, run_dir: Path, config: LoggerSection, run_config: dict,
-                 resume_rows: dict[str, int] | None = None) -> None:
+    def __init__(
+        self, run_dir: Path, config: LoggerSection, run_config: dict, resume_rows: dict[str, int] | None = None
+    ) -> None:
         keep = resume_rows or {}
         resuming = resume_rows is not None
-        self.tables = {name: CsvTable(Path(run_dir) / f"{name}.csv", keep.get(name, 0) if resuming else None)
-                       for name in ("metrics", "coaching")}
+        self.tables = {
+            name: CsvTable(Path(run_dir) / f"{name}.csv", keep.get(name, 0) if resuming else None)
+            for name in ("metrics", "coaching")
+        }
         self._wandb = None
         if config.wandb.mode != "disabled":
             import wandb
 
-            self._wandb = wandb.init(project=config.wandb.project, mode=config.wandb.mode, dir=str(run_dir),
-                                     config=run_config, reinit="finish_previous", resume="allow",
-                                     id=Path(run_dir).name.replace("/", "_"))
+            self._wandb = wandb.init(
+                project=config.wandb.project,
+                mode=config.wandb.mode,
+                dir=str(run_dir),
+                config=run_config,
+                reinit="finish_previous",
+                resume="allow",
+                id=Path(run_dir).name.replace("/", "_"),
+            )
         self._tensorboard = None
         if config.tensorboard:
             try:

@@ -70,15 +70,19 @@ def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> 
 
 
 def run_code(run_dir: Path, resuming: bool) -> dict:
-    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.runtime.provenance``): this checkout's commit and dirty
-    flag, after the commits the run was trained under before when ``resuming``; said in the log."""
+    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.runtime.provenance``): this checkout's commit
+    and dirty flag, after the commits the run was trained under before when ``resuming``; said in the log."""
     now = code_version()
     if now["commit"] is None:
-        (log.info if now["note"] == NOT_A_CHECKOUT else log.warning)("code: %s; the run records commit null",
-                                                                      now["note"])
+        (log.info if now["note"] == NOT_A_CHECKOUT else log.warning)(
+            "code: %s; the run records commit null", now["note"]
+        )
     elif now["dirty"]:
-        log.warning("code: commit %s with uncommitted changes to tracked files: the commit does not name the run's "
-                    "code exactly (config.yaml: code.dirty)", now["commit"])
+        log.warning(
+            "code: commit %s with uncommitted changes to tracked files: the commit does not name the run's "
+            "code exactly (config.yaml: code.dirty)",
+            now["commit"],
+        )
     else:
         log.info("code: commit %s", now["commit"])
     if not resuming:
@@ -86,11 +90,17 @@ def run_code(run_dir: Path, resuming: bool) -> dict:
     previous = records.code(run_dir)  # read before write_config replaces the file
     last = last_entry(previous)
     if last.get("dirty"):
-        log.warning("resuming a run last trained with uncommitted changes to commit %s: the code it was trained "
-                    "with is not known exactly", last["commit"])
+        log.warning(
+            "resuming a run last trained with uncommitted changes to commit %s: the code it was trained "
+            "with is not known exactly",
+            last["commit"],
+        )
     if None not in (last.get("commit"), now["commit"]) and last["commit"] != now["commit"]:
-        log.warning("resuming a run last trained under commit %s under commit %s (resume_other_commit=true)",
-                    last["commit"], now["commit"])
+        log.warning(
+            "resuming a run last trained under commit %s under commit %s (resume_other_commit=true)",
+            last["commit"],
+            now["commit"],
+        )
     return continued(previous, now)
 
 
@@ -115,8 +125,14 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
 
 def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload: dict | None, threads: int) -> dict:
     """Algorithm 1's loop, the final checkpoint and the evaluation of a built ``run``."""
-    log.info("%s %s: %d env steps, %s, %d thread(s)", "resuming" if resume_payload else "training",
-             portable(str(run_dir)), cfg.total_steps, coaching_summary(cfg), threads)  # records: no absolute paths
+    log.info(
+        "%s %s: %d env steps, %s, %d thread(s)",
+        "resuming" if resume_payload else "training",
+        portable(str(run_dir)),
+        cfg.total_steps,
+        coaching_summary(cfg),
+        threads,
+    )  # records: no absolute paths
     if run.training_done:  # killed after its last checkpoint: only the evaluation and report are missing
         return evaluate_and_report(run)
     counters, coaching, timer = run.counters, run.coaching, run.timer
@@ -127,14 +143,23 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
     next_log = next_multiple(counters["env_steps"], cfg.logger.log_every)
     next_checkpoint = next_multiple(counters["env_steps"], cfg.logger.checkpoint_every)
     collector = run.collector()
-    progress = tqdm(total=cfg.total_steps, initial=counters["env_steps"], unit="step", file=sys.stderr,
-                    mininterval=2.0, desc="training")
+    progress = tqdm(
+        total=cfg.total_steps,
+        initial=counters["env_steps"],
+        unit="step",
+        file=sys.stderr,
+        mininterval=2.0,
+        desc="training",
+    )
     started = time.perf_counter() - counters["wall_s"]
 
     def checkpoint(finished: bool = False) -> None:
         counters["wall_s"] = time.perf_counter() - started
-        save_checkpoint(run_dir, run.state_dict(finished) | {"metrics_window": {
-            "window": window.state_dict(), "finished_episodes": list(run.episodes.finished)}})
+        save_checkpoint(
+            run_dir,
+            run.state_dict(finished)
+            | {"metrics_window": {"window": window.state_dict(), "finished_episodes": list(run.episodes.finished)}},
+        )
 
     def log_row() -> MetricsWindow:
         """The window's row into metrics.csv and the log; returns the next window."""
@@ -142,10 +167,16 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         counters["episodes"] += len(finished_episodes)
         row = window.row(counters, finished_episodes)
         run.logger.log(row)
-        log.info("step %d: normalised reward %.4f, HQI rate %.3f, %.0f steps/s", counters["env_steps"],
-                 row["normalized_avg_reward"], row["hqi_rate"], row["fps"])
-        progress.set_postfix(fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}",
-                             hqi=f"{row['hqi_rate']:.3f}")
+        log.info(
+            "step %d: normalised reward %.4f, HQI rate %.3f, %.0f steps/s",
+            counters["env_steps"],
+            row["normalized_avg_reward"],
+            row["hqi_rate"],
+            row["fps"],
+        )
+        progress.set_postfix(
+            fps=f"{row['fps']:.0f}", reward=f"{row['normalized_avg_reward']:.3f}", hqi=f"{row['hqi_rate']:.3f}"
+        )
         return MetricsWindow(counters["env_steps"], max_reward=window.max_reward)
 
     for batch in timer.iterate(collector, "collect"):
@@ -207,16 +238,28 @@ def evaluate_and_report(run: Run) -> dict:
     """
     cfg, run_dir, counters = run.cfg, run.run_dir, run.counters
     evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
-    references = {name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
-                  for name, make in REFERENCE_POLICIES.items() if cfg.logger.eval_references}
+    references = {
+        name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
+        for name, make in REFERENCE_POLICIES.items()
+        if cfg.logger.eval_references
+    }
     if run.coaching.sessions:  # pi_hat judged on its own, beside the actor it is meant to teach
-        references["expert"] = {phantom: evaluation(run_dir, cfg, run.coaching.expert, phantom, "expert")
-                                for phantom in EVAL_PHANTOMS}
-    status = {"finished": True, "env_steps": counters["env_steps"], "updates": counters["updates"],
-              "train_wall_s": counters["wall_s"], "report": "report.md",  # relative: records hold no absolute paths
-              "coaching": coaching_summary(cfg), "coaching_every": cfg.coaching.every,
-              "coaching_sessions": run.coaching.sessions, "coaching_wall_s": run.coaching.wall_s,
-              "phase_s": run.timer.totals, "phase_shares": run.timer.shares()}
+        references["expert"] = {
+            phantom: evaluation(run_dir, cfg, run.coaching.expert, phantom, "expert") for phantom in EVAL_PHANTOMS
+        }
+    status = {
+        "finished": True,
+        "env_steps": counters["env_steps"],
+        "updates": counters["updates"],
+        "train_wall_s": counters["wall_s"],
+        "report": "report.md",  # relative: records hold no absolute paths
+        "coaching": coaching_summary(cfg),
+        "coaching_every": cfg.coaching.every,
+        "coaching_sessions": run.coaching.sessions,
+        "coaching_wall_s": run.coaching.wall_s,
+        "phase_s": run.timer.totals,
+        "phase_shares": run.timer.shares(),
+    }
     report = write_report(run_dir, cfg, run.logger.rows, evaluations, run.actor, references, status)
     run.logger.finish()
     write_json(run_dir / "status.json", status)
@@ -230,14 +273,20 @@ RESUME_FREE = ("resume", "resume_other_commit", "num_threads")
 
 def settings_changed(requested: TrainConfig, saved: TrainConfig) -> list[str]:
     """``field=saved (asked requested)`` for each dotted field a rerun asks differently from the run's own."""
+
     def flat(node, prefix=""):
         if isinstance(node, dict):
-            return {key: value for name, child in node.items() for key, value in flat(child, f"{prefix}{name}.").items()}
+            return {
+                key: value for name, child in node.items() for key, value in flat(child, f"{prefix}{name}.").items()
+            }
         return {prefix[:-1]: node}
 
     asked, own = flat(dataclasses.asdict(requested)), flat(dataclasses.asdict(saved))
-    return [f"{key}={own.get(key)!r} (asked {asked.get(key)!r})" for key in sorted(asked.keys() | own.keys())
-            if key.split(".")[0] not in RESUME_FREE and asked.get(key) != own.get(key)]
+    return [
+        f"{key}={own.get(key)!r} (asked {asked.get(key)!r})"
+        for key in sorted(asked.keys() | own.keys())
+        if key.split(".")[0] not in RESUME_FREE and asked.get(key) != own.get(key)
+    ]
 
 
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
@@ -262,9 +311,11 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     # resume=auto is a rerun of the same command: other settings would be silently ignored
     changed = settings_changed(cfg, saved) if cfg.resume == "auto" else []
     if changed:
-        raise ValueError(f"resume=auto: {run_dir} holds a run trained with other settings: {'; '.join(changed)}. "
-                         "Drop those overrides to continue it, or give the new settings a run folder of their "
-                         "own (hydra.run.dir / hydra.sweep.dir)")
+        raise ValueError(
+            f"resume=auto: {run_dir} holds a run trained with other settings: {'; '.join(changed)}. "
+            "Drop those overrides to continue it, or give the new settings a run folder of their "
+            "own (hydra.run.dir / hydra.sweep.dir)"
+        )
     if not cfg.resume_other_commit and not run_finished(run_dir):  # a finished run is only skipped
         refuse_other_commit(run_dir, "resume=auto" if cfg.resume == "auto" else "resume")
     saved.resume_other_commit = cfg.resume_other_commit  # how this start was asked, as config.yaml records it
@@ -278,9 +329,11 @@ def refuse_other_commit(run_dir: Path, how: str) -> None:
     this checkout's; a run or checkout whose commit is unknown is not stopped (a dirty tree is said in the log)."""
     recorded, current = last_entry(records.code(run_dir)).get("commit"), code_version()["commit"]
     if None not in (recorded, current) and recorded != current:
-        raise ValueError(f"{how}: {run_dir} was last trained under commit {recorded}, this checkout is at commit "
-                         f"{current}; continue it under this commit with resume_other_commit=true, or check out "
-                         f"{recorded[:12]} to continue it with the code it was trained with")
+        raise ValueError(
+            f"{how}: {run_dir} was last trained under commit {recorded}, this checkout is at commit "
+            f"{current}; continue it under this commit with resume_other_commit=true, or check out "
+            f"{recorded[:12]} to continue it with the code it was trained with"
+        )
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="train")
@@ -301,11 +354,14 @@ def main(raw) -> None:
 
 def help_text() -> str:
     """``python -m rus_coach.train --help``: its config groups and every field of ``TrainConfig``."""
-    return config_help("python -m rus_coach.train [GROUP=OPTION ...] [KEY=VALUE ...] [-m] [hydra options]",
-                       f"{TrainConfig.__doc__} Schema: rus_coach/config.py.", TrainConfig,
-                       groups_help(config_groups(CONF_DIR, "train.yaml", exclude=("quality",))),
-                       "Hydra: -m/--multirun sweeps comma-separated values (seed=0,1,2); --cfg job prints the "
-                       "composed config;\n--hydra-help lists Hydra's own options.")
+    return config_help(
+        "python -m rus_coach.train [GROUP=OPTION ...] [KEY=VALUE ...] [-m] [hydra options]",
+        f"{TrainConfig.__doc__} Schema: rus_coach/config.py.",
+        TrainConfig,
+        groups_help(config_groups(CONF_DIR, "train.yaml", exclude=("quality",))),
+        "Hydra: -m/--multirun sweeps comma-separated values (seed=0,1,2); --cfg job prints the "
+        "composed config;\n--hydra-help lists Hydra's own options.",
+    )
 
 
 if __name__ == "__main__":

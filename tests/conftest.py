@@ -25,15 +25,28 @@ from pathlib import Path  # noqa: E402
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["total_steps=96", "collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
-        "replay_buffer.batch_size=16", "agent.actor.hidden_sizes=[32,32]", "agent.critic.hidden_sizes=[32,32]",
-        "logger.log_every=16",
-        "logger.checkpoint_every=32", "logger.eval_trials=2", "logger.eval_references=false",
-        "logger.wandb.mode=disabled"]
+TINY = [
+    "total_steps=96",
+    "collector.init_random_frames=32",
+    "collector.frames_per_batch=8",
+    "env.num_envs=4",
+    "replay_buffer.batch_size=16",
+    "agent.actor.hidden_sizes=[32,32]",
+    "agent.critic.hidden_sizes=[32,32]",
+    "logger.log_every=16",
+    "logger.checkpoint_every=32",
+    "logger.eval_trials=2",
+    "logger.eval_references=false",
+    "logger.wandb.mode=disabled",
+]
 """Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials, no
 reference policies (the shared uncoached run evaluates them)."""
-COACHED = ["+schedule=every_10k", "coaching.every=48", "coaching.expert.fit_steps=10",
-           "coaching.coach.max_corrections=3"]
+COACHED = [
+    "+schedule=every_10k",
+    "coaching.every=48",
+    "coaching.expert.fit_steps=10",
+    "coaching.coach.max_corrections=3",
+]
 """A coaching session every 48 env steps (two in a tiny run), short expert fits and sessions."""
 UNCOACHED_RUN = ("logger.video=false", "seed=3", "resume=auto", "logger.eval_references=true")
 """Overrides of the shared uncoached run (``trained_run``)."""

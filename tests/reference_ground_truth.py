@@ -67,8 +67,8 @@ def reference_score(phantom: Phantom | str, pose, force) -> QualityScore:
     # --- cut of the (compressed) bladder by the imaging plane, in the ellipsoid's unit-sphere space
     centre, radii = phantom.deformed_bladder(force)
     rot = phantom.bladder.rotation
-    affine = rot[None] * radii[:, None, :]                      # M = R diag(radii): sphere -> phantom
-    normal_s = np.einsum("bji,bj->bi", affine, frame.normal)    # plane normal in sphere space (M^T n)
+    affine = rot[None] * radii[:, None, :]  # M = R diag(radii): sphere -> phantom
+    normal_s = np.einsum("bji,bj->bi", affine, frame.normal)  # plane normal in sphere space (M^T n)
     norm_s = np.linalg.norm(normal_s, axis=-1)
     unit_s = normal_s / norm_s[:, None]
     offset = np.einsum("bi,bi->b", frame.normal, frame.apex - centre) / norm_s
@@ -86,8 +86,9 @@ def reference_score(phantom: Phantom | str, pose, force) -> QualityScore:
     u = _cross(unit_s, helper)
     u /= np.linalg.norm(u, axis=-1, keepdims=True)
     w = _cross(unit_s, u)
-    pts_s = (offset[:, None, None] * unit_s[:, None, :]
-             + rho[:, None, None] * (_DISK[None, :, :1] * u[:, None, :] + _DISK[None, :, 1:] * w[:, None, :]))
+    pts_s = offset[:, None, None] * unit_s[:, None, :] + rho[:, None, None] * (
+        _DISK[None, :, :1] * u[:, None, :] + _DISK[None, :, 1:] * w[:, None, :]
+    )
     pts = centre[:, None, :] + _apply(affine, pts_s)
     rel = pts - frame.apex[:, None, :]
     lat = _dot(rel, frame.lateral[:, None, :])

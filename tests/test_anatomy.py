@@ -9,7 +9,18 @@ from torchrl.envs.utils import check_env_specs
 from rus_coach.sim import PHANTOMS, get_phantom, ground_truth_quality
 from rus_coach.envs import make_env
 from rus_coach.sim.imaging import (
-    BLADDER_BASE, BLOOD, GAS, LABEL_NAMES, MUSCLE, NONE, PROSTATE, SEMINAL_VESICLE, SMALL_BOWEL, TISSUE, URETHRA, URINE,
+    BLADDER_BASE,
+    BLOOD,
+    GAS,
+    LABEL_NAMES,
+    MUSCLE,
+    NONE,
+    PROSTATE,
+    SEMINAL_VESICLE,
+    SMALL_BOWEL,
+    TISSUE,
+    URETHRA,
+    URINE,
     BModeSimulator,
 )
 from rus_coach.sim.phantoms import BladderLandmark, Ellipsoid, Inclusion
@@ -31,10 +42,15 @@ def _labels(sim, phantom, **offsets):
 
 def _moved(p0, scale=(1.0, 1.0, 1.0), roll=0.0):
     bladder = p0.bladder
-    return dataclasses.replace(p0, bladder=Ellipsoid(centre=(bladder.centre[0] + 0.012, bladder.centre[1] + 0.004,
-                                                             bladder.centre[2] - 0.003),
-                                                     radii=tuple(np.asarray(bladder.radii) * scale),
-                                                     yaw=bladder.yaw - 0.1, roll=bladder.roll + roll))
+    return dataclasses.replace(
+        p0,
+        bladder=Ellipsoid(
+            centre=(bladder.centre[0] + 0.012, bladder.centre[1] + 0.004, bladder.centre[2] - 0.003),
+            radii=tuple(np.asarray(bladder.radii) * scale),
+            yaw=bladder.yaw - 0.1,
+            roll=bladder.roll + roll,
+        ),
+    )
 
 
 def test_bladder_landmarks_move_turn_and_scale_with_the_bladder():
@@ -52,7 +68,7 @@ def test_bladder_landmarks_move_turn_and_scale_with_the_bladder():
         if isinstance(before, Ellipsoid):
             assert np.allclose(after.centre, carry(before.centre)), mark.name
             assert np.allclose(after.rotation, rotation @ before.rotation), mark.name  # turned with the bladder
-            assert np.allclose(after.radii, before.radii), mark.name                    # its own size in metres
+            assert np.allclose(after.radii, before.radii), mark.name  # its own size in metres
         else:
             for a, b in zip(before.ends, after.ends):
                 assert np.allclose(b, carry(a)), mark.name
@@ -141,7 +157,7 @@ def test_sigmoid_gas_grows_as_the_plane_slides_left_and_vanishes_to_the_right(si
     image = sim.render(pose[None, :5], pose[5:])[0].astype(float)
     below = np.zeros_like(left, bool)
     for c in np.flatnonzero((left == GAS).sum(axis=0) > 3):
-        below[np.flatnonzero(left[:, c] == GAS).max() + 1:, c] = True
+        below[np.flatnonzero(left[:, c] == GAS).max() + 1 :, c] = True
     shadow = below & (left == TISSUE)
     assert shadow.sum() > 10
     assert image[shadow].mean() < 0.5 * image[(left == TISSUE) & ~below].mean()
@@ -150,8 +166,10 @@ def test_sigmoid_gas_grows_as_the_plane_slides_left_and_vanishes_to_the_right(si
 def test_the_right_rectus_border_crosses_the_near_field(simulators):
     sim = simulators["p0"]
     near = slice(0, 12)  # the first 18 mm under the face
-    share = {dy: (_labels(sim, "p0", y=dy)[near] == MUSCLE).sum() / (_labels(sim, "p0", y=dy)[near] != NONE).sum()
-             for dy in (-0.006, 0.0, 0.006)}
+    share = {
+        dy: (_labels(sim, "p0", y=dy)[near] == MUSCLE).sum() / (_labels(sim, "p0", y=dy)[near] != NONE).sum()
+        for dy in (-0.006, 0.0, 0.006)
+    }
     # right of the midline the plane runs in the muscle, towards the midline it leaves it
     assert share[-0.006] > share[0.0] > share[0.006]
     assert share[-0.006] > 0.2 and share[0.006] < 0.05

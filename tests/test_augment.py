@@ -9,7 +9,6 @@ from rus_coach.quality.augment import AugmentConfig, ImageAugment
 from rus_coach.quality.dataset import STANDOFF_ACOUSTICS, generate_dataset, view_offsets, with_standoff
 
 
-
 @pytest.fixture(scope="module")
 def p0_images():
     sim = BModeSimulator("p0")
@@ -80,8 +79,9 @@ def test_padded_batches_carry_their_own_labels_and_offsets():
         phantom = with_standoff("p0", float(data["standoff_mm"][start]) / 1000.0, gel)
         assert np.allclose(data["offsets"][rows].numpy(), view_offsets(phantom, poses[rows], forces[rows]), atol=1e-5)
         assert np.array_equal(data["labels"][rows].numpy(), ground_truth_quality(phantom, poses[rows], forces[rows]))
-        moved += int(not np.allclose(data["offsets"][rows].numpy(), view_offsets("p0", poses[rows], forces[rows]),
-                                     atol=1e-4))
+        moved += int(
+            not np.allclose(data["offsets"][rows].numpy(), view_offsets("p0", poses[rows], forces[rows]), atol=1e-4)
+        )
     assert moved > 0  # a pad moves the optimum (the face sits higher), so the offsets are not P0's
     again = generate_dataset("p0", 48, seed=4, batch_size=8, standoff_probability=0.5)
     assert torch.equal(data["images"], again["images"]) and torch.equal(data["standoff_mm"], again["standoff_mm"])

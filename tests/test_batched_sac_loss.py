@@ -22,11 +22,18 @@ OBS, ACT = 5, 3
 def _batch(n=32):
     torch.manual_seed(0)
     terminated = (torch.arange(n) % 5 == 0).unsqueeze(-1)  # some terminal rows: no bootstrap there
-    return TensorDict({
-        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
-        "is_coach": (torch.arange(n) < 12).unsqueeze(-1),
-        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.randn(n, 1),
-        ("next", "done"): terminated.clone(), ("next", "terminated"): terminated}, [n])
+    return TensorDict(
+        {
+            "observation": torch.randn(n, OBS),
+            "action": torch.rand(n, ACT) * 2 - 1,
+            "is_coach": (torch.arange(n) < 12).unsqueeze(-1),
+            ("next", "observation"): torch.randn(n, OBS),
+            ("next", "reward"): torch.randn(n, 1),
+            ("next", "done"): terminated.clone(),
+            ("next", "terminated"): terminated,
+        },
+        [n],
+    )
 
 
 class _SACPlusKL:
@@ -72,8 +79,10 @@ def _values_and_grads(loss, batch):
     torch.manual_seed(2)  # the actions drawn for s' and s
     out = loss(batch.clone())
     sum(v for k, v in out.items() if k.startswith("loss_")).backward()
-    return ({k: v.detach() for k, v in out.items()},
-            {name: p.grad for name, p in loss.named_parameters() if p.grad is not None})
+    return (
+        {k: v.detach() for k, v in out.items()},
+        {name: p.grad for name, p in loss.named_parameters() if p.grad is not None},
+    )
 
 
 @pytest.mark.parametrize("layer_norm", [False, True], ids=["plain_critics", "layer_norm_critics"])
@@ -81,8 +90,10 @@ def _values_and_grads(loss, batch):
 def test_batched_loss_gives_torchrl_sac_values_and_gradients(loss_class, layer_norm):
     batched, reference = _losses(loss_class, layer_norm=layer_norm)
     assert batched.batched
-    (values, grads), (ref_values, ref_grads) = (_values_and_grads(batched, _batch()),
-                                                _values_and_grads(reference, _batch()))
+    (values, grads), (ref_values, ref_grads) = (
+        _values_and_grads(batched, _batch()),
+        _values_and_grads(reference, _batch()),
+    )
     assert values.keys() == ref_values.keys() and grads.keys() == ref_grads.keys()
     for key in ref_values:
         torch.testing.assert_close(values[key], ref_values[key], rtol=1e-6, atol=1e-6, msg=key)
@@ -131,8 +142,11 @@ def test_networks_of_another_form_run_torchrl_code_with_its_values():
     for key in ("loss_actor", "loss_qvalue", "loss_alpha"):
         assert torch.equal(values[key], expected[key])
     net = nn.Sequential(nn.Linear(OBS, 2 * ACT), NormalParamExtractor())  # not a torchrl MLP
-    plain_actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
-                                     in_keys=["loc", "scale"], distribution_class=TanhNormal)
+    plain_actor = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+    )
     assert not BatchedSACLoss(plain_actor, tiny_qvalue(OBS, ACT)).batched
     dropout_q = tiny_qvalue(OBS, ACT)
     dropout_q.module = MLP(in_features=OBS + ACT, out_features=1, num_cells=[8], dropout=0.1)
@@ -173,9 +187,10 @@ def test_layer_norm_critics_from_the_config_normalise_every_hidden_layer_in_the_
     from rus_coach.envs import make_env
 
     env = make_env("p0", batch_size=1, seed=0)
-    agent = AgentSection(actor={"_target_": "rus_coach.networks.tanh_normal_actor", "hidden_sizes": [16, 8]},
-                         critic={"_target_": "rus_coach.networks.mlp_critic", "hidden_sizes": [16, 8],
-                                 "layer_norm": True})
+    agent = AgentSection(
+        actor={"_target_": "rus_coach.networks.tanh_normal_actor", "hidden_sizes": [16, 8]},
+        critic={"_target_": "rus_coach.networks.mlp_critic", "hidden_sizes": [16, 8], "layer_norm": True},
+    )
     actor, qvalue = make_sac_models(env, agent)
     norms = [m.normalized_shape for m in qvalue.modules() if isinstance(m, nn.LayerNorm)]
     assert norms == [(16,), (8,)]

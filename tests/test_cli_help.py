@@ -55,8 +55,11 @@ class _Tiny:
 def test_generator_lists_every_field_by_dotted_key_with_doc_and_default():
     from rus_coach.cli.help import config_fields, field_docs, fields_help
 
-    assert field_docs(_Tiny) == {"name": "The name, over two lines.", "flags": "Some flags.",
-                                 "required": "Must be given."}
+    assert field_docs(_Tiny) == {
+        "name": "The name, over two lines.",
+        "flags": "Some flags.",
+        "required": "Must be given.",
+    }
     assert config_fields(_Tiny) == [
         ("name", "abc", "The name, over two lines."),
         ("undocumented", "null", ""),
@@ -80,12 +83,14 @@ def test_config_groups_are_the_yaml_folders_with_the_primary_defaults(tmp_path):
         (tmp_path / path).write_text("{}\n")
     (tmp_path / "main.yaml").write_text("defaults:\n  - main_schema\n  - env: b\n  - _self_\n")
     assert config_groups(tmp_path, "main.yaml", exclude=("other",)) == [
-        ("env", ["a", "b"], "b"), ("hydra/launcher", ["l"], None), ("schedule", ["x"], None)]
+        ("env", ["a", "b"], "b"),
+        ("hydra/launcher", ["l"], None),
+        ("schedule", ["x"], None),
+    ]
 
 
 def _help(module, flag):
-    result = subprocess.run([sys.executable, "-m", module, flag], cwd=ROOT, capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run([sys.executable, "-m", module, flag], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     return " ".join(result.stdout.split())  # docs are wrapped to the terminal width
 

@@ -27,37 +27,47 @@ def _correction(t_c=10, a_c=(0.01, 0, 0, 0, 0, 0), **extra):
 
 
 def test_a_valid_correction_passes_the_check():
-    assert check_message(_correction(), VIEW) == {"type": "correct", "t_c": 10, "a_c": [0.01, 0, 0, 0, 0, 0],
-                                                  "serial": None}
+    assert check_message(_correction(), VIEW) == {
+        "type": "correct",
+        "t_c": 10,
+        "a_c": [0.01, 0, 0, 0, 0, 0],
+        "serial": None,
+    }
     assert check_message('{"type": "done", "session": 1}', VIEW) == {"type": "done", "serial": None}
 
 
-@pytest.mark.parametrize("raw, view, message", [
-    ("{oops", VIEW, "not JSON"),
-    ('{"type": "jump"}', VIEW, "type must be one of correct, preview, undo, done, skip"),
-    (_correction(), None, "no session is waiting"),
-    (_correction(session=0), VIEW, "session 0 is over"),
-    (_correction(t_c=50), VIEW, r"t_c=50: the correction point must be a step of the rollout, 0..49"),
-    (_correction(t_c=True), VIEW, "t_c=True"),
-    (_correction(a_c=(0, 0, 0)), VIEW, "a_c must be six finite numbers"),
-    (_correction(a_c=(0.2, 0, 0, 0, 0, 0)), VIEW, r"a_c x=0.2: outside the correction limits \[-0.05, 0.05\]"),
-    (_correction(a_c=(0, 0, 0, 0, 0, 40)), VIEW, r"a_c fz=40: outside the correction limits"),
-    (_correction(a_c=(0,) * 6), VIEW, "a_c is all zero"),
-    ('{"type": "correct", "t_c": 1, "a_c": [1' + "0" * 400 + ', 0, 0, 0, 0, 0]}', VIEW, "six finite numbers"),
-    ("[" * 100000 + "]" * 100000, VIEW, "not JSON"),
-    (_correction(serial=3), {**VIEW, "serial": 4}, "the rollout on show has changed"),
-])
+@pytest.mark.parametrize(
+    "raw, view, message",
+    [
+        ("{oops", VIEW, "not JSON"),
+        ('{"type": "jump"}', VIEW, "type must be one of correct, preview, undo, done, skip"),
+        (_correction(), None, "no session is waiting"),
+        (_correction(session=0), VIEW, "session 0 is over"),
+        (_correction(t_c=50), VIEW, r"t_c=50: the correction point must be a step of the rollout, 0..49"),
+        (_correction(t_c=True), VIEW, "t_c=True"),
+        (_correction(a_c=(0, 0, 0)), VIEW, "a_c must be six finite numbers"),
+        (_correction(a_c=(0.2, 0, 0, 0, 0, 0)), VIEW, r"a_c x=0.2: outside the correction limits \[-0.05, 0.05\]"),
+        (_correction(a_c=(0, 0, 0, 0, 0, 40)), VIEW, r"a_c fz=40: outside the correction limits"),
+        (_correction(a_c=(0,) * 6), VIEW, "a_c is all zero"),
+        ('{"type": "correct", "t_c": 1, "a_c": [1' + "0" * 400 + ", 0, 0, 0, 0, 0]}", VIEW, "six finite numbers"),
+        ("[" * 100000 + "]" * 100000, VIEW, "not JSON"),
+        (_correction(serial=3), {**VIEW, "serial": 4}, "the rollout on show has changed"),
+    ],
+)
 def test_what_a_person_sends_wrong_is_refused_saying_what_is_allowed(raw, view, message):
     with pytest.raises(ValueError, match=message):
         check_message(raw, view)
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("port", 70000, "coaching.coach.port=70000 is not allowed: an integer 0..65535"),
-    ("timeout_s", 0, "coaching.coach.timeout_s=0"),
-    ("host", " ", "coaching.coach.host"),
-    ("timeout_s", float("inf"), "a finite number of seconds"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("port", 70000, "coaching.coach.port=70000 is not allowed: an integer 0..65535"),
+        ("timeout_s", 0, "coaching.coach.timeout_s=0"),
+        ("host", " ", "coaching.coach.host"),
+        ("timeout_s", float("inf"), "a finite number of seconds"),
+    ],
+)
 def test_the_console_settings_are_checked_before_any_work(field, value, message):
     from rus_coach.coaching.config import CoachSection
     from rus_coach.cli.validation import ConfigError
@@ -110,6 +120,7 @@ def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
                     assert server.answers.empty()  # never reaches the trainer
                     await socket.send_str(_correction(session=1))
                     assert (await _next(socket, "ack")) == {"type": "ack", "kind": "correct"}
+
         asyncio.run(talk())
         assert server.answers.get_nowait()["t_c"] == 10
     finally:
@@ -118,6 +129,7 @@ def test_the_server_answers_only_with_its_token_and_checks_socket_messages():
 
 def _person(server, answers, seen, sessions=1):
     """A person at the console (a websocket client in its own thread): on each rollout, the next answer."""
+
     async def run():
         async with aiohttp.ClientSession() as session:
             async with session.ws_connect(f"http://127.0.0.1:{server.port}/ws?token={server.token}") as socket:
@@ -128,6 +140,7 @@ def _person(server, answers, seen, sessions=1):
                         continue
                     seen.append(message)
                     await socket.send_str(json.dumps({**pending.pop(0), "session": message["session"]}))
+
     thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
     thread.start()
     return thread
@@ -139,10 +152,10 @@ def test_a_session_executes_the_persons_correction_and_ends_when_they_say_done()
     try:
         coach = HumanCoach(server, timeout_s=60, announce=lambda text: None)
         seen = []
-        person = _person(server, [{"type": "correct", "t_c": 20, "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 3.0]},
-                                  {"type": "done"}], seen)
-        result = run_session(env, _still_policy(), coach, training_step=100, mu=1.0,
-                             max_corrections=5, steps=30)
+        person = _person(
+            server, [{"type": "correct", "t_c": 20, "a_c": [0.0, 0.0, 0.0, 0.0, 0.0, 3.0]}, {"type": "done"}], seen
+        )
+        result = run_session(env, _still_policy(), coach, training_step=100, mu=1.0, max_corrections=5, steps=30)
         person.join(timeout=30)
         assert len(result.corrections) == 1
         logged = result.corrections[0]
@@ -171,13 +184,23 @@ def _still_policy():
 
     def policy(td):
         return td.set("action", torch.zeros(1, 6))
+
     return policy
 
 
 def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
     run = tmp_path / "human"
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=60",
-            "logger.video=false", f"hydra.run.dir={run}"]
+    args = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        *COACHED,
+        "coach=human",
+        "coaching.coach.timeout_s=60",
+        "logger.video=false",
+        f"hydra.run.dir={run}",
+    ]
     process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = None
@@ -189,8 +212,15 @@ def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
         port, token = url.split(":")[2].split("/")[0], url.split("token=")[1]
         server = type("Server", (), {"port": port, "token": token})
         seen = []
-        person = _person(server, [{"type": "correct", "t_c": 25, "a_c": [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]},
-                                  {"type": "done"}, {"type": "skip"}], seen)
+        person = _person(
+            server,
+            [
+                {"type": "correct", "t_c": 25, "a_c": [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]},
+                {"type": "done"},
+                {"type": "skip"},
+            ],
+            seen,
+        )
         person.join(timeout=300)
         assert process.wait(timeout=300) == 0, process.stderr.read()
         # the console and the robot view's GL context were closed with the run, not torn down at exit
@@ -217,8 +247,15 @@ def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
 
 
 def _session(coach, max_corrections=5, seed=0):
-    return run_session(make_env("p0", batch_size=1, seed=seed), _still_policy(), coach, training_step=100, mu=1.0,
-                       max_corrections=max_corrections, steps=30)
+    return run_session(
+        make_env("p0", batch_size=1, seed=seed),
+        _still_policy(),
+        coach,
+        training_step=100,
+        mu=1.0,
+        max_corrections=max_corrections,
+        steps=30,
+    )
 
 
 def test_the_synthetic_coachs_correction_given_at_the_console_makes_the_same_coach_rows():
@@ -226,8 +263,15 @@ def test_the_synthetic_coachs_correction_given_at_the_console_makes_the_same_coa
     from rus_coach.coaching.program import storable
 
     env = make_env("p0", batch_size=1, seed=0)
-    synthetic = run_session(env, _still_policy(), SyntheticCoach(env.phantom, seed=1), training_step=100, mu=1.0,
-                            max_corrections=1, steps=30)
+    synthetic = run_session(
+        env,
+        _still_policy(),
+        SyntheticCoach(env.phantom, seed=1),
+        training_step=100,
+        mu=1.0,
+        max_corrections=1,
+        steps=30,
+    )
     (correction,) = synthetic.corrections
     server = ConsoleServer()
     try:
@@ -261,10 +305,14 @@ def test_previews_and_an_undo_leave_no_trace_in_the_session():
     server = ConsoleServer()
     seen = []
     try:
-        answers = [{"type": "undo"},  # nothing to undo yet: an error on the page, the session waits on
-                   {"type": "preview", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
-                   {"type": "correct", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
-                   {"type": "undo"}, kept, {"type": "done"}]
+        answers = [
+            {"type": "undo"},  # nothing to undo yet: an error on the page, the session waits on
+            {"type": "preview", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
+            {"type": "correct", "t_c": 12, "a_c": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]},
+            {"type": "undo"},
+            kept,
+            {"type": "done"},
+        ]
         messages = []
         person = _person_logging(server, answers, seen, messages)
         result = _session(HumanCoach(server, timeout_s=60, announce=lambda text: None))
@@ -283,6 +331,7 @@ def test_previews_and_an_undo_leave_no_trace_in_the_session():
 
 def _person_logging(server, answers, seen, messages):
     """Like ``_person``, answering after each rollout, preview or error, and keeping every message it got."""
+
     async def run():
         async with aiohttp.ClientSession() as session:
             async with session.ws_connect(f"http://127.0.0.1:{server.port}/ws?token={server.token}") as socket:
@@ -296,6 +345,7 @@ def _person_logging(server, answers, seen, messages):
                     elif message.get("type") not in ("preview", "error") or current is None:
                         continue
                     await socket.send_str(json.dumps({**pending.pop(0), "session": current}))
+
     thread = threading.Thread(target=lambda: asyncio.run(run()), daemon=True)
     thread.start()
     return thread
@@ -304,20 +354,24 @@ def _person_logging(server, answers, seen, messages):
 def test_without_a_display_glfw_is_not_tried_and_the_robot_view_is_left_out(tmp_path):
     """MuJoCo imported before rus_coach could choose its backend falls back to GLFW, which without a display
     fails to open a context and aborts the process at the second try: the robot view is then skipped, said each time."""
-    script = ("import warnings, mujoco\n"  # mujoco first: rus_coach cannot choose any more
-              "from rus_coach.runtime.rendering import why_no_offscreen_gl\n"
-              "from rus_coach.envs import make_env\n"
-              "from rus_coach.coaching.human_coach import RobotView\n"
-              "physics = make_env('p0', batch_size=1, seed=0).physics(0)\n"
-              "with warnings.catch_warnings(record=True) as caught:\n"
-              "    warnings.simplefilter('always')\n"
-              "    views = [RobotView(physics), RobotView(physics)]\n"
-              "print(why_no_offscreen_gl() is None, [v.renderer for v in views], "
-              "sum('GLFW without a display' in str(w.message) for w in caught))\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY",
-                                                            "PYOPENGL_PLATFORM")}
-    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=300)
+    script = (
+        "import warnings, mujoco\n"  # mujoco first: rus_coach cannot choose any more
+        "from rus_coach.runtime.rendering import why_no_offscreen_gl\n"
+        "from rus_coach.envs import make_env\n"
+        "from rus_coach.coaching.human_coach import RobotView\n"
+        "physics = make_env('p0', batch_size=1, seed=0).physics(0)\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    views = [RobotView(physics), RobotView(physics)]\n"
+        "print(why_no_offscreen_gl() is None, [v.renderer for v in views], "
+        "sum('GLFW without a display' in str(w.message) for w in caught))\n"
+    )
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")
+    }
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["False", "[None,", "None]", "2"]
 
@@ -329,8 +383,12 @@ def test_closing_the_human_coach_stops_its_console_and_frees_the_robot_view():
     from rus_coach.coaching.human_coach import RobotView
 
     server = ConsoleServer()
-    coach = HumanCoach(server, timeout_s=1, announce=lambda text: None,
-                       robot_view=RobotView(make_env("p0", batch_size=1, seed=0).physics(0)))
+    coach = HumanCoach(
+        server,
+        timeout_s=1,
+        announce=lambda text: None,
+        robot_view=RobotView(make_env("p0", batch_size=1, seed=0).physics(0)),
+    )
     with urllib.request.urlopen(server.url, timeout=10) as page:
         assert page.status == 200
     coach.close()

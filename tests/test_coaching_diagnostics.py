@@ -12,8 +12,13 @@ SCRIPT = ROOT / "experiments" / "coaching_diagnostics.py"
 
 def test_diagnostics_group_the_buffers_by_rating_and_match_the_stored_counts(coached_run, tmp_path):
     run = Path(shutil.copytree(coached_run, tmp_path / "run"))  # the script writes into the run folder
-    result = subprocess.run([sys.executable, str(SCRIPT), str(run), "--rows-per-rating", "50"], cwd=ROOT,
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), str(run), "--rows-per-rating", "50"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr
     report = json.loads((run / "coaching_diagnostics.json").read_text())
     assert report["env_steps"] == 96 and 0 < report["alpha"]
@@ -27,6 +32,7 @@ def test_diagnostics_group_the_buffers_by_rating_and_match_the_stored_counts(coa
 
 
 def test_diagnostics_refuse_a_directory_without_a_checkpoint(tmp_path):
-    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
-                            timeout=120)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 2 and "no checkpoint.pt" in result.stderr

@@ -16,19 +16,28 @@ DIM = 256
 
 
 def _transitions(n, generator, is_coach=False):
-    return TensorDict({
-        "action": torch.rand(n, 6, generator=generator) * 2 - 1,
-        "is_coach": torch.full((n, 1), is_coach),
-        ("next", "observation"): torch.randn(n, DIM, generator=generator),
-        ("next", "reward_u"): torch.rand(n, 1, generator=generator) * 11,
-        ("next", "reward"): torch.zeros(n, 1)}, [n])
+    return TensorDict(
+        {
+            "action": torch.rand(n, 6, generator=generator) * 2 - 1,
+            "is_coach": torch.full((n, 1), is_coach),
+            ("next", "observation"): torch.randn(n, DIM, generator=generator),
+            ("next", "reward_u"): torch.rand(n, 1, generator=generator) * 11,
+            ("next", "reward"): torch.zeros(n, 1),
+        },
+        [n],
+    )
 
 
 def _program(tmp_path, cache: bool):
     env = make_env("p0", batch_size=1, seed=0)
     actor, _ = make_sac_models(env, AgentSection.of_widths(16))
-    program = CoachingProgram(CoachingConfig(every=100, reward=CoachRewardSection(cache=cache)), lambda: env,
-                              make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
+    program = CoachingProgram(
+        CoachingConfig(every=100, reward=CoachRewardSection(cache=cache)),
+        lambda: env,
+        make_expert_policy(actor, min_scale=0.3),
+        tmp_path,
+        seed=0,
+    )
     replay = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64)
     program.attach_replay(replay)
     return program, replay
@@ -202,17 +211,26 @@ def _program_with_loss(tmp_path, cache: bool = True, with_actor: bool = False):
     env = make_env("p0", batch_size=1, seed=0, terminate_quality=None)
     agent = AgentSection.of_widths(16)
     actor, qvalue = make_sac_models(env, agent)
-    program = CoachingProgram(CoachingConfig(every=100, expert=ExpertSection(cache=cache)), lambda: env,
-                              make_expert_policy(actor, min_scale=0.3), tmp_path, seed=0)
+    program = CoachingProgram(
+        CoachingConfig(every=100, expert=ExpertSection(cache=cache)),
+        lambda: env,
+        make_expert_policy(actor, min_scale=0.3),
+        tmp_path,
+        seed=0,
+    )
     loss, _ = program.make_loss(actor, qvalue, agent, OptimSection())
     return (program, loss, actor) if with_actor else (program, loss)
 
 
 def _coach_rows_with_states(program, generator, n=150):
-    rows = _transitions(n, generator, is_coach=True).update({
-        "observation": torch.randn(n, DIM, generator=generator), ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
-        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool),
-        ("next", "quality_gt"): torch.randint(1, 6, (n, 1), generator=generator)})  # the rows R^c keeps
+    rows = _transitions(n, generator, is_coach=True).update(
+        {
+            "observation": torch.randn(n, DIM, generator=generator),
+            ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+            ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool),
+            ("next", "quality_gt"): torch.randint(1, 6, (n, 1), generator=generator),
+        }
+    )  # the rows R^c keeps
     program.buffer.extend(rows)
     return rows
 

@@ -91,8 +91,14 @@ def _sessions(reward, coach_reward_needed: bool, sessions: int = 10):
     """Pairs of 20-step trajectories: the coached one wins by r_c alone (a little less r_u), or by r_u alone."""
     generator = torch.Generator().manual_seed(0)
     for _ in range(sessions):
-        robot = torch.stack([torch.rand(20, generator=generator), 0.2 * torch.rand(20, generator=generator),
-                             -0.1 * torch.rand(20, generator=generator)], -1)
+        robot = torch.stack(
+            [
+                torch.rand(20, generator=generator),
+                0.2 * torch.rand(20, generator=generator),
+                -0.1 * torch.rand(20, generator=generator),
+            ],
+            -1,
+        )
         coach = robot.clone()
         if coach_reward_needed:
             coach[:, 0] -= 0.05
@@ -196,9 +202,12 @@ def test_expert_fit_takes_the_steps_of_torchrls_modules_bit_for_bit(form):
         policy = make_expert_policy(tiny_actor(4, 2), min_scale=0.3)
     else:  # any other form goes through get_dist
         spec = Bounded(-1.0, 1.0, shape=(2,))
-        policy = ProbabilisticActor(TensorDictModule(_SplitHeadNet(4, 2), in_keys=["observation"],
-                                                     out_keys=["loc", "scale"]), in_keys=["loc", "scale"], spec=spec,
-                                    distribution_class=TanhNormal).requires_grad_(False)
+        policy = ProbabilisticActor(
+            TensorDictModule(_SplitHeadNet(4, 2), in_keys=["observation"], out_keys=["loc", "scale"]),
+            in_keys=["loc", "scale"],
+            spec=spec,
+            distribution_class=TanhNormal,
+        ).requires_grad_(False)
     reference = copy.deepcopy(policy)
     observations, actions = torch.randn(300, 4), torch.rand(300, 2) * 2 - 1
     nll = fit_expert_policy(policy, observations, actions, steps=5, seed=3)

@@ -88,7 +88,7 @@ def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_traini
         terminated = segment["next", "terminated"][:, 0]
         # terminal exactly where the rating reaches 4, and nothing after the first terminal step
         assert torch.equal(terminated, quality >= 4) and not terminated[:-1].any()
-        window = result.coach_transitions["next", "quality_gt"][start: last.t_c + last.window + 1, 0]
+        window = result.coach_transitions["next", "quality_gt"][start : last.t_c + last.window + 1, 0]
         assert segment["next", "quality_gt"][-1, 0] == window.max() or bool(terminated[-1])
 
 
@@ -102,8 +102,19 @@ def test_sessions_on_p0_end_at_a_high_quality_image_nine_times_in_ten():
     env = make_env("p0", batch_size=1, seed=3, terminate_quality=None)
     actor, _ = make_sac_models(env, AgentSection())
     knobs = CoachSection()
-    coach = SyntheticCoach(env.phantom, noise=knobs.noise, bias=knobs.bias, max_magnitude=knobs.max_magnitude,
-                           reaction_delay=knobs.reaction_delay, seed=3)
-    reached = [run_session(env, actor, coach, training_step=k, mu=knobs.mu, max_corrections=knobs.max_corrections)
-               .corrections[-1].quality_after >= HQI for k in range(10)]
+    coach = SyntheticCoach(
+        env.phantom,
+        noise=knobs.noise,
+        bias=knobs.bias,
+        max_magnitude=knobs.max_magnitude,
+        reaction_delay=knobs.reaction_delay,
+        seed=3,
+    )
+    reached = [
+        run_session(env, actor, coach, training_step=k, mu=knobs.mu, max_corrections=knobs.max_corrections)
+        .corrections[-1]
+        .quality_after
+        >= HQI
+        for k in range(10)
+    ]
     assert sum(reached) >= 9

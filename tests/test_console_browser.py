@@ -23,8 +23,10 @@ from conftest import COACHED, ROOT, TINY
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 if not (CHROMIUM and DRIVER):
     if os.environ.get("RUS_COACH_REQUIRE_BROWSER"):
-        raise RuntimeError("the browser tests need Debian's chromium and chromium-driver (apt-get install chromium "
-                           "chromium-driver): not found")
+        raise RuntimeError(
+            "the browser tests need Debian's chromium and chromium-driver (apt-get install chromium "
+            "chromium-driver): not found"
+        )
     pytest.skip("no chromium / chromedriver (apt-get install chromium chromium-driver)", allow_module_level=True)
 
 from selenium import webdriver  # noqa: E402
@@ -69,23 +71,47 @@ def _connect(browser, server) -> None:
 def _show_rollout(browser, server) -> None:
     """Open the console on a published 5-step rollout without frames."""
     _connect(browser, server)
-    server.publish({"type": "rollout", "session": 1, "training_step": 0, "steps": 5, "focus": None, "frames": 0,
-                    "limits": [[-0.05, 0.05]] * 6, "quality_gt": [1, 2, 3, 2, 1], "quality": None}, [])
+    server.publish(
+        {
+            "type": "rollout",
+            "session": 1,
+            "training_step": 0,
+            "steps": 5,
+            "focus": None,
+            "frames": 0,
+            "limits": [[-0.05, 0.05]] * 6,
+            "quality_gt": [1, 2, 3, 2, 1],
+            "quality": None,
+        },
+        [],
+    )
     WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.ID, "status"), "Rollout of"))
 
 
 def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
     run = tmp_path / "human"
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=120",
-            "logger.video=false", f"hydra.run.dir={run}"]
+    args = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        *COACHED,
+        "coach=human",
+        "coaching.coach.timeout_s=120",
+        "logger.video=false",
+        f"hydra.run.dir={run}",
+    ]
     process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = _console_url(process)
         start = time.perf_counter()
         browser.get(url)
         wait = WebDriverWait(browser, 60)
-        wait.until(lambda d: d.execute_script(
-            "const f = document.getElementById('frame'); return f.complete && f.naturalWidth > 0"))
+        wait.until(
+            lambda d: d.execute_script(
+                "const f = document.getElementById('frame'); return f.complete && f.naturalWidth > 0"
+            )
+        )
         shown_s = time.perf_counter() - start
         assert "session 1" in browser.find_element(By.ID, "session").text
 
@@ -101,9 +127,12 @@ def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
         # preview it: the corrected trajectory's frames and ratings, before anything is executed
         browser.find_element(By.ID, "preview").click()
         wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "preview: the corrected trajectory"))
-        wait.until(lambda d: d.execute_script(
-            "const f = document.getElementById('frame');"
-            " return f.src.includes('/preview/') && f.complete && f.naturalWidth > 0"))
+        wait.until(
+            lambda d: d.execute_script(
+                "const f = document.getElementById('frame');"
+                " return f.src.includes('/preview/') && f.complete && f.naturalWidth > 0"
+            )
+        )
         _shot(browser, "coaching_console.png", tmp_path)
         browser.find_element(By.ID, "apply").click()
         wait.until(ready.text_to_be_present_in_element((By.ID, "status"), "sent: correct"))
@@ -147,10 +176,12 @@ def test_a_correction_outside_the_limits_is_refused_on_the_page(browser):
     server = ConsoleServer()
     try:
         _show_rollout(browser, server)
-        browser.execute_script("socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0],"
-                               " session: 1}))")  # what a tampered page could send
+        browser.execute_script(
+            "socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0], session: 1}))"
+        )  # what a tampered page could send
         WebDriverWait(browser, 30).until(
-            ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits"))
+            ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits")
+        )
         assert "error" in browser.find_element(By.ID, "status").get_attribute("class")
         assert server.answers.empty()
     finally:
@@ -170,10 +201,18 @@ def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
         env = make_env("p0", batch_size=1, seed=0)
         coach = HumanCoach(server, timeout_s=2.0, announce=lambda text: None)
         with pytest.raises(SessionSkipped, match="no answer within"):
-            run_session(env, lambda td: td.set("action", torch.zeros(1, 6)), coach, training_step=0, mu=1.0,
-                        max_corrections=2, steps=10)
+            run_session(
+                env,
+                lambda td: td.set("action", torch.zeros(1, 6)),
+                coach,
+                training_step=0,
+                mu=1.0,
+                max_corrections=2,
+                steps=10,
+            )
         WebDriverWait(browser, 30).until(
-            ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session"))
+            ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session")
+        )
     finally:
         server.close()
 
@@ -186,8 +225,12 @@ def test_a_gamepads_left_stick_moves_the_position_sliders(browser):
         _show_rollout(browser, server)
         # a pad through the Gamepad API: the left stick pushed right and up (headless Chromium has no device)
         browser.execute_script("navigator.getGamepads = () => [{axes: [0.9, -0.9, 0, 0], buttons: []}]")
-        WebDriverWait(browser, 30).until(lambda d: float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01
-                                         and float(d.find_element(By.ID, "a_y").get_attribute("value")) > 0.01)
+        WebDriverWait(browser, 30).until(
+            lambda d: (
+                float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01
+                and float(d.find_element(By.ID, "a_y").get_attribute("value")) > 0.01
+            )
+        )
         assert float(browser.find_element(By.ID, "a_roll").get_attribute("value")) == 0
     finally:
         server.close()

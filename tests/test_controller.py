@@ -129,8 +129,8 @@ def test_cells_driven_together_move_exactly_as_when_driven_alone():
     together.step(moves, 0.3)
     for row in range(3):
         alone = BatchedScanner(get_phantom("p1"), batch_size=1)
-        alone.place([0], start[row:row + 1])
-        alone.step(moves[row:row + 1], 0.3)
+        alone.place([0], start[row : row + 1])
+        alone.step(moves[row : row + 1], 0.3)
         assert np.array_equal(alone.cells[0].get_state(), together.cells[row].get_state())
         # the batch's measured pose is each cell's own, to the bit
         measured = together.measure().probe_pose[row]
@@ -187,8 +187,9 @@ def test_one_tick_sends_the_damped_least_squares_joint_targets(force):
         vee = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
         angular = cfg.orientation_gain * vee * (angle / (2 * np.sin(angle)) if angle > 1e-9 else 0.5)
         saturate = lambda v, limit: v * min(1.0, limit / np.linalg.norm(v))  # noqa: E731
-        twist = np.concatenate([saturate(linear, cfg.max_linear_speed), [normal],
-                                saturate(angular, cfg.max_angular_speed)])
+        twist = np.concatenate(
+            [saturate(linear, cfg.max_linear_speed), [normal], saturate(angular, cfg.max_angular_speed)]
+        )
         jac, q = phys.tip_jacobian().copy(), phys.joint_pos()
         pinv = jac.T @ np.linalg.inv(jac @ jac.T + cfg.damping * np.eye(6))
         dq = pinv @ twist + (np.eye(7) - pinv @ jac) @ (cfg.nullspace_gain * (scanner.home - q))

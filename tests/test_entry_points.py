@@ -12,8 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(*args, check=True):
-    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          check=check)
+    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=300, check=check)
 
 
 def test_demo_prints_the_scripted_scan():
@@ -33,8 +32,23 @@ def test_demo_rejects_bad_arguments():
 
 def test_env_throughput_benchmark_runs(tmp_path):
     out_json = tmp_path / "env.json"
-    out = _run("benchmarks/env_throughput.py", "--steps", "2", "--trials", "1", "--batch-sizes", "1", "--state", "ground_truth",
-               "--reward-source", "ground_truth", "--image-size", "0", "--json", str(out_json)).stdout
+    out = _run(
+        "benchmarks/env_throughput.py",
+        "--steps",
+        "2",
+        "--trials",
+        "1",
+        "--batch-sizes",
+        "1",
+        "--state",
+        "ground_truth",
+        "--reward-source",
+        "ground_truth",
+        "--image-size",
+        "0",
+        "--json",
+        str(out_json),
+    ).stdout
     assert "| p0 | 1 |" in out and out_json.exists()
 
 
@@ -62,8 +76,7 @@ def test_imaging_throughput_benchmark_runs():
 
 def test_gallery_writes_a_labelled_grid(tmp_path):
     out = tmp_path / "gallery.png"
-    _run("-m", "rus_coach.sim.gallery", "--phantom", "p1", "--out", str(out), "--columns", "2",
-         "--image-size", "32")
+    _run("-m", "rus_coach.sim.gallery", "--phantom", "p1", "--out", str(out), "--columns", "2", "--image-size", "32")
     import cv2
 
     grid = cv2.imread(str(out), cv2.IMREAD_GRAYSCALE)
@@ -94,8 +107,9 @@ def test_state_probe_scores_informative_features_high_and_noise_at_chance():
 
 def test_state_probe_benchmark_runs(tmp_path):
     out_json = tmp_path / "probe.json"
-    out = _run("benchmarks/state_probe.py", "--n-train", "60", "--n-test", "30", "--phantom", "p1",
-               "--json", str(out_json)).stdout
+    out = _run(
+        "benchmarks/state_probe.py", "--n-train", "60", "--n-test", "30", "--phantom", "p1", "--json", str(out_json)
+    ).stdout
     assert "| p1 | sign_accuracy |" in out
     import json
 
@@ -122,8 +136,19 @@ def test_state_probe_draws_each_phantoms_poses_with_its_own_seed():
 
 def test_oracle_benchmark_puts_the_scripted_ceiling_above_the_random_floor(tmp_path):
     out_json = tmp_path / "oracle.json"
-    _run("benchmarks/oracle.py", "--trials", "3", "--pairs", "256", "--epochs", "1", "--states", "quality_features",
-         "--json", str(out_json))
+    _run(
+        "benchmarks/oracle.py",
+        "--trials",
+        "3",
+        "--pairs",
+        "256",
+        "--epochs",
+        "1",
+        "--states",
+        "quality_features",
+        "--json",
+        str(out_json),
+    )
     import json
 
     rows = {row["policy"].split()[0]: row for row in json.loads(out_json.read_text())["policies"]}
@@ -145,8 +170,9 @@ def test_cloning_pairs_hold_the_clean_scripted_action_of_their_own_step():
     from rus_coach.policies import scripted_action
 
     data = collect_pairs("ground_truth", 64, noise=0.3, seed=3, num_envs=4)
-    clean = scripted_action(data["target_pose"].double().numpy(), get_phantom("p0").optimal_pose,
-                            (0.005, 0.003, 0.02, 0.02, 0.05, 1.25))
+    clean = scripted_action(
+        data["target_pose"].double().numpy(), get_phantom("p0").optimal_pose, (0.005, 0.003, 0.02, 0.02, 0.05, 1.25)
+    )
     assert np.allclose(data["expert_action"].numpy(), clean, atol=1e-6)
     assert not np.allclose(data["action"].numpy(), clean, atol=1e-3)  # what ran was the noisy action
     # the observation is of the same step: the measured pose and force the row's own target was tracked to
@@ -180,14 +206,34 @@ def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_
     from conftest import TINY
 
     runs = tmp_path / "runs"
-    result = _run("experiments/coaching_effect.py", "--scale", "medium", "--steps", "96", "--seeds", "0",
-                  "--schedules", "every_1250", "--runs", str(runs), "--out", str(tmp_path / "out"),
-                  *[o for o in TINY if not o.startswith("total_steps")], "coaching.every=48",
-                  "coaching.expert.fit_steps=5", "coaching.coach.max_corrections=2", check=False)
+    result = _run(
+        "experiments/coaching_effect.py",
+        "--scale",
+        "medium",
+        "--steps",
+        "96",
+        "--seeds",
+        "0",
+        "--schedules",
+        "every_1250",
+        "--runs",
+        str(runs),
+        "--out",
+        str(tmp_path / "out"),
+        *[o for o in TINY if not o.startswith("total_steps")],
+        "coaching.every=48",
+        "coaching.expert.fit_steps=5",
+        "coaching.coach.max_corrections=2",
+        check=False,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     run = runs / "every_1250" / "seed0"
-    for name in ("eval_p0_50trials_seed60417.json", "eval_p1_50trials_seed60417.json",
-                 "eval_expert_p0_50trials_seed60417.json", "eval_expert_p1_50trials_seed60417.json"):
+    for name in (
+        "eval_p0_50trials_seed60417.json",
+        "eval_p1_50trials_seed60417.json",
+        "eval_expert_p0_50trials_seed60417.json",
+        "eval_expert_p1_50trials_seed60417.json",
+    ):
         evaluation = json.loads((run / name).read_text())
         assert evaluation["eval_seed"] == 60417 and len(evaluation["trials"]["n_hqi_gt"]) == 50
     assert "## pi_hat, the approximate expert" in (tmp_path / "out" / "README.md").read_text()

@@ -193,18 +193,19 @@ def test_snapshot_restore_and_rng_state_replay_a_cell_exactly(state, reward_sour
     first = run()
     env.restore(snapshot, 1)
     second = run()
-    assert torch.equal(first[:, 1], second[:, 1])          # cell 1 replays exactly
+    assert torch.equal(first[:, 1], second[:, 1])  # cell 1 replays exactly
     env.set_rng_state(rng)
     again = env.reset()["observation"]
     env.set_rng_state(rng)
-    assert torch.equal(env.reset()["observation"], again)   # the same generator state draws the same starts
+    assert torch.equal(env.reset()["observation"], again)  # the same generator state draws the same starts
     assert env.physics(0).probe_pose().shape == (6,)
 
 
 @pytest.mark.parametrize("image_size", [0, 32])
 def test_a_partial_reset_keeps_the_other_cells_observations_and_follows_a_restore(image_size):
-    env = make_env("p0", batch_size=3, seed=1, state="ground_truth", reward_source="ground_truth",
-                   image_size=image_size)
+    env = make_env(
+        "p0", batch_size=3, seed=1, state="ground_truth", reward_source="ground_truth", image_size=image_size
+    )
     td = env.reset()
     start = env.snapshot(0)
     for _ in range(3):

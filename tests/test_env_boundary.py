@@ -18,13 +18,13 @@ NAN, INF = float("nan"), float("inf")
 
 def gt_env(batch_size=3, seed=0, **kwargs):
     """The plain simulator, without images (the checks here do not look at them)."""
-    return make_env("p0", batch_size, seed, state="ground_truth", reward_source="ground_truth", image_size=0,
-                    **kwargs)
+    return make_env("p0", batch_size, seed, state="ground_truth", reward_source="ground_truth", image_size=0, **kwargs)
 
 
 def gt_gym_env(seed=0, **kwargs):
-    return UltrasoundScanGymEnv("p0", seed=seed, state="ground_truth", reward_source="ground_truth", image_size=0,
-                                **kwargs)
+    return UltrasoundScanGymEnv(
+        "p0", seed=seed, state="ground_truth", reward_source="ground_truth", image_size=0, **kwargs
+    )
 
 
 def step(env, action):
@@ -54,7 +54,7 @@ def test_nan_action_is_refused_and_changes_nothing():
     assert np.array_equal(env.episodes.targets, twin.episodes.targets)
     assert env.rng_state() == twin.rng_state()
     valid = torch.rand(3, 6, generator=torch.Generator().manual_seed(0)) * 2 - 1
-    assert_same_steps(step(env, valid), step(twin, valid))       # the next step is the one it would have been
+    assert_same_steps(step(env, valid), step(twin, valid))  # the next step is the one it would have been
     assert torch.equal(env.reset()["target_pose"], twin.reset()["target_pose"])  # and the generator is untouched
 
 
@@ -89,8 +89,10 @@ def test_nonfinite_actions_option_lists_the_allowed_values():
 def test_wrong_action_shape_names_the_expected_shape(shape):
     env = gt_env()
     env.reset()
-    expected = rf"action has shape \({', '.join(map(str, shape))},?\); expected \(3, 6\): " \
-               r"one \(x, y, roll, pitch, yaw, fz\) per cell"
+    expected = (
+        rf"action has shape \({', '.join(map(str, shape))},?\); expected \(3, 6\): "
+        r"one \(x, y, roll, pitch, yaw, fz\) per cell"
+    )
     with pytest.raises(ValueError, match=expected):
         env.episodes.step(np.zeros(shape))  # the shared check; a TensorDict cannot even hold a (2, 6) action
     if shape[0] == 3 and len(shape) == 2:
@@ -133,10 +135,12 @@ def test_gymnasium_zero_mode_reports_action_repaired_in_info():
 
 def test_gymnasium_ids_work_after_importing_rus_coach_scanning():
     """The README's Gymnasium example, in a fresh interpreter: ``import rus_coach.envs`` registers the ids."""
-    code = ("import gymnasium as gym\nimport rus_coach.envs\n"
-            "env = gym.make('RUSCoach-P0-v0')\nobs, info = env.reset(seed=0)\n"
-            "obs, reward, terminated, truncated, info = env.step(env.action_space.sample())\n"
-            "print(env.spec.id, obs.shape, 0 <= info['quality'] <= 5)")
+    code = (
+        "import gymnasium as gym\nimport rus_coach.envs\n"
+        "env = gym.make('RUSCoach-P0-v0')\nobs, info = env.reset(seed=0)\n"
+        "obs, reward, terminated, truncated, info = env.step(env.action_space.sample())\n"
+        "print(env.spec.id, obs.shape, 0 <= info['quality'] <= 5)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     env_id, *_, in_range = out.stdout.split()

@@ -16,11 +16,17 @@ MAX_NORM = 1.0
 def _exploding_critic_batch(n=32):
     """Rewards of 1e4: the critics' gradient is orders of magnitude above the actor's."""
     torch.manual_seed(0)
-    return TensorDict({
-        "observation": torch.randn(n, OBS), "action": torch.rand(n, ACT) * 2 - 1,
-        ("next", "observation"): torch.randn(n, OBS), ("next", "reward"): torch.full((n, 1), 1e4),
-        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
-        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
+    return TensorDict(
+        {
+            "observation": torch.randn(n, OBS),
+            "action": torch.rand(n, ACT) * 2 - 1,
+            ("next", "observation"): torch.randn(n, OBS),
+            ("next", "reward"): torch.full((n, 1), 1e4),
+            ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+            ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool),
+        },
+        [n],
+    )
 
 
 def _clipped_norms(grad_clip):
@@ -29,8 +35,10 @@ def _clipped_norms(grad_clip):
     loss, updater = make_loss(tiny_actor(OBS, ACT), tiny_qvalue(OBS, ACT), AgentSection(), OptimSection())
     optimizers = make_optimizers(loss, OptimSection())
     out = gradient_step(loss, optimizers, updater, _exploding_critic_batch(), MAX_NORM, joint_clip=grad_clip == "joint")
-    stepped = {name: float(torch.nn.utils.get_total_norm(
-        [p.grad for g in opt.param_groups for p in g["params"]])) for name, opt in optimizers.items()}
+    stepped = {
+        name: float(torch.nn.utils.get_total_norm([p.grad for g in opt.param_groups for p in g["params"]]))
+        for name, opt in optimizers.items()
+    }
     return {name: out[f"grad_norm_{name}"] for name in optimizers}, stepped
 
 

@@ -80,11 +80,14 @@ def test_score_kernel_matches_the_vectorised_formulas(phantom):
     wide = rng.uniform(ACTION_LIMITS[:, 0], ACTION_LIMITS[:, 1], size=(3000, 6))
     near = phantom.optimal_pose + rng.normal(size=(3000, 6)) * [0.01, 0.01, 0.1, 0.1, 0.2, 4.0]
     poses = np.concatenate([wide, near])
-    kernel, reference = ground_truth_score(phantom, poses[:, :5], poses[:, 5]), reference_score(
-        phantom, poses[:, :5], poses[:, 5])
+    kernel, reference = (
+        ground_truth_score(phantom, poses[:, :5], poses[:, 5]),
+        reference_score(phantom, poses[:, :5], poses[:, 5]),
+    )
     for name in reference._fields:
-        np.testing.assert_allclose(getattr(kernel, name), getattr(reference, name), rtol=0, atol=1e-12,
-                                   err_msg=name)
+        np.testing.assert_allclose(getattr(kernel, name), getattr(reference, name), rtol=0, atol=1e-12, err_msg=name)
     assert np.any(kernel.section == 0) and np.any((kernel.visible > 0) & (kernel.visible < 1))
-    np.testing.assert_array_equal(ground_truth_quality(phantom, poses[:, :5], poses[:, 5]),
-                                  quality_from_score(reference.score, reference.in_contact))
+    np.testing.assert_array_equal(
+        ground_truth_quality(phantom, poses[:, :5], poses[:, 5]),
+        quality_from_score(reference.score, reference.in_contact),
+    )

@@ -116,9 +116,9 @@ def test_gel_band_exists_in_p1_and_not_in_p0(simulators):
     cols = slice(centre - 3, centre + 4)
     column = labels[:, centre]
     interface = np.flatnonzero((column[:-1] == GEL) & (column[1:] == TISSUE))[0]
-    gel = image[interface - 6:interface - 1, cols].mean()
-    line = image[interface - 1:interface + 3, cols].max(axis=0).mean()
-    tissue_below = image[interface + 5:interface + 12, cols].mean()
+    gel = image[interface - 6 : interface - 1, cols].mean()
+    line = image[interface - 1 : interface + 3, cols].max(axis=0).mean()
+    tissue_below = image[interface + 5 : interface + 12, cols].mean()
     assert gel < tissue_below < line
 
 
@@ -137,10 +137,10 @@ def test_bladder_is_dark_and_enhances_what_lies_behind_it(name):
     cols = np.flatnonzero(urine.any(axis=0))
     bottom = max(np.flatnonzero(urine[:, c]).max() for c in cols)
     rows = slice(bottom + 4, bottom + 12)
-    inner = cols[len(cols) // 4: 3 * len(cols) // 4]
+    inner = cols[len(cols) // 4 : 3 * len(cols) // 4]
     below = labels[rows][:, inner] == TISSUE
     behind = image[rows][:, inner][below].mean()
-    side_cols = np.r_[max(cols.min() - 25, 0):max(cols.min() - 8, 1), cols.max() + 8:cols.max() + 25]
+    side_cols = np.r_[max(cols.min() - 25, 0) : max(cols.min() - 8, 1), cols.max() + 8 : cols.max() + 25]
     side_labels = labels[rows][:, side_cols]
     beside = image[rows][:, side_cols][side_labels == TISSUE].mean()
     assert behind > beside + 10
@@ -166,8 +166,8 @@ def test_images_agree_with_ground_truth_quality(simulators, name):
     urine = labels == URINE
     cols = np.flatnonzero(urine.any(axis=0))
     assert ground_truth_quality(phantom, pose, force)[0] == 5
-    assert not (urine[:, 0].any() or urine[:, -1].any())       # not clipped by the fan sides
-    assert abs(cols.mean() - labels.shape[1] / 2) < 8            # centred
+    assert not (urine[:, 0].any() or urine[:, -1].any())  # not clipped by the fan sides
+    assert abs(cols.mean() - labels.shape[1] / 2) < 8  # centred
     off_plane = pose.copy()
     off_plane[0, 1] += 0.025
     assert ground_truth_quality(phantom, off_plane, force)[0] == 1

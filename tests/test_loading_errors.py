@@ -32,12 +32,18 @@ def _foreign(path: Path) -> Path:
     return path
 
 
-BAD_FILES = [(_truncated, "truncated or corrupt torch file"), (_random_bytes, "not a torch file"),
-             (_foreign, "missing keys")]
+BAD_FILES = [
+    (_truncated, "truncated or corrupt torch file"),
+    (_random_bytes, "not a torch file"),
+    (_foreign, "missing keys"),
+]
 """How a file goes wrong and the reason its error must give."""
 
-LOADERS = [(load_checkpoint, "not a rus_coach checkpoint"), (load_dataset, "not a rus_coach quality dataset"),
-           (load_quality_net, "not a rus_coach quality checkpoint")]
+LOADERS = [
+    (load_checkpoint, "not a rus_coach checkpoint"),
+    (load_dataset, "not a rus_coach quality dataset"),
+    (load_quality_net, "not a rus_coach quality checkpoint"),
+]
 
 
 @pytest.mark.parametrize("make, reason", BAD_FILES, ids=["truncated", "random_bytes", "foreign_dict"])
@@ -75,10 +81,14 @@ def test_valid_files_still_load(tmp_path):
 
 
 @pytest.mark.parametrize("make, reason", BAD_FILES[:2], ids=["truncated", "random_bytes"])
-@pytest.mark.parametrize("command, prefix", [
-    ("rus_coach.evaluate checkpoint={path}", "invalid evaluation arguments"),
-    ("rus_coach.train resume={path} hydra.run.dir={run}", "invalid training config"),
-], ids=["evaluate", "train_resume"])
+@pytest.mark.parametrize(
+    "command, prefix",
+    [
+        ("rus_coach.evaluate checkpoint={path}", "invalid evaluation arguments"),
+        ("rus_coach.train resume={path} hydra.run.dir={run}", "invalid training config"),
+    ],
+    ids=["evaluate", "train_resume"],
+)
 def test_cli_on_a_bad_checkpoint_prints_one_line_and_fails(tmp_path, make, reason, command, prefix):
     path = make(tmp_path / "checkpoint_bad.pt")
     args = command.format(path=path, run=tmp_path / "run").split()

@@ -13,15 +13,27 @@ import coaching_effect  # noqa: E402
 
 from rus_coach.analysis.compare import seed_statistics  # noqa: E402
 
-HQIS = {"none": [0.5, 1.0, 1.5], "every_5k": [1.0, 1.5, 2.0], "every_2500": [2.0, 2.5, 3.0],
-        "every_1250": [3.0, 4.0, 5.0]}
+HQIS = {
+    "none": [0.5, 1.0, 1.5],
+    "every_5k": [1.0, 1.5, 2.0],
+    "every_2500": [2.0, 2.5, 3.0],
+    "every_1250": [3.0, 4.0, 5.0],
+}
 """HQIs per trial of each arm's three seeds (every trial of a seed the same)."""
 
 
 def _evaluation(hqi: float, trials: int = 50) -> dict:
     first = 51.0 - 5 * hqi
-    return {"steps": 50, "trials": {"n_hqi_gt": [hqi] * trials, "first_hqi_step_gt": [first] * trials, "err_p": [0.01] * trials,
-                       "err_o": [0.1] * trials, "err_f": [1.0] * trials}}
+    return {
+        "steps": 50,
+        "trials": {
+            "n_hqi_gt": [hqi] * trials,
+            "first_hqi_step_gt": [first] * trials,
+            "err_p": [0.01] * trials,
+            "err_o": [0.1] * trials,
+            "err_f": [1.0] * trials,
+        },
+    }
 
 
 def _records(root: Path) -> Path:
@@ -34,12 +46,16 @@ def _records(root: Path) -> Path:
                 (run / f"eval_{phantom}_50trials_seed60417.json").write_text(json.dumps(_evaluation(hqi)))
                 if arm != "none":
                     (run / f"eval_expert_{phantom}_50trials_seed60417.json").write_text(json.dumps(_evaluation(1.0)))
-            (run / "metrics.csv").write_text("env_steps,normalized_avg_reward,hqi_rate_gt\n"
-                                             + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi},0.1\n" for k in range(1, 11)))
+            (run / "metrics.csv").write_text(
+                "env_steps,normalized_avg_reward,hqi_rate_gt\n"
+                + "".join(f"{k * 500},{0.02 + 0.001 * k * hqi},0.1\n" for k in range(1, 11))
+            )
             if arm != "none":  # two sessions, the second ending at q = 3
                 (run / "coaching.csv").write_text(
                     "env_steps,expert_hqi_per_trial,coach_quality_after,coach_buffer_rows,coach_buffer_hqi_share,"
-                    f"w_c,w_pi,coach_session_s\n1250,0.4,4,10,0.5,0.125,0.02,2.0\n2500,0.6,3,{20 + seed},0.25,0.25,0.02,3.0\n")
+                    "w_c,w_pi,coach_session_s\n1250,0.4,4,10,0.5,0.125,0.02,2.0\n"
+                    f"2500,0.6,3,{20 + seed},0.25,0.25,0.02,3.0\n"
+                )
             (run / "status.json").write_text(json.dumps({"finished": True, "train_wall_s": 1800.0}))
             (run / "train.log").write_text(f"[t][rus_coach.train][INFO] - training {arm}/seed{seed}: ...\n")
     with (runs / "none" / "seed2" / "train.log").open("a") as log:  # killed once, continued from its checkpoint
@@ -57,8 +73,9 @@ def test_medium_report_tests_each_arm_on_seed_means_and_judges_the_target(tmp_pa
     assert summary["target"]["ratio_to_none"] == 4.0 and summary["target"]["means ordered 1.25k >= 2.5k >= 5k >= none"]
     assert not summary["target"]["HQIs p < 0.05"]  # p = 0.05 is not below 0.05: three seeds cannot show it
     text = readme.read_text()
-    assert ("| every_1250 | 4.0 +- 1.0 | 31.0 +- 5.0 | 10.00 +- 0.00 | 0.100 +- 0.000 | 1.00 +- 0.00 | 150 / 150 | "
-            "+3.00 [") in text and "- HQIs >= 2x none: met" in text
+    assert (
+        "| every_1250 | 4.0 +- 1.0 | 31.0 +- 5.0 | 10.00 +- 0.00 | 0.100 +- 0.000 | 1.00 +- 0.00 | 150 / 150 | +3.00 ["
+    ) in text and "- HQIs >= 2x none: met" in text
     assert summary["arms"]["every_5k"]["expert"]["per_session"] == [0.4, 0.6] * 3
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
     # 2x none's 1.0 HQIs fits in a 50-step trial; every run folder is listed, the one started twice with it
@@ -70,8 +87,7 @@ def test_medium_report_tests_each_arm_on_seed_means_and_judges_the_target(tmp_pa
 def test_medium_report_says_when_twice_none_is_beyond_a_trial(tmp_path):
     runs = _records(tmp_path)
     for seed in range(3):  # none finds 30 HQIs in its 50 steps: 2x that cannot be had
-        (runs / "none" / f"seed{seed}" / "eval_p0_50trials_seed60417.json").write_text(
-            json.dumps(_evaluation(30.0)))
+        (runs / "none" / f"seed{seed}" / "eval_p0_50trials_seed60417.json").write_text(json.dumps(_evaluation(30.0)))
     text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert not summary["target"]["two_x_none_reachable"] and "- HQIs >= 2x none: missed" in text
@@ -98,7 +114,7 @@ def test_medium_report_holds_the_plan_the_seed_means_and_the_hand_written_discus
     assert "| every_1250 | 3.0, 4.0, 5.0 | 3.0, 4.0, 5.0 | -, -, - |" in text
     assert "| none | 0.5, 1.0, 1.5 | 0.5, 1.0, 1.5 | -, -, - |" in text
     assert "## Discussion\n\nNone is near its ceiling on P0." in text
-    plan = text[text.index("## The plan, as written before the runs"):]
+    plan = text[text.index("## The plan, as written before the runs") :]
     assert "### Pre-registered: a plan" in plan and "#### Tests\n- one-sided exact permutation" in plan
     assert text.index("## Discussion") < text.index("## The plan, as written")
 
@@ -114,16 +130,21 @@ def test_medium_report_shows_when_each_arm_learnt_and_what_the_reference_policie
         for seed in range(3):
             run = runs / arm / f"seed{seed}"
             rate = 0.25 if arm == "none" else 0.5  # the same in every logged step
-            (run / "metrics.csv").write_text("env_steps,normalized_avg_reward,hqi_rate_gt\n"
-                                             + "".join(f"{k * 2500},0.03,{rate * (k > 2)}\n" for k in range(1, 5)))
+            (run / "metrics.csv").write_text(
+                "env_steps,normalized_avg_reward,hqi_rate_gt\n"
+                + "".join(f"{k * 2500},0.03,{rate * (k > 2)}\n" for k in range(1, 5))
+            )
             for phantom, hqis in (("p0", 44.0), ("p1", 40.0)):
-                (run / f"eval_scripted_{phantom}.json").write_text(json.dumps(
-                    {"trials_n": 10, "eval_seed": 2024, "mean": {"n_hqi_gt": hqis}}))
+                (run / f"eval_scripted_{phantom}.json").write_text(
+                    json.dumps({"trials_n": 10, "eval_seed": 2024, "mean": {"n_hqi_gt": hqis}})
+                )
     text = coaching_effect.medium_report(runs, tmp_path, list(HQIS), [0, 1, 2]).read_text()
     assert "| arm | 0-5k | 5-10k |" in text
     assert "| none | 0.00 +- 0.00 | 0.25 +- 0.00 |" in text and "| every_1250 | 0.00 +- 0.00 | 0.50 +- 0.00 |" in text
-    assert ("- the scripted coach scanning on its own (the expert whose corrections the coached arms get): 44 HQIs "
-            "per trial on P0, 40 on P1 (10 trials from eval seed 2024") in text and "random actions" not in text
+    assert (
+        "- the scripted coach scanning on its own (the expert whose corrections the coached arms get): 44 HQIs "
+        "per trial on P0, 40 on P1 (10 trials from eval seed 2024"
+    ) in text and "random actions" not in text
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["arms"]["every_5k"]["training_hqi_rate"] == [0.0, 0.5]
 

@@ -35,11 +35,17 @@ def test_optimal_pose_is_derived_from_the_anatomy():
     p0 = get_phantom("p0")
     bladder = p0.bladder
     moved = dataclasses.replace(
-        p0, bladder=Ellipsoid(centre=(bladder.centre[0] + 0.01, bladder.centre[1] - 0.005, bladder.centre[2]),
-                              radii=bladder.radii, yaw=bladder.yaw + 0.1, roll=bladder.roll))
+        p0,
+        bladder=Ellipsoid(
+            centre=(bladder.centre[0] + 0.01, bladder.centre[1] - 0.005, bladder.centre[2]),
+            radii=bladder.radii,
+            yaw=bladder.yaw + 0.1,
+            roll=bladder.roll,
+        ),
+    )
     shift = moved.optimal_pose - p0.optimal_pose
-    assert shift[4] == pytest.approx(0.1)                 # yaw follows the bladder
-    assert shift[5] == pytest.approx(0.0)                 # force depends on mechanics, not position
+    assert shift[4] == pytest.approx(0.1)  # yaw follows the bladder
+    assert shift[5] == pytest.approx(0.0)  # force depends on mechanics, not position
     assert np.hypot(shift[0], shift[1]) == pytest.approx(np.hypot(0.01, 0.005), abs=2e-3)
 
 

@@ -22,16 +22,18 @@ def _run(root: Path, name: str, losses: list[float], n_hqi: list[int] | None = N
     (run / "metrics.csv").write_text("\n".join(lines) + "\n")
     if n_hqi is not None:
         first = [51.0 if n == 0 else 50.0 - n for n in n_hqi]
-        (run / "eval_p0_50trials.json").write_text(json.dumps({"trials": {"n_hqi_gt": n_hqi,
-                                                                           "first_hqi_step_gt": first}}))
+        (run / "eval_p0_50trials.json").write_text(
+            json.dumps({"trials": {"n_hqi_gt": n_hqi, "first_hqi_step_gt": first}})
+        )
     return run
 
 
 def test_runs_report_reward_windows_and_the_first_runaway_step(tmp_path):
     steady = _run(tmp_path, "steady", [0, 2.0, 2.5, 1.0], n_hqi=[0, 2, 0, 1])
     runaway = _run(tmp_path, "runaway", [0, 5.0, 150.0, 1e6])
-    result = subprocess.run([sys.executable, str(SCRIPT), str(steady), str(runaway)], cwd=ROOT,
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), str(steady), str(runaway)], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     a, b = (json.loads(line) for line in result.stdout.splitlines())
     assert a["reward_windows"] == [0.015, 0.035] and a["max_critic_loss"] == 2.5
@@ -89,12 +91,22 @@ def test_compare_tests_seed_means_not_pooled_trials(tmp_path):
 
 
 def test_missing_records_are_named_before_any_output(tmp_path):
-    result = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a"), str(tmp_path / "b")],
-                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a"), str(tmp_path / "b")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode != 0 and str(tmp_path / "a") in result.stderr and not result.stdout
     evaluated_on_p0 = _run(tmp_path, "p0_only", [0, 1.0], n_hqi=[1, 0])
-    result = subprocess.run([sys.executable, str(SCRIPT), "--phantom", "p1", "--compare", str(evaluated_on_p0),
-                             str(evaluated_on_p0)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), "--phantom", "p1", "--compare", str(evaluated_on_p0), str(evaluated_on_p0)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode != 0 and "eval_p1_50trials.json" in result.stderr and not result.stdout
 
 
@@ -102,12 +114,34 @@ def test_compare_plot_draws_both_groups_and_refuses_a_plot_without_compare(tmp_p
     coached = [_run(tmp_path, f"coached{k}", [0, 2.0, 2.5], n_hqi=[1, 2, 0, 1]) for k in range(2)]
     plain = [_run(tmp_path, f"plain{k}", [0, 1.0, 1.5], n_hqi=[0, 0, 0, 1]) for k in range(2)]
     out = tmp_path / "compare.png"
-    result = subprocess.run([sys.executable, str(SCRIPT), "--compare", ",".join(map(str, coached)),
-                             ",".join(map(str, plain)), "--permutations", "200", "--plot", str(out),
-                             "--labels", "coached", "none"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(SCRIPT),
+            "--compare",
+            ",".join(map(str, coached)),
+            ",".join(map(str, plain)),
+            "--permutations",
+            "200",
+            "--plot",
+            str(out),
+            "--labels",
+            "coached",
+            "none",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10000
-    refused = subprocess.run([sys.executable, str(SCRIPT), str(coached[0]), "--plot", str(tmp_path / "x.png")],
-                             cwd=ROOT, capture_output=True, text=True, timeout=120)
+    refused = subprocess.run(
+        [sys.executable, str(SCRIPT), str(coached[0]), "--plot", str(tmp_path / "x.png")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert refused.returncode != 0 and "--plot needs --compare" in refused.stderr
     assert not (tmp_path / "x.png").exists()

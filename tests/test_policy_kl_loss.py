@@ -53,8 +53,11 @@ def test_policies_of_another_form_are_read_through_their_distributions():
     """An actor that is not a TorchRL MLP takes the get_dist path, with the same closed form."""
     torch.manual_seed(2)
     net = nn.Sequential(nn.Linear(OBS, 2 * ACT), NormalParamExtractor())
-    own = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
-                             in_keys=["loc", "scale"], distribution_class=TanhNormal)
+    own = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+    )
     coach = copy.deepcopy(own)
     nn.init.normal_(coach.module[0].module[0].weight)
     loss, batch = PolicyKLLoss(own, coach), _batch()
@@ -80,8 +83,10 @@ def test_every_reduction_counts_marked_rows_only(reduction):
         assert float(out["loss_coach_kl"]) == pytest.approx(0.5 * float(expected), rel=1e-5)
     unmarked = PolicyKLLoss(actor, coach, reduction=reduction)(_batch(marked=0))
     assert float(unmarked["loss_coach_kl"].abs().sum()) == 0.0
-    assert float(PolicyKLLoss(actor, coach, reduction=reduction)(batch.exclude("is_coach"))["loss_coach_kl"]
-                 .abs().sum()) == 0.0
+    assert (
+        float(PolicyKLLoss(actor, coach, reduction=reduction)(batch.exclude("is_coach"))["loss_coach_kl"].abs().sum())
+        == 0.0
+    )
 
 
 def test_kl_gradient_reaches_the_actor_only():
@@ -112,8 +117,11 @@ def test_constructor_validates_its_arguments():
     with pytest.raises(TypeError, match="coach_policy"):
         PolicyKLLoss(actor, nn.Linear(2, 2))
     net = nn.Sequential(nn.Linear(OBS, 2 * ACT), NormalParamExtractor())
-    other_keys = ProbabilisticActor(TensorDictModule(net, in_keys=["pixels"], out_keys=["loc", "scale"]),
-                                    in_keys=["loc", "scale"], distribution_class=TanhNormal)
+    other_keys = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["pixels"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+    )
     with pytest.raises(ValueError, match="keys"):
         PolicyKLLoss(actor, other_keys)
 
@@ -125,8 +133,9 @@ def test_composes_with_a_sac_loss_as_coached_sac_loss_does(sac_class):
     qvalue = tiny_qvalue(OBS, ACT)
     sac = sac_class(actor, qvalue)
     kl = PolicyKLLoss(actor, coach, kl_coef=0.7)
-    coached = CoachedSACLoss(copy.deepcopy(actor), copy.deepcopy(qvalue), coach_policy=copy.deepcopy(coach),
-                             kl_coef=0.7)
+    coached = CoachedSACLoss(
+        copy.deepcopy(actor), copy.deepcopy(qvalue), coach_policy=copy.deepcopy(coach), kl_coef=0.7
+    )
     coached.load_state_dict({**sac.state_dict(), **{f"coach_policy.{k}": v for k, v in coach.state_dict().items()}})
     gradients = []
     for losses in ((sac, kl), (coached,)):
@@ -140,8 +149,7 @@ def test_composes_with_a_sac_loss_as_coached_sac_loss_does(sac_class):
             out.update(loss(_batch()))
         total = sum(v for k, v in out.items() if k.startswith("loss_"))
         params = list(losses[0].actor_network_params.values(True, True))
-        gradients.append((out.select("loss_actor", "loss_qvalue", "loss_coach_kl"),
-                          torch.autograd.grad(total, params)))
+        gradients.append((out.select("loss_actor", "loss_qvalue", "loss_coach_kl"), torch.autograd.grad(total, params)))
     (composed, composed_grads), (reference, reference_grads) = gradients
     for key in ("loss_actor", "loss_qvalue", "loss_coach_kl"):
         assert torch.allclose(composed[key], reference[key], rtol=1e-6), key
@@ -155,8 +163,9 @@ def test_coached_sac_loss_runs_every_reduction_and_any_critic_without_a_flag():
     assert not own.batched and "is_coach" in own.in_keys
     own.make_value_estimator(gamma=0.9)
     assert float(own(_batch())["coach_fraction"]) == pytest.approx(MARKED / N)
-    per_row = CoachedSACLoss(actor, tiny_qvalue(OBS, ACT), coach_policy=coach, reduction="none",
-                             scalar_output_mode="exclude")
+    per_row = CoachedSACLoss(
+        actor, tiny_qvalue(OBS, ACT), coach_policy=coach, reduction="none", scalar_output_mode="exclude"
+    )
     per_row.make_value_estimator(gamma=0.9)
     out = per_row(_batch())
     assert out.batch_size == torch.Size([N])

@@ -11,8 +11,13 @@ from rus_coach.sim import ground_truth_quality, paper_reward
 from rus_coach.envs import make_env
 from rus_coach.quality.dataset import generate_dataset
 from rus_coach.quality.model import QualityNet, QualityNetConfig
-from rus_coach.quality.model import (CovarianceRowConv, PairMaxPool2d, PointwiseConv2d, SecondOrderAttention,
-                                     matrix_sqrt_newton_schulz)
+from rus_coach.quality.model import (
+    CovarianceRowConv,
+    PairMaxPool2d,
+    PointwiseConv2d,
+    SecondOrderAttention,
+    matrix_sqrt_newton_schulz,
+)
 from rus_coach.quality.pretrained import load_pretrained, pretrained_path
 from rus_coach.quality.state import REWARD_SOURCES, STATES, QualityState
 
@@ -73,8 +78,9 @@ def test_default_backbone_is_light_enough_for_cpus():
 
     def count(module, inputs, output):
         if isinstance(module, torch.nn.Conv2d):
-            macs.append(output[0].numel() * module.in_channels // module.groups * module.kernel_size[0]
-                        * module.kernel_size[1])
+            macs.append(
+                output[0].numel() * module.in_channels // module.groups * module.kernel_size[0] * module.kernel_size[1]
+            )
         elif isinstance(module, torch.nn.Linear):
             macs.append(module.in_features * module.out_features)
 
@@ -168,8 +174,7 @@ def test_bad_state_or_reward_source_is_rejected():
 
 
 def _run(*args, check=True):
-    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                          check=check)
+    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=600, check=check)
 
 
 def test_dataset_cli_writes_a_safe_file(tmp_path):
@@ -183,8 +188,16 @@ def test_dataset_cli_writes_a_safe_file(tmp_path):
 
 def test_training_smoke_run_writes_checkpoint_and_metrics(tmp_path):
     run = tmp_path / "run"
-    _run("-m", "rus_coach.quality.train", "n_images=60", "epochs=1", "n_test_images=10", "batch_size=16",
-         f"out_dir={run}", f"hydra.run.dir={run}")
+    _run(
+        "-m",
+        "rus_coach.quality.train",
+        "n_images=60",
+        "epochs=1",
+        "n_test_images=10",
+        "batch_size=16",
+        f"out_dir={run}",
+        f"hydra.run.dir={run}",
+    )
     metrics = (run / "metrics.json").read_text()
     assert '"p0"' in metrics and '"p1"' in metrics and "confusion" in metrics
     from rus_coach.quality.pretrained import load_quality_net
@@ -193,8 +206,15 @@ def test_training_smoke_run_writes_checkpoint_and_metrics(tmp_path):
     assert net.features(torch.zeros(1, 1, 128, 128, dtype=torch.uint8)).shape == (1, 256)
 
 
-@pytest.mark.parametrize("override, message", [("epochs=0", "epochs"), ("batch_size=-4", "batch_size"),
-                                               ("phantom=p7", "phantom"), ("model.preset=vgg", "preset")])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("epochs=0", "epochs"),
+        ("batch_size=-4", "batch_size"),
+        ("phantom=p7", "phantom"),
+        ("model.preset=vgg", "preset"),
+    ],
+)
 def test_training_rejects_bad_config_before_any_work(tmp_path, override, message):
     run = tmp_path / "run"
     result = _run("-m", "rus_coach.quality.train", override, f"out_dir={run}", f"hydra.run.dir={run}", check=False)
@@ -245,8 +265,15 @@ def test_pair_max_pool_gives_the_max_pools_values_and_layout(shape):
     assert torch.equal(pooled, torch.nn.MaxPool2d(2)(x))
     assert pooled.is_contiguous(memory_format=torch.channels_last)
     assert PairMaxPool2d.replaces(torch.nn.MaxPool2d(2)) and PairMaxPool2d.replaces(torch.nn.MaxPool2d(2, 2, 0))
-    assert not any(PairMaxPool2d.replaces(m) for m in (torch.nn.MaxPool2d(3, 2, 1), torch.nn.MaxPool2d(2, 1),
-                                                       torch.nn.MaxPool2d(2, ceil_mode=True), torch.nn.AvgPool2d(2)))
+    assert not any(
+        PairMaxPool2d.replaces(m)
+        for m in (
+            torch.nn.MaxPool2d(3, 2, 1),
+            torch.nn.MaxPool2d(2, 1),
+            torch.nn.MaxPool2d(2, ceil_mode=True),
+            torch.nn.AvgPool2d(2),
+        )
+    )
 
 
 def test_view_head_regresses_six_offsets_and_can_be_left_out():

@@ -12,9 +12,11 @@ from rus_coach.coaching.replay_coach import ReplayCoach, ReplayError, read_corre
 from rus_coach.run_logger import WALL_CLOCK_COLUMNS
 from rus_coach.cli.validation import ConfigError
 
-LOGGED = [{"training_step": 48, "t_c": 10, "t_c_asked": 9, "a_c": [0.01, 0, 0, 0, 0, 0], "group": "position"},
-          {"training_step": 48, "t_c": 10, "t_c_asked": 10, "a_c": [0.005, 0, 0, 0, 0, 0], "group": "position"},
-          {"training_step": 96, "t_c": 20, "a_c": [0, 0, 0, 0, 0, 1.0], "group": "force"}]
+LOGGED = [
+    {"training_step": 48, "t_c": 10, "t_c_asked": 9, "a_c": [0.01, 0, 0, 0, 0, 0], "group": "position"},
+    {"training_step": 48, "t_c": 10, "t_c_asked": 10, "a_c": [0.005, 0, 0, 0, 0, 0], "group": "position"},
+    {"training_step": 96, "t_c": 20, "a_c": [0, 0, 0, 0, 0, 1.0], "group": "force"},
+]
 
 
 def _write(path, entries):
@@ -72,13 +74,25 @@ def test_a_logged_session_ends_where_its_corrections_end_and_one_not_logged_is_s
         coach.correct(np.zeros((5, 6)), np.zeros(5))
 
 
-@pytest.mark.parametrize("line, message", [
-    ("{not json", "line 2: not JSON"),
-    ('{"training_step": 48, "t_c": 3, "a_c": [1, 2], "group": "position"}', "line 2: a_c must be a list of 6"),
-    ('{"training_step": 48, "t_c": 3, "a_c": [0, 0, 0, 0, 0, NaN], "group": "force"}', "a_c must be a list of 6 finite"),
-    ('{"training_step": 48, "t_c": -1, "a_c": [0, 0, 0, 0, 0, 0], "group": "force"}', "t_c must be an integer >= 0"),
-    ('{"training_step": 48, "t_c": 3, "a_c": [0, 0, 0, 0, 0, 0], "group": "wrist"}', "group must be one of position"),
-])
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("{not json", "line 2: not JSON"),
+        ('{"training_step": 48, "t_c": 3, "a_c": [1, 2], "group": "position"}', "line 2: a_c must be a list of 6"),
+        (
+            '{"training_step": 48, "t_c": 3, "a_c": [0, 0, 0, 0, 0, NaN], "group": "force"}',
+            "a_c must be a list of 6 finite",
+        ),
+        (
+            '{"training_step": 48, "t_c": -1, "a_c": [0, 0, 0, 0, 0, 0], "group": "force"}',
+            "t_c must be an integer >= 0",
+        ),
+        (
+            '{"training_step": 48, "t_c": 3, "a_c": [0, 0, 0, 0, 0, 0], "group": "wrist"}',
+            "group must be one of position",
+        ),
+    ],
+)
 def test_a_bad_corrections_file_is_refused_naming_the_line(tmp_path, line, message):
     path = tmp_path / "c.jsonl"
     path.write_text(json.dumps(LOGGED[0]) + "\n" + line + "\n")
@@ -117,7 +131,8 @@ def test_replaying_into_the_file_being_replayed_is_refused_before_training(tmp_p
     run.mkdir()
     _write(run / "corrections.jsonl", LOGGED)
     before = (run / "corrections.jsonl").read_text()
-    result = train_tiny(run, *COACHED_RUN, "coach=replay", f"coaching.coach.path={run / 'corrections.jsonl'}",
-                        check=False)
+    result = train_tiny(
+        run, *COACHED_RUN, "coach=replay", f"coaching.coach.path={run / 'corrections.jsonl'}", check=False
+    )
     assert result.returncode != 0 and "is this run's own corrections.jsonl" in result.stderr
     assert (run / "corrections.jsonl").read_text() == before

@@ -12,10 +12,20 @@ from rus_coach.storage.replay_storage import GatherStorage
 def _rows(n: int, start: int = 0) -> TensorDict:
     """Rows shaped as the replay stores them: float, int and bool keys, some under ``next``."""
     values = torch.arange(start, start + n)
-    return TensorDict({"observation": values[:, None] + torch.rand(n, 4), "action": torch.rand(n, 2),
-                       "is_coach": values[:, None] % 3 == 0,
-                       "next": {"observation": torch.rand(n, 4), "reward": torch.rand(n, 1),
-                                "quality_gt": values[:, None] % 6, "done": values[:, None] % 5 == 0}}, [n])
+    return TensorDict(
+        {
+            "observation": values[:, None] + torch.rand(n, 4),
+            "action": torch.rand(n, 2),
+            "is_coach": values[:, None] % 3 == 0,
+            "next": {
+                "observation": torch.rand(n, 4),
+                "reward": torch.rand(n, 1),
+                "quality_gt": values[:, None] % 6,
+                "done": values[:, None] % 5 == 0,
+            },
+        },
+        [n],
+    )
 
 
 def _same(a: TensorDict, b: TensorDict) -> None:

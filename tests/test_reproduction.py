@@ -19,8 +19,13 @@ PAPER = ROOT / "benchmarks" / "paper_table1.csv"
 def _fake_run(folder: Path, n_hqi: list[int], err_p: float, rewards: list[float] | None = None) -> Path:
     folder.mkdir(parents=True)
     for phantom, shift in (("p0", 0), ("p1", -1)):
-        trials = {"n_hqi_gt": [max(n + shift, 0) for n in n_hqi], "first_hqi_step_gt": [51 - n for n in n_hqi],
-                  "err_p": [err_p] * len(n_hqi), "err_o": [0.1] * len(n_hqi), "err_f": [2.0] * len(n_hqi)}
+        trials = {
+            "n_hqi_gt": [max(n + shift, 0) for n in n_hqi],
+            "first_hqi_step_gt": [51 - n for n in n_hqi],
+            "err_p": [err_p] * len(n_hqi),
+            "err_o": [0.1] * len(n_hqi),
+            "err_f": [2.0] * len(n_hqi),
+        }
         (folder / f"eval_{phantom}.json").write_text(json.dumps({"trials_n": len(n_hqi), "trials": trials}))
     if rewards is not None:
         with open(folder / "metrics.csv", "w", newline="") as f:
@@ -33,11 +38,17 @@ def _fake_run(folder: Path, n_hqi: list[int], err_p: float, rewards: list[float]
 
 
 def test_table_pools_trials_over_seeds_per_policy_and_phantom(tmp_path):
-    runs = {"none": [_fake_run(tmp_path / "n0", [0, 2], 0.04), _fake_run(tmp_path / "n1", [4, 6], 0.02)],
-            "every_20k": [_fake_run(tmp_path / "c0", [10, 10], 0.01)]}
+    runs = {
+        "none": [_fake_run(tmp_path / "n0", [0, 2], 0.04), _fake_run(tmp_path / "n1", [4, 6], 0.02)],
+        "every_20k": [_fake_run(tmp_path / "c0", [10, 10], 0.01)],
+    }
     rows = collect(runs)
-    assert [(r["phantom"], r["policy"]) for r in rows] == [("p0", "none"), ("p0", "every_20k"),
-                                                           ("p1", "none"), ("p1", "every_20k")]
+    assert [(r["phantom"], r["policy"]) for r in rows] == [
+        ("p0", "none"),
+        ("p0", "every_20k"),
+        ("p1", "none"),
+        ("p1", "every_20k"),
+    ]
     none_p0 = rows[0]
     assert none_p0["n_hqi_mean"] == pytest.approx(3.0) and none_p0["n_hqi_std"] == pytest.approx(np.std([0, 2, 4, 6]))
     assert none_p0["first_hqi_mean"] == pytest.approx(48.0) and none_p0["err_p_mean"] == pytest.approx(0.03)
@@ -68,7 +79,8 @@ def test_paper_table_gives_back_the_papers_derived_claims():
     assert claims["p1"]["hqi_increase_20k"] == pytest.approx(0.746, abs=0.001)  # "74.6 %"
     p1 = claims["p1"]
     assert (p1["err_p_reduction_20k"], p1["err_o_reduction_20k"], p1["err_f_reduction_20k"]) == pytest.approx(
-        (0.316, 0.267, 0.59), abs=0.001)  # "31.6 %, 26.6 %, 59.0 %"
+        (0.316, 0.267, 0.59), abs=0.001
+    )  # "31.6 %, 26.6 %, 59.0 %"
     assert p1["error_reduction_20k"] == pytest.approx(0.39, abs=0.01)  # "about 40 %"
 
 
@@ -84,9 +96,10 @@ def test_convergence_step_finds_where_a_rising_curve_settles_and_none_for_a_flat
 
 def test_learning_curves_average_seeds_on_common_steps_and_write_the_figure(tmp_path):
     rise = [0.1] * 5 + [0.5] * 15
-    runs = {"none": [_fake_run(tmp_path / "n0", [0], 0.03, [0.1] * 20), _fake_run(tmp_path / "n1", [0], 0.03,
-                                                                                  [0.1] * 18)],
-            "every_5k": [_fake_run(tmp_path / "c0", [5], 0.01, rise)]}
+    runs = {
+        "none": [_fake_run(tmp_path / "n0", [0], 0.03, [0.1] * 20), _fake_run(tmp_path / "n1", [0], 0.03, [0.1] * 18)],
+        "every_5k": [_fake_run(tmp_path / "c0", [5], 0.01, rise)],
+    }
     steps, mean, std = seed_band(runs["none"])
     assert len(steps) == 18 and np.allclose(mean, 0.1) and np.allclose(std, 0.0)
     converged = plot_learning_curves(runs, tmp_path / "curves.png")
@@ -110,22 +123,48 @@ def test_launcher_configs_compose_for_joblib_submitit_and_slurm():
         assert compose("train", overrides=["hydra/launcher=local"], return_hydra_config=True).hydra.launcher.n_jobs == 2
 
 
-TINY = ["collector.init_random_frames=32", "collector.frames_per_batch=8", "env.num_envs=4",
-        "replay_buffer.batch_size=16", "agent.actor.hidden_sizes=[32,32]", "agent.critic.hidden_sizes=[32,32]",
-        "logger.log_every=16",
-        "logger.checkpoint_every=200", "logger.eval_trials=2", "coaching.expert.fit_steps=10",
-        "coaching.coach.max_corrections=2"]
+TINY = [
+    "collector.init_random_frames=32",
+    "collector.frames_per_batch=8",
+    "env.num_envs=4",
+    "replay_buffer.batch_size=16",
+    "agent.actor.hidden_sizes=[32,32]",
+    "agent.critic.hidden_sizes=[32,32]",
+    "logger.log_every=16",
+    "logger.checkpoint_every=200",
+    "logger.eval_trials=2",
+    "coaching.expert.fit_steps=10",
+    "coaching.coach.max_corrections=2",
+]
 
 
 def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_on_rerun(tmp_path):
-    command = [sys.executable, "benchmarks/reproduce.py", "--scale", "quick", "--seeds", "1", "--policies", "none",
-               "every_5k", "--steps", "560", "--out", str(tmp_path), *TINY]
+    command = [
+        sys.executable,
+        "benchmarks/reproduce.py",
+        "--scale",
+        "quick",
+        "--seeds",
+        "1",
+        "--policies",
+        "none",
+        "every_5k",
+        "--steps",
+        "560",
+        "--out",
+        str(tmp_path),
+        *TINY,
+    ]
     first = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]
     assert (tmp_path / "runs" / "every_500" / "seed0" / "coaching.csv").is_file()  # quick: every_5k -> every 500
     rows = read_csv(tmp_path / "table1.csv")
-    assert [(r["phantom"], r["policy"]) for r in rows] == [("p0", "none"), ("p0", "every_5k"), ("p1", "none"),
-                                                           ("p1", "every_5k")]
+    assert [(r["phantom"], r["policy"]) for r in rows] == [
+        ("p0", "none"),
+        ("p0", "every_5k"),
+        ("p1", "none"),
+        ("p1", "every_5k"),
+    ]
     readme = (tmp_path / "README.md").read_text()
     assert "reproduce.py --scale quick" in readme and "2 trials x 50 steps" in readme
     assert (tmp_path / "learning_curves.png").is_file() and (tmp_path / "table1.tex").is_file()
@@ -136,21 +175,44 @@ def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_o
 
 
 def test_reproduce_runs_through_the_submitit_local_launcher(tmp_path):
-    command = [sys.executable, "benchmarks/reproduce.py", "--scale", "quick", "--seeds", "1", "--policies", "none",
-               "--steps", "96", "--launcher", "submitit_local", "--out", str(tmp_path), *TINY]
+    command = [
+        sys.executable,
+        "benchmarks/reproduce.py",
+        "--scale",
+        "quick",
+        "--seeds",
+        "1",
+        "--policies",
+        "none",
+        "--steps",
+        "96",
+        "--launcher",
+        "submitit_local",
+        "--out",
+        str(tmp_path),
+        *TINY,
+    ]
     result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     assert json.loads((tmp_path / "runs" / "none" / "seed0" / "status.json").read_text())["finished"]
     assert (tmp_path / "runs" / ".submitit").is_dir() and (tmp_path / "table1.csv").is_file()
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--scale", "quick", "--seeds", "0"], "--seeds must be >= 1"),
-    (["--scale", "quick", "--policies", "every_2k"], "--policies must be distinct names"),
-    (["--scale", "huge"], "invalid choice: 'huge'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--scale", "quick", "--seeds", "0"], "--seeds must be >= 1"),
+        (["--scale", "quick", "--policies", "every_2k"], "--policies must be distinct names"),
+        (["--scale", "huge"], "invalid choice: 'huge'"),
+    ],
+)
 def test_reproduce_rejects_bad_arguments_before_any_work(tmp_path, args, message):
-    result = subprocess.run([sys.executable, "benchmarks/reproduce.py", *args, "--out", str(tmp_path / "out")],
-                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "benchmarks/reproduce.py", *args, "--out", str(tmp_path / "out")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2 and message in result.stderr
     assert not (tmp_path / "out").exists()

@@ -8,20 +8,30 @@ import torch
 import rus_coach.runtime.threads as threads
 from rus_coach.coaching.program import CoachingProgram, NoCoaching
 from rus_coach.coaching.config import CoachingConfig, CoachSection, ExpertSection
-from rus_coach.config import (AgentSection, CollectorSection, EnvSection, LoggerSection, ReplayBufferSection,
-                              TrainConfig, WandbSection)
+from rus_coach.config import (
+    AgentSection,
+    CollectorSection,
+    EnvSection,
+    LoggerSection,
+    ReplayBufferSection,
+    TrainConfig,
+    WandbSection,
+)
 from rus_coach.envs import make_env
 from rus_coach.losses import BatchedSACLoss, CoachedSACLoss
 from rus_coach.run import Run
 
 
 def tiny_config(every: int = 0) -> TrainConfig:
-    return TrainConfig(total_steps=64, env=EnvSection(num_envs=2), agent=AgentSection.of_widths(16),
-                       collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
-                       replay_buffer=ReplayBufferSection(batch_size=8),
-                       logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),
-                       coaching=CoachingConfig(every=every, expert=ExpertSection(fit_steps=5),
-                                               coach=CoachSection(max_corrections=2)))
+    return TrainConfig(
+        total_steps=64,
+        env=EnvSection(num_envs=2),
+        agent=AgentSection.of_widths(16),
+        collector=CollectorSection(frames_per_batch=8, init_random_frames=16),
+        replay_buffer=ReplayBufferSection(batch_size=8),
+        logger=LoggerSection(wandb=WandbSection(mode="disabled"), video=False),
+        coaching=CoachingConfig(every=every, expert=ExpertSection(fit_steps=5), coach=CoachSection(max_corrections=2)),
+    )
 
 
 def _collect_and_update(run: Run, batches: int = 3) -> None:
@@ -57,13 +67,15 @@ def test_state_dict_is_the_whole_run_and_a_rebuilt_run_continues_it(tmp_path):
 
 
 def test_make_env_reads_the_env_section_and_overrides_win():
-    section = EnvSection(phantom="p1", state="ground_truth", reward_source="ground_truth", max_episode_steps=7,
-                         terminate_quality=None)
+    section = EnvSection(
+        phantom="p1", state="ground_truth", reward_source="ground_truth", max_episode_steps=7, terminate_quality=None
+    )
     env = make_env(section, batch_size=2, seed=3, max_episode_steps=9)
     assert env.phantom.name == "p1" and env.config.task.max_episode_steps == 9
     assert env.config.task.terminate_quality is None
-    reference = make_env("p1", 2, 3, state="ground_truth", reward_source="ground_truth", max_episode_steps=9,
-                         terminate_quality=None)
+    reference = make_env(
+        "p1", 2, 3, state="ground_truth", reward_source="ground_truth", max_episode_steps=9, terminate_quality=None
+    )
     assert torch.equal(env.reset()["observation"], reference.reset()["observation"])
 
 

@@ -15,15 +15,27 @@ from conftest import ROOT, TINY
 from rus_coach.storage.checkpoint import load_checkpoint
 from rus_coach.config import TrainConfig, run_warnings
 
-END_OF_LIFE = ("eval_p1.json", "eval_scripted_p0.json", "eval_scripted_p1.json", "eval_random_p0.json",
-               "eval_random_p1.json", "learning_curve.png", "report.md", "status.json")
+END_OF_LIFE = (
+    "eval_p1.json",
+    "eval_scripted_p0.json",
+    "eval_scripted_p1.json",
+    "eval_random_p0.json",
+    "eval_random_p1.json",
+    "learning_curve.png",
+    "report.md",
+    "status.json",
+)
 """What a finished run writes after its final checkpoint and its P0 evaluation, in order."""
 
 
 def _resume(run: Path, tmp_path: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rus_coach.train", f"resume={run}",
-                           f"hydra.run.dir={tmp_path / 'resume_call'}"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'resume_call'}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def _killed_copy(trained_run: Path, tmp_path: Path, missing: tuple[str, ...]) -> Path:
@@ -34,14 +46,18 @@ def _killed_copy(trained_run: Path, tmp_path: Path, missing: tuple[str, ...]) ->
     return run
 
 
-@pytest.mark.parametrize("killed_during, missing", [
-    ("the unseen phantom's evaluation", END_OF_LIFE),
-    ("the reference policies' evaluation", END_OF_LIFE[3:]),
-    ("the report", END_OF_LIFE[-2:]),
-    ("status.json", END_OF_LIFE[-1:]),
-])
-def test_a_run_killed_after_training_is_completed_by_resume_without_training_again(trained_run, tmp_path,
-                                                                                  killed_during, missing):
+@pytest.mark.parametrize(
+    "killed_during, missing",
+    [
+        ("the unseen phantom's evaluation", END_OF_LIFE),
+        ("the reference policies' evaluation", END_OF_LIFE[3:]),
+        ("the report", END_OF_LIFE[-2:]),
+        ("status.json", END_OF_LIFE[-1:]),
+    ],
+)
+def test_a_run_killed_after_training_is_completed_by_resume_without_training_again(
+    trained_run, tmp_path, killed_during, missing
+):
     run = _killed_copy(trained_run, tmp_path, missing)
     kept = {name: (run / name).read_bytes() for name in ("metrics.csv", "eval_p0.json", "checkpoint.pt")}
     result = _resume(run, tmp_path)
@@ -49,8 +65,10 @@ def test_a_run_killed_after_training_is_completed_by_resume_without_training_aga
     assert all((run / name).is_file() for name in END_OF_LIFE)
     assert {name: (run / name).read_bytes() for name in kept} == kept  # no training, P0's evaluation kept
     status = json.loads((run / "status.json").read_text())
-    assert status == json.loads((trained_run / "status.json").read_text()) | {"phase_s": status["phase_s"],
-                                                                               "phase_shares": status["phase_shares"]}
+    assert status == json.loads((trained_run / "status.json").read_text()) | {
+        "phase_s": status["phase_s"],
+        "phase_shares": status["phase_shares"],
+    }
     assert json.loads((run / "eval_p1.json").read_text()) == json.loads((trained_run / "eval_p1.json").read_text())
 
 
@@ -121,7 +139,8 @@ def _config(**sections) -> TrainConfig:
 
 def test_settings_that_cannot_train_or_coach_are_named_before_any_work():
     assert run_warnings(_config(total_steps=2000)) == [
-        "total_steps=2000 <= collector.init_random_frames=2000: the whole run is random warm-up, no gradient update"]
+        "total_steps=2000 <= collector.init_random_frames=2000: the whole run is random warm-up, no gradient update"
+    ]
     assert any("no coaching session" in w for w in run_warnings(_config(total_steps=4000, coaching={"every": 5000})))
     assert any("collects 4016 env steps" in w for w in run_warnings(_config(total_steps=4008)))
     assert run_warnings(_config(total_steps=4000, coaching={"every": 1000})) == []

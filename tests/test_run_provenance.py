@@ -19,20 +19,43 @@ from rus_coach.train import refuse_other_commit
 
 OTHER_COMMIT = "0123456789abcdef" * 2 + "01234567"
 """A commit no run of the suite is trained under."""
-SHORT_RUN = ("total_steps=300", "collector.frames_per_batch=12", "logger.log_every=500",
-             "logger.checkpoint_every=96", "logger.video=false", "resume=auto")
+SHORT_RUN = (
+    "total_steps=300",
+    "collector.frames_per_batch=12",
+    "logger.log_every=500",
+    "logger.checkpoint_every=96",
+    "logger.video=false",
+    "resume=auto",
+)
 """300 env steps logged every 500: the run's one metrics row is its final partial window."""
 
 
 def _git(directory: Path, *args: str) -> str:
-    return subprocess.run(["git", "-C", str(directory), "-c", "user.name=t", "-c", "user.email=t@example.org",
-                           "-c", "commit.gpgsign=false", *args], check=True, capture_output=True, text=True).stdout
+    return subprocess.run(
+        [
+            "git",
+            "-C",
+            str(directory),
+            "-c",
+            "user.name=t",
+            "-c",
+            "user.email=t@example.org",
+            "-c",
+            "commit.gpgsign=false",
+            *args,
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
 
 
 def _checkout_code() -> dict:
     """This checkout's commit and dirty flag, as git itself tells them."""
-    return {"commit": _git(ROOT, "rev-parse", "HEAD").strip(),
-            "dirty": bool(_git(ROOT, "status", "--porcelain", "--untracked-files=no").strip())}
+    return {
+        "commit": _git(ROOT, "rev-parse", "HEAD").strip(),
+        "dirty": bool(_git(ROOT, "status", "--porcelain", "--untracked-files=no").strip()),
+    }
 
 
 def _files(run: Path) -> dict[str, bytes]:
@@ -93,17 +116,30 @@ def test_resume_under_another_commit_is_refused_and_changes_nothing_unless_allow
     config = run / records.CONFIG
     config.write_text(config.read_text().replace(f"commit: {now['commit']}", f"commit: {OTHER_COMMIT}"))
     before = _files(run)
-    auto = [sys.executable, "-m", "rus_coach.train", *TINY, *SHORT_RUN, f"hydra.run.dir={run}",
-            "hydra.output_subdir=null"]  # Hydra's own copy of the command, rewritten by any start, left out
-    for command, how in ((auto, "resume=auto: "), ([sys.executable, "-m", "rus_coach.train", f"resume={run}",
-                                                     f"hydra.run.dir={tmp_path / 'resume_call'}"], "resume: ")):
+    auto = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        *SHORT_RUN,
+        f"hydra.run.dir={run}",
+        "hydra.output_subdir=null",
+    ]  # Hydra's own copy of the command, rewritten by any start, left out
+    for command, how in (
+        (auto, "resume=auto: "),
+        (
+            [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'resume_call'}"],
+            "resume: ",
+        ),
+    ):
         refused = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
         assert refused.returncode != 0 and f"invalid training config: {how}" in refused.stderr
-        assert (f"was last trained under commit {OTHER_COMMIT}, this checkout is at commit {now['commit']}; "
-                "continue it under this commit with resume_other_commit=true") in refused.stderr
+        assert (
+            f"was last trained under commit {OTHER_COMMIT}, this checkout is at commit {now['commit']}; "
+            "continue it under this commit with resume_other_commit=true"
+        ) in refused.stderr
         assert _files(run) == before
-    allowed = subprocess.run([*auto, "resume_other_commit=true"], cwd=ROOT, capture_output=True, text=True,
-                             timeout=600)
+    allowed = subprocess.run([*auto, "resume_other_commit=true"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert allowed.returncode == 0, allowed.stderr[-2000:]
     assert json.loads((run / "status.json").read_text())["finished"]
     assert records.code(run) == {"commit": OTHER_COMMIT, "dirty": now["dirty"], "resumed": [now]}
@@ -113,8 +149,12 @@ def test_resume_under_another_commit_is_refused_and_changes_nothing_unless_allow
 
 def test_a_run_whose_commit_is_unknown_or_the_same_is_not_refused(tmp_path):
     now = code_version()["commit"]
-    for code in ("", "code:\n  commit: null\n  dirty: null\n", f"code:\n  commit: {now}\n  dirty: true\n",
-                 f"code:\n  commit: {OTHER_COMMIT}\n  dirty: false\n  resumed:\n  - commit: {now}\n    dirty: false\n"):
+    for code in (
+        "",
+        "code:\n  commit: null\n  dirty: null\n",
+        f"code:\n  commit: {now}\n  dirty: true\n",
+        f"code:\n  commit: {OTHER_COMMIT}\n  dirty: false\n  resumed:\n  - commit: {now}\n    dirty: false\n",
+    ):
         (tmp_path / records.CONFIG).write_text("seed: 0\n" + code)
         refuse_other_commit(tmp_path, "resume=auto")  # older runs, installed packages, this very commit
     (tmp_path / records.CONFIG).write_text(f"seed: 0\ncode:\n  commit: {OTHER_COMMIT}\n  dirty: false\n")
@@ -123,8 +163,14 @@ def test_a_run_whose_commit_is_unknown_or_the_same_is_not_refused(tmp_path):
 
 
 def test_a_metrics_window_kept_in_a_checkpoint_gives_the_row_it_would_have_given(tmp_path):
-    window = MetricsWindow(96, max_reward=11.0, rewards=[0.5, 1.5], hqi=[0.0, 0.25], hqi_gt=[0.5, 0.0],
-                           losses=[{"loss_actor": 1.0}, {"loss_actor": 3.0}])
+    window = MetricsWindow(
+        96,
+        max_reward=11.0,
+        rewards=[0.5, 1.5],
+        hqi=[0.0, 0.25],
+        hqi_gt=[0.5, 0.0],
+        losses=[{"loss_actor": 1.0}, {"loss_actor": 3.0}],
+    )
     torch.save(window.state_dict(), tmp_path / "window.pt")
     restored = MetricsWindow.from_state(torch.load(tmp_path / "window.pt", weights_only=True), max_reward=11.0)
     counters = {"env_steps": 192, "updates": 40, "episodes": 2}

@@ -5,11 +5,12 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from rus_coach.analysis import records
+from rus_coach.config import saved_config
+from rus_coach.storage.checkpoint import load_checkpoint
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-from rus_coach.analysis import records
-from rus_coach.storage.checkpoint import load_checkpoint
-from rus_coach.config import saved_config
 
 ABSOLUTE = re.compile(r"(?<![\w.])/(tmp|work|home|root|Users|private|var|mnt)/")
 
@@ -34,8 +35,12 @@ def test_evaluation_files_are_named_by_phantom_trials_seed_and_policy(tmp_path):
 
 def test_recorded_runs_keep_their_config_and_no_absolute_paths():
     # the recorded comparisons' runs, packed (rus_coach.analysis.pack) beside their reports
-    runs = [run for index in sorted(RESULTS.rglob("runs.jsonl"))
-            for by_seed in records.runs_in(index.parent / records.RUNS).values() for run in by_seed.values()]
+    runs = [
+        run
+        for index in sorted(RESULTS.rglob("runs.jsonl"))
+        for by_seed in records.runs_in(index.parent / records.RUNS).values()
+        for run in by_seed.values()
+    ]
     assert len(runs) >= 40 and all(isinstance(run, records.PackedRun) for run in runs)
     for run in runs:
         cfg = records.config(run)

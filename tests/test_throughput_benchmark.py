@@ -15,15 +15,22 @@ import throughput  # noqa: E402
 
 def test_full_run_projection_weighs_each_cost_as_a_200k_step_run():
     # 1,000 steps with 200 of warm-up: 1 ms per step of collection, 10 ms per update-step
-    uncoached = {"wall_s": 9.0, "env_s": 0.5, "sessions": 0,
-                 "phase_s": {"collect": 0.8, "store": 0.1, "logging": 0.1, "update": 8.0}}
+    uncoached = {
+        "wall_s": 9.0,
+        "env_s": 0.5,
+        "sessions": 0,
+        "phase_s": {"collect": 0.8, "store": 0.1, "logging": 0.1, "update": 8.0},
+    }
     plain = throughput.full_run(uncoached, steps=1000, warmup=200)
     assert plain["hours"] * 3600 == pytest.approx(0.001 * 200_000 + 0.010 * 198_000)
     assert plain["env_share"] == pytest.approx(0.0005 * 200_000 / (plain["hours"] * 3600))
     # coached: 12 ms updates (relabelled), 2 ms of coach steps per env step, 3 s per session, 4 sessions
-    coached = {"wall_s": 23.6, "env_s": 0.5, "sessions": 4,
-               "phase_s": {"collect": 0.8, "store": 0.1, "logging": 0.1, "update": 9.6, "coach_update": 1.6,
-                           "coaching": 12.0}}
+    coached = {
+        "wall_s": 23.6,
+        "env_s": 0.5,
+        "sessions": 4,
+        "phase_s": {"collect": 0.8, "store": 0.1, "logging": 0.1, "update": 9.6, "coach_update": 1.6, "coaching": 12.0},
+    }
     full = throughput.full_run(coached, steps=1000, warmup=200, uncoached_update_ms=10.0)
     expected = 0.001 * 200_000 + 0.010 * 3_000 + (0.012 + 0.002) * 195_000 + 3.0 * 40
     assert full["hours"] * 3600 == pytest.approx(expected) and full["session_s"] == pytest.approx(3.0)
@@ -34,9 +41,13 @@ def test_full_run_projection_weighs_each_cost_as_a_200k_step_run():
 def test_coaching_costs_alone_weigh_the_coached_runs_steps_and_sessions_against_the_uncoached_run():
     # the uncoached run: 0.5 h; the coached run's 2 ms of coach steps per env step from the first session on,
     # 3 s per session at every 5k; its own (drifting) hours play no part
-    full = {"ours": [{"hours": 0.5}, {"hours": 0.25}],
-            "ours_coached": [{"hours": 9.0, "coach_update_ms": 2.0, "session_s": 3.0},
-                             {"hours": 0.1, "coach_update_ms": 0.0, "session_s": 0.0}]}
+    full = {
+        "ours": [{"hours": 0.5}, {"hours": 0.25}],
+        "ours_coached": [
+            {"hours": 9.0, "coach_update_ms": 2.0, "session_s": 3.0},
+            {"hours": 0.1, "coach_update_ms": 0.0, "session_s": 0.0},
+        ],
+    }
     extra = 0.002 * 195_000 + 3.0 * 40
     assert throughput.coaching_cost_rounds(full) == pytest.approx([1 + extra / 1800, 1.0])
 
@@ -45,8 +56,15 @@ def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
     """The summary and the markdown table are a function of the measured rounds: the record rebuilds exactly."""
     results = ROOT / "benchmarks" / "results"
     recorded = json.loads((results / "throughput.json").read_text())
-    rebuilt = throughput.summarise(recorded["all_rounds"], recorded["env"], recorded["update"], recorded["steps"],
-                                   recorded["warmup"], date=recorded["date"], machine=recorded["machine"])
+    rebuilt = throughput.summarise(
+        recorded["all_rounds"],
+        recorded["env"],
+        recorded["update"],
+        recorded["steps"],
+        recorded["warmup"],
+        date=recorded["date"],
+        machine=recorded["machine"],
+    )
     rebuilt.update({key: recorded[key] for key in ("commit", "dirty", "before")})
     assert json.loads(json.dumps(rebuilt)) == recorded
     table = (results / "throughput.md").read_text()
@@ -80,9 +98,16 @@ def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monk
     assert not list(scratch.glob("SB3-*"))
 
 
-@pytest.mark.parametrize("args, message", [(["--steps", "100"], "--steps"), (["--warmup", "100"], "--warmup"),
-                                           (["--rounds", "0"], "--rounds"), (["--threads", "0"], "--threads"),
-                                           (["--threads", "4096"], "--threads")])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--steps", "100"], "--steps"),
+        (["--warmup", "100"], "--warmup"),
+        (["--rounds", "0"], "--rounds"),
+        (["--threads", "0"], "--threads"),
+        (["--threads", "4096"], "--threads"),
+    ],
+)
 def test_throughput_script_rejects_bad_arguments_before_any_work(tmp_path, monkeypatch, capsys, args, message):
     out = tmp_path / "out"
     monkeypatch.setattr(sys, "argv", ["benchmarks/throughput.py", *args, "--out", str(out)])
@@ -111,9 +136,15 @@ def test_an_earlier_commits_record_is_shown_beside_this_runs_figures(tmp_path):
     """``--before``: the figures of another commit's throughput.json, as it wrote them, in the table's last column."""
     results = ROOT / "benchmarks" / "results"
     recorded = json.loads((results / "throughput.json").read_text())
-    earlier = {"date": "2026-01-01 00:00", "ratio_vs_sb3": 2.345, "coaching_costs_over_uncoached": 1.111,
-               "coached_over_uncoached": 1.2, "env_share": 0.15, "env": {"1": 99.0, "16": 461.0},
-               "update": {"fused_regular_ms": 10.8, "sb3_regular_ms": 20.5, "other": 1}}
+    earlier = {
+        "date": "2026-01-01 00:00",
+        "ratio_vs_sb3": 2.345,
+        "coaching_costs_over_uncoached": 1.111,
+        "coached_over_uncoached": 1.2,
+        "env_share": 0.15,
+        "env": {"1": 99.0, "16": 461.0},
+        "update": {"fused_regular_ms": 10.8, "sb3_regular_ms": 20.5, "other": 1},
+    }
     (tmp_path / "throughput.json").write_text(json.dumps(earlier))
     before = throughput.read_before(tmp_path / "throughput.json")
     assert before["file"] == "throughput.json" and before["commit"] is None and "other" not in before["update"]

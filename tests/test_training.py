@@ -45,18 +45,24 @@ def test_same_seed_gives_the_same_training_on_cpu(trained_run, tmp_path):
     _train(tmp_path / "again", *UNCOACHED_RUN)
     losses = [(run / "metrics.csv").read_text() for run in (trained_run, tmp_path / "again")]
     # identical apart from the wall-clock fps column
-    strip = [[",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in text.splitlines()]
-             for text in losses]
+    strip = [
+        [",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in text.splitlines()] for text in losses
+    ]
     assert strip[0] == strip[1] and "loss_qvalue" in losses[0]
 
 
-USER_CRITIC = ("agent.critic._target_=tests.user_networks.BilinearCritic", "~agent.critic.hidden_sizes",
-               "~agent.critic.layer_norm", "+agent.critic.width=4")
+USER_CRITIC = (
+    "agent.critic._target_=tests.user_networks.BilinearCritic",
+    "~agent.critic.hidden_sizes",
+    "~agent.critic.layer_norm",
+    "+agent.critic.width=4",
+)
 USER_ACTOR = ("agent.actor._target_=tests.user_networks.GatedActor", "~agent.actor.hidden_sizes")
 
 
-@pytest.mark.parametrize("overrides", [USER_CRITIC, USER_ACTOR, USER_CRITIC + USER_ACTOR],
-                         ids=["own_critic", "own_actor", "both"])
+@pytest.mark.parametrize(
+    "overrides", [USER_CRITIC, USER_ACTOR, USER_CRITIC + USER_ACTOR], ids=["own_critic", "own_actor", "both"]
+)
 def test_a_users_own_networks_train_through_the_cli(overrides, tmp_path):
     """A user's classes, named by ``_target_`` from the command line, are the networks that train and are saved."""
     _train(tmp_path / "own", *overrides, "logger.video=false", "seed=2")
@@ -130,8 +136,16 @@ def test_bad_config_stops_the_cli_before_any_work(tmp_path, override, message):
 
 def test_killed_run_resumes_to_completion(tmp_path):
     run = tmp_path / "run"
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, "total_steps=400", "logger.checkpoint_every=64",
-            "logger.video=false", f"hydra.run.dir={run}"]
+    args = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        "total_steps=400",
+        "logger.checkpoint_every=64",
+        "logger.video=false",
+        f"hydra.run.dir={run}",
+    ]
     process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
     while time.time() < deadline:  # wait for a checkpoint, then kill without warning
@@ -156,8 +170,9 @@ def test_killed_run_resumes_to_completion(tmp_path):
     assert again.returncode == 0 and "already finished; skipped" in again.stdout
     assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
     # other settings into the same folder: refused, naming them, instead of silently reusing the run
-    other = subprocess.run([*args, "resume=auto", "agent.gamma=0.95"], cwd=ROOT, capture_output=True, text=True,
-                           timeout=600)
+    other = subprocess.run(
+        [*args, "resume=auto", "agent.gamma=0.95"], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
     assert other.returncode != 0 and "agent.gamma=0.99 (asked 0.95)" in other.stderr
     assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
 
@@ -171,8 +186,8 @@ def test_trial_metrics_on_a_hand_made_trajectory():
     pose = np.zeros((2, steps, 6))
     pose[..., [0, 1, 3, 4, 5]] = optimum[:5]
     pose[0, 3, 0] += 0.003
-    pose[0, 3, 1] -= 0.004          # 5 mm off at the best step
-    pose[1, 0, 5] += 0.1            # 0.1 rad of yaw off at the first (tied-best) step
+    pose[0, 3, 1] -= 0.004  # 5 mm off at the best step
+    pose[1, 0, 5] += 0.1  # 0.1 rad of yaw off at the first (tied-best) step
     force = np.full((2, steps), optimum[5])
     force[0, 3] += 2.0
     m = trial_metrics(quality_gt, quality_pred, reward, pose, force, optimum)
@@ -201,12 +216,23 @@ def test_evaluation_protocol_judges_each_policy_as_a_fresh_env_would():
 def test_evaluate_cli_on_a_trained_checkpoint(trained_run, tmp_path):
     run = trained_run
     out = tmp_path / "eval.json"
-    subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run}", "env=p1", "trials=3",
-                    f"out={out}"], cwd=ROOT, check=True, capture_output=True, text=True, timeout=600)
+    subprocess.run(
+        [sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={run}", "env=p1", "trials=3", f"out={out}"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     result = json.loads(out.read_text())
     assert result["phantom"] == "p1" and len(result["trials"]["err_f"]) == 3
-    bad = subprocess.run([sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={tmp_path / 'none'}"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    bad = subprocess.run(
+        [sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={tmp_path / 'none'}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert bad.returncode != 0 and "checkpoint" in bad.stderr
 
 
@@ -242,8 +268,17 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
 
 def test_coach_buffer_survives_kill_and_resume(tmp_path):
     run = tmp_path / "run"
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *COACHED, "total_steps=400", "logger.checkpoint_every=64",
-            "logger.video=false", f"hydra.run.dir={run}"]
+    args = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        *COACHED,
+        "total_steps=400",
+        "logger.checkpoint_every=64",
+        "logger.video=false",
+        f"hydra.run.dir={run}",
+    ]
     process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
     while time.time() < deadline:
@@ -254,12 +289,17 @@ def test_coach_buffer_survives_kill_and_resume(tmp_path):
     process.wait()
     before = load_checkpoint(run)["coaching"]
     assert before["sessions"] >= 2
-    subprocess.run([sys.executable, "-m", "rus_coach.train", f"resume={run}",
-                    f"hydra.run.dir={tmp_path / 'resume_record'}"], cwd=ROOT, check=True, capture_output=True,
-                   text=True, timeout=600)
+    subprocess.run(
+        [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'resume_record'}"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     after = load_checkpoint(run)["coaching"]
     assert after["sessions"] == 400 // 48
-    assert torch.equal(after["buffer"]["action"][:len(before["buffer"]["action"])], before["buffer"]["action"])
+    assert torch.equal(after["buffer"]["action"][: len(before["buffer"]["action"])], before["buffer"]["action"])
     assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]
 
 
@@ -280,8 +320,9 @@ def test_mixed_coach_rows_join_every_sac_batch_instead_of_coaching_steps(tmp_pat
     _train(run, *COACHED, "coaching=mixed_rows", "coaching.update.rows=4", "logger.video=false")
     columns, before, after = _updates_around_first_session(run)
     # 4 R^c rows beside the 16 of R (TINY's batch size), the KL on them; no separate coaching steps
-    assert after and all(float(r["coach_fraction"]) == pytest.approx(4 / 20) and float(r["loss_coach_kl"]) > 0
-                         for r in after)
+    assert after and all(
+        float(r["coach_fraction"]) == pytest.approx(4 / 20) and float(r["loss_coach_kl"]) > 0 for r in after
+    )
     assert before and all(float(r["coach_fraction"]) == 0.0 for r in before)
     assert not any(name.startswith("coach_step_") for name in columns)
     status = json.loads((run / "status.json").read_text())
@@ -292,8 +333,18 @@ def test_ground_truth_state_and_reward_checkpoint_and_resume(tmp_path):
     """The plain env (no quality network) checkpoints its generator and resumes: it used to fail at the first
     checkpoint, reaching for a TransformedEnv's base_env."""
     run = tmp_path / "run"
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, "total_steps=320", "logger.checkpoint_every=32",
-            "logger.video=false", "env.state=ground_truth", "env.reward_source=ground_truth", f"hydra.run.dir={run}"]
+    args = [
+        sys.executable,
+        "-m",
+        "rus_coach.train",
+        *TINY,
+        "total_steps=320",
+        "logger.checkpoint_every=32",
+        "logger.video=false",
+        "env.state=ground_truth",
+        "env.reward_source=ground_truth",
+        f"hydra.run.dir={run}",
+    ]
     process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 300
     while time.time() < deadline and process.poll() is None:

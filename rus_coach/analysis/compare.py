@@ -40,45 +40,90 @@ def _paired_difference(a, b, axis=-1):
     return np.round(np.mean(a - b, axis=axis), STATISTIC_DECIMALS)
 
 
-def seed_statistics(a: np.ndarray, b: np.ndarray, alternative: str, *, resamples: int = 9999,
-                    confidence: float = 0.95, seed: int = 0, paired: bool = False) -> dict:
+def seed_statistics(
+    a: np.ndarray,
+    b: np.ndarray,
+    alternative: str,
+    *,
+    resamples: int = 9999,
+    confidence: float = 0.95,
+    seed: int = 0,
+    paired: bool = False,
+) -> dict:
     """Difference of seed means, its permutation p (``alternative``: "greater", "less", "two-sided") and a
     bootstrap CI. ``paired``: a[i] and b[i] come from the same seed (pi_hat and the actor of one run): the test
     flips the sign of each seed's difference (2^n assignments) and the bootstrap resamples seeds whole."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if paired and (a.shape != b.shape or a.size < 2):
-        raise ValueError(f"a paired comparison needs one value per seed in both groups and at least two seeds; "
-                         f"got {a.shape} and {b.shape}")
+        raise ValueError(
+            f"a paired comparison needs one value per seed in both groups and at least two seeds; "
+            f"got {a.shape} and {b.shape}"
+        )
     statistic = _paired_difference if paired else _difference
     assignments = 2 ** len(a) if paired else comb(len(a) + len(b), len(a))
-    test = stats.permutation_test((a, b), statistic, permutation_type="samples" if paired else "independent",
-                                  alternative=alternative, n_resamples=resamples, vectorized=True,
-                                  rng=np.random.default_rng(seed))
-    result = {"difference": float(statistic(a, b)), "p": float(test.pvalue), "exact": assignments <= resamples,
-              "assignments": assignments}
+    test = stats.permutation_test(
+        (a, b),
+        statistic,
+        permutation_type="samples" if paired else "independent",
+        alternative=alternative,
+        n_resamples=resamples,
+        vectorized=True,
+        rng=np.random.default_rng(seed),
+    )
+    result = {
+        "difference": float(statistic(a, b)),
+        "p": float(test.pvalue),
+        "exact": assignments <= resamples,
+        "assignments": assignments,
+    }
     if len(a) > 1 and len(b) > 1:
-        ci = stats.bootstrap((a, b), statistic, method="percentile", n_resamples=resamples, vectorized=True,
-                             paired=paired, confidence_level=confidence,
-                             rng=np.random.default_rng(seed)).confidence_interval
+        ci = stats.bootstrap(
+            (a, b),
+            statistic,
+            method="percentile",
+            n_resamples=resamples,
+            vectorized=True,
+            paired=paired,
+            confidence_level=confidence,
+            rng=np.random.default_rng(seed),
+        ).confidence_interval
         result["ci"] = [float(ci.low), float(ci.high)]
     else:
         result["ci"] = [float("nan"), float("nan")]
     return result
 
 
-def compare(group_a: list[records.Run], group_b: list[records.Run], phantom: str = "p0", *, trials: int | None = 50,
-            resamples: int = 9999, seed: int = 0) -> dict:
+def compare(
+    group_a: list[records.Run],
+    group_b: list[records.Run],
+    phantom: str = "p0",
+    *,
+    trials: int | None = 50,
+    resamples: int = 9999,
+    seed: int = 0,
+) -> dict:
     """Per measure: seed means of both groups, their mean, the test on them and the pooled-trial means."""
     which = {"trials": trials}
-    result = {"a": [str(r) for r in group_a], "b": [str(r) for r in group_b], "phantom": phantom,
-              "unit": "seed", "trials_per_run": trials}
+    result = {
+        "a": [str(r) for r in group_a],
+        "b": [str(r) for r in group_b],
+        "phantom": phantom,
+        "unit": "seed",
+        "trials_per_run": trials,
+    }
     for key, alternative in MEASURES.items():
         a, b = seed_means(group_a, phantom, key, **which), seed_means(group_b, phantom, key, **which)
-        pooled = [np.concatenate([records.trials(r, phantom, key, **which) for r in group])
-                  for group in (group_a, group_b)]
-        result[key] = {"seed_means": [a.tolist(), b.tolist()], "mean": [float(a.mean()), float(b.mean())],
-                       "alternative": alternative, **seed_statistics(a, b, alternative, resamples=resamples, seed=seed),
-                       "pooled_trials": [len(p) for p in pooled], "pooled_mean": [float(p.mean()) for p in pooled]}
+        pooled = [
+            np.concatenate([records.trials(r, phantom, key, **which) for r in group]) for group in (group_a, group_b)
+        ]
+        result[key] = {
+            "seed_means": [a.tolist(), b.tolist()],
+            "mean": [float(a.mean()), float(b.mean())],
+            "alternative": alternative,
+            **seed_statistics(a, b, alternative, resamples=resamples, seed=seed),
+            "pooled_trials": [len(p) for p in pooled],
+            "pooled_mean": [float(p.mean()) for p in pooled],
+        }
         if key == "n_hqi_gt":
             result[key]["pooled_trials_with_hqi"] = [int((p > 0).sum()) for p in pooled]
     return result

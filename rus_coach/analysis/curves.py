@@ -40,16 +40,23 @@ def seed_band(run_dirs: list[records.Run]) -> tuple[np.ndarray, np.ndarray, np.n
     return common, values.mean(0), values.std(0)
 
 
-def convergence_step(steps: np.ndarray, values: np.ndarray, *, window: int = 5, tail: float = 0.1,
-                     fraction: float = 0.9, min_rise: float = 0.05) -> int | None:
+def convergence_step(
+    steps: np.ndarray,
+    values: np.ndarray,
+    *,
+    window: int = 5,
+    tail: float = 0.1,
+    fraction: float = 0.9,
+    min_rise: float = 0.05,
+) -> int | None:
     """The convergence step by the module's definition; None if the curve has not converged."""
     if len(steps) != len(values) or len(steps) == 0:
         raise ValueError("convergence_step needs as many steps as values, at least one")
     window = max(1, min(window, len(values)))
     smooth = np.convolve(values, np.ones(window) / window, mode="valid")
-    smooth_steps = steps[window - 1:]
+    smooth_steps = steps[window - 1 :]
     start = smooth[0]
-    plateau = smooth[-max(1, int(round(tail * len(smooth)))):].mean()
+    plateau = smooth[-max(1, int(round(tail * len(smooth)))) :].mean()
     if plateau - start < min_rise:
         return None
     level = start + fraction * (plateau - start)
@@ -58,8 +65,14 @@ def convergence_step(steps: np.ndarray, values: np.ndarray, *, window: int = 5, 
     return int(smooth_steps[first]) if first < len(smooth) else None
 
 
-def plot_learning_curves(runs: dict[str, list[records.Run]], path: Path, *, title: str = "",
-                         step_scale: float = 1.0, labels: dict[str, str] | None = None) -> dict[str, int | None]:
+def plot_learning_curves(
+    runs: dict[str, list[records.Run]],
+    path: Path,
+    *,
+    title: str = "",
+    step_scale: float = 1.0,
+    labels: dict[str, str] | None = None,
+) -> dict[str, int | None]:
     """The figure at ``path``; returns each policy's convergence step.
 
     ``step_scale`` maps the paper's convergence steps onto this scale (quick: 0.1) for the

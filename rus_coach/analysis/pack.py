@@ -34,18 +34,31 @@ from pathlib import Path
 from rus_coach.analysis import records
 from rus_coach.analysis.records import PACKED, RUNS, TABLES, PackedRun, Run
 
-KEPT = ("config.yaml", "metrics.csv", "coaching.csv", "status.json", "eval_*.json", "corrections.jsonl", "*.json",
-        "train.log", ".hydra/overrides.yaml")
+KEPT = (
+    "config.yaml",
+    "metrics.csv",
+    "coaching.csv",
+    "status.json",
+    "eval_*.json",
+    "corrections.jsonl",
+    "*.json",
+    "train.log",
+    ".hydra/overrides.yaml",
+)
 """The files of a run folder that the packed record holds; of ``train.log`` only the lines where the run was
 started (its other lines are progress lines that repeat ``metrics.csv`` and the evaluations)."""
-DROPPED = {"report.md": "the end-of-training summary of the records kept; nothing reads it",
-           ".hydra/config.yaml": "the config before resolution; config.yaml is the same config resolved",
-           ".hydra/hydra.yaml": "Hydra's own settings of the run"}
+DROPPED = {
+    "report.md": "the end-of-training summary of the records kept; nothing reads it",
+    ".hydra/config.yaml": "the config before resolution; config.yaml is the same config resolved",
+    ".hydra/hydra.yaml": "Hydra's own settings of the run",
+}
 """What packing drops, and why."""
 LEFT = ("checkpoint.pt", "*.png", "*.mp4", "wandb/*", "events.out.tfevents.*", "*.tmp")
 """Outputs never committed (.gitignore): packing leaves them in the run folders."""
-CONFIGS_HEADER = ("# Each run's config.yaml as written, after a '--- # <arm>/seed<k>' line: the packed record of\n"
-                  "# rus_coach.analysis.pack, read by rus_coach.analysis.records.\n")
+CONFIGS_HEADER = (
+    "# Each run's config.yaml as written, after a '--- # <arm>/seed<k>' line: the packed record of\n"
+    "# rus_coach.analysis.pack, read by rus_coach.analysis.records.\n"
+)
 
 
 def pack(record: Path) -> dict[str, Counter]:
@@ -118,12 +131,17 @@ def run_files(run: Run) -> dict[str, bytes]:
 
 def unpack(record: Path, out: Path) -> list[Path]:
     """Write every run packed in ``record`` as a run folder ``out/<arm>/seed<k>/``; refuses to write over a file."""
-    runs = [run for by_seed in records.runs_in(Path(record) / RUNS).values() for run in by_seed.values()
-            if isinstance(run, PackedRun)]
+    runs = [
+        run
+        for by_seed in records.runs_in(Path(record) / RUNS).values()
+        for run in by_seed.values()
+        if isinstance(run, PackedRun)
+    ]
     if not runs:
         raise FileNotFoundError(f"{record} holds no packed run ({PACKED['runs']})")
-    planned = {Path(out) / run.arm / f"seed{run.seed}" / name: data for run in runs
-               for name, data in run_files(run).items()}
+    planned = {
+        Path(out) / run.arm / f"seed{run.seed}" / name: data for run in runs for name, data in run_files(run).items()
+    }
     existing = [str(path) for path in planned if path.exists()]
     if existing:
         raise FileExistsError(f"unpacking would write over {existing[:3]}{' ...' if len(existing) > 3 else ''}")
@@ -158,8 +176,11 @@ def remove_runs(record: Path) -> list[Path]:
 
 def _folders(runs_dir: Path) -> dict[tuple[str, int], Path]:
     """Every run folder ``<arm>/seed<k>/`` under ``runs_dir``, packed or not."""
-    return {(folder.parent.name, int(folder.name[4:])): folder for folder in sorted(Path(runs_dir).glob("*/seed*"))
-            if folder.is_dir() and re.fullmatch(r"seed\d+", folder.name)}
+    return {
+        (folder.parent.name, int(folder.name[4:])): folder
+        for folder in sorted(Path(runs_dir).glob("*/seed*"))
+        if folder.is_dir() and re.fullmatch(r"seed\d+", folder.name)
+    }
 
 
 def _inventory(folder: Path) -> dict[str, str]:
@@ -176,8 +197,10 @@ def _inventory(folder: Path) -> dict[str, str]:
         else:
             unknown.append(name)
     if unknown:
-        raise ValueError(f"{folder}: cannot pack {unknown}: not a file of a training run (packed: {list(KEPT)}, "
-                         f"dropped: {list(DROPPED)}, left in place: {list(LEFT)})")
+        raise ValueError(
+            f"{folder}: cannot pack {unknown}: not a file of a training run (packed: {list(KEPT)}, "
+            f"dropped: {list(DROPPED)}, left in place: {list(LEFT)})"
+        )
     return kinds
 
 
@@ -216,8 +239,9 @@ def _serialise(runs: list[tuple[str, int, Run]]) -> dict[str, str]:
                 continue
             columns[table] = list(rows[0])
             for steps, row in _keyed_rows(run, table, rows).items():
-                table_rows.writerows([arm, seed, table, steps, metric, value]
-                                     for metric, value in row.items() if metric != "env_steps")
+                table_rows.writerows(
+                    [arm, seed, table, steps, metric, value] for metric, value in row.items() if metric != "env_steps"
+                )
         try:
             text = records.config_text(run)
             if not text.endswith("\n"):
@@ -228,20 +252,41 @@ def _serialise(runs: list[tuple[str, int, Run]]) -> dict[str, str]:
         for name, result in records.evaluations(run).items():
             key = records.evaluation_key(name)
             head = [arm, seed, key["policy"] or "", key["phantom"], _blank(key["trials"]), _blank(key["eval_seed"])]
-            evaluation_rows.writerows([*head, trial, field, json.dumps(value)]
-                                      for field, trial, value in _flatten(result, "", f"{run}/{name}"))
+            evaluation_rows.writerows(
+                [*head, trial, field, json.dumps(value)]
+                for field, trial, value in _flatten(result, "", f"{run}/{name}")
+            )
         for correction in records.corrections(run):
             if {"arm", "seed"} & set(correction):
                 raise ValueError(f"{run}: a correction with its own 'arm' or 'seed': {correction}")
             corrections.append(json.dumps({"arm": arm, "seed": seed, **correction}) + "\n")
-        index.append(json.dumps({"arm": arm, "seed": seed, "status": _status(run), "columns": columns,
-                                 "starts": records.starts(run), "overrides": records.overrides(run),
-                                 "json_files": records.json_files(run)}) + "\n")
-    texts = {PACKED["runs"]: "".join(index), PACKED["configs"]: "".join(configs), PACKED["metrics"]: tables.getvalue(),
-             PACKED["evaluations"]: evaluations.getvalue(), PACKED["corrections"]: "".join(corrections)}
-    empty = {PACKED["configs"]: CONFIGS_HEADER, PACKED["corrections"]: "",
-             PACKED["metrics"]: ",".join(records.METRICS_COLUMNS) + "\n",
-             PACKED["evaluations"]: ",".join(records.EVALUATIONS_COLUMNS) + "\n"}
+        index.append(
+            json.dumps(
+                {
+                    "arm": arm,
+                    "seed": seed,
+                    "status": _status(run),
+                    "columns": columns,
+                    "starts": records.starts(run),
+                    "overrides": records.overrides(run),
+                    "json_files": records.json_files(run),
+                }
+            )
+            + "\n"
+        )
+    texts = {
+        PACKED["runs"]: "".join(index),
+        PACKED["configs"]: "".join(configs),
+        PACKED["metrics"]: tables.getvalue(),
+        PACKED["evaluations"]: evaluations.getvalue(),
+        PACKED["corrections"]: "".join(corrections),
+    }
+    empty = {
+        PACKED["configs"]: CONFIGS_HEADER,
+        PACKED["corrections"]: "",
+        PACKED["metrics"]: ",".join(records.METRICS_COLUMNS) + "\n",
+        PACKED["evaluations"]: ",".join(records.EVALUATIONS_COLUMNS) + "\n",
+    }
     return {name: text for name, text in texts.items() if text != empty.get(name)}
 
 
@@ -250,8 +295,10 @@ def _keyed_rows(run: Run, table: str, rows: list[dict[str, str]]) -> dict[str, d
     for row in rows:
         steps = row.get("env_steps", "")
         if steps == "" or steps in keyed:
-            raise ValueError(f"{run}: {table}.csv has a row {'without env_steps' if steps == '' else 'twice'}"
-                             f"{'' if steps == '' else f' at env_steps {steps}'}: its rows are keyed by env_steps")
+            raise ValueError(
+                f"{run}: {table}.csv has a row {'without env_steps' if steps == '' else 'twice'}"
+                f"{'' if steps == '' else f' at env_steps {steps}'}: its rows are keyed by env_steps"
+            )
         keyed[steps] = row
     return keyed
 
@@ -304,8 +351,11 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("record", type=Path, help="a recorded comparison's folder (its run folders in runs/)")
     action = parser.add_mutually_exclusive_group()
-    action.add_argument("--remove-runs", action="store_true",
-                        help="after packing, delete from the run folders what the record holds or drops")
+    action.add_argument(
+        "--remove-runs",
+        action="store_true",
+        help="after packing, delete from the run folders what the record holds or drops",
+    )
     action.add_argument("--unpack", type=Path, metavar="OUT", help="write the packed runs as OUT/<arm>/seed<k>/")
     args = parser.parse_args(argv)
     if not args.record.is_dir():
@@ -319,8 +369,10 @@ def main(argv: list[str] | None = None) -> None:
     except (FileNotFoundError, FileExistsError, ValueError) as error:
         raise SystemExit(f"pack: {error}") from None
     written = [name for name in PACKED.values() if (args.record / name).is_file()]
-    print(f"packed {sum(len(s) for s in records.runs_in(args.record / RUNS).values())} runs into "
-          f"{', '.join(written)} in {args.record}")
+    print(
+        f"packed {sum(len(s) for s in records.runs_in(args.record / RUNS).values())} runs into "
+        f"{', '.join(written)} in {args.record}"
+    )
     for kind, counts in report.items():
         if counts:
             print(f"  {kind}: " + ", ".join(f"{name} x{n}" for name, n in sorted(counts.items())))

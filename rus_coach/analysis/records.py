@@ -48,15 +48,22 @@ RUNS = "runs"
 """The folder of a recorded comparison that holds its run folders, ``<arm>/seed<k>/``."""
 TABLES = ("metrics", "coaching")
 """A run's CSV tables, ``<table>.csv``."""
-PACKED = {"runs": "runs.jsonl", "configs": "configs.yaml", "metrics": "metrics.csv",
-          "evaluations": "evaluations.csv", "corrections": "corrections.jsonl"}
+PACKED = {
+    "runs": "runs.jsonl",
+    "configs": "configs.yaml",
+    "metrics": "metrics.csv",
+    "evaluations": "evaluations.csv",
+    "corrections": "corrections.jsonl",
+}
 """The files of a packed record (only ``runs.jsonl`` is always there)."""
 METRICS_COLUMNS = ("arm", "seed", "table", "env_steps", "metric", "value")
 EVALUATIONS_COLUMNS = ("arm", "seed", "policy", "phantom", "trials", "eval_seed", "trial", "field", "value")
 CONFIG_MARK = re.compile(r"--- # (?P<arm>[^/\s]+)/seed(?P<seed>\d+)")
 """The line before each run's config in ``configs.yaml``."""
-EVALUATION_NAME = re.compile(r"eval_(?:(?P<policy>[a-z]+)_)?(?P<phantom>p\d+)(?:_(?P<trials>\d+)trials)?"
-                             r"(?:_seed(?P<eval_seed>\d+))?\.json")
+EVALUATION_NAME = re.compile(
+    r"eval_(?:(?P<policy>[a-z]+)_)?(?P<phantom>p\d+)(?:_(?P<trials>\d+)trials)?"
+    r"(?:_seed(?P<eval_seed>\d+))?\.json"
+)
 STARTS = ("] - training ", "] - resuming ")
 """What marks a line of ``train.log`` where the run was started from nothing or from a checkpoint."""
 
@@ -145,8 +152,10 @@ def column(rows: list[dict[str, str]], name: str) -> tuple[np.ndarray, np.ndarra
     if rows and name not in rows[0]:
         raise ValueError(f"no column {name!r} in the rows; columns: {list(rows[0])}")
     kept = [r for r in rows if r.get(name, "") != ""]
-    return (np.array([int(r["env_steps"]) for r in kept], dtype=int),
-            np.array([float(r[name]) for r in kept], dtype=float))
+    return (
+        np.array([int(r["env_steps"]) for r in kept], dtype=int),
+        np.array([float(r[name]) for r in kept], dtype=float),
+    )
 
 
 def curve(run: Run, name: str = "normalized_avg_reward") -> tuple[np.ndarray, np.ndarray]:
@@ -174,8 +183,9 @@ def finished(run: Run) -> bool:
         return False
 
 
-def evaluation_path(run: Run, phantom: str, *, trials: int | None = None, eval_seed: int | None = None,
-                    policy: str | None = None) -> Path:
+def evaluation_path(
+    run: Run, phantom: str, *, trials: int | None = None, eval_seed: int | None = None, policy: str | None = None
+) -> Path:
     """Where an evaluation of the run lies (or lay, for a packed run): ``eval_p0.json`` (the run's own),
     ``eval_p0_50trials.json``, ``eval_p0_50trials_seed4242.json``, ``eval_expert_p0.json`` ..."""
     name = "eval_" + (f"{policy}_" if policy else "") + phantom
@@ -190,8 +200,11 @@ def evaluation_key(name: str) -> dict:
     match = EVALUATION_NAME.fullmatch(name)
     if match is None:
         raise ValueError(f"{name!r} is not an evaluation's name: eval_[<policy>_]<phantom>[_<n>trials][_seed<e>].json")
-    key = {"phantom": match["phantom"], "policy": match["policy"],
-           **{k: int(match[k]) if match[k] is not None else None for k in ("trials", "eval_seed")}}
+    key = {
+        "phantom": match["phantom"],
+        "policy": match["policy"],
+        **{k: int(match[k]) if match[k] is not None else None for k in ("trials", "eval_seed")},
+    }
     if evaluation_path(Path(), **key).name != name:  # e.g. a leading zero: not a name the evaluations are given
         raise ValueError(f"{name!r} is not an evaluation's name as evaluation_path gives it")
     return key
@@ -299,8 +312,11 @@ def json_files(run: Run) -> dict[str, object]:
     evaluation."""
     if isinstance(run, PackedRun):
         return copy.deepcopy(_entry(run)["json_files"])
-    return {path.name: json.loads(path.read_text()) for path in sorted(Path(run).glob("*.json"))
-            if path.name != "status.json" and not path.name.startswith("eval_")}
+    return {
+        path.name: json.loads(path.read_text())
+        for path in sorted(Path(run).glob("*.json"))
+        if path.name != "status.json" and not path.name.startswith("eval_")
+    }
 
 
 # --- the packed record's files, read once per process (again when one of them changes) ---
@@ -414,8 +430,9 @@ def _tables(path: Path, runs: dict) -> dict[tuple[str, int, str], list[dict[str,
         unknown = {metric for cell in by_step.values() for metric in cell} - set(columns)
         if unknown:
             raise ValueError(f"{path}: {arm}/seed{seed}'s {table} has metrics {sorted(unknown)} not in its columns")
-        tables[arm, seed, table] = [{c: step if c == "env_steps" else cell.get(c, "") for c in columns}
-                                    for step, cell in by_step.items()]
+        tables[arm, seed, table] = [
+            {c: step if c == "env_steps" else cell.get(c, "") for c in columns} for step, cell in by_step.items()
+        ]
     return tables
 
 
@@ -423,8 +440,11 @@ def _evaluations(path: Path, runs: dict) -> dict[tuple[str, int], dict[str, dict
     found: dict[tuple[str, int], dict[str, dict]] = defaultdict(dict)
     for number, row in _rows(path, EVALUATIONS_COLUMNS):
         run = _known(runs, row["arm"], row["seed"], path, number)
-        key = {"policy": row["policy"] or None, "phantom": row["phantom"],
-               **{k: int(row[k]) if row[k] else None for k in ("trials", "eval_seed")}}
+        key = {
+            "policy": row["policy"] or None,
+            "phantom": row["phantom"],
+            **{k: int(row[k]) if row[k] else None for k in ("trials", "eval_seed")},
+        }
         node = found[run].setdefault(evaluation_path(Path(), **key).name, {})
         *parents, leaf = row["field"].split(".")
         for name in parents:

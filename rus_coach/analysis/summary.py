@@ -26,8 +26,12 @@ def reward_windows(steps: np.ndarray, reward: np.ndarray, window: int = WINDOW) 
 def hqi_figures(run: records.Run, phantom: str = "p0", **which) -> dict:
     """HQIs per trial, trials with an HQI, trials and the mean first HQI step (ground truth) of an evaluation."""
     n_hqi = records.trials(run, phantom, "n_hqi_gt", **which)
-    return {"hqi_per_trial": float(n_hqi.mean()), "trials_with_hqi": int((n_hqi > 0).sum()), "trials": len(n_hqi),
-            "first_hqi_step": float(records.trials(run, phantom, "first_hqi_step_gt", **which).mean())}
+    return {
+        "hqi_per_trial": float(n_hqi.mean()),
+        "trials_with_hqi": int((n_hqi > 0).sum()),
+        "trials": len(n_hqi),
+        "first_hqi_step": float(records.trials(run, phantom, "first_hqi_step_gt", **which).mean()),
+    }
 
 
 def summarise_run(run: records.Run, phantom: str = "p0", trials: int | None = 50) -> dict:
@@ -35,9 +39,13 @@ def summarise_run(run: records.Run, phantom: str = "p0", trials: int | None = 50
     rows = records.metrics(run)
     steps, reward = records.column(rows, "normalized_avg_reward")
     losses = list(zip(*records.column(rows, "loss_qvalue"))) if "loss_qvalue" in rows[0] else []
-    summary = {"run": str(run), "env_steps": int(steps.max()), "reward_windows": reward_windows(steps, reward),
-               "max_critic_loss": max((float(v) for _, v in losses), default=float("nan")),
-               "critic_loss_over_100_from": next((int(s) for s, v in losses if v > RUNAWAY_LOSS), None)}
+    summary = {
+        "run": str(run),
+        "env_steps": int(steps.max()),
+        "reward_windows": reward_windows(steps, reward),
+        "max_critic_loss": max((float(v) for _, v in losses), default=float("nan")),
+        "critic_loss_over_100_from": next((int(s) for s, v in losses if v > RUNAWAY_LOSS), None),
+    }
     if records.has_evaluation(run, phantom, trials=trials):
         summary.update(hqi_figures(run, phantom, trials=trials))
     return summary

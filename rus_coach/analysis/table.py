@@ -22,12 +22,15 @@ from rus_coach.analysis import records
 POLICIES = ("none", "every_20k", "every_10k", "every_5k")
 """Table I's rows, by the paper's names (also at quick scale, where the schedules are scaled down)."""
 PHANTOMS = ("p0", "p1")
-METRICS = {"n_hqi": "n_hqi_gt", "first_hqi": "first_hqi_step_gt", "err_p": "err_p", "err_o": "err_o",
-           "err_f": "err_f"}
+METRICS = {"n_hqi": "n_hqi_gt", "first_hqi": "first_hqi_step_gt", "err_p": "err_p", "err_o": "err_o", "err_f": "err_f"}
 """Table column -> per-trial key of the evaluation JSON."""
 COLUMNS = ("phantom", "policy", *(f"{m}_{s}" for m in METRICS for s in ("mean", "std")), "n_seeds")
-LABELS = {"none": "No coaching", "every_20k": "Coached every 20k", "every_10k": "Coached every 10k",
-          "every_5k": "Coached every 5k"}
+LABELS = {
+    "none": "No coaching",
+    "every_20k": "Coached every 20k",
+    "every_10k": "Coached every 10k",
+    "every_5k": "Coached every 5k",
+}
 
 
 def collect(runs: dict[str, list[records.Run]]) -> list[dict]:
@@ -73,20 +76,30 @@ def read_csv(path: Path) -> list[dict]:
     missing = set(COLUMNS) - set(rows[0] if rows else {})
     if missing:
         raise ValueError(f"{path}: missing columns {sorted(missing)}; expected {list(COLUMNS)}")
-    return [{k: (v if k in ("phantom", "policy") else (float(v) if v != "" else math.nan)) for k, v in row.items()}
-            for row in rows]
+    return [
+        {k: (v if k in ("phantom", "policy") else (float(v) if v != "" else math.nan)) for k, v in row.items()}
+        for row in rows
+    ]
 
 
 def _index(rows: list[dict]) -> dict[tuple[str, str], dict]:
     return {(r["phantom"], r["policy"]): r for r in rows}
 
 
-def _cell(row: dict | None, column: str, scale: float = 1.0, digits: int = 1, *,
-          form: str = "{mean} +- {std}", empty: str = "-") -> str:
+def _cell(
+    row: dict | None,
+    column: str,
+    scale: float = 1.0,
+    digits: int = 1,
+    *,
+    form: str = "{mean} +- {std}",
+    empty: str = "-",
+) -> str:
     if row is None or math.isnan(row[f"{column}_mean"]):
         return empty
-    return form.format(mean=f"{row[f'{column}_mean'] * scale:.{digits}f}",
-                       std=f"{row[f'{column}_std'] * scale:.{digits}f}")
+    return form.format(
+        mean=f"{row[f'{column}_mean'] * scale:.{digits}f}", std=f"{row[f'{column}_std'] * scale:.{digits}f}"
+    )
 
 
 _FORMAT = (("n_hqi", 1.0, 1), ("first_hqi", 1.0, 1), ("err_p", 10.0, 2), ("err_o", 1.0, 2), ("err_f", 1.0, 1))
@@ -95,16 +108,21 @@ _FORMAT = (("n_hqi", 1.0, 1), ("first_hqi", 1.0, 1), ("err_p", 10.0, 2), ("err_o
 def markdown(ours: list[dict], paper: list[dict]) -> str:
     """Table I as markdown: our cell and, beneath it in the same column, the paper's."""
     ours_by, paper_by = _index(ours), _index(paper)
-    lines = ["| phantom | policy | | No. of HQI | First HQI step | p (m x 10^-1) | o (rad) | fz (N) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| phantom | policy | | No. of HQI | First HQI step | p (m x 10^-1) | o (rad) | fz (N) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for phantom in PHANTOMS:
         for policy in POLICIES:
             mine = ours_by.get((phantom, policy))
             if mine is None:
                 continue
             theirs = paper_by.get((phantom, policy))
-            lines.append(f"| {phantom.upper()} | {LABELS[policy]} | ours | "
-                         + " | ".join(_cell(mine, c, s, d) for c, s, d in _FORMAT) + " |")
+            lines.append(
+                f"| {phantom.upper()} | {LABELS[policy]} | ours | "
+                + " | ".join(_cell(mine, c, s, d) for c, s, d in _FORMAT)
+                + " |"
+            )
             lines.append("| | | paper | " + " | ".join(_cell(theirs, c, s, d) for c, s, d in _FORMAT) + " |")
     return "\n".join(lines) + "\n"
 
@@ -126,11 +144,18 @@ def latex(ours: list[dict], paper: list[dict]) -> str:
             body.append(" & \\quad\\textit{paper} & " + " & ".join(cell(theirs, *f) for f in _FORMAT) + r" \\")
         body.append(r"\midrule")
     body[-1] = r"\bottomrule"
-    return "\n".join([
-        r"\begin{tabular}{ll|ccccc}", r"\toprule",
-        r" & \textbf{Policy} & \textbf{No. of HQI} & \textbf{First HQI step} & "
-        r"$\boldsymbol{p}$ (m) $\times10^{-1}$ & $\boldsymbol{o}$ (rad.) & $f_z$ (N) \\", r"\midrule",
-        *body, r"\end{tabular}", ""])
+    return "\n".join(
+        [
+            r"\begin{tabular}{ll|ccccc}",
+            r"\toprule",
+            r" & \textbf{Policy} & \textbf{No. of HQI} & \textbf{First HQI step} & "
+            r"$\boldsymbol{p}$ (m) $\times10^{-1}$ & $\boldsymbol{o}$ (rad.) & $f_z$ (N) \\",
+            r"\midrule",
+            *body,
+            r"\end{tabular}",
+            "",
+        ]
+    )
 
 
 def _relative(new: float, base: float) -> float:
@@ -168,11 +193,13 @@ def derived_claims(rows: list[dict]) -> dict[str, dict[str, float]]:
 def claims_markdown(ours: list[dict], paper: list[dict]) -> str:
     """The derived claims, ours beside the paper's (recomputed from its table)."""
     mine, theirs = derived_claims(ours), derived_claims(paper)
-    names = {"hqi_increase_20k": "HQI increase, coached every 20k vs none, (c - n) / c",
-             "err_p_reduction_20k": "p error reduction, every 20k vs none",
-             "err_o_reduction_20k": "o error reduction, every 20k vs none",
-             "err_f_reduction_20k": "fz error reduction, every 20k vs none",
-             "error_reduction_20k": "mean motion-error reduction, every 20k vs none"}
+    names = {
+        "hqi_increase_20k": "HQI increase, coached every 20k vs none, (c - n) / c",
+        "err_p_reduction_20k": "p error reduction, every 20k vs none",
+        "err_o_reduction_20k": "o error reduction, every 20k vs none",
+        "err_f_reduction_20k": "fz error reduction, every 20k vs none",
+        "error_reduction_20k": "mean motion-error reduction, every 20k vs none",
+    }
     lines = ["| claim | phantom | ours | paper |", "|---|---|---|---|"]
     for phantom in PHANTOMS:
         for key, label in names.items():

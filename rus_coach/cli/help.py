@@ -46,9 +46,13 @@ def field_docs(cls: type) -> dict[str, str]:
     for klass in reversed([k for k in cls.__mro__ if dataclasses.is_dataclass(k)]):
         body = _class_node(klass).body
         for statement, after in zip(body, body[1:]):
-            if (isinstance(statement, ast.AnnAssign) and isinstance(statement.target, ast.Name)
-                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
-                    and isinstance(after.value.value, str)):
+            if (
+                isinstance(statement, ast.AnnAssign)
+                and isinstance(statement.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
                 docs[statement.target.id] = one_line(after.value.value)
     return docs
 
@@ -94,8 +98,9 @@ def config_fields(cls: type, prefix: str = "", defaults=None) -> list[tuple[str,
 def _wrapped(text: str, indent: str, first: str | None = None) -> str:
     """``text`` filled to :data:`WIDTH`, ``first`` (default ``indent``) before its first line and ``indent``
     before the others."""
-    return textwrap.fill(text, WIDTH, initial_indent=indent if first is None else first,
-                         subsequent_indent=indent, break_on_hyphens=False)
+    return textwrap.fill(
+        text, WIDTH, initial_indent=indent if first is None else first, subsequent_indent=indent, break_on_hyphens=False
+    )
 
 
 def fields_help(cls: type) -> str:
@@ -111,8 +116,9 @@ def fields_help(cls: type) -> str:
     return "\n".join(lines)
 
 
-def config_groups(conf_dir: Path = CONF_DIR, primary: str = "train.yaml",
-                  exclude: tuple[str, ...] = ()) -> list[tuple[str, list[str], str | None]]:
+def config_groups(
+    conf_dir: Path = CONF_DIR, primary: str = "train.yaml", exclude: tuple[str, ...] = ()
+) -> list[tuple[str, list[str], str | None]]:
     """``(group, options, default option or None)`` of each folder of yaml files under ``conf_dir`` (a group:
     ``env``, ``hydra/launcher``), sorted; the defaults are those of the ``defaults:`` list of ``primary``.
     ``exclude``: folders that are not groups of this app (another app's primary config)."""

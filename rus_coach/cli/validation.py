@@ -20,14 +20,17 @@ def require(condition: bool, key: str, value, allowed: str) -> None:
 
 def positive_int(key: str, value, minimum: int = 1) -> None:
     """``value`` must be an integer (not a bool) >= ``minimum``."""
-    require(isinstance(value, int) and not isinstance(value, bool) and value >= minimum, key, value,
-            f"an integer >= {minimum}")
+    require(
+        isinstance(value, int) and not isinstance(value, bool) and value >= minimum,
+        key,
+        value,
+        f"an integer >= {minimum}",
+    )
 
 
 def positive_number(key: str, value) -> None:
     """``value`` must be a number (not a bool) > 0."""
-    require(isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0, key, value,
-            "a number > 0")
+    require(isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0, key, value, "a number > 0")
 
 
 def boolean(key: str, value) -> None:

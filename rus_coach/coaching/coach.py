@@ -69,8 +69,7 @@ class Coach(abc.ABC):
     """Gives a corrective action for a robot trajectory."""
 
     @abc.abstractmethod
-    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
-                ) -> tuple[int, np.ndarray, str]:
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None) -> tuple[int, np.ndarray, str]:
         """(t_c, a^c [6], group) for a trajectory of targets [T, 6] and the qualities [T] seen along it.
 
         ``t_c`` given: refine at that point (a session's follow-up corrections);
@@ -109,11 +108,12 @@ class SyntheticCoach(Coach):
     """A scripted sonographer that knows the optimum, imperfectly.
 
     At the trajectory point closest to the optimum (normalised distance), plus a
-    reaction delay (later corrections of a session refine the same point), it corrects the most wrong group of components (position,
-    orientation or force: the one whose correction would raise the ground-truth
-    image score most) towards the optimum, with multiplicative Gaussian noise, a
-    constant bias (a fraction of each component's half-range) and a magnitude
-    limit (a fraction of each half-range).
+    reaction delay (later corrections of a session refine the same point), it
+    corrects the most wrong group of components (position, orientation or force:
+    the one whose correction would raise the ground-truth image score most) towards
+    the optimum, with multiplicative Gaussian noise, a constant bias (a fraction of
+    each component's half-range) and a magnitude limit (a fraction of each
+    half-range).
     """
 
     phantom: Phantom
@@ -141,8 +141,7 @@ class SyntheticCoach(Coach):
     def load_state_dict(self, state: dict) -> None:
         self.rng.bit_generator.state = state["rng"]
 
-    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
-                ) -> tuple[int, np.ndarray, str]:
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None) -> tuple[int, np.ndarray, str]:
         targets = np.asarray(targets, float)
         optimum = self.phantom.optimal_pose
         if t_c is None:

@@ -64,22 +64,42 @@ class CoachSection:
     def __post_init__(self) -> None:
         require(self.kind in COACH_KINDS, "coaching.coach.kind", self.kind, f"one of {', '.join(COACH_KINDS)}")
         if self.kind == "replay":
-            require(isinstance(self.path, str) and Path(self.path).is_file(), "coaching.coach.path", self.path,
-                    "an existing corrections.jsonl of a coached run (coach=replay replays it)")
+            require(
+                isinstance(self.path, str) and Path(self.path).is_file(),
+                "coaching.coach.path",
+                self.path,
+                "an existing corrections.jsonl of a coached run (coach=replay replays it)",
+            )
             read_corrections(Path(self.path))  # every line checked before any work starts
         else:
             require(self.path is None, "coaching.coach.path", self.path, "unset unless coaching.coach.kind=replay")
-        require(isinstance(self.host, str) and bool(self.host.strip()), "coaching.coach.host", self.host,
-                "an interface name or address, e.g. 127.0.0.1")
-        require(isinstance(self.port, int) and not isinstance(self.port, bool) and 0 <= self.port <= 65535,
-                "coaching.coach.port", self.port, "an integer 0..65535 (0: a free port)")
+        require(
+            isinstance(self.host, str) and bool(self.host.strip()),
+            "coaching.coach.host",
+            self.host,
+            "an interface name or address, e.g. 127.0.0.1",
+        )
+        require(
+            isinstance(self.port, int) and not isinstance(self.port, bool) and 0 <= self.port <= 65535,
+            "coaching.coach.port",
+            self.port,
+            "an integer 0..65535 (0: a free port)",
+        )
         positive_number("coaching.coach.timeout_s", self.timeout_s)
-        require(math.isfinite(self.timeout_s), "coaching.coach.timeout_s", self.timeout_s,
-                "a finite number of seconds (a long one waits long)")
+        require(
+            math.isfinite(self.timeout_s),
+            "coaching.coach.timeout_s",
+            self.timeout_s,
+            "a finite number of seconds (a long one waits long)",
+        )
         positive_int("coaching.coach.max_corrections", self.max_corrections)
         positive_number("coaching.coach.mu", self.mu)
-        require(isinstance(self.noise, (int, float)) and self.noise >= 0, "coaching.coach.noise", self.noise,
-                "a number >= 0")
+        require(
+            isinstance(self.noise, (int, float)) and self.noise >= 0,
+            "coaching.coach.noise",
+            self.noise,
+            "a number >= 0",
+        )
         require(isinstance(self.bias, (int, float)), "coaching.coach.bias", self.bias, "a number")
         positive_number("coaching.coach.max_magnitude", self.max_magnitude)
         positive_int("coaching.coach.reaction_delay", self.reaction_delay, minimum=0)
@@ -127,10 +147,18 @@ class ExpertSection:
         positive_int("coaching.expert.fit_steps", self.fit_steps)
         positive_int("coaching.expert.eval_trials", self.eval_trials, minimum=0)
         boolean("coaching.expert.cache", self.cache)
-        require(isinstance(self.eval_seed, int) and not isinstance(self.eval_seed, bool),
-                "coaching.expert.eval_seed", self.eval_seed, "an integer")
-        require(isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,
-                "coaching.expert.action_edge", self.action_edge, "a number in (0, 1)")
+        require(
+            isinstance(self.eval_seed, int) and not isinstance(self.eval_seed, bool),
+            "coaching.expert.eval_seed",
+            self.eval_seed,
+            "an integer",
+        )
+        require(
+            isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,
+            "coaching.expert.action_edge",
+            self.action_edge,
+            "a number in (0, 1)",
+        )
         positive_number("coaching.expert.min_scale", self.min_scale)
 
 
@@ -156,8 +184,12 @@ class CoachUpdateSection:
 
     def __post_init__(self) -> None:
         require(self.mode in UPDATE_MODES, "coaching.update.mode", self.mode, f"one of {list(UPDATE_MODES)}")
-        require(isinstance(self.kl_coef, (int, float)) and self.kl_coef >= 0, "coaching.update.kl_coef",
-                self.kl_coef, "a number >= 0")
+        require(
+            isinstance(self.kl_coef, (int, float)) and self.kl_coef >= 0,
+            "coaching.update.kl_coef",
+            self.kl_coef,
+            "a number >= 0",
+        )
         positive_int("coaching.update.steps", self.steps, minimum=0)
         positive_int("coaching.update.batch_size", self.batch_size)
         positive_int("coaching.update.rows", self.rows)

@@ -18,7 +18,6 @@ from rus_coach.coaching.config import ACTION_EDGE
 from rus_coach.losses.batched_sac import policy_plan
 
 
-
 def make_expert_policy(actor, min_scale: float):
     """A frozen copy of ``actor`` (same parameterisation) whose pre-tanh scale is floored at ``min_scale``.
 
@@ -38,8 +37,17 @@ def make_expert_policy(actor, min_scale: float):
     return expert
 
 
-def fit_expert_policy(policy, observations: torch.Tensor, actions: torch.Tensor, *, steps: int,
-                      batch_size: int = 256, lr: float = 1e-3, seed: int = 0, action_edge: float = ACTION_EDGE) -> float:
+def fit_expert_policy(
+    policy,
+    observations: torch.Tensor,
+    actions: torch.Tensor,
+    *,
+    steps: int,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    seed: int = 0,
+    action_edge: float = ACTION_EDGE,
+) -> float:
     """Maximise the mean log-likelihood of ``actions`` [N, A] given ``observations`` [N, D]; returns the final NLL.
 
     ``action_edge``: actions are clamped to [-edge, edge] first. At the default 0.999 a coach action at
@@ -82,13 +90,16 @@ def _log_prob_of(policy):
     try:
         plan = policy_plan(policy, "expert policy")
     except ValueError:  # another architecture: TorchRL's own path
+
         def through_modules(observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
             with set_exploration_type(ExplorationType.RANDOM):
                 dist = policy.get_dist(TensorDict({"observation": observation}, batch_size=[len(observation)]))
             return dist.log_prob(action)
+
         return through_modules
     params = TensorDict.from_module(policy)  # the policy's own parameters (their gradients reach them)
 
     def direct(observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return plan.distribution(*plan.loc_scale(observation, params)).log_prob(action)
+
     return direct

@@ -86,8 +86,14 @@ class HumanCoach(Coach):
         robot_view: renders the robot at each step (``RobotView``; None: the B-mode only).
     """
 
-    def __init__(self, server: ConsoleServer, timeout_s: float, max_magnitude: float = 1.0, announce=print,
-                 robot_view: RobotView | None = None) -> None:
+    def __init__(
+        self,
+        server: ConsoleServer,
+        timeout_s: float,
+        max_magnitude: float = 1.0,
+        announce=print,
+        robot_view: RobotView | None = None,
+    ) -> None:
         self.server, self.timeout_s, self.announce = server, float(timeout_s), announce
         self.robot_view = robot_view
         half = (ACTION_LIMITS[:, 1] - ACTION_LIMITS[:, 0]) / 2 * max_magnitude
@@ -120,8 +126,10 @@ class HumanCoach(Coach):
         """A rollout's PNG frames and its ratings per step (the network's where the env rates, the ground truth's)."""
         next_ = rollout.get("next")
         frames = [png(frame) for frame in next_.get("image")[:, 0].numpy()] if "image" in next_.keys() else []
-        return frames, {"quality": next_.get("quality")[:, 0, 0].tolist() if "quality" in next_.keys() else None,
-                        "quality_gt": next_.get("quality_gt")[:, 0, 0].tolist()}
+        return frames, {
+            "quality": next_.get("quality")[:, 0, 0].tolist() if "quality" in next_.keys() else None,
+            "quality_gt": next_.get("quality_gt")[:, 0, 0].tolist(),
+        }
 
     def seen(self) -> dict | None:
         return self._seen
@@ -138,11 +146,17 @@ class HumanCoach(Coach):
             if self.robot_view is not None:
                 self.robot_view.close()
 
-    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
-                ) -> tuple[int, np.ndarray, str]:
-        view = {"type": "rollout", "session": self.session, "training_step": self.training_step,
-                "steps": len(targets), "focus": t_c, "frames": len(self.frames), "limits": self.limits,
-                **self.rollout}
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None) -> tuple[int, np.ndarray, str]:
+        view = {
+            "type": "rollout",
+            "session": self.session,
+            "training_step": self.training_step,
+            "steps": len(targets),
+            "focus": t_c,
+            "frames": len(self.frames),
+            "limits": self.limits,
+            **self.rollout,
+        }
         shown = time.perf_counter()
         self.server.publish(view, self.frames)
         previews = 0
@@ -159,8 +173,17 @@ class HumanCoach(Coach):
                 continue
             if answer["type"] == "preview":  # executed from the session's start, shown, nothing kept
                 frames, ratings = self._show(self.preview(answer["t_c"], answer["a_c"]))
-                self.server.send({"type": "preview", "session": self.session, "t_c": answer["t_c"],
-                                  "a_c": answer["a_c"], "frames": len(frames), **ratings}, frames)
+                self.server.send(
+                    {
+                        "type": "preview",
+                        "session": self.session,
+                        "t_c": answer["t_c"],
+                        "a_c": answer["a_c"],
+                        "frames": len(frames),
+                        **ratings,
+                    },
+                    frames,
+                )
                 previews += 1
                 continue
             if answer["type"] == "undo" and self.applied == 0:
@@ -178,7 +201,12 @@ class HumanCoach(Coach):
             self.applied -= 1
             raise UndoCorrection()
         self.applied += 1
-        self._seen = {"quality": self.rollout["quality"], "quality_gt": self.rollout["quality_gt"], "focus": t_c,
-                      "previews": previews, "answer_s": round(self.round_trip_s[-1], 3)}
+        self._seen = {
+            "quality": self.rollout["quality"],
+            "quality_gt": self.rollout["quality_gt"],
+            "focus": t_c,
+            "previews": previews,
+            "answer_s": round(self.round_trip_s[-1], 3),
+        }
         a_c = np.asarray(answer["a_c"], float)
         return answer["t_c"], a_c, correction_group(a_c)

@@ -53,22 +53,33 @@ from rus_coach.losses.sac import make_loss
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
 
+
 def make_coach(section, env, seed: int, run_dir: Path) -> Coach:
     """The coach of ``coaching.coach`` (``kind``: ``COACH_KINDS``): the synthetic sonographer, a person at the
     coaching console (its server started here), or a replay of a run's ``corrections.jsonl`` (not the run's own:
     it is written to as the run goes)."""
     if section.kind == "synthetic":
-        return SyntheticCoach(env.phantom, noise=section.noise, bias=section.bias,
-                              max_magnitude=section.max_magnitude, reaction_delay=section.reaction_delay, seed=seed)
+        return SyntheticCoach(
+            env.phantom,
+            noise=section.noise,
+            bias=section.bias,
+            max_magnitude=section.max_magnitude,
+            reaction_delay=section.reaction_delay,
+            seed=seed,
+        )
     if section.kind == "replay":
         check_source(section.path, run_dir)
         return ReplayCoach(section.path)
     if section.kind == "human":
         server = ConsoleServer(section.host, section.port)
         log.info("coaching console: %s", server.url)
-        return HumanCoach(server, section.timeout_s, section.max_magnitude,
-                          announce=lambda text: (print(text, flush=True), log.info(text)),
-                          robot_view=RobotView(env.physics(0)))
+        return HumanCoach(
+            server,
+            section.timeout_s,
+            section.max_magnitude,
+            announce=lambda text: (print(text, flush=True), log.info(text)),
+            robot_view=RobotView(env.physics(0)),
+        )
     raise ValueError(f"coaching.coach.kind={section.kind!r}: expected one of {', '.join(COACH_KINDS)}")
 
 
@@ -159,14 +170,23 @@ class CoachingProgram:
             (None: not judged).
     """
 
-    def __init__(self, config: CoachingConfig, make_coaching_env, expert_policy, run_dir: Path, seed: int,
-                 terminate_quality: int | None = Q_MAX, judge_expert=None) -> None:
+    def __init__(
+        self,
+        config: CoachingConfig,
+        make_coaching_env,
+        expert_policy,
+        run_dir: Path,
+        seed: int,
+        terminate_quality: int | None = Q_MAX,
+        judge_expert=None,
+    ) -> None:
         self.config = config
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
         self.coach = make_coach(coach, self.env, seed, Path(run_dir))
-        self.buffer = TensorDictReplayBuffer(storage=GatherStorage(update.buffer_size),
-                                             batch_size=update.rows if self.mixes else update.batch_size)
+        self.buffer = TensorDictReplayBuffer(
+            storage=GatherStorage(update.buffer_size), batch_size=update.rows if self.mixes else update.batch_size
+        )
         self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)
         self.expert = expert_policy
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
@@ -203,8 +223,15 @@ class CoachingProgram:
 
     def make_loss(self, actor, qvalue, agent, optim):
         """SAC plus the KL pull towards the approximate expert policy on coach samples (eq. 7)."""
-        loss, updater = make_loss(actor, qvalue, agent, optim, loss_class=CoachedSACLoss, coach_policy=self.expert,
-                                  kl_coef=self.config.update.kl_coef)
+        loss, updater = make_loss(
+            actor,
+            qvalue,
+            agent,
+            optim,
+            loss_class=CoachedSACLoss,
+            coach_policy=self.expert,
+            kl_coef=self.config.update.kl_coef,
+        )
         self.stored_keys = replay_keys(loss)  # R^c keeps what R keeps
         self.policy_kl = loss.policy_kl
         return loss, updater
@@ -231,10 +258,16 @@ class CoachingProgram:
         """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
         start = time.perf_counter()
         try:
-            result = run_session(self.env, policy, self.coach, training_step=env_steps, mu=self.config.coach.mu,
-                                 max_corrections=self.config.coach.max_corrections,
-                                 steps=self.env.config.task.max_episode_steps,
-                                 terminate_quality=self.terminate_quality)
+            result = run_session(
+                self.env,
+                policy,
+                self.coach,
+                training_step=env_steps,
+                mu=self.config.coach.mu,
+                max_corrections=self.config.coach.max_corrections,
+                steps=self.env.config.task.max_episode_steps,
+                terminate_quality=self.terminate_quality,
+            )
         except SessionSkipped as reason:  # no coach data: the next session comes at the usual step
             self.skipped += 1
             self.next_session += self.config.every
@@ -255,9 +288,14 @@ class CoachingProgram:
         likelihood = self.reward.fit_weights()
         margin = self.reward.margin(self._terms(coach_data), self._terms(robot_data))
         stored = self.buffer[: len(self.buffer)]
-        nll = fit_expert_policy(self.expert, stored["observation"], stored["action"],
-                                steps=self.config.expert.fit_steps, seed=self.seed + self.sessions,
-                                action_edge=self.config.expert.action_edge)
+        nll = fit_expert_policy(
+            self.expert,
+            stored["observation"],
+            stored["action"],
+            steps=self.config.expert.fit_steps,
+            seed=self.seed + self.sessions,
+            action_edge=self.config.expert.action_edge,
+        )
         fitted = time.perf_counter()
         with open(self.corrections_path, "a") as f:
             for correction in result.corrections:
@@ -277,21 +315,29 @@ class CoachingProgram:
         parts = {f"coach_{part}_s": marks[i + 1] - marks[i] for i, part in enumerate(SESSION_PARTS)}
         self.wall_s += elapsed
         weights = self.reward.weights
-        return {"coach_sessions": self.sessions, "coach_corrections": len(result.corrections),
-                "coach_quality_before": result.corrections[0].quality_before,
-                "coach_quality_after": result.corrections[-1].quality_after,
-                "coach_segment_steps": len(coach_data),
-                "coach_buffer_rows": len(stored),
-                "coach_buffer_hqi_share": float((stored.get(("next", "quality_gt")) >= HQI).float().mean()),
-                "coach_preference_loglik": likelihood, "coach_preference_margin": margin,
-                "coach_bank_states": len(self.reward.bank),
-                "coach_reward_sigma": self.reward.sigma, "expert_nll": nll, **judged, "coach_session_s": elapsed,
-                **parts,
-                **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)}}
+        return {
+            "coach_sessions": self.sessions,
+            "coach_corrections": len(result.corrections),
+            "coach_quality_before": result.corrections[0].quality_before,
+            "coach_quality_after": result.corrections[-1].quality_after,
+            "coach_segment_steps": len(coach_data),
+            "coach_buffer_rows": len(stored),
+            "coach_buffer_hqi_share": float((stored.get(("next", "quality_gt")) >= HQI).float().mean()),
+            "coach_preference_loglik": likelihood,
+            "coach_preference_margin": margin,
+            "coach_bank_states": len(self.reward.bank),
+            "coach_reward_sigma": self.reward.sigma,
+            "expert_nll": nll,
+            **judged,
+            "coach_session_s": elapsed,
+            **parts,
+            **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)},
+        }
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
-        return self.reward.terms(data.get(("next", "reward_u")), data.get(("next", "observation")),
-                                 data.get("action"), coach_reward)
+        return self.reward.terms(
+            data.get(("next", "reward_u")), data.get(("next", "observation")), data.get("action"), coach_reward
+        )
 
     def relabel(self, sample: TensorDict, from_replay: bool = False) -> TensorDict:
         """Eq. (6) reward on a sampled batch once coaching has started (eq. 2 before).
@@ -315,8 +361,11 @@ class CoachingProgram:
     def _relabel_coach_rows(self, sample: TensorDict) -> TensorDict:
         """Eq. (6) on a batch from R^c (its ``index`` into R^c): read from the per-row cache where it was computed
         with the current weights (``coaching.reward.cache``), else computed on the batch (``relabel``)."""
-        if self.config.reward.cache and self._coach_relabelled_with is not None \
-                and torch.equal(self._coach_relabelled_with, self.reward.logits):
+        if (
+            self.config.reward.cache
+            and self._coach_relabelled_with is not None
+            and torch.equal(self._coach_relabelled_with, self.reward.logits)
+        ):
             sample.set(("next", "reward"), self.coach_relabelled[sample.get("index")].unsqueeze(-1))
             return sample
         return self.relabel(sample)
@@ -337,7 +386,7 @@ class CoachingProgram:
         if not self.config.expert.cache or self.mixes or self.policy_kl is None or not len(self.buffer):
             return  # (under update.mode=mixed no coaching step reads it)
         rows = self.buffer[: len(self.buffer)]
-        parts = [self.policy_kl.coach_loc_scale(rows[start: start + chunk]) for start in range(0, len(rows), chunk)]
+        parts = [self.policy_kl.coach_loc_scale(rows[start : start + chunk]) for start in range(0, len(rows), chunk)]
         self.coach_policy_rows = (torch.cat([loc for loc, _ in parts]), torch.cat([scale for _, scale in parts]))
 
     def _with_coach_policy(self, sample: TensorDict) -> TensorDict:
@@ -349,8 +398,9 @@ class CoachingProgram:
             sample.set(keys.coach_scale, self.coach_policy_rows[1][index])
         return sample
 
-    def _combined_by_chunks(self, rows: TensorDict, coach_reward: torch.Tensor | None = None,
-                            chunk: int = 8192) -> torch.Tensor:
+    def _combined_by_chunks(
+        self, rows: TensorDict, coach_reward: torch.Tensor | None = None, chunk: int = 8192
+    ) -> torch.Tensor:
         """Eq. (6) [N] of each row of ``rows``, ``chunk`` rows at a time, with their r_c given per row in
         ``coach_reward`` (R's cache) or computed against the bank (R^c's rows)."""
         values = torch.empty(len(rows))
@@ -374,7 +424,9 @@ class CoachingProgram:
     def stored(self, indices: torch.Tensor, transitions: TensorDict) -> None:
         """r_c and eq. (6) of transitions just written to R at ``indices`` (nothing to do before the first session)."""
         if self._caching and self.started:
-            r_c = self.reward.coach_reward(transitions.get(("next", "observation")), transitions.get(("next", "reward_u")))
+            r_c = self.reward.coach_reward(
+                transitions.get(("next", "observation")), transitions.get(("next", "reward_u"))
+            )
             self.replay_coach_reward[indices] = r_c
             if self._relabelled_with is not None and torch.equal(self._relabelled_with, self.reward.logits):
                 self.replay_relabelled[indices] = self.reward.combined(self._terms(transitions, r_c))[:, 0]
@@ -408,15 +460,21 @@ class CoachingProgram:
         return self.buffer.sample() if len(self.buffer) else None
 
     def state_dict(self) -> dict:
-        return {"buffer": buffer_contents(self.buffer),
-                "reward": self.reward.state_dict(), "next_session": self.next_session, "sessions": self.sessions,
-                "skipped": self.skipped,
-                "wall_s": self.wall_s, "coach": self.coach.state_dict(),
-                "env_rng": self.env.rng_state(),
-                "expert": self.expert.state_dict(),
-                # the cache is saved, not recomputed on resume, so that a resumed run is the same run
-                "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone() if self._caching
-                else torch.zeros(0)}
+        return {
+            "buffer": buffer_contents(self.buffer),
+            "reward": self.reward.state_dict(),
+            "next_session": self.next_session,
+            "sessions": self.sessions,
+            "skipped": self.skipped,
+            "wall_s": self.wall_s,
+            "coach": self.coach.state_dict(),
+            "env_rng": self.env.rng_state(),
+            "expert": self.expert.state_dict(),
+            # the cache is saved, not recomputed on resume, so that a resumed run is the same run
+            "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone()
+            if self._caching
+            else torch.zeros(0),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         restore_buffer(self.buffer, state["buffer"], self.stored_keys)

@@ -50,17 +50,33 @@ def read_corrections(path: Path) -> list[dict]:
                 raise ReplayError(f"{where}: expected an object with training_step, t_c, a_c, group")
             t_c = entry.get("t_c_asked", entry.get("t_c"))
             a_c = entry.get("a_c")
-            for key, ok in (("training_step", _int(entry.get("training_step"))), ("t_c", _int(t_c)),
-                            ("a_c", isinstance(a_c, list) and len(a_c) == 6
-                             and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                     for v in a_c)),
-                            ("group", entry.get("group") in CORRECTION_GROUPS)):
+            for key, ok in (
+                ("training_step", _int(entry.get("training_step"))),
+                ("t_c", _int(t_c)),
+                (
+                    "a_c",
+                    isinstance(a_c, list)
+                    and len(a_c) == 6
+                    and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in a_c),
+                ),
+                ("group", entry.get("group") in CORRECTION_GROUPS),
+            ):
                 if not ok:
-                    allowed = {"training_step": "an integer >= 0", "t_c": "an integer >= 0",
-                               "a_c": "a list of 6 finite numbers", "group": f"one of {', '.join(CORRECTION_GROUPS)}"}[key]
+                    allowed = {
+                        "training_step": "an integer >= 0",
+                        "t_c": "an integer >= 0",
+                        "a_c": "a list of 6 finite numbers",
+                        "group": f"one of {', '.join(CORRECTION_GROUPS)}",
+                    }[key]
                     raise ReplayError(f"{where}: {key} must be {allowed}")
-            corrections.append({"training_step": entry["training_step"], "t_c": t_c,
-                                "a_c": [float(v) for v in a_c], "group": entry["group"]})
+            corrections.append(
+                {
+                    "training_step": entry["training_step"],
+                    "t_c": t_c,
+                    "a_c": [float(v) for v in a_c],
+                    "group": entry["group"],
+                }
+            )
     if not corrections:
         raise ReplayError(f"coaching.coach.path={str(path)!r} holds no corrections")
     return corrections
@@ -69,8 +85,10 @@ def read_corrections(path: Path) -> list[dict]:
 def check_source(path: str | Path, run_dir: Path) -> None:
     """A replayed file must not be the run's own ``corrections.jsonl``, which the run appends to."""
     if Path(path).resolve() == (Path(run_dir) / "corrections.jsonl").resolve():
-        raise ReplayError(f"coaching.coach.path={str(path)!r} is this run's own corrections.jsonl, which the run "
-                          "appends to: replay another run's file (copy it first to replay into this folder)")
+        raise ReplayError(
+            f"coaching.coach.path={str(path)!r} is this run's own corrections.jsonl, which the run "
+            "appends to: replay another run's file (copy it first to replay into this folder)"
+        )
 
 
 def _int(value) -> bool:
@@ -99,17 +117,23 @@ class ReplayCoach(Coach):
         """A session begins at ``training_step``: the logged session there is given, or, where the logged run has
         none at that step (skipped there), this one is skipped."""
         if self.session_step is not None and self._at(self.session_step):
-            raise ReplayError(f"the session at step {self.session_step} ended before all its logged corrections "
-                              f"were given ({self.path.name}): this run parts from the logged one")
+            raise ReplayError(
+                f"the session at step {self.session_step} ended before all its logged corrections "
+                f"were given ({self.path.name}): this run parts from the logged one"
+            )
         self.session_step = None
         if self.cursor == len(self.corrections):
-            raise SessionSkipped(f"{self.path.name} has no session at step {training_step} (its "
-                                 f"{len(self.corrections)} corrections are all given)")
+            raise SessionSkipped(
+                f"{self.path.name} has no session at step {training_step} (its "
+                f"{len(self.corrections)} corrections are all given)"
+            )
         logged = self.corrections[self.cursor]["training_step"]
         if logged < training_step:
-            raise ReplayError(f"a session at step {training_step}, but {self.path.name} has corrections at step "
-                              f"{logged}, which this run had no session at: replay with the logged run's config "
-                              "and seed")
+            raise ReplayError(
+                f"a session at step {training_step}, but {self.path.name} has corrections at step "
+                f"{logged}, which this run had no session at: replay with the logged run's config "
+                "and seed"
+            )
         if logged > training_step:
             raise SessionSkipped(f"{self.path.name} has no session at step {training_step} (skipped in the logged run)")
         self.session_step = training_step
@@ -117,14 +141,14 @@ class ReplayCoach(Coach):
     def _at(self, training_step: int) -> bool:
         return self.cursor < len(self.corrections) and self.corrections[self.cursor]["training_step"] == training_step
 
-    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None
-                ) -> tuple[int, np.ndarray, str]:
+    def correct(self, targets: np.ndarray, quality: np.ndarray, t_c: int | None = None) -> tuple[int, np.ndarray, str]:
         if self.session_step is None or not self._at(self.session_step):
             raise SessionEnded(f"the logged session at step {self.session_step} ends here")
         entry = self.corrections[self.cursor]
         if entry["t_c"] >= len(targets):
-            raise ReplayError(f"{self.path.name}: t_c={entry['t_c']} lies outside this session's "
-                              f"{len(targets)}-step trajectory")
+            raise ReplayError(
+                f"{self.path.name}: t_c={entry['t_c']} lies outside this session's {len(targets)}-step trajectory"
+            )
         self.cursor += 1
         return entry["t_c"], np.asarray(entry["a_c"], float), entry["group"]
 

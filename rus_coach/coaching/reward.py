@@ -53,8 +53,15 @@ class CoachReward:
         max_aux_weight: upper bound of w_c and w_Pi.
     """
 
-    def __init__(self, *, width: float, max_aux_weight: float = MAX_AUX_WEIGHT, max_bank: int = 2048,
-                 prior: float = 0.01, seed: int = 0) -> None:
+    def __init__(
+        self,
+        *,
+        width: float,
+        max_aux_weight: float = MAX_AUX_WEIGHT,
+        max_bank: int = 2048,
+        prior: float = 0.01,
+        seed: int = 0,
+    ) -> None:
         if max_bank < 1 or prior < 0 or not width > 0 or not max_aux_weight > 0:
             raise ValueError("CoachReward needs max_bank >= 1, prior >= 0, width > 0 and max_aux_weight > 0")
         self.max_bank, self.prior, self.width, self.max_aux_weight = max_bank, prior, width, max_aux_weight
@@ -102,8 +109,13 @@ class CoachReward:
         r_c = torch.exp(-0.5 * (nearest / self.sigma) ** 2)
         return r_c if reward_u is None else r_c * (reward_u.detach().reshape(-1) > 0)
 
-    def terms(self, reward_u: torch.Tensor, next_features: torch.Tensor, action: torch.Tensor,
-              coach_reward: torch.Tensor | None = None) -> torch.Tensor:
+    def terms(
+        self,
+        reward_u: torch.Tensor,
+        next_features: torch.Tensor,
+        action: torch.Tensor,
+        coach_reward: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """[B, 3] (r_u, r_c, r_Pi) of transitions; ``coach_reward``: their r_c if already known (e.g. cached)."""
         r_c = self.coach_reward(next_features, reward_u) if coach_reward is None else coach_reward
         return torch.stack([reward_u.reshape(-1).float(), r_c, smoothness_reward(action.float())], dim=-1)
@@ -127,7 +139,7 @@ class CoachReward:
         the coach reward explains raise w_c towards its bound, the more so the more sessions agree."""
         if not self.pairs:
             return float("nan")
-        gaps = torch.stack([p.sum(0) - o.sum(0) for p, o in self.pairs])   # [P, 3] return differences per term
+        gaps = torch.stack([p.sum(0) - o.sum(0) for p, o in self.pairs])  # [P, 3] return differences per term
         scale = gaps.abs().mean().clamp_min(1e-6)
         logits = self.logits.clone().requires_grad_(True)
         optimiser = torch.optim.LBFGS([logits], lr=1.0, max_iter=steps, line_search_fn="strong_wolfe")
@@ -148,9 +160,15 @@ class CoachReward:
         return float((preferred.sum(0) - other.sum(0)) @ self.weights)
 
     def state_dict(self) -> dict:
-        return {"bank": self.bank, "sigma": self.sigma, "logits": self.logits, "step_distances": self.step_distances,
-                "preferred": [p for p, _ in self.pairs], "other": [o for _, o in self.pairs],
-                "generator": self.generator.get_state()}
+        return {
+            "bank": self.bank,
+            "sigma": self.sigma,
+            "logits": self.logits,
+            "step_distances": self.step_distances,
+            "preferred": [p for p, _ in self.pairs],
+            "other": [o for _, o in self.pairs],
+            "generator": self.generator.get_state(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.bank, self.sigma, self.logits = state["bank"], float(state["sigma"]), state["logits"]

@@ -51,15 +51,16 @@ class SessionResult:
 
     def preferred_segment(self) -> TensorDict:
         """The coach data: the preferred segment of the executed corrected trajectory."""
-        return self.coach_transitions[self.segment[0]: self.segment[1]]
+        return self.coach_transitions[self.segment[0] : self.segment[1]]
 
     def robot_segment(self) -> TensorDict:
         """The robot's own transitions over the same steps (the preference's other side)."""
-        return self.robot_transitions[self.segment[0]: self.segment[1]]
+        return self.robot_transitions[self.segment[0] : self.segment[1]]
 
 
-def followable_correction(targets: np.ndarray, t_c: int, a_c: np.ndarray, mu: float, start_target: np.ndarray,
-                          increments: np.ndarray) -> tuple[int, int, np.ndarray]:
+def followable_correction(
+    targets: np.ndarray, t_c: int, a_c: np.ndarray, mu: float, start_target: np.ndarray, increments: np.ndarray
+) -> tuple[int, int, np.ndarray]:
     """(t_c, span, Pi^c) of a correction the controller can follow up to p^c, so that it arrives whole.
 
     The span starts at the shortest the bump alone allows (``correction_span``) and grows while the robot's own
@@ -104,13 +105,22 @@ def actions_along(trajectory: np.ndarray, start_target: np.ndarray, increments: 
 def preferred_segment(quality_gt: np.ndarray, t_c: int, span: int, terminal: np.ndarray) -> tuple[int, int]:
     """[start, stop) of the approach to the best image within the window around ``t_c`` (cut at a terminal step)."""
     start, end = t_c - span, min(t_c + span, len(quality_gt) - 1)
-    stop = start + int(np.argmax(quality_gt[start: end + 1])) + 1  # first best step, inclusive
+    stop = start + int(np.argmax(quality_gt[start : end + 1])) + 1  # first best step, inclusive
     ends = np.flatnonzero(terminal[start:stop])
     return start, (start + int(ends[0]) + 1) if len(ends) else stop
 
 
-def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max_corrections: int,
-                steps: int = 50, terminate_quality: int | None = None) -> SessionResult:
+def run_session(
+    env,
+    policy,
+    coach: Coach,
+    *,
+    training_step: int,
+    mu: float,
+    max_corrections: int,
+    steps: int = 50,
+    terminate_quality: int | None = None,
+) -> SessionResult:
     """Coach the robot once on the batch-1 ``env`` (increment actions); see the module docstring.
 
     ``terminate_quality``: the training task's termination rating (None: episodes are never
@@ -134,8 +144,11 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         targets = base["next", "target_pose"][:, 0].double().numpy()
         t_c, span, preferred = followable_correction(targets, asked, a_c, mu, start_target, increments)
         env.restore(initial, 0)
-        return t_c, span, _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None],
-                                   steps=steps)
+        return (
+            t_c,
+            span,
+            _rollout(env, start, actions=actions_along(preferred, start_target, increments)[:, None], steps=steps),
+        )
 
     def preview(asked: int, a_c) -> TensorDict:
         """What executing (asked, a_c) on the trajectory on show would give; the env's random state is kept."""
@@ -166,9 +179,20 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         t_c, span, executed = execute(asked, a_c, executed)
         focus = t_c
         after = executed["next", "quality_gt"][:, 0, 0].numpy()
-        corrections.append(Correction(training_step=training_step, t_c=t_c, a_c=a_c.tolist(), group=group,
-                                      window=span, mu=mu, quality_before=int(quality.max()),
-                                      quality_after=int(after.max()), t_c_asked=int(asked), seen=coach.seen()))
+        corrections.append(
+            Correction(
+                training_step=training_step,
+                t_c=t_c,
+                a_c=a_c.tolist(),
+                group=group,
+                window=span,
+                mu=mu,
+                quality_before=int(quality.max()),
+                quality_after=int(after.max()),
+                t_c_asked=int(asked),
+                seen=coach.seen(),
+            )
+        )
         history.append((executed, env.rng_state()))
         if after.max() >= HQI:
             break
@@ -181,5 +205,4 @@ def run_session(env, policy, coach: Coach, *, training_step: int, mu: float, max
         for name in ("terminated", "done"):
             executed["next", name] = executed["next", name] | torch.as_tensor(terminal)[:, None]
     segment = preferred_segment(executed["next", "quality_gt"][:, 0].numpy(), focus, corrections[-1].window, terminal)
-    return SessionResult(coach_transitions=executed, robot_transitions=robot, corrections=corrections,
-                         segment=segment)
+    return SessionResult(coach_transitions=executed, robot_transitions=robot, corrections=corrections, segment=segment)

@@ -49,7 +49,7 @@ def min_jerk(x0, v0, a0, x1, v1, a1, duration, t) -> np.ndarray:
     """
     k = quintic_coefficients(x0, v0, a0, x1, v1, a1, duration)
     t = np.asarray(t, float)
-    powers = t[..., None] ** np.arange(6)                     # [..., 6]
+    powers = t[..., None] ** np.arange(6)  # [..., 6]
     return np.tensordot(powers, k, axes=([-1], [0]))
 
 

@@ -41,10 +41,18 @@ class UltrasoundScanGymEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, phantom: str = "p0", seed: int = 0, state: str = "quality_features",
-                 reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides) -> None:
+    def __init__(
+        self,
+        phantom: str = "p0",
+        seed: int = 0,
+        state: str = "quality_features",
+        reward_source: str = "predicted",
+        quality_checkpoint: str | None = None,
+        **overrides,
+    ) -> None:
         config, self.scorer, self.terminate_quality = quality_setup(
-            make_config(phantom, batch_size=1, seed=seed, **overrides), state, reward_source, quality_checkpoint)
+            make_config(phantom, batch_size=1, seed=seed, **overrides), state, reward_source, quality_checkpoint
+        )
         self.reward_source = reward_source
         self.config = config
         self.episodes = ScanningEpisodes(self.config)
@@ -55,8 +63,11 @@ class UltrasoundScanGymEnv(gym.Env):
         """Observation and the predicted rating (None without a network)."""
         if self.scorer is None:
             return values["observation"][0].astype(np.float32), None
-        out = self.scorer(torch.as_tensor(values["image"]), torch.as_tensor(values["force"], dtype=torch.float32),
-                          torch.as_tensor(values["observation"], dtype=torch.float32))
+        out = self.scorer(
+            torch.as_tensor(values["image"]),
+            torch.as_tensor(values["force"], dtype=torch.float32),
+            torch.as_tensor(values["observation"], dtype=torch.float32),
+        )
         return out.observation[0].numpy().astype(np.float32), int(out.quality[0, 0])
 
     @staticmethod
@@ -86,8 +97,9 @@ class UltrasoundScanGymEnv(gym.Env):
         reward, terminated = float(values["reward"][0]), bool(values["terminated"][0])
         truncated = bool(values["truncated"][0])
         if self.reward_source == "predicted":
-            r, term, trunc = predicted_outcome(self.scorer, torch.tensor([[quality]]), torch.tensor([[truncated]]),
-                                               self.terminate_quality)
+            r, term, trunc = predicted_outcome(
+                self.scorer, torch.tensor([[quality]]), torch.tensor([[truncated]]), self.terminate_quality
+            )
             reward, terminated, truncated = float(r[0, 0]), bool(term[0, 0]), bool(trunc[0, 0])
         return observation, reward, terminated, truncated, self._info(values, quality)
 
@@ -96,8 +108,7 @@ def register_gym_envs() -> None:
     """Register ``RUSCoach-P0-v0`` and ``RUSCoach-P1-v0`` with Gymnasium (idempotent)."""
     for phantom, env_id in GYM_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="rus_coach.envs.gym_env:UltrasoundScanGymEnv",
-                         kwargs={"phantom": phantom})
+            gym.register(env_id, entry_point="rus_coach.envs.gym_env:UltrasoundScanGymEnv", kwargs={"phantom": phantom})
 
 
 register_gym_envs()

@@ -20,8 +20,16 @@ SECTION_FIELDS = ("state", "reward_source", "eta", "max_episode_steps", "termina
 """What ``make_env`` reads of a training config's env section besides its phantom."""
 
 
-def make_env(phantom="p0", batch_size: int = 1, seed: int = 0, *, state: str = "quality_features",
-             reward_source: str = "predicted", quality_checkpoint: str | None = None, **overrides):
+def make_env(
+    phantom="p0",
+    batch_size: int = 1,
+    seed: int = 0,
+    *,
+    state: str = "quality_features",
+    reward_source: str = "predicted",
+    quality_checkpoint: str | None = None,
+    **overrides,
+):
     """A batched TorchRL scanning env on ``phantom`` ('p0', 'p1', a :class:`Phantom`, or a training config's env
     section: ``make_env(cfg.env, batch_size=8, seed=0)`` reads its phantom and ``SECTION_FIELDS``, its state and
     reward source among them; ``overrides`` change the others, e.g. ``terminate_quality=None``).
@@ -46,8 +54,9 @@ def make_env(phantom="p0", batch_size: int = 1, seed: int = 0, *, state: str = "
         section = phantom
         settings = {name: getattr(section, name) for name in SECTION_FIELDS} | overrides
         return make_env(section.phantom, batch_size, seed, quality_checkpoint=quality_checkpoint, **settings)
-    config, scorer, terminate_quality = quality_setup(make_config(phantom, batch_size, seed, **overrides), state,
-                                                      reward_source, quality_checkpoint)
+    config, scorer, terminate_quality = quality_setup(
+        make_config(phantom, batch_size, seed, **overrides), state, reward_source, quality_checkpoint
+    )
     if scorer is None:
         return UltrasoundScanEnv(config)
     return TransformedEnv(UltrasoundScanEnv(config), QualityTransform(scorer, reward_source, terminate_quality))

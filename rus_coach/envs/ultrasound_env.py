@@ -135,9 +135,11 @@ class UltrasoundScanEnv(EnvBase):
             shape=b,
         )
         # each output's dtype, for the per-step conversion (the specs do not change after construction)
-        self._output_dtypes = {**{key: spec.dtype for key, spec in self.observation_spec.items()},
-                               **{key: spec.dtype for key, spec in self.done_spec.items()},
-                               "reward": self.reward_spec.dtype}
+        self._output_dtypes = {
+            **{key: spec.dtype for key, spec in self.observation_spec.items()},
+            **{key: spec.dtype for key, spec in self.done_spec.items()},
+            "reward": self.reward_spec.dtype,
+        }
 
     def _to_tensordict(self, values: dict) -> TensorDict:
         out = {}

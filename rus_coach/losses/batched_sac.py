@@ -43,8 +43,12 @@ def _mlp_plan(root: nn.Module, mlp: MLP, what: str) -> list[tuple]:
     for index, layer in mlp.named_children():
         if isinstance(layer, nn.Linear) and layer.bias is not None:
             plan.append(("linear", prefix + (index, "weight"), prefix + (index, "bias")))
-        elif isinstance(layer, nn.LayerNorm) and len(layer.normalized_shape) == 1 and layer.elementwise_affine \
-                and layer.bias is not None:
+        elif (
+            isinstance(layer, nn.LayerNorm)
+            and len(layer.normalized_shape) == 1
+            and layer.elementwise_affine
+            and layer.bias is not None
+        ):
             plan.append(("norm", prefix + (index, "weight"), prefix + (index, "bias"), layer.eps))
         elif not any(True for _ in layer.parameters()) and not isinstance(layer, (nn.Dropout, nn.BatchNorm1d)):
             plan.append(("act", layer))
@@ -97,10 +101,17 @@ def policy_plan(policy, what: str = "policy") -> PolicyPlan:
     naming what differs for policies of another form."""
     head = policy.module[0] if isinstance(getattr(policy, "module", None), nn.ModuleList) else None
     body = head.module if isinstance(head, TensorDictModule) else None
-    if not (isinstance(body, nn.Sequential) and len(body) == 2 and isinstance(body[0], MLP)
-            and isinstance(body[1], NormalParamExtractor) and len(head.in_keys) == 1):
-        raise ValueError(f"the {what} is not ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
-                         "NormalParamExtractor), one in_key))")
+    if not (
+        isinstance(body, nn.Sequential)
+        and len(body) == 2
+        and isinstance(body[0], MLP)
+        and isinstance(body[1], NormalParamExtractor)
+        and len(head.in_keys) == 1
+    ):
+        raise ValueError(
+            f"the {what} is not ProbabilisticActor(TensorDictModule(nn.Sequential(MLP, "
+            "NormalParamExtractor), one in_key))"
+        )
     return PolicyPlan(head.in_keys[0], _mlp_plan(policy, body[0], what), body[1], policy.module[-1])
 
 
@@ -140,17 +151,24 @@ class BatchedSACLoss(SACLoss):
             if self.tensor_keys.action not in self.q_keys:
                 raise ValueError(f"the critic's in_keys {self.q_keys} do not include the action")
             self.q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
-            self.batched = (self.value_network_params is None and not self.skip_done_states
-                            and self.reduction == "mean" and self.min_log_alpha is None
-                            and self.max_log_alpha is None)
+            self.batched = (
+                self.value_network_params is None
+                and not self.skip_done_states
+                and self.reduction == "mean"
+                and self.min_log_alpha is None
+                and self.max_log_alpha is None
+            )
         except ValueError:
             self.batched = False  # networks of another form: TorchRL's code
 
     def runs_batched(self, tensordict: TensorDictBase) -> bool:
         """Whether this call computes the batched terms."""
         weights = tensordict.get(self.tensor_keys.priority_weight, None)
-        return self.batched and isinstance(self.value_estimator, TD0Estimator) and \
-            (weights is None or self.use_prioritized_weights not in (True, "auto"))
+        return (
+            self.batched
+            and isinstance(self.value_estimator, TD0Estimator)
+            and (weights is None or self.use_prioritized_weights not in (True, "auto"))
+        )
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -182,8 +200,10 @@ class BatchedSACLoss(SACLoss):
             next_value = (next_q - self.log_alpha.exp() * next_log_prob).min(0)[0]
             terminated = next_td.get(keys.terminated, None)
             terminated = next_td.get(keys.done) if terminated is None else terminated
-            return next_td.get(keys.reward).squeeze(-1) + \
-                self.value_estimator.gamma * (~terminated.squeeze(-1)).int() * next_value
+            return (
+                next_td.get(keys.reward).squeeze(-1)
+                + self.value_estimator.gamma * (~terminated.squeeze(-1)).int() * next_value
+            )
 
     def sac_terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor]) -> TensorDictBase:
         """``SACLoss.forward``'s out keys, with (loc, scale) of pi_theta(. | s) given (another term may share them).
@@ -198,6 +218,13 @@ class BatchedSACLoss(SACLoss):
         action, log_prob = self.draw(*policy)
         # the critics' parameters detached: the actor term moves the actor only
         min_q = self.qvalues(tensordict, action, self.qvalue_network_params.detach()).min(0)[0]
-        return TensorDict({"loss_actor": (alpha * log_prob - min_q).mean(), "loss_qvalue": loss_qvalue,
-                           "loss_alpha": self.alpha_loss(log_prob.detach()).mean(), "alpha": alpha,
-                           "entropy": -log_prob.detach().mean()}, batch_size=[])
+        return TensorDict(
+            {
+                "loss_actor": (alpha * log_prob - min_q).mean(),
+                "loss_qvalue": loss_qvalue,
+                "loss_alpha": self.alpha_loss(log_prob.detach()).mean(),
+                "alpha": alpha,
+                "entropy": -log_prob.detach().mean(),
+            },
+            batch_size=[],
+        )

@@ -71,12 +71,19 @@ class CoachedSACLoss(BatchedSACLoss):
 
     default_keys = _AcceptedKeys
 
-    def __init__(self, actor_network, qvalue_network, *, coach_policy, kl_coef: float = 1.0,
-                 policy_kl_class: type[PolicyKLLoss] = PolicyKLLoss, **sac_kwargs) -> None:
+    def __init__(
+        self,
+        actor_network,
+        qvalue_network,
+        *,
+        coach_policy,
+        kl_coef: float = 1.0,
+        policy_kl_class: type[PolicyKLLoss] = PolicyKLLoss,
+        **sac_kwargs,
+    ) -> None:
         if not (isinstance(policy_kl_class, type) and issubclass(policy_kl_class, PolicyKLLoss)):
             raise TypeError(f"policy_kl_class must be PolicyKLLoss or a subclass, got {policy_kl_class!r}")
-        policy_kl = policy_kl_class(actor_network, coach_policy, kl_coef=kl_coef,
-                                    reduction=sac_kwargs.get("reduction"))
+        policy_kl = policy_kl_class(actor_network, coach_policy, kl_coef=kl_coef, reduction=sac_kwargs.get("reduction"))
         super().__init__(actor_network, qvalue_network, **sac_kwargs)
         self.coach_policy = policy_kl.coach_policy  # its weights in this loss's state dict
         # kept out of the module tree: it holds the actor's and the coach's own tensors, already registered here

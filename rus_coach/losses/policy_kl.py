@@ -97,10 +97,13 @@ class PolicyKLLoss(LossModule):
             raise ValueError(f"reduction={reduction!r}: expected one of {', '.join(REDUCTIONS)}")
         if not hasattr(coach_policy, "get_dist"):
             raise TypeError("coach_policy must be a TorchRL probabilistic actor (with get_dist)")
-        if list(coach_policy.in_keys) != list(actor_network.in_keys) or \
-                list(coach_policy.out_keys) != list(actor_network.out_keys):
-            raise ValueError(f"coach_policy keys (in {coach_policy.in_keys}, out {coach_policy.out_keys}) must match "
-                             f"the actor's (in {actor_network.in_keys}, out {actor_network.out_keys})")
+        if list(coach_policy.in_keys) != list(actor_network.in_keys) or list(coach_policy.out_keys) != list(
+            actor_network.out_keys
+        ):
+            raise ValueError(
+                f"coach_policy keys (in {coach_policy.in_keys}, out {coach_policy.out_keys}) must match "
+                f"the actor's (in {actor_network.in_keys}, out {actor_network.out_keys})"
+            )
         super().__init__()
         self.convert_to_functional(actor_network, "actor_network")
         self.coach_policy = coach_policy.requires_grad_(False)
@@ -122,14 +125,17 @@ class PolicyKLLoss(LossModule):
         computed it (``CoachedSACLoss`` shares its actor term's).
         """
         if policy is None:
-            with set_exploration_type(ExplorationType.RANDOM), \
-                    self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
+            with (
+                set_exploration_type(ExplorationType.RANDOM),
+                self.actor_network_params.to_module(self.actor_network, preserve_module_state=False),
+            ):
                 actor = self.actor_network.get_dist(tensordict).root_dist
             policy = actor.loc, actor.scale
         return self.divergence(*policy, *self.coach_loc_scale(tensordict))
 
-    def divergence(self, loc: torch.Tensor, scale: torch.Tensor, coach_loc: torch.Tensor, coach_scale: torch.Tensor
-                   ) -> torch.Tensor:
+    def divergence(
+        self, loc: torch.Tensor, scale: torch.Tensor, coach_loc: torch.Tensor, coach_scale: torch.Tensor
+    ) -> torch.Tensor:
         """Eq. (7)'s divergence per row [B] between pi_theta's and the coach's pre-tanh Normals: KL(pi_theta ||
         pi_coach) in closed form (override it to pull by another divergence; every caller of the KL reads it)."""
         return normal_kl(loc, scale, coach_loc, coach_scale)
@@ -151,21 +157,34 @@ class PolicyKLLoss(LossModule):
         mask = torch.zeros(batch, dtype=torch.bool) if is_coach is None else is_coach.reshape(batch).bool()
         return mask, mask.sum()
 
-    def terms(self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor] | None = None
-              ) -> TensorDictBase:
+    def terms(
+        self, tensordict: TensorDictBase, policy: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> TensorDictBase:
         """The out keys on ``tensordict`` (``policy`` as in :meth:`kl`)."""
         batch = tensordict.batch_size
         mask, n_marked = self.marked_rows(tensordict)
         if self.reduction == "none":
-            kl = torch.where(mask, self.kl(tensordict, policy), 0.0) if n_marked > 0 else torch.zeros(batch, device=mask.device)
-            return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
-                               "coach_fraction": mask.float()}, batch_size=batch)
+            kl = (
+                torch.where(mask, self.kl(tensordict, policy), 0.0)
+                if n_marked > 0
+                else torch.zeros(batch, device=mask.device)
+            )
+            return TensorDict(
+                {"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(), "coach_fraction": mask.float()},
+                batch_size=batch,
+            )
         if n_marked == 0:  # no KL evaluation (nor coach-policy pass) on batches without marked rows
             kl = torch.zeros((), device=mask.device)
         else:
             kl = (self.kl(tensordict, policy) * mask).sum() / (n_marked if self.reduction == "mean" else 1)
-        return TensorDict({"loss_coach_kl": self.kl_coef * kl, "coach_kl": kl.detach(),
-                           "coach_fraction": n_marked.float() / max(mask.numel(), 1)}, batch_size=[])
+        return TensorDict(
+            {
+                "loss_coach_kl": self.kl_coef * kl,
+                "coach_kl": kl.detach(),
+                "coach_fraction": n_marked.float() / max(mask.numel(), 1),
+            },
+            batch_size=[],
+        )
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -37,8 +37,13 @@ def make_sac_models(env, agent, device: str = "cpu"):
 def make_loss(actor, qvalue, agent, optim, loss_class=BatchedSACLoss, **loss_kwargs):
     """SAC loss (``BatchedSACLoss`` or a subclass, e.g. the coached loss) and its Polyak target updater, set by the
     ``agent`` and ``optim`` sections (``rus_coach.config.AgentSection``, ``OptimSection``)."""
-    kwargs = dict(num_qvalue_nets=agent.num_qvalue_nets, loss_function="l2", alpha_init=agent.alpha_init,
-                  delay_actor=False, delay_qvalue=True)
+    kwargs = dict(
+        num_qvalue_nets=agent.num_qvalue_nets,
+        loss_function="l2",
+        alpha_init=agent.alpha_init,
+        delay_actor=False,
+        delay_qvalue=True,
+    )
     if agent.target_entropy is not None:
         kwargs["target_entropy"] = agent.target_entropy
     loss = loss_class(actor, qvalue, **{**kwargs, **loss_kwargs})  # explicit loss arguments win
@@ -48,6 +53,7 @@ def make_loss(actor, qvalue, agent, optim, loss_class=BatchedSACLoss, **loss_kwa
 
 def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
     """One Adam each for the actor, the critics and the temperature (``optim``: the ``optim`` section)."""
+
     def adam(params):
         return torch.optim.Adam(params, lr=optim.lr, fused=optim.fused_adam or None)
 
@@ -58,8 +64,14 @@ def make_optimizers(loss, optim) -> dict[str, torch.optim.Optimizer]:
     }
 
 
-def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_updater: SoftUpdate, batch,
-                  max_grad_norm: float, joint_clip: bool = False) -> dict[str, float]:
+def gradient_step(
+    loss,
+    optimizers: dict[str, torch.optim.Optimizer],
+    target_updater: SoftUpdate,
+    batch,
+    max_grad_norm: float,
+    joint_clip: bool = False,
+) -> dict[str, float]:
     """One SAC update on ``batch``: the sum of the ``loss_*`` terms, clipped gradients, Adam, Polyak targets.
 
     ``joint_clip``: rescale all gradients by one norm, so a critic's large gradient also shrinks the actor's
@@ -70,17 +82,24 @@ def gradient_step(loss, optimizers: dict[str, torch.optim.Optimizer], target_upd
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
     sum(value for key, value in out.items() if key.startswith("loss_")).backward()
-    params = {name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
-              for name, opt in optimizers.items()}
+    params = {
+        name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
+        for name, opt in optimizers.items()
+    }
     norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) for name, group in params.items()}
     if joint_clip:
-        torch.nn.utils.clip_grads_with_norm_([p for group in params.values() for p in group], max_grad_norm,
-                                             torch.linalg.vector_norm(torch.stack(list(norms.values()))))
+        torch.nn.utils.clip_grads_with_norm_(
+            [p for group in params.values() for p in group],
+            max_grad_norm,
+            torch.linalg.vector_norm(torch.stack(list(norms.values()))),
+        )
     else:
         for name, group in params.items():
             torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
     for opt in optimizers.values():
         opt.step()
     target_updater.step()
-    return {**{key: float(value.detach()) for key, value in out.items()},
-            **{f"grad_norm_{name}": float(norm) for name, norm in norms.items()}}
+    return {
+        **{key: float(value.detach()) for key, value in out.items()},
+        **{f"grad_norm_{name}": float(norm) for name, norm in norms.items()},
+    }

@@ -12,19 +12,26 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
 def tiny_actor(obs_dim: int, action_dim: int, hidden: int = 16) -> ProbabilisticActor:
     """A tanh-Normal actor on ``observation`` with actions in [-1, 1]^action_dim."""
-    net = nn.Sequential(MLP(in_features=obs_dim, out_features=2 * action_dim, num_cells=[hidden]),
-                        NormalParamExtractor())
+    net = nn.Sequential(
+        MLP(in_features=obs_dim, out_features=2 * action_dim, num_cells=[hidden]), NormalParamExtractor()
+    )
     spec = Bounded(-1.0, 1.0, shape=(action_dim,))
-    return ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
-                              in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
-                              distribution_kwargs={"low": spec.space.low, "high": spec.space.high})
+    return ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        spec=spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
+    )
 
 
 def tiny_qvalue(obs_dim: int, action_dim: int, hidden: int = 16, layer_norm: bool = False) -> ValueOperator:
     """A Q(s, a) network on (``observation``, ``action``); ``layer_norm``: Linear -> LayerNorm -> activation."""
     norm = {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": hidden}} if layer_norm else {}
-    return ValueOperator(MLP(in_features=obs_dim + action_dim, out_features=1, num_cells=[hidden], **norm),
-                         in_keys=["observation", "action"])
+    return ValueOperator(
+        MLP(in_features=obs_dim + action_dim, out_features=1, num_cells=[hidden], **norm),
+        in_keys=["observation", "action"],
+    )
 
 
 class _ConcatCritic(nn.Module):
@@ -45,10 +52,15 @@ def own_critic(obs_dim: int, action_dim: int) -> ValueOperator:
 
 def tiny_batch(n: int, obs_dim: int, action_dim: int, coach_rows: int = 0) -> TensorDict:
     """A random batch of ``n`` transitions whose first ``coach_rows`` rows are marked ``is_coach``."""
-    return TensorDict({
-        "observation": torch.randn(n, obs_dim), "action": torch.rand(n, action_dim) * 2 - 1,
-        "is_coach": (torch.arange(n) < coach_rows).unsqueeze(-1),
-        ("next", "observation"): torch.randn(n, obs_dim), ("next", "reward"): torch.randn(n, 1),
-        ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
-        ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool)}, [n])
-
+    return TensorDict(
+        {
+            "observation": torch.randn(n, obs_dim),
+            "action": torch.rand(n, action_dim) * 2 - 1,
+            "is_coach": (torch.arange(n) < coach_rows).unsqueeze(-1),
+            ("next", "observation"): torch.randn(n, obs_dim),
+            ("next", "reward"): torch.randn(n, 1),
+            ("next", "done"): torch.zeros(n, 1, dtype=torch.bool),
+            ("next", "terminated"): torch.zeros(n, 1, dtype=torch.bool),
+        },
+        [n],
+    )

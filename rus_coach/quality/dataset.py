@@ -70,8 +70,12 @@ def sample_stratified_poses(phantom, n: int, rng: np.random.Generator) -> tuple[
     return poses[order], labels[order]
 
 
-STANDOFF_ACOUSTICS = {"attenuation_db_cm_mhz": (0.05, 0.6), "impedance_mrayl": (1.45, 1.62),
-                      "scatter_density": (0.02, 0.3), "scatter_strength": (0.1, 0.6)}
+STANDOFF_ACOUSTICS = {
+    "attenuation_db_cm_mhz": (0.05, 0.6),
+    "impedance_mrayl": (1.45, 1.62),
+    "scatter_density": (0.02, 0.3),
+    "scatter_strength": (0.1, 0.6),
+}
 """Ranges (uniform) of a stand-off pad's acoustics: gel-like, scattering far less than tissue."""
 
 
@@ -90,9 +94,17 @@ def _random_standoff(phantom, rng: np.random.Generator, max_standoff_mm: float) 
     return with_standoff(phantom, thickness, acoustics)
 
 
-def generate_dataset(phantom, n: int, seed: int, image_size: int = 128, batch_size: int = 256,
-                     progress: bool = False, speckle_seeds: tuple[int, ...] = (0,), standoff_probability: float = 0.0,
-                     max_standoff_mm: float = 25.0) -> dict[str, torch.Tensor]:
+def generate_dataset(
+    phantom,
+    n: int,
+    seed: int,
+    image_size: int = 128,
+    batch_size: int = 256,
+    progress: bool = False,
+    speckle_seeds: tuple[int, ...] = (0,),
+    standoff_probability: float = 0.0,
+    max_standoff_mm: float = 25.0,
+) -> dict[str, torch.Tensor]:
     """``n`` stratified images of ``phantom``: dict with ``images`` uint8 [n, 1, H, W], ``labels`` int64 [n]
     (ground truth 0..5), ``poses`` float32 [n, 5] (x, y, roll, pitch, yaw), ``forces`` float32 [n],
     ``offsets`` float32 [n, 6] (:func:`view_offsets` from the optimum of the phantom each image shows) and
@@ -107,16 +119,19 @@ def generate_dataset(phantom, n: int, seed: int, image_size: int = 128, batch_si
     if not speckle_seeds or not all(isinstance(s, (int, np.integer)) and s >= 0 for s in speckle_seeds):
         raise ValueError(f"speckle_seeds must name at least one seed, each an int >= 0, got {speckle_seeds!r}")
     if not 0.0 <= standoff_probability <= 1.0 or not max_standoff_mm >= 3.0:
-        raise ValueError(f"standoff_probability must be in [0, 1] and max_standoff_mm >= 3, got "
-                         f"{standoff_probability!r}, {max_standoff_mm!r}")
+        raise ValueError(
+            f"standoff_probability must be in [0, 1] and max_standoff_mm >= 3, got "
+            f"{standoff_probability!r}, {max_standoff_mm!r}"
+        )
     rng = np.random.default_rng(seed)
     targets, labels = sample_stratified_poses(phantom, n, rng)
     offsets = view_offsets(phantom, targets[:, :5], targets[:, 5])
     standoff = np.zeros(n)
     simulators = [BModeSimulator(phantom, image_size, config=ImagingConfig(seed=int(s))) for s in speckle_seeds]
     images = np.empty((n, 1, image_size, image_size), np.uint8)
-    for index, start in enumerate(tqdm(range(0, n, batch_size), desc=f"rendering {phantom.name}", unit="batch",
-                                       disable=not progress)):
+    for index, start in enumerate(
+        tqdm(range(0, n, batch_size), desc=f"rendering {phantom.name}", unit="batch", disable=not progress)
+    ):
         rows = slice(start, start + batch_size)
         chunk = targets[rows]
         simulator = simulators[index % len(simulators)]
@@ -169,10 +184,19 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output file (.pt)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--image-size", type=int, default=128)
-    parser.add_argument("--speckle-seeds", type=int, nargs="+", default=[0, 1, 2, 3],
-                        help="speckle textures the batches are rendered with in turn (as the trainer's default)")
-    parser.add_argument("--standoff-probability", type=float, default=0.5,
-                        help="share of the batches rendered under a gel stand-off pad (as the trainer's default)")
+    parser.add_argument(
+        "--speckle-seeds",
+        type=int,
+        nargs="+",
+        default=[0, 1, 2, 3],
+        help="speckle textures the batches are rendered with in turn (as the trainer's default)",
+    )
+    parser.add_argument(
+        "--standoff-probability",
+        type=float,
+        default=0.5,
+        help="share of the batches rendered under a gel stand-off pad (as the trainer's default)",
+    )
     parser.add_argument("--max-standoff-mm", type=float, default=25.0, help="thickest pad (mm, >= 3)")
     args = parser.parse_args(argv)
     if args.n < len(RATINGS):
@@ -182,19 +206,34 @@ def main(argv=None) -> None:
     if min(args.speckle_seeds) < 0:
         parser.error(f"--speckle-seeds must be ints >= 0, got {args.speckle_seeds}")
     if not 0.0 <= args.standoff_probability <= 1.0 or args.max_standoff_mm < 3.0:
-        parser.error(f"--standoff-probability must be in [0, 1] and --max-standoff-mm >= 3, got "
-                     f"{args.standoff_probability} and {args.max_standoff_mm}")
+        parser.error(
+            f"--standoff-probability must be in [0, 1] and --max-standoff-mm >= 3, got "
+            f"{args.standoff_probability} and {args.max_standoff_mm}"
+        )
     if args.out.suffix != ".pt":
         parser.error(f"--out must end in .pt, got {args.out.name!r}")
     if not args.out.parent.exists():
         parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
     start = time.perf_counter()
-    data = generate_dataset(args.phantom, args.n, args.seed, args.image_size, progress=True,
-                            speckle_seeds=tuple(args.speckle_seeds), standoff_probability=args.standoff_probability,
-                            max_standoff_mm=args.max_standoff_mm)
-    meta = {"phantom": args.phantom, "n": args.n, "seed": args.seed, "image_size": args.image_size,
-            "speckle_seeds": list(args.speckle_seeds), "standoff_probability": args.standoff_probability,
-            "max_standoff_mm": args.max_standoff_mm}
+    data = generate_dataset(
+        args.phantom,
+        args.n,
+        args.seed,
+        args.image_size,
+        progress=True,
+        speckle_seeds=tuple(args.speckle_seeds),
+        standoff_probability=args.standoff_probability,
+        max_standoff_mm=args.max_standoff_mm,
+    )
+    meta = {
+        "phantom": args.phantom,
+        "n": args.n,
+        "seed": args.seed,
+        "image_size": args.image_size,
+        "speckle_seeds": list(args.speckle_seeds),
+        "standoff_probability": args.standoff_probability,
+        "max_standoff_mm": args.max_standoff_mm,
+    }
     save_dataset(data, args.out, meta)
     counts = torch.bincount(data["labels"], minlength=Q_MAX + 1).tolist()
     print(f"wrote {args.out}: {args.n} images, per rating 0..5 {counts}, {time.perf_counter() - start:.1f} s")

@@ -70,15 +70,18 @@ class QualityNetConfig:
             if not (isinstance(value, int) and value >= 0):
                 raise ValueError(f"QualityNetConfig.{name} must be an int >= 0, got {value!r}")
         if self.spatial_channels and self.image_size % 16:
-            raise ValueError(f"QualityNetConfig.image_size must be a multiple of 16 with a spatial branch "
-                             f"(spatial_channels > 0), got {self.image_size}")
+            raise ValueError(
+                f"QualityNetConfig.image_size must be a multiple of 16 with a spatial branch "
+                f"(spatial_channels > 0), got {self.image_size}"
+            )
         if self.min_contact_force < 0:
             raise ValueError(f"min_contact_force must be >= 0, got {self.min_contact_force!r}")
 
 
 def conv_bn(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(c_in, c_out, kernel, stride, kernel // 2, bias=False),
-                         nn.BatchNorm2d(c_out), nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.Conv2d(c_in, c_out, kernel, stride, kernel // 2, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True)
+    )
 
 
 def channel_covariance(x: torch.Tensor) -> torch.Tensor:
@@ -117,8 +120,12 @@ class PairMaxPool2d(nn.Module):
         if not isinstance(module, nn.MaxPool2d) or module.return_indices or module.ceil_mode:
             return False
         pair = nn.modules.utils._pair
-        return (pair(module.kernel_size) == (2, 2) and pair(module.stride or module.kernel_size) == (2, 2)
-                and pair(module.padding) == (0, 0) and pair(module.dilation) == (1, 1))
+        return (
+            pair(module.kernel_size) == (2, 2)
+            and pair(module.stride or module.kernel_size) == (2, 2)
+            and pair(module.padding) == (0, 0)
+            and pair(module.dilation) == (1, 1)
+        )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2  # an odd last row or column is dropped, as the pool does
@@ -135,14 +142,20 @@ class PointwiseConv2d(nn.Module):
         super().__init__()
         if not self.replaces(conv):
             raise ValueError(f"PointwiseConv2d computes 1 x 1 convolutions of stride 1, got {conv}")
-        self.weight = nn.Parameter(conv.weight.detach().reshape(conv.out_channels, conv.in_channels),
-                                   requires_grad=False)
+        self.weight = nn.Parameter(
+            conv.weight.detach().reshape(conv.out_channels, conv.in_channels), requires_grad=False
+        )
         self.bias = None if conv.bias is None else nn.Parameter(conv.bias.detach(), requires_grad=False)
 
     @staticmethod
     def replaces(module: nn.Module) -> bool:
-        return (isinstance(module, nn.Conv2d) and module.kernel_size == (1, 1) and module.stride == (1, 1)
-                and module.padding == (0, 0) and module.groups == 1)
+        return (
+            isinstance(module, nn.Conv2d)
+            and module.kernel_size == (1, 1)
+            and module.stride == (1, 1)
+            and module.padding == (0, 0)
+            and module.groups == 1
+        )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return F.linear(x.permute(0, 2, 3, 1), self.weight, self.bias).permute(0, 3, 1, 2)
@@ -155,19 +168,28 @@ class CovarianceRowConv(nn.Module):
     def __init__(self, conv: nn.Conv2d) -> None:
         super().__init__()
         if not self.replaces(conv):
-            raise ValueError(f"CovarianceRowConv computes grouped (k, 1) convolutions of one channel per group, got {conv}")
+            raise ValueError(
+                f"CovarianceRowConv computes grouped (k, 1) convolutions of one channel per group, got {conv}"
+            )
         groups, height = conv.groups, conv.kernel_size[0]
         per_group = conv.out_channels // groups
         # [groups, height, per_group]: output channel g * per_group + j reads group g, as the grouped convolution does
-        self.weight = nn.Parameter(conv.weight.detach().reshape(groups, per_group, height).transpose(1, 2).contiguous(),
-                                   requires_grad=False)
+        self.weight = nn.Parameter(
+            conv.weight.detach().reshape(groups, per_group, height).transpose(1, 2).contiguous(), requires_grad=False
+        )
         bias = conv.bias.detach() if conv.bias is not None else torch.zeros(conv.out_channels)
         self.bias = nn.Parameter(bias.reshape(groups, 1, per_group), requires_grad=False)
 
     @staticmethod
     def replaces(module: nn.Module) -> bool:
-        return (isinstance(module, nn.Conv2d) and module.in_channels == module.groups and module.kernel_size[1] == 1
-                and module.stride == (1, 1) and module.padding == (0, 0) and module.dilation == (1, 1))
+        return (
+            isinstance(module, nn.Conv2d)
+            and module.in_channels == module.groups
+            and module.kernel_size[1] == 1
+            and module.stride == (1, 1)
+            and module.padding == (0, 0)
+            and module.dilation == (1, 1)
+        )
 
     def forward(self, cov: torch.Tensor) -> torch.Tensor:
         groups, height, _ = self.weight.shape
@@ -194,16 +216,17 @@ class SecondOrderAttention(nn.Module):
 
     def __init__(self, channels: int, reduced: int = 16) -> None:
         super().__init__()
-        self.reduce = nn.Sequential(nn.Conv2d(channels, reduced, 1, bias=False), nn.BatchNorm2d(reduced),
-                                    nn.ReLU(inplace=True))
+        self.reduce = nn.Sequential(
+            nn.Conv2d(channels, reduced, 1, bias=False), nn.BatchNorm2d(reduced), nn.ReLU(inplace=True)
+        )
         # row-wise convolution over each covariance row, then a 1x1 to the channel weights
         self.row_conv = nn.Conv2d(reduced, 4 * reduced, kernel_size=(reduced, 1), groups=reduced)
         self.expand = nn.Conv2d(4 * reduced, channels, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        cov = channel_covariance(self.reduce(x))                  # [B, r, r]
-        rows = self.row_conv(cov.unsqueeze(-1))                    # [B, 4r, 1, 1]
-        weights = torch.sigmoid(self.expand(F.relu(rows)))         # [B, C, 1, 1]
+        cov = channel_covariance(self.reduce(x))  # [B, r, r]
+        rows = self.row_conv(cov.unsqueeze(-1))  # [B, 4r, 1, 1]
+        weights = torch.sigmoid(self.expand(F.relu(rows)))  # [B, C, 1, 1]
         return x * weights
 
 
@@ -232,10 +255,17 @@ class Bottleneck(nn.Module):
     def __init__(self, c_in: int, width: int, stride: int) -> None:
         super().__init__()
         c_out = 4 * width
-        self.body = nn.Sequential(conv_bn(c_in, width, 1), conv_bn(width, width, 3, stride),
-                                  nn.Conv2d(width, c_out, 1, bias=False), nn.BatchNorm2d(c_out))
-        self.skip = (nn.Identity() if stride == 1 and c_in == c_out else
-                     nn.Sequential(nn.Conv2d(c_in, c_out, 1, stride, bias=False), nn.BatchNorm2d(c_out)))
+        self.body = nn.Sequential(
+            conv_bn(c_in, width, 1),
+            conv_bn(width, width, 3, stride),
+            nn.Conv2d(width, c_out, 1, bias=False),
+            nn.BatchNorm2d(c_out),
+        )
+        self.skip = (
+            nn.Identity()
+            if stride == 1 and c_in == c_out
+            else nn.Sequential(nn.Conv2d(c_in, c_out, 1, stride, bias=False), nn.BatchNorm2d(c_out))
+        )
 
     def forward(self, x):
         return F.relu(self.body(x) + self.skip(x))
@@ -250,19 +280,23 @@ def _resnet_stage(c_in: int, width: int, blocks: int, stride: int) -> nn.Sequent
 def _backbone(preset: str) -> tuple[nn.Module, nn.ModuleList, tuple[int, int, int]]:
     """Stem and three scale stages; returns their output channels (fine, middle, coarse)."""
     if preset == "light":
-        stem = nn.Sequential(conv_bn(1, 8, 5, 2), nn.MaxPool2d(2), conv_bn(8, 16))            # 32 x 32
-        stages = nn.ModuleList([
-            conv_bn(16, 32, stride=2),                                                         # 16 x 16
-            nn.Sequential(conv_bn(32, 48, stride=2), conv_bn(48, 48), SecondOrderAttention(48)),  # 8 x 8
-            conv_bn(48, 64, stride=2),                                                         # 4 x 4
-        ])
+        stem = nn.Sequential(conv_bn(1, 8, 5, 2), nn.MaxPool2d(2), conv_bn(8, 16))  # 32 x 32
+        stages = nn.ModuleList(
+            [
+                conv_bn(16, 32, stride=2),  # 16 x 16
+                nn.Sequential(conv_bn(32, 48, stride=2), conv_bn(48, 48), SecondOrderAttention(48)),  # 8 x 8
+                conv_bn(48, 64, stride=2),  # 4 x 4
+            ]
+        )
         return stem, stages, (32, 48, 64)
     stem = nn.Sequential(conv_bn(1, 64, 7, 2), nn.MaxPool2d(3, 2, 1), _resnet_stage(64, 64, 3, 1))
-    stages = nn.ModuleList([
-        _resnet_stage(256, 128, 4, 2),
-        nn.Sequential(_resnet_stage(512, 256, 6, 2), SecondOrderAttention(1024, 64)),
-        _resnet_stage(1024, 512, 3, 2),
-    ])
+    stages = nn.ModuleList(
+        [
+            _resnet_stage(256, 128, 4, 2),
+            nn.Sequential(_resnet_stage(512, 256, 6, 2), SecondOrderAttention(1024, 64)),
+            _resnet_stage(1024, 512, 3, 2),
+        ]
+    )
     return stem, stages, (512, 1024, 2048)
 
 
@@ -309,8 +343,16 @@ class QualityNet(nn.Module):
         middle = self.stages[1](fine)
         coarse = self.stages[2](middle)
         size = middle.shape[-2:]
-        fused = self.fuse(torch.cat([F.adaptive_avg_pool2d(fine, size), middle,
-                                     F.interpolate(coarse, size=size, mode="bilinear", align_corners=False)], dim=1))
+        fused = self.fuse(
+            torch.cat(
+                [
+                    F.adaptive_avg_pool2d(fine, size),
+                    middle,
+                    F.interpolate(coarse, size=size, mode="bilinear", align_corners=False),
+                ],
+                dim=1,
+            )
+        )
         pooled = self.pool(fused)
         if self.config.spatial_channels:
             pooled = torch.cat([pooled, self.spatial(fused).flatten(1)], dim=1)

@@ -51,8 +51,11 @@ class QualityState:
         return self.net.config.feature_dim
 
     def observation_dim(self, proprio_dim: int) -> int:
-        return {"quality_features": self.feature_dim, "ground_truth": proprio_dim,
-                "features_and_proprio": self.feature_dim + proprio_dim}[self.state]
+        return {
+            "quality_features": self.feature_dim,
+            "ground_truth": proprio_dim,
+            "features_and_proprio": self.feature_dim + proprio_dim,
+        }[self.state]
 
     @torch.no_grad()  # not inference_mode: the outputs are stored and later fed to autograd (SAC)
     def __call__(self, image: torch.Tensor, force: torch.Tensor, proprio: torch.Tensor) -> StateOutput:
@@ -92,16 +95,19 @@ def quality_setup(config, state: str, reward_source: str, quality_checkpoint: st
 
     net = load_quality_net(quality_checkpoint) if quality_checkpoint else load_pretrained()
     if config.image_size != net.config.image_size:
-        raise ValueError(f"image_size must be {net.config.image_size} for this quality network "
-                         f"(trained on {net.config.image_size} x {net.config.image_size} images), "
-                         f"got {config.image_size}")
+        raise ValueError(
+            f"image_size must be {net.config.image_size} for this quality network "
+            f"(trained on {net.config.image_size} x {net.config.image_size} images), "
+            f"got {config.image_size}"
+        )
     if reward_source == "predicted":
         config = replace(config, task=replace(config.task, terminate_quality=None))
     return config, QualityState(net, state, config.task.eta), terminate_quality
 
 
-def predicted_outcome(scorer: QualityState, quality: torch.Tensor, truncated: torch.Tensor,
-                      terminate_quality: int | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def predicted_outcome(
+    scorer: QualityState, quality: torch.Tensor, truncated: torch.Tensor, terminate_quality: int | None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Eq. (2) reward, terminated and truncated [B, 1] on the predicted rating ``quality`` [B, 1]."""
     terminated = torch.zeros_like(truncated) if terminate_quality is None else quality >= terminate_quality
     return scorer.reward(quality), terminated, truncated & ~terminated

@@ -127,8 +127,10 @@ class QualityTrainConfig:
         if isinstance(self.augment, dict):
             self.augment = AugmentConfig(**self.augment)
         if self.view_weight > 0 and self.model.view_outputs != len(ACTION_LIMITS):
-            raise ValueError(f"view_weight > 0 needs model.view_outputs={len(ACTION_LIMITS)} (one per action axis), "
-                             f"got {self.model.view_outputs}")
+            raise ValueError(
+                f"view_weight > 0 needs model.view_outputs={len(ACTION_LIMITS)} (one per action axis), "
+                f"got {self.model.view_outputs}"
+            )
 
 
 ConfigStore.instance().store(name="quality_train_schema", node=QualityTrainConfig)
@@ -142,14 +144,20 @@ def confusion_matrix(labels: torch.Tensor, predicted: torch.Tensor, classes: int
 
 
 @torch.no_grad()
-def evaluate(net: QualityNet, images: torch.Tensor, labels: torch.Tensor, batch_size: int = 512,
-             device: str = "cpu", offsets: torch.Tensor | None = None) -> dict:
+def evaluate(
+    net: QualityNet,
+    images: torch.Tensor,
+    labels: torch.Tensor,
+    batch_size: int = 512,
+    device: str = "cpu",
+    offsets: torch.Tensor | None = None,
+) -> dict:
     """Exact and within-one accuracy and confusion matrix of ``net`` on labelled images (ratings 1..5);
     with ``offsets`` [n, 6], also the view head's R² per axis."""
     net.eval()
     logits, views = [], []
     for i in range(0, len(images), batch_size):
-        rating_logits, view = net.heads(net.features(images[i:i + batch_size].to(device)))
+        rating_logits, view = net.heads(net.features(images[i : i + batch_size].to(device)))
         logits.append(rating_logits.cpu())
         views.append(view.cpu() if view is not None else None)
     predicted = torch.cat(logits).argmax(-1) + 1
@@ -170,7 +178,7 @@ def evaluate(net: QualityNet, images: torch.Tensor, labels: torch.Tensor, batch_
 def _split(n: int, cfg: QualityTrainConfig, generator: torch.Generator):
     order = torch.randperm(n, generator=generator)
     n_val, n_test = int(round(n * cfg.val_fraction)), int(round(n * cfg.test_fraction))
-    return order[n_val + n_test:], order[:n_val], order[n_val:n_val + n_test]
+    return order[n_val + n_test :], order[:n_val], order[n_val : n_val + n_test]
 
 
 def train(cfg: QualityTrainConfig) -> dict:
@@ -182,9 +190,15 @@ def train(cfg: QualityTrainConfig) -> dict:
     if cfg.dataset:
         data = load_dataset(Path(cfg.dataset))
     else:
-        data = generate_dataset(cfg.phantom, cfg.n_images, cfg.seed, progress=True,
-                                speckle_seeds=tuple(cfg.speckle_seeds), standoff_probability=cfg.standoff_probability,
-                                max_standoff_mm=cfg.max_standoff_mm)
+        data = generate_dataset(
+            cfg.phantom,
+            cfg.n_images,
+            cfg.seed,
+            progress=True,
+            speckle_seeds=tuple(cfg.speckle_seeds),
+            standoff_probability=cfg.standoff_probability,
+            max_standoff_mm=cfg.max_standoff_mm,
+        )
     images, labels = data["images"], data["labels"]
     if not bool(((labels >= 1) & (labels <= 5)).all()):
         raise ValueError("training labels must be ratings 1..5")
@@ -192,16 +206,18 @@ def train(cfg: QualityTrainConfig) -> dict:
         offsets = data["offsets"].float()
     else:  # a dataset file from before the offsets were stored: all of it shows its bare phantom
         phantom = data.get("meta", {}).get("phantom", cfg.phantom)
-        offsets = torch.as_tensor(view_offsets(phantom, data["poses"].double().numpy(),
-                                               data["forces"].double().numpy()), dtype=torch.float32)
+        offsets = torch.as_tensor(
+            view_offsets(phantom, data["poses"].double().numpy(), data["forces"].double().numpy()), dtype=torch.float32
+        )
     train_idx, val_idx, test_idx = _split(len(labels), cfg, generator)
     net = QualityNet(cfg.model).to(cfg.device)
     simulator = BModeSimulator(cfg.phantom, cfg.model.image_size)
     augment = ImageAugment(cfg.augment, simulator.fan_mask, ImagingConfig().dynamic_range_db, generator)
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps_per_epoch = math.ceil(len(train_idx) / cfg.batch_size)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * steps_per_epoch,
-                                                   pct_start=0.15, final_div_factor=100.0)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(
+        optimiser, max_lr=cfg.lr, total_steps=cfg.epochs * steps_per_epoch, pct_start=0.15, final_div_factor=100.0
+    )
     rating_loss, view_loss = nn.CrossEntropyLoss(), nn.SmoothL1Loss(beta=0.1)
     best, best_state, rows = -1.0, None, []
     start = time.perf_counter()
@@ -209,10 +225,15 @@ def train(cfg: QualityTrainConfig) -> dict:
         net.train()
         order = train_idx[torch.randperm(len(train_idx), generator=generator)]
         total, total_view, correct, seen = 0.0, 0.0, 0, 0
-        bar = tqdm(range(0, len(order), cfg.batch_size), desc=f"epoch {epoch}/{cfg.epochs}", unit="batch",
-                   file=sys.stderr, mininterval=5.0)
+        bar = tqdm(
+            range(0, len(order), cfg.batch_size),
+            desc=f"epoch {epoch}/{cfg.epochs}",
+            unit="batch",
+            file=sys.stderr,
+            mininterval=5.0,
+        )
         for i in bar:
-            batch = order[i:i + cfg.batch_size]
+            batch = order[i : i + cfg.batch_size]
             x, y = augment(images[batch]).to(cfg.device), labels[batch].to(cfg.device) - 1
             logits, view = net.heads(net.features(x))
             loss = rating_loss(logits, y)
@@ -229,10 +250,17 @@ def train(cfg: QualityTrainConfig) -> dict:
             seen += len(batch)
             bar.set_postfix(loss=f"{total / seen:.3f}", acc=f"{correct / seen:.3f}")
         val = evaluate(net, images[val_idx], labels[val_idx], device=cfg.device, offsets=offsets[val_idx])
-        row = {"epoch": epoch, "train_loss": total / seen, "train_view_loss": total_view / seen,
-               "train_exact": correct / seen, "val_exact": val["exact"], "val_within_one": val["within_one"],
-               "val_view_r2": float(np.mean(val.get("view_r2", [float("nan")]))), "lr": schedule.get_last_lr()[0],
-               "elapsed_s": time.perf_counter() - start}
+        row = {
+            "epoch": epoch,
+            "train_loss": total / seen,
+            "train_view_loss": total_view / seen,
+            "train_exact": correct / seen,
+            "val_exact": val["exact"],
+            "val_within_one": val["within_one"],
+            "val_view_r2": float(np.mean(val.get("view_r2", [float("nan")]))),
+            "lr": schedule.get_last_lr()[0],
+            "elapsed_s": time.perf_counter() - start,
+        }
         rows.append(row)
         print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
         if val["exact"] > best:
@@ -244,17 +272,30 @@ def train(cfg: QualityTrainConfig) -> dict:
     net.load_state_dict(best_state)
     # the held-out split is drawn like the training data (stand-off pads included); the reported test sets are
     # fresh, bare, stratified images of the training phantom and of the unseen one, as the env renders them
-    metrics = {"train_phantom": cfg.phantom, "val_exact": best, "train_seconds": time.perf_counter() - start,
-               "test": {f"{cfg.phantom}_split": evaluate(net, images[test_idx], labels[test_idx], device=cfg.device,
-                                                         offsets=offsets[test_idx])}}
+    metrics = {
+        "train_phantom": cfg.phantom,
+        "val_exact": best,
+        "train_seconds": time.perf_counter() - start,
+        "test": {
+            f"{cfg.phantom}_split": evaluate(
+                net, images[test_idx], labels[test_idx], device=cfg.device, offsets=offsets[test_idx]
+            )
+        },
+    }
     for phantom, seed in ((cfg.phantom, cfg.seed + 2), (cfg.test_phantom, cfg.seed + 1)):
         if phantom:
             fresh = generate_dataset(phantom, cfg.n_test_images, seed)
-            metrics["test"][phantom] = evaluate(net, fresh["images"], fresh["labels"], device=cfg.device,
-                                                offsets=fresh["offsets"])
+            metrics["test"][phantom] = evaluate(
+                net, fresh["images"], fresh["labels"], device=cfg.device, offsets=fresh["offsets"]
+            )
     command = "python -m rus_coach.quality.train " + " ".join(sys.argv[1:])
-    checkpoint = {"state_dict": net.cpu().state_dict(), "config": asdict(cfg.model), "metrics": metrics,
-                  "command": command.strip(), "train_config": OmegaConf.to_container(OmegaConf.structured(cfg))}
+    checkpoint = {
+        "state_dict": net.cpu().state_dict(),
+        "config": asdict(cfg.model),
+        "metrics": metrics,
+        "command": command.strip(),
+        "train_config": OmegaConf.to_container(OmegaConf.structured(cfg)),
+    }
     tmp = out / "quality_net.pt.tmp"
     torch.save(checkpoint, tmp)
     tmp.replace(out / "quality_net.pt")
@@ -279,7 +320,11 @@ def main(raw) -> None:
 if __name__ == "__main__":
     from rus_coach.cli.help import config_help, exit_with_help
 
-    exit_with_help(lambda: config_help("python -m rus_coach.quality.train [KEY=VALUE ...] [hydra options]",
-                                       "Train the image-quality network on simulated images (QualityTrainConfig, "
-                                       "conf/quality/train.yaml).", QualityTrainConfig))
+    exit_with_help(
+        lambda: config_help(
+            "python -m rus_coach.quality.train [KEY=VALUE ...] [hydra options]",
+            "Train the image-quality network on simulated images (QualityTrainConfig, conf/quality/train.yaml).",
+            QualityTrainConfig,
+        )
+    )
     main()

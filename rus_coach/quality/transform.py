@@ -29,8 +29,9 @@ class QualityTransform(Transform):
             (None: never; the base env must then not terminate on its own).
     """
 
-    def __init__(self, state: QualityState, reward_source: str = "predicted",
-                 terminate_quality: int | None = Q_MAX) -> None:
+    def __init__(
+        self, state: QualityState, reward_source: str = "predicted", terminate_quality: int | None = Q_MAX
+    ) -> None:
         check_choice("reward_source", reward_source, REWARD_SOURCES)
         super().__init__(in_keys=["image", "force", "observation"], out_keys=["observation", "quality", "proprio"])
         self.scorer = state
@@ -46,16 +47,21 @@ class QualityTransform(Transform):
         next_tensordict.set("quality", out.quality)
         return next_tensordict
 
-    def _scored(self, image: torch.Tensor, force: torch.Tensor, proprio: torch.Tensor,
-                reuse_unchanged: bool) -> StateOutput:
+    def _scored(
+        self, image: torch.Tensor, force: torch.Tensor, proprio: torch.Tensor, reuse_unchanged: bool
+    ) -> StateOutput:
         """The scorer's output for a batch; with ``reuse_unchanged``, rows whose image, force and proprio are
         those scored last keep their output (a partial reset runs the network only on the cells it placed; a
         step moves every cell, so it scores them all)."""
         last = self._last_scored
         inputs = (image, force, proprio)
         rows = None
-        if reuse_unchanged and last is not None and image.dim() >= 2 \
-                and all(a.shape == b.shape for a, b in zip(inputs, last[0])):
+        if (
+            reuse_unchanged
+            and last is not None
+            and image.dim() >= 2
+            and all(a.shape == b.shape for a, b in zip(inputs, last[0]))
+        ):
             changed = torch.zeros(image.shape[0], dtype=torch.bool, device=image.device)
             for now, before in zip(inputs, last[0]):
                 changed |= (now != before).flatten(1).any(1)
@@ -68,8 +74,10 @@ class QualityTransform(Transform):
                 fresh = self.scorer(image[rows], force[rows], proprio[rows])
                 observation[rows], quality[rows] = fresh.observation, fresh.quality
             out = StateOutput(observation, quality)
-        self._last_scored = (tuple(t.clone() for t in inputs),
-                             StateOutput(out.observation.clone(), out.quality.clone()))
+        self._last_scored = (
+            tuple(t.clone() for t in inputs),
+            StateOutput(out.observation.clone(), out.quality.clone()),
+        )
         return out
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -78,8 +86,9 @@ class QualityTransform(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict = self._call(next_tensordict)
         if self.reward_source == "predicted":
-            reward, terminated, truncated = predicted_outcome(self.scorer, next_tensordict.get("quality"),
-                                                              next_tensordict.get("truncated"), self.terminate_quality)
+            reward, terminated, truncated = predicted_outcome(
+                self.scorer, next_tensordict.get("quality"), next_tensordict.get("truncated"), self.terminate_quality
+            )
             next_tensordict.set("reward", reward)
             next_tensordict.set("terminated", terminated)
             next_tensordict.set("truncated", truncated)
@@ -91,10 +100,11 @@ class QualityTransform(Transform):
         batch = proprio.shape[:-1]
         observation_spec["proprio"] = proprio.clone()
         observation_spec["observation"] = Unbounded(
-            shape=(*batch, self.scorer.observation_dim(proprio.shape[-1])), dtype=torch.float32,
-            device=proprio.device)
-        observation_spec["quality"] = Bounded(low=0, high=Q_MAX, shape=(*batch, 1), dtype=torch.int64,
-                                              device=proprio.device)
+            shape=(*batch, self.scorer.observation_dim(proprio.shape[-1])), dtype=torch.float32, device=proprio.device
+        )
+        observation_spec["quality"] = Bounded(
+            low=0, high=Q_MAX, shape=(*batch, 1), dtype=torch.int64, device=proprio.device
+        )
         return observation_spec
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

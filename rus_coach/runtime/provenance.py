@@ -23,8 +23,14 @@ def _git(directory: Path, *args: str) -> subprocess.CompletedProcess:
     """``git -C directory args``, about that checkout only (no GIT_* variables of the caller) and without taking
     the index lock (``GIT_OPTIONAL_LOCKS=0``: a run never writes into the checkout)."""
     env = {key: value for key, value in os.environ.items() if not key.startswith("GIT_")}
-    return subprocess.run(["git", "-C", str(directory), *args], check=False, capture_output=True, text=True,
-                          timeout=60, env=env | {"GIT_OPTIONAL_LOCKS": "0", "LC_ALL": "C"})
+    return subprocess.run(
+        ["git", "-C", str(directory), *args],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env | {"GIT_OPTIONAL_LOCKS": "0", "LC_ALL": "C"},
+    )
 
 
 def unknown(note: str) -> dict:
@@ -38,8 +44,11 @@ def code_version(package_dir: Path = PACKAGE_DIR) -> dict:
     package_dir = Path(package_dir).resolve()
     if not any((folder / ".git").exists() for folder in (package_dir, *package_dir.parents)):
         return unknown(NOT_A_CHECKOUT)
-    steps = (("ls-files", "--error-unmatch", "--", "__init__.py"), ("rev-parse", "--verify", "HEAD"),
-             ("status", "--porcelain", "--untracked-files=no"))
+    steps = (
+        ("ls-files", "--error-unmatch", "--", "__init__.py"),
+        ("rev-parse", "--verify", "HEAD"),
+        ("status", "--porcelain", "--untracked-files=no"),
+    )
     results = []
     for args in steps:
         try:
@@ -51,8 +60,10 @@ def code_version(package_dir: Path = PACKAGE_DIR) -> dict:
         if result.returncode != 0:
             if args[0] == "ls-files" and "did not match" in result.stderr:  # a venv or site-packages in a checkout
                 return unknown(NOT_A_CHECKOUT)
-            return unknown(f"git {args[0]} failed in the package's checkout (exit {result.returncode}; run "
-                           f"`git status` there to see why): its commit is unknown")
+            return unknown(
+                f"git {args[0]} failed in the package's checkout (exit {result.returncode}; run "
+                f"`git status` there to see why): its commit is unknown"
+            )
         results.append(result.stdout)
     return {"commit": results[1].strip(), "dirty": bool(results[2].strip())}
 

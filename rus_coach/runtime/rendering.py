@@ -38,11 +38,15 @@ def why_no_offscreen_gl() -> str | None:
         return None
     if name == "glfw":
         if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            return ("MuJoCo's backend is GLFW without a display: install libosmesa6, or set MUJOCO_GL=osmesa or egl "
-                    "before importing mujoco")
+            return (
+                "MuJoCo's backend is GLFW without a display: install libosmesa6, or set MUJOCO_GL=osmesa or egl "
+                "before importing mujoco"
+            )
         return None
-    return (f"MuJoCo has no usable GL backend (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}, "
-            f"{backend or 'no GL context class'})")
+    return (
+        f"MuJoCo has no usable GL backend (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}, "
+        f"{backend or 'no GL context class'})"
+    )
 
 
 def offscreen_renderer(model, height: int, width: int):

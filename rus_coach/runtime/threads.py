@@ -92,9 +92,11 @@ def use_threads(requested: int | None) -> int:
 
     cores, load = machine_cores(), machine_load()
     if load > cores:
-        warnings.warn(f"the machine's load ({load:.1f}) exceeds its {cores} cores: this run will be slow and slow "
-                      "the others down; run fewer jobs at a time (sweeps: num_threads=1, at most one job per core)",
-                      stacklevel=2)
+        warnings.warn(
+            f"the machine's load ({load:.1f}) exceeds its {cores} cores: this run will be slow and slow "
+            "the others down; run fewer jobs at a time (sweeps: num_threads=1, at most one job per core)",
+            stacklevel=2,
+        )
     threads = requested or environment_threads() or cores_to_itself(cores, load)
     # numba first: its OpenMP layer may reset the thread count that torch shares with it
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))

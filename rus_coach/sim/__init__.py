@@ -12,6 +12,16 @@ from rus_coach.sim.phantoms import PHANTOMS, Phantom, get_phantom
 from rus_coach.sim.task import ACTION_LIMITS, ACTION_NAMES, NONFINITE_ACTIONS, OBSERVATION_BOUND, paper_reward
 
 __all__ = [
-    "ACTION_LIMITS", "ACTION_NAMES", "HQI", "NONFINITE_ACTIONS", "OBSERVATION_BOUND", "PHANTOMS", "Phantom", "Q_MAX",
-    "get_phantom", "ground_truth_quality", "ground_truth_score", "paper_reward",
+    "ACTION_LIMITS",
+    "ACTION_NAMES",
+    "HQI",
+    "NONFINITE_ACTIONS",
+    "OBSERVATION_BOUND",
+    "PHANTOMS",
+    "Phantom",
+    "Q_MAX",
+    "get_phantom",
+    "ground_truth_quality",
+    "ground_truth_score",
+    "paper_reward",
 ]

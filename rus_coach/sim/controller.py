@@ -91,8 +91,9 @@ class HybridForcePositionController:
         config: gains and limits.
     """
 
-    def __init__(self, cells: Sequence[ScannerPhysics], home: np.ndarray,
-                 config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self, cells: Sequence[ScannerPhysics], home: np.ndarray, config: ControllerConfig | None = None
+    ) -> None:
         self.cells = list(cells)
         if not self.cells:
             raise ValueError("HybridForcePositionController needs at least one cell")
@@ -103,18 +104,31 @@ class HybridForcePositionController:
             raise ValueError(f"all cells must share one physics timestep, got {[c.timestep for c in self.cells]}")
         substeps = round(1.0 / (self.config.control_hz * timestep))
         if substeps < 1 or abs(substeps * timestep * self.config.control_hz - 1.0) > 1e-6:
-            raise ValueError(
-                f"control_hz={self.config.control_hz} must divide the physics rate {1 / timestep:g} Hz"
-            )
+            raise ValueError(f"control_hz={self.config.control_hz} must divide the physics rate {1 / timestep:g} Hz")
         self.substeps = substeps
         self.dt = substeps * timestep
         self._alpha = self.dt / (self.config.force_filter_tau + self.dt)
         cfg = self.config
-        self._gains = np.array([self._alpha, cfg.force_ceiling, cfg.approach_speed, cfg.retract_gain,
-                                cfg.contact_threshold, cfg.force_gain, cfg.max_normal_speed, cfg.ceiling_band,
-                                cfg.position_gain, cfg.max_linear_speed, cfg.orientation_gain,
-                                cfg.max_angular_speed, cfg.nullspace_gain, self.dt, cfg.max_target_lead,
-                                cfg.damping])
+        self._gains = np.array(
+            [
+                self._alpha,
+                cfg.force_ceiling,
+                cfg.approach_speed,
+                cfg.retract_gain,
+                cfg.contact_threshold,
+                cfg.force_gain,
+                cfg.max_normal_speed,
+                cfg.ceiling_band,
+                cfg.position_gain,
+                cfg.max_linear_speed,
+                cfg.orientation_gain,
+                cfg.max_angular_speed,
+                cfg.nullspace_gain,
+                self.dt,
+                cfg.max_target_lead,
+                cfg.damping,
+            ]
+        )
         limits = self.cells[0].joint_limits
         self._q_low, self._q_high = limits[:, 0].copy(), limits[:, 1].copy()
         n = len(self.cells)
@@ -168,8 +182,10 @@ class HybridForcePositionController:
         poses = np.asarray(poses, float).reshape(len(cells), 5)
         forces = np.asarray(forces, float).reshape(len(cells))
         if not (np.isfinite(poses).all() and np.isfinite(forces).all()):
-            raise ValueError(f"target poses and forces must be finite, got poses {poses.tolist()} and forces "
-                             f"{forces.tolist()}; no target was changed")
+            raise ValueError(
+                f"target poses and forces must be finite, got poses {poses.tolist()} and forces "
+                f"{forces.tolist()}; no target was changed"
+            )
         rotations = probe_rotation(poses[:, 2], poses[:, 3], poses[:, 4])
         self._target_position[index] = poses[:, :2]
         self._target_rotation[index] = rotations
@@ -181,9 +197,14 @@ class HybridForcePositionController:
 
     def state(self, row: int) -> dict:
         """Controller state of cell ``row`` to save beside its physics state."""
-        return {"joint_targets": self.joint_targets[row].copy(), "force": float(self.force[row]),
-                "measured": float(self._measured[row]), "target_position": self._target_position[row].copy(),
-                "target_rotation": self._target_rotation[row].copy(), "target_force": float(self.target_force[row])}
+        return {
+            "joint_targets": self.joint_targets[row].copy(),
+            "force": float(self.force[row]),
+            "measured": float(self._measured[row]),
+            "target_position": self._target_position[row].copy(),
+            "target_rotation": self._target_rotation[row].copy(),
+            "target_force": float(self.target_force[row]),
+        }
 
     def set_state(self, row: int, state: dict) -> None:
         """Restore cell ``row`` from a :meth:`state` snapshot."""
@@ -213,9 +234,21 @@ class HybridForcePositionController:
             tip_xy[row] = cell.tip_position_view()[:2]
             cell.tip_rotation_error(target_quat[row], rotvec[row])
         force, targets = self.force[index], self.joint_targets[index]  # views for all cells, else copies
-        violation = _control_law(force, self._measured[index], self.target_force[index],
-                                 self._target_position[index], tip_xy, rotvec, jac, q, self.home, targets,
-                                 self._q_low, self._q_high, self._gains)
+        violation = _control_law(
+            force,
+            self._measured[index],
+            self.target_force[index],
+            self._target_position[index],
+            tip_xy,
+            rotvec,
+            jac,
+            q,
+            self.home,
+            targets,
+            self._q_low,
+            self._q_high,
+            self._gains,
+        )
         self.force[index], self.joint_targets[index] = force, targets
         measured = np.empty(k)
         for row, cell in enumerate(cells):  # servo targets, physics, then the wrist's reading
@@ -247,8 +280,9 @@ def checked_rows(rows, n: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _control_law(force, measured, target_force, target_xy, tip_xy, rotvec, jac, q, home, joint_targets,
-                 q_low, q_high, gains):
+def _control_law(
+    force, measured, target_force, target_xy, tip_xy, rotvec, jac, q, home, joint_targets, q_low, q_high, gains
+):
     """The hybrid law for k cells, in place on ``force`` [k] (filtered) and ``joint_targets`` [k, 7].
 
     Inputs per cell: the force measured last tick, the force target, the target and measured (x, y), the
@@ -256,10 +290,41 @@ def _control_law(force, measured, target_force, target_xy, tip_xy, rotvec, jac, 
     :class:`HybridForcePositionController`'s ``_gains`` vector. Returns whether each cell's filtered force was
     above the ceiling.
     """
-    (alpha, ceiling, approach, retract, threshold, force_gain, max_normal, band, position_gain, max_linear,
-     orientation_gain, max_angular, nullspace_gain, dt, max_lead, damping) = (
-        gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6], gains[7], gains[8], gains[9],
-        gains[10], gains[11], gains[12], gains[13], gains[14], gains[15])
+    (
+        alpha,
+        ceiling,
+        approach,
+        retract,
+        threshold,
+        force_gain,
+        max_normal,
+        band,
+        position_gain,
+        max_linear,
+        orientation_gain,
+        max_angular,
+        nullspace_gain,
+        dt,
+        max_lead,
+        damping,
+    ) = (
+        gains[0],
+        gains[1],
+        gains[2],
+        gains[3],
+        gains[4],
+        gains[5],
+        gains[6],
+        gains[7],
+        gains[8],
+        gains[9],
+        gains[10],
+        gains[11],
+        gains[12],
+        gains[13],
+        gains[14],
+        gains[15],
+    )
     k = force.shape[0]
     violation = np.zeros(k, dtype=np.bool_)
     twist = np.empty(6)

@@ -23,8 +23,9 @@ class ScanningEpisodes:
         self.phantom = get_phantom(config.phantom)
         self.task = ScanningTask(self.phantom, config.task)
         controller = ControllerConfig(control_hz=config.control_hz, force_ceiling=config.force_ceiling)
-        self.scanner = BatchedScanner(self.phantom, config.batch_size, config.physics_timestep, controller,
-                                      config.settle_time)
+        self.scanner = BatchedScanner(
+            self.phantom, config.batch_size, config.physics_timestep, controller, config.settle_time
+        )
         self.targets = np.zeros((config.batch_size, 6))
         self.steps = np.zeros(config.batch_size, dtype=np.int64)
         self.rng = np.random.default_rng(config.seed)
@@ -94,8 +95,9 @@ class ScanningEpisodes:
             "safety_violation": m.safety_violation,
         }
 
-    def _imaged(self, probe_pose: np.ndarray, force: np.ndarray,
-                reuse_unchanged: bool) -> tuple[np.ndarray | None, np.ndarray]:
+    def _imaged(
+        self, probe_pose: np.ndarray, force: np.ndarray, reuse_unchanged: bool
+    ) -> tuple[np.ndarray | None, np.ndarray]:
         """B-mode images [B, H, W] (None without an imager) and ground-truth ratings [B] of the measured poses.
 
         Both are functions of the measured pose and force alone, so with ``reuse_unchanged`` a cell measured

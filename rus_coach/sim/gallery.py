@@ -47,10 +47,18 @@ def gallery(phantom_name: str, columns: int = 7, image_size: int = 128) -> np.nd
         text = f"{ACTION_NAMES[axis]}={_FORMATS[axis].format(pose[axis])} q={q}"
         cv2.putText(tile, text, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.33 * image_size / 128, 0, 1, cv2.LINE_AA)
         tiles.append(tile)
-    rows = [np.hstack(tiles[r * columns:(r + 1) * columns]) for r in range(6)]
+    rows = [np.hstack(tiles[r * columns : (r + 1) * columns]) for r in range(6)]
     title = np.full((22, rows[0].shape[1]), 255, np.uint8)
-    cv2.putText(title, f"{phantom_name.upper()}: {phantom.description} (others at the optimum)", (4, 16),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.5, 0, 1, cv2.LINE_AA)
+    cv2.putText(
+        title,
+        f"{phantom_name.upper()}: {phantom.description} (others at the optimum)",
+        (4, 16),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.5,
+        0,
+        1,
+        cv2.LINE_AA,
+    )
     return np.vstack([title] + rows)
 
 

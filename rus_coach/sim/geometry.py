@@ -22,9 +22,7 @@ PROBE_BASE = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 def euler_to_matrix(roll, pitch, yaw) -> np.ndarray:
     """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for broadcastable angle arrays -> [..., 3, 3]."""
-    roll, pitch, yaw = np.broadcast_arrays(
-        np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float)
-    )
+    roll, pitch, yaw = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)
     cy, sy = np.cos(yaw), np.sin(yaw)

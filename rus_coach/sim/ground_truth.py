@@ -87,8 +87,27 @@ def _unit_clip(x):
 
 
 @njit(cache=True)
-def _score_factors(apex, lateral, axial, normal, lo, hi, centre, radii, rot, disk, caster_start, caster_end,
-                   caster_radius, drop, half_fov, face_radius, depth, reference_area, out):
+def _score_factors(
+    apex,
+    lateral,
+    axial,
+    normal,
+    lo,
+    hi,
+    centre,
+    radii,
+    rot,
+    disk,
+    caster_start,
+    caster_end,
+    caster_radius,
+    drop,
+    half_fov,
+    face_radius,
+    depth,
+    reference_area,
+    out,
+):
     """The score's factors into ``out`` [B, 5] (section, visible, centring, alignment, coupling) for the imaging
     frames (apex, lateral, axial, normal [B, 3]), coupled arcs (lo, hi [B]), compressed bladders (centre, radii
     [B, 3]; ``rot`` [3, 3] its axes), the disk's sample points [N, 2], the shadow casters' segments and radii and
@@ -103,21 +122,27 @@ def _score_factors(apex, lateral, axial, normal, lo, hi, centre, radii, rot, dis
         # --- cut of the (compressed) bladder by the imaging plane, in the ellipsoid's unit-sphere space
         for i in range(3):
             for j in range(3):
-                affine[i, j] = rot[i, j] * radii[b, j]                 # M = R diag(radii): sphere -> phantom
-        for i in range(3):                                             # plane normal in sphere space (M^T n)
+                affine[i, j] = rot[i, j] * radii[b, j]  # M = R diag(radii): sphere -> phantom
+        for i in range(3):  # plane normal in sphere space (M^T n)
             unit_s[i] = affine[0, i] * normal[b, 0] + affine[1, i] * normal[b, 1] + affine[2, i] * normal[b, 2]
         norm_s = np.sqrt(unit_s[0] * unit_s[0] + unit_s[1] * unit_s[1] + unit_s[2] * unit_s[2])
         for i in range(3):
             unit_s[i] /= norm_s
-        offset = (normal[b, 0] * (apex[b, 0] - centre[b, 0]) + normal[b, 1] * (apex[b, 1] - centre[b, 1])
-                  + normal[b, 2] * (apex[b, 2] - centre[b, 2])) / norm_s
+        offset = (
+            normal[b, 0] * (apex[b, 0] - centre[b, 0])
+            + normal[b, 1] * (apex[b, 1] - centre[b, 1])
+            + normal[b, 2] * (apex[b, 2] - centre[b, 2])
+        ) / norm_s
         cuts = abs(offset) < 1.0
         rho = np.sqrt(max(1.0 - offset * offset, 0.0))
         # area: pi rho^2 in sphere space, scaled by |det M| |M^-T n_s| (Nanson's formula); M^-T = R diag(1/radii)
         scaled = 0.0
         for i in range(3):
-            row = (rot[i, 0] * (unit_s[0] / radii[b, 0]) + rot[i, 1] * (unit_s[1] / radii[b, 1])
-                   + rot[i, 2] * (unit_s[2] / radii[b, 2]))
+            row = (
+                rot[i, 0] * (unit_s[0] / radii[b, 0])
+                + rot[i, 1] * (unit_s[1] / radii[b, 1])
+                + rot[i, 2] * (unit_s[2] / radii[b, 2])
+            )
             scaled += row * row
         area = np.pi * rho * rho * (radii[b, 0] * radii[b, 1] * radii[b, 2] * np.sqrt(scaled))
         out[b, 0] = _unit_clip(area / reference_area) if cuts else 0.0
@@ -178,8 +203,10 @@ def _score_factors(apex, lateral, axial, normal, lo, hi, centre, radii, rot, dis
         cx = centre[b, 0] + (affine[0, 0] * point[0] + affine[0, 1] * point[1] + affine[0, 2] * point[2]) - apex[b, 0]
         cy = centre[b, 1] + (affine[1, 0] * point[0] + affine[1, 1] * point[1] + affine[1, 2] * point[2]) - apex[b, 1]
         cz = centre[b, 2] + (affine[2, 0] * point[0] + affine[2, 1] * point[1] + affine[2, 2] * point[2]) - apex[b, 2]
-        centroid_angle = np.arctan2(cx * lateral[b, 0] + cy * lateral[b, 1] + cz * lateral[b, 2],
-                                    cx * axial[b, 0] + cy * axial[b, 1] + cz * axial[b, 2])
+        centroid_angle = np.arctan2(
+            cx * lateral[b, 0] + cy * lateral[b, 1] + cz * lateral[b, 2],
+            cx * axial[b, 0] + cy * axial[b, 1] + cz * axial[b, 2],
+        )
         out[b, 2] = 0.5 + 0.5 * np.exp(-0.5 * (centroid_angle / CENTRING_SIGMA) ** 2)
         along = abs(normal[b, 0] * rot[0, 1] + normal[b, 1] * rot[1, 1] + normal[b, 2] * rot[2, 1])
         out[b, 3] = 0.5 + 0.5 * np.exp(-0.5 * (np.arccos(_unit_clip(along)) / ALIGNMENT_SIGMA) ** 2)
@@ -198,9 +225,22 @@ def ground_truth_score(phantom: Phantom | str, pose, force) -> QualityScore:
     factors = np.empty((len(force), 5))
     # contiguous frame arrays (the frame's axes are column views): one compiled signature
     frame_arrays = (np.ascontiguousarray(v) for v in (frame.apex, frame.lateral, frame.axial, frame.normal))
-    _score_factors(*frame_arrays, lo, hi, centre, radii, np.asarray(phantom.bladder.rotation, float), _DISK,
-                   *_shadow_casters(phantom), phantom.anatomy_drop(force), probe.half_fov, probe.radius, probe.depth,
-                   np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2], factors)
+    _score_factors(
+        *frame_arrays,
+        lo,
+        hi,
+        centre,
+        radii,
+        np.asarray(phantom.bladder.rotation, float),
+        _DISK,
+        *_shadow_casters(phantom),
+        phantom.anatomy_drop(force),
+        probe.half_fov,
+        probe.radius,
+        probe.depth,
+        np.pi * phantom.bladder.radii[0] * phantom.bladder.radii[2],
+        factors,
+    )
     section, visible, centring, alignment, coupling = factors.T
     in_contact = force >= phantom.min_contact_force
     score = np.where(in_contact, section * visible * centring * alignment * coupling, 0.0)

@@ -78,11 +78,41 @@ from rus_coach.sim.probe import ProbeSpec, coupled_arc, imaging_frame
 # threads there, so it is off (the measurement: docs/performance.md, "Measured once").
 cv2.setNumThreads(0)
 
-LABEL_NAMES = ("none", "tissue", "gel", "urine", "bone", "outside", "bladder_base", "prostate", "urethra",
-               "seminal_vesicle", "bowel", "gas", "blood", "muscle", "small_bowel")
+LABEL_NAMES = (
+    "none",
+    "tissue",
+    "gel",
+    "urine",
+    "bone",
+    "outside",
+    "bladder_base",
+    "prostate",
+    "urethra",
+    "seminal_vesicle",
+    "bowel",
+    "gas",
+    "blood",
+    "muscle",
+    "small_bowel",
+)
 """Tissue labels of :meth:`BModeSimulator.render_labels`, by index; inclusions take their tissue's label."""
-(NONE, TISSUE, GEL, URINE, BONE, OUTSIDE, BLADDER_BASE, PROSTATE, URETHRA, SEMINAL_VESICLE, BOWEL, GAS,
- BLOOD, MUSCLE, SMALL_BOWEL) = range(len(LABEL_NAMES))
+(
+    NONE,
+    TISSUE,
+    GEL,
+    URINE,
+    BONE,
+    OUTSIDE,
+    BLADDER_BASE,
+    PROSTATE,
+    URETHRA,
+    SEMINAL_VESICLE,
+    BOWEL,
+    GAS,
+    BLOOD,
+    MUSCLE,
+    SMALL_BOWEL,
+) = range(len(LABEL_NAMES))
 
 AIR = Acoustics(attenuation_db_cm_mhz=1.0, impedance_mrayl=0.0004, scatter_density=0.0, scatter_strength=0.0)
 """What lies beyond the block (air / table top): a near-total reflector."""
@@ -156,12 +186,26 @@ def _texture(tex, x, y, z, inv_voxel):
     w101 = du * (1 - dv) * dw
     w011 = (1 - du) * dv * dw
     w111 = du * dv * dw
-    a = (tex[i0, j0, k0, 0] * w000 + tex[i1, j0, k0, 0] * w100 + tex[i0, j1, k0, 0] * w010
-         + tex[i1, j1, k0, 0] * w110 + tex[i0, j0, k1, 0] * w001 + tex[i1, j0, k1, 0] * w101
-         + tex[i0, j1, k1, 0] * w011 + tex[i1, j1, k1, 0] * w111)
-    b = (tex[i0, j0, k0, 1] * w000 + tex[i1, j0, k0, 1] * w100 + tex[i0, j1, k0, 1] * w010
-         + tex[i1, j1, k0, 1] * w110 + tex[i0, j0, k1, 1] * w001 + tex[i1, j0, k1, 1] * w101
-         + tex[i0, j1, k1, 1] * w011 + tex[i1, j1, k1, 1] * w111)
+    a = (
+        tex[i0, j0, k0, 0] * w000
+        + tex[i1, j0, k0, 0] * w100
+        + tex[i0, j1, k0, 0] * w010
+        + tex[i1, j1, k0, 0] * w110
+        + tex[i0, j0, k1, 0] * w001
+        + tex[i1, j0, k1, 0] * w101
+        + tex[i0, j1, k1, 0] * w011
+        + tex[i1, j1, k1, 0] * w111
+    )
+    b = (
+        tex[i0, j0, k0, 1] * w000
+        + tex[i1, j0, k0, 1] * w100
+        + tex[i0, j1, k0, 1] * w010
+        + tex[i1, j1, k0, 1] * w110
+        + tex[i0, j0, k1, 1] * w001
+        + tex[i1, j0, k1, 1] * w101
+        + tex[i0, j1, k1, 1] * w011
+        + tex[i1, j1, k1, 1] * w111
+    )
     return a, b
 
 
@@ -211,15 +255,21 @@ def _capsule_span(ox, oy, oz, dx, dy, dz, a, b, radius):
 @njit(cache=True, fastmath=True, inline="always")
 def _apply(t, x, y, z):
     """The 3 x 3 matrix ``t`` times (x, y, z)."""
-    return (t[0, 0] * x + t[0, 1] * y + t[0, 2] * z, t[1, 0] * x + t[1, 1] * y + t[1, 2] * z,
-            t[2, 0] * x + t[2, 1] * y + t[2, 2] * z)
+    return (
+        t[0, 0] * x + t[0, 1] * y + t[0, 2] * z,
+        t[1, 0] * x + t[1, 1] * y + t[1, 2] * z,
+        t[2, 0] * x + t[2, 1] * y + t[2, 2] * z,
+    )
 
 
 @njit(cache=True, fastmath=True, inline="always")
 def _apply_transposed(t, x, y, z):
     """The transpose of the 3 x 3 matrix ``t`` times (x, y, z)."""
-    return (t[0, 0] * x + t[1, 0] * y + t[2, 0] * z, t[0, 1] * x + t[1, 1] * y + t[2, 1] * z,
-            t[0, 2] * x + t[1, 2] * y + t[2, 2] * z)
+    return (
+        t[0, 0] * x + t[1, 0] * y + t[2, 0] * z,
+        t[0, 1] * x + t[1, 1] * y + t[2, 1] * z,
+        t[0, 2] * x + t[1, 2] * y + t[2, 2] * z,
+    )
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -256,9 +306,40 @@ def _box_span(ox, oy, oz, dx, dy, dz, centre, half, axes):
 
 
 @njit(cache=True, fastmath=True, parallel=True)
-def _trace(apex, lateral, axial, lo, hi, active, drop, gel_bottom, has_gel, block, kinds, start, end, radius,
-           to_sphere, shape_label, angles, ranges, step_loss, impedance, scatter, specular_gain, oblique_floor,
-           ringing_gain, gas_label, tex, inv_voxel, spans, hits, out_i, out_q, labels):
+def _trace(
+    apex,
+    lateral,
+    axial,
+    lo,
+    hi,
+    active,
+    drop,
+    gel_bottom,
+    has_gel,
+    block,
+    kinds,
+    start,
+    end,
+    radius,
+    to_sphere,
+    shape_label,
+    angles,
+    ranges,
+    step_loss,
+    impedance,
+    scatter,
+    specular_gain,
+    oblique_floor,
+    ringing_gain,
+    gas_label,
+    tex,
+    inv_voxel,
+    spans,
+    hits,
+    out_i,
+    out_q,
+    labels,
+):
     n_batch, n_lines, n_samples = out_i.shape
     n_shapes = kinds.shape[0]
     face = ranges[0]
@@ -276,14 +357,13 @@ def _trace(apex, lateral, axial, lo, hi, active, drop, gel_bottom, has_gel, bloc
         ox, oy, oz = apex[b, 0], apex[b, 1], apex[b, 2] + drop[b]
         for s in range(n_shapes):
             if kinds[s] == 0:
-                spans[job, s, 0], spans[job, s, 1] = _ellipsoid_span(ox, oy, oz, dx, dy, dz, start[s],
-                                                                      to_sphere[b, s])
+                spans[job, s, 0], spans[job, s, 1] = _ellipsoid_span(ox, oy, oz, dx, dy, dz, start[s], to_sphere[b, s])
             elif kinds[s] == 1:
-                spans[job, s, 0], spans[job, s, 1] = _capsule_span(ox, oy, oz, dx, dy, dz, start[s], end[s],
-                                                                    radius[s])
+                spans[job, s, 0], spans[job, s, 1] = _capsule_span(ox, oy, oz, dx, dy, dz, start[s], end[s], radius[s])
             else:  # a box: centre start[s], half sizes end[s], local axes to_sphere[b, s] (rows)
-                spans[job, s, 0], spans[job, s, 1] = _box_span(ox, oy, oz, dx, dy, dz, start[s], end[s],
-                                                                to_sphere[b, s])
+                spans[job, s, 0], spans[job, s, 1] = _box_span(
+                    ox, oy, oz, dx, dy, dz, start[s], end[s], to_sphere[b, s]
+                )
         # the structures this line meets, in precedence order: only these are compared per sample
         n_hit = 0
         for s in range(n_shapes):
@@ -384,8 +464,13 @@ class BModeSimulator:
         config: the remaining imaging settings.
     """
 
-    def __init__(self, phantom: Phantom | str, image_size: int | None = None, probe: ProbeSpec | None = None,
-                 config: ImagingConfig | None = None) -> None:
+    def __init__(
+        self,
+        phantom: Phantom | str,
+        image_size: int | None = None,
+        probe: ProbeSpec | None = None,
+        config: ImagingConfig | None = None,
+    ) -> None:
         phantom = get_phantom(phantom)
         if probe is not None:
             phantom = replace(phantom, probe=probe)
@@ -396,14 +481,21 @@ class BModeSimulator:
         spec = phantom.probe
         self.angles = np.linspace(-spec.half_fov, spec.half_fov, config.n_lines)
         self.ranges = spec.radius + np.linspace(0.0, spec.depth, config.n_samples)
-        media = [AIR, phantom.layers[-1].acoustics, phantom.layers[0].acoustics, phantom.bladder.acoustics,
-                 phantom.bone.acoustics, AIR]  # indexed by label
-        media += [TISSUES[name] for name in LABEL_NAMES[len(media):]]
+        media = [
+            AIR,
+            phantom.layers[-1].acoustics,
+            phantom.layers[0].acoustics,
+            phantom.bladder.acoustics,
+            phantom.bone.acoustics,
+            AIR,
+        ]  # indexed by label
+        media += [TISSUES[name] for name in LABEL_NAMES[len(media) :]]
         self._shapes = _shape_table(phantom)
         dr_cm = (self.ranges[1] - self.ranges[0]) * 100.0
         # amplitude kept after crossing one sample twice (down and back): 10^(-2 alpha f dr / 20)
-        self._step_loss = 10.0 ** (-2.0 * np.array([m.attenuation_db_cm_mhz for m in media])
-                                   * spec.frequency_mhz * dr_cm / 20.0)
+        self._step_loss = 10.0 ** (
+            -2.0 * np.array([m.attenuation_db_cm_mhz for m in media]) * spec.frequency_mhz * dr_cm / 20.0
+        )
         self._impedance = np.array([m.impedance_mrayl for m in media])
         rng = np.random.default_rng(config.seed)
         self._texture = rng.standard_normal((_TEXTURE,) * 3 + (2,)).astype(np.float32)
@@ -428,8 +520,9 @@ class BModeSimulator:
         return float(env.mean())
 
     def _blur(self, beam: np.ndarray) -> np.ndarray:
-        return cv2.GaussianBlur(beam, (0, 0), sigmaX=self._sigma_samples, sigmaY=self._sigma_lines,
-                                borderType=cv2.BORDER_CONSTANT)
+        return cv2.GaussianBlur(
+            beam, (0, 0), sigmaX=self._sigma_samples, sigmaY=self._sigma_lines, borderType=cv2.BORDER_CONSTANT
+        )
 
     def _scan_conversion_maps(self):
         """Pixel -> (sample, line) lookup for cv2.remap; the fan's top at row 0, square pixels."""
@@ -470,12 +563,40 @@ class BModeSimulator:
         labels = np.empty(shape, np.uint8)
         spans = np.empty((n * self.config.n_lines, len(shapes.kinds), 2))
         hits = np.empty((n * self.config.n_lines, len(shapes.kinds)), np.int64)
-        _trace(frame.apex, frame.lateral, frame.axial, lo, hi, forces >= phantom.min_contact_force,
-               phantom.anatomy_drop(forces), gel_bottom, len(phantom.layers) > 1, self._block, shapes.kinds,
-               shapes.start, shapes.end, shapes.radius, np.ascontiguousarray(to_sphere), shapes.labels,
-               self.angles, self.ranges, self._step_loss, self._impedance, self._scatter,
-               self.config.specular_gain, self.config.oblique_floor, self.config.ringing_gain, GAS, self._texture,
-               1.0 / self.config.speckle_voxel, spans, hits, out_i, out_q, labels)
+        _trace(
+            frame.apex,
+            frame.lateral,
+            frame.axial,
+            lo,
+            hi,
+            forces >= phantom.min_contact_force,
+            phantom.anatomy_drop(forces),
+            gel_bottom,
+            len(phantom.layers) > 1,
+            self._block,
+            shapes.kinds,
+            shapes.start,
+            shapes.end,
+            shapes.radius,
+            np.ascontiguousarray(to_sphere),
+            shapes.labels,
+            self.angles,
+            self.ranges,
+            self._step_loss,
+            self._impedance,
+            self._scatter,
+            self.config.specular_gain,
+            self.config.oblique_floor,
+            self.config.ringing_gain,
+            GAS,
+            self._texture,
+            1.0 / self.config.speckle_voxel,
+            spans,
+            hits,
+            out_i,
+            out_q,
+            labels,
+        )
         return out_i, out_q, labels
 
     def envelope(self, poses, forces) -> np.ndarray:
@@ -509,8 +630,7 @@ class BModeSimulator:
 
     def _scan_convert(self, beam: np.ndarray, interpolation: int) -> np.ndarray:
         # beam is [lines, samples]: remap's x indexes samples (columns), y indexes lines (rows)
-        return cv2.remap(beam, self._map_x, self._map_y, interpolation, borderMode=cv2.BORDER_CONSTANT,
-                         borderValue=0)
+        return cv2.remap(beam, self._map_x, self._map_y, interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
     @property
     def fan_mask(self) -> np.ndarray:
@@ -574,9 +694,15 @@ def _shape_table(phantom: Phantom) -> _ShapeTable:
             end.append(b)
             radius.append(shape.radius)
             to_sphere.append(np.eye(3))
-    return _ShapeTable(np.array(kinds, np.int64), np.array(start, float), np.array(end, float),
-                       np.array(radius, float), np.array(to_sphere, float), np.array(labels, np.uint8),
-                       ordered.index(None))
+    return _ShapeTable(
+        np.array(kinds, np.int64),
+        np.array(start, float),
+        np.array(end, float),
+        np.array(radius, float),
+        np.array(to_sphere, float),
+        np.array(labels, np.uint8),
+        ordered.index(None),
+    )
 
 
 TISSUE_ATTENUATION = 0.5

@@ -135,9 +135,17 @@ MUSCLE = Acoustics(attenuation_db_cm_mhz=1.0, impedance_mrayl=1.70, scatter_dens
 SMALL_BOWEL = Acoustics(attenuation_db_cm_mhz=0.2, impedance_mrayl=1.55, scatter_density=0.3, scatter_strength=0.35)
 
 TISSUES: dict[str, Acoustics] = {
-    "bladder_base": BLADDER_BASE, "bone": BONE, "prostate": PROSTATE, "urethra": URETHRA,
-    "seminal_vesicle": SEMINAL_VESICLE, "bowel": BOWEL, "gas": GAS, "blood": BLOOD, "muscle": MUSCLE,
-    "small_bowel": SMALL_BOWEL, "urine": URINE,
+    "bladder_base": BLADDER_BASE,
+    "bone": BONE,
+    "prostate": PROSTATE,
+    "urethra": URETHRA,
+    "seminal_vesicle": SEMINAL_VESICLE,
+    "bowel": BOWEL,
+    "gas": GAS,
+    "blood": BLOOD,
+    "muscle": MUSCLE,
+    "small_bowel": SMALL_BOWEL,
+    "urine": URINE,
 }
 """Tissue classes an inclusion can be made of, by name (the imaging labels follow this registry)."""
 
@@ -197,8 +205,13 @@ class Bar:
         length = float(np.linalg.norm(end - start))
         if length <= 0:
             raise ValueError("a Bar needs two distinct end points")
-        return cls(centre=tuple((start + end) / 2), direction=tuple((end - start) / length), radius=radius,
-                   half_length=length / 2, acoustics=acoustics)
+        return cls(
+            centre=tuple((start + end) / 2),
+            direction=tuple((end - start) / length),
+            radius=radius,
+            half_length=length / 2,
+            acoustics=acoustics,
+        )
 
     @property
     def ends(self) -> tuple[np.ndarray, np.ndarray]:
@@ -249,19 +262,24 @@ class Inclusion:
         if self.tissue not in TISSUES:
             raise ValueError(f"inclusion {self.name!r}: unknown tissue {self.tissue!r}; valid: {sorted(TISSUES)}")
         if not isinstance(self.shape, (Ellipsoid, Bar, Box)):
-            raise ValueError(f"inclusion {self.name!r}: shape must be an Ellipsoid, a Bar or a Box, got "
-                             f"{type(self.shape).__name__}")
+            raise ValueError(
+                f"inclusion {self.name!r}: shape must be an Ellipsoid, a Bar or a Box, got {type(self.shape).__name__}"
+            )
         own = getattr(self.shape, "acoustics", TISSUES[self.tissue])
         if own != TISSUES[self.tissue]:
-            raise ValueError(f"inclusion {self.name!r}: its shape's acoustics differ from those of tissue "
-                             f"{self.tissue!r}; the tissue decides: build the shape with TISSUES[{self.tissue!r}]")
+            raise ValueError(
+                f"inclusion {self.name!r}: its shape's acoustics differ from those of tissue "
+                f"{self.tissue!r}; the tissue decides: build the shape with TISSUES[{self.tissue!r}]"
+            )
         if isinstance(self.shape, Bar) and not (self.shape.radius > 0 and self.shape.half_length > 0):
             raise ValueError(f"inclusion {self.name!r}: a Bar needs radius > 0 and half_length > 0")
         if isinstance(self.shape, Ellipsoid) and min(self.shape.radii) <= 0:
             raise ValueError(f"inclusion {self.name!r}: an Ellipsoid needs radii > 0")
         if self.opaque and not isinstance(self.shape, Bar):
-            raise ValueError(f"inclusion {self.name!r}: an opaque inclusion ({self.tissue}) must be a Bar (the ground "
-                             f"truth traces shadows behind capsules)")
+            raise ValueError(
+                f"inclusion {self.name!r}: an opaque inclusion ({self.tissue}) must be a Bar (the ground "
+                f"truth traces shadows behind capsules)"
+            )
 
     @property
     def acoustics(self) -> Acoustics:
@@ -307,11 +325,17 @@ class BladderLandmark:
     def place(self, bladder: Ellipsoid) -> Inclusion:
         """This landmark on ``bladder``, in the phantom frame."""
         if self.end is None:
-            shape = Ellipsoid(centre=tuple(bladder.to_phantom(self.start)), radii=tuple(self.size),
-                              yaw=bladder.yaw, roll=bladder.roll, acoustics=TISSUES[self.tissue])
+            shape = Ellipsoid(
+                centre=tuple(bladder.to_phantom(self.start)),
+                radii=tuple(self.size),
+                yaw=bladder.yaw,
+                roll=bladder.roll,
+                acoustics=TISSUES[self.tissue],
+            )
         else:
-            shape = Bar.between(bladder.to_phantom(self.start), bladder.to_phantom(self.end), float(self.size),
-                                TISSUES[self.tissue])
+            shape = Bar.between(
+                bladder.to_phantom(self.start), bladder.to_phantom(self.end), float(self.size), TISSUES[self.tissue]
+            )
         return Inclusion(self.name, shape, self.tissue)
 
 
@@ -322,10 +346,12 @@ BLADDER_LANDMARKS = (
     BladderLandmark("urethra", "urethra", start=(-0.85, 0.0, -0.6), end=(-1.55, 0.0, -2.3), size=0.0015),
     BladderLandmark("prostate", "prostate", start=(-1.0, 0.0, -1.45), end=None, size=(0.014, 0.017, 0.012)),
     # unequal seminal vesicles behind the base: left longer and more cranial, right shorter, steeper, deeper
-    BladderLandmark("left_seminal_vesicle", "seminal_vesicle", start=(-0.7, 0.15, -1.75), end=(0.25, 1.15, -1.55),
-                    size=0.0045),
-    BladderLandmark("right_seminal_vesicle", "seminal_vesicle", start=(-0.7, -0.15, -1.75), end=(-0.35, -1.1, -2.3),
-                    size=0.0045),
+    BladderLandmark(
+        "left_seminal_vesicle", "seminal_vesicle", start=(-0.7, 0.15, -1.75), end=(0.25, 1.15, -1.55), size=0.0045
+    ),
+    BladderLandmark(
+        "right_seminal_vesicle", "seminal_vesicle", start=(-0.7, -0.15, -1.75), end=(-0.35, -1.1, -2.3), size=0.0045
+    ),
 )
 """P0's structures attached to the bladder (see the module docstring)."""
 
@@ -346,14 +372,19 @@ def _surroundings() -> tuple[Inclusion, ...]:
     return (
         Inclusion("right_rectus_muscle", _rectus(-1.0), "muscle"),
         Inclusion("left_rectus_muscle", _rectus(1.0), "muscle"),
-        Inclusion("ileal_loop", Bar.between((-0.010, 0.010, -0.017), (0.030, -0.010, -0.021), 0.0045, SMALL_BOWEL),
-                  "small_bowel"),
+        Inclusion(
+            "ileal_loop",
+            Bar.between((-0.010, 0.010, -0.017), (0.030, -0.010, -0.021), 0.0045, SMALL_BOWEL),
+            "small_bowel",
+        ),
         Inclusion("rectum", Bar.between((-0.10, 0.0, -0.088), (0.035, 0.0, -0.088), 0.010, BOWEL), "bowel"),
         Inclusion("sigmoid_colon", Bar.between((0.035, 0.002, -0.088), (0.07, 0.045, -0.058), 0.010, GAS), "gas"),
-        Inclusion("right_iliac_vessels", Bar.between((0.06, -0.046, -0.078), (-0.07, -0.030, -0.040), 0.005, BLOOD),
-                  "blood"),
-        Inclusion("left_iliac_vessels", Bar.between((0.06, 0.046, -0.078), (-0.07, 0.030, -0.040), 0.005, BLOOD),
-                  "blood"),
+        Inclusion(
+            "right_iliac_vessels", Bar.between((0.06, -0.046, -0.078), (-0.07, -0.030, -0.040), 0.005, BLOOD), "blood"
+        ),
+        Inclusion(
+            "left_iliac_vessels", Bar.between((0.06, 0.046, -0.078), (-0.07, 0.030, -0.040), 0.005, BLOOD), "blood"
+        ),
     )
 
 
@@ -515,8 +546,10 @@ def make_p1() -> Phantom:
     """P1: P0 with a 15 mm ballistic-gel layer on top (the unseen test phantom)."""
     gel = Layer("ballistic_gel", thickness=0.015, stiffness=6500.0, damping=100.0, acoustics=BALLISTIC_GEL)
     return Phantom(
-        name="p1", description="urinary-bladder phantom under a ballistic-gel layer",
-        layers=(gel,) + _p0_layers(), **_anatomy(),
+        name="p1",
+        description="urinary-bladder phantom under a ballistic-gel layer",
+        layers=(gel,) + _p0_layers(),
+        **_anatomy(),
     )
 
 

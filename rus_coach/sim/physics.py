@@ -128,8 +128,8 @@ class ScannerPhysics:
         the surroundings (the phantom) exert on the probe; the torque is not.
         """
         rot = self.data.site_xmat[self._ft].reshape(3, 3)
-        sensed = rot @ self.data.sensordata[self._force_adr:self._force_adr + 3]
-        torque = rot @ self.data.sensordata[self._torque_adr:self._torque_adr + 3]
+        sensed = rot @ self.data.sensordata[self._force_adr : self._force_adr + 3]
+        torque = rot @ self.data.sensordata[self._torque_adr : self._torque_adr + 3]
         return self._tool_weight - sensed, torque
 
     def contact_force(self) -> float:
@@ -138,7 +138,7 @@ class ScannerPhysics:
         Equal to the upward reaction the phantom exerts on the probe; 0 without contact.
         """
         z = self.data.site_xmat[self._ft].tolist()[6:9]  # third row: z of the site axes in the phantom frame
-        sensed = self.data.sensordata[self._force_adr:self._force_adr + 3].tolist()
+        sensed = self.data.sensordata[self._force_adr : self._force_adr + 3].tolist()
         return float(self._tool_weight[2]) - (z[0] * sensed[0] + z[1] * sensed[1] + z[2] * sensed[2])
 
     def in_contact(self) -> bool:
@@ -192,8 +192,15 @@ class ScannerPhysics:
         self.data.ctrl[:] = q
         self.forward()
 
-    def solve_ik(self, position: np.ndarray, rotation: np.ndarray, q_seed: np.ndarray,
-                 iterations: int = 100, tol: float = 1e-7, posture: np.ndarray | None = None) -> np.ndarray:
+    def solve_ik(
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        q_seed: np.ndarray,
+        iterations: int = 100,
+        tol: float = 1e-7,
+        posture: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Joint angles placing the face centre at ``position`` with tip frame ``rotation``.
 
         Damped least squares on the kinematics only (the simulation state is left

@@ -15,7 +15,6 @@ import numpy as np
 from rus_coach.sim.geometry import probe_rotation
 
 
-
 @dataclass(frozen=True)
 class ProbeSpec:
     """Micro-convex transducer geometry (SI units)."""

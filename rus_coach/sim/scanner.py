@@ -47,8 +47,14 @@ class BatchedScanner:
         settle_time: control time (s) spent after placing the probe at a reset.
     """
 
-    def __init__(self, phantom: Phantom, batch_size: int, physics_timestep: float = 0.002,
-                 controller: ControllerConfig | None = None, settle_time: float = 0.2) -> None:
+    def __init__(
+        self,
+        phantom: Phantom,
+        batch_size: int,
+        physics_timestep: float = 0.002,
+        controller: ControllerConfig | None = None,
+        settle_time: float = 0.2,
+    ) -> None:
         self.phantom = phantom
         self.cells = [ScannerPhysics(phantom, physics_timestep) for _ in range(batch_size)]
         first = self.cells[0]

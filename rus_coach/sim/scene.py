@@ -15,10 +15,19 @@ from rus_coach.sim.phantoms import Bar, Box, Phantom
 _SKIN = 0.01  # visual thickness (m) of the base block's compliant top slab
 
 _RGBA = {"tissue": "0.93 0.78 0.70 0.45", "ballistic_gel": "0.75 0.88 0.95 0.45"}
-_TISSUE_RGBA = {"urine": "0.95 0.85 0.2 0.7", "bone": "0.95 0.95 0.9 0.8", "bladder_base": "0.8 0.5 0.3 0.7",
-                "prostate": "0.75 0.45 0.55 0.7", "urethra": "0.9 0.6 0.6 0.8", "seminal_vesicle": "0.6 0.7 0.4 0.7",
-                "bowel": "0.55 0.4 0.3 0.7", "gas": "0.7 0.7 0.75 0.6", "blood": "0.8 0.1 0.1 0.7",
-                "muscle": "0.7 0.3 0.3 0.35", "small_bowel": "0.85 0.7 0.5 0.6"}
+_TISSUE_RGBA = {
+    "urine": "0.95 0.85 0.2 0.7",
+    "bone": "0.95 0.95 0.9 0.8",
+    "bladder_base": "0.8 0.5 0.3 0.7",
+    "prostate": "0.75 0.45 0.55 0.7",
+    "urethra": "0.9 0.6 0.6 0.8",
+    "seminal_vesicle": "0.6 0.7 0.4 0.7",
+    "bowel": "0.55 0.4 0.3 0.7",
+    "gas": "0.7 0.7 0.75 0.6",
+    "blood": "0.8 0.1 0.1 0.7",
+    "muscle": "0.7 0.3 0.3 0.35",
+    "small_bowel": "0.85 0.7 0.5 0.6",
+}
 
 
 def _fmt(*values: float) -> str:
@@ -75,13 +84,19 @@ def _geom(name: str, shape, rgba: str) -> str:
     visual = f'contype="0" conaffinity="0" rgba="{rgba}"'
     if isinstance(shape, Bar):
         start, end = shape.ends
-        return f'  <geom name="{name}" type="capsule" fromto="{_fmt(*start, *end)}" size="{shape.radius:.6g}" {visual}/>'
+        return (
+            f'  <geom name="{name}" type="capsule" fromto="{_fmt(*start, *end)}" size="{shape.radius:.6g}" {visual}/>'
+        )
     quat = _fmt(*_matrix_to_quat(shape.rotation))
     if isinstance(shape, Box):
-        return f'  <geom name="{name}" type="box" size="{_fmt(*shape.half_size)}" pos="{_fmt(*shape.centre)}" ' \
-               f'quat="{quat}" {visual}/>'
-    return f'  <geom name="{name}" type="ellipsoid" size="{_fmt(*shape.radii)}" pos="{_fmt(*shape.centre)}" ' \
-           f'quat="{quat}" {visual}/>'
+        return (
+            f'  <geom name="{name}" type="box" size="{_fmt(*shape.half_size)}" pos="{_fmt(*shape.centre)}" '
+            f'quat="{quat}" {visual}/>'
+        )
+    return (
+        f'  <geom name="{name}" type="ellipsoid" size="{_fmt(*shape.radii)}" pos="{_fmt(*shape.centre)}" '
+        f'quat="{quat}" {visual}/>'
+    )
 
 
 def _matrix_to_quat(rot) -> tuple[float, float, float, float]:

@@ -17,14 +17,16 @@ from rus_coach.sim.phantoms import Phantom
 ACTION_NAMES = ("x", "y", "roll", "pitch", "yaw", "fz")
 """Order of the action / target components."""
 
-ACTION_LIMITS = np.array([
-    [-0.05, 0.05],   # x (m)
-    [-0.03, 0.03],   # y (m)
-    [-0.2, 0.2],     # roll (rad)
-    [-0.2, 0.2],     # pitch (rad)
-    [-0.5, 0.5],     # yaw (rad)
-    [5.0, 30.0],     # fz (N)
-])
+ACTION_LIMITS = np.array(
+    [
+        [-0.05, 0.05],  # x (m)
+        [-0.03, 0.03],  # y (m)
+        [-0.2, 0.2],  # roll (rad)
+        [-0.2, 0.2],  # pitch (rad)
+        [-0.5, 0.5],  # yaw (rad)
+        [5.0, 30.0],  # fz (N)
+    ]
+)
 """The paper's limits on the probe target, one row (low, high) per component."""
 
 ACTION_MODES = ("increment", "absolute")
@@ -95,19 +97,23 @@ class ScanningTask:
         zeroed [B] (``nonfinite_actions='zero'``); a wrong shape, or a NaN/inf under 'raise', is a ValueError."""
         action = np.asarray(action, float)
         if action.shape != tuple(shape):
-            raise ValueError(f"action has shape {action.shape}; expected {tuple(shape)}: "
-                             f"one ({', '.join(ACTION_NAMES)}) per cell")
+            raise ValueError(
+                f"action has shape {action.shape}; expected {tuple(shape)}: one ({', '.join(ACTION_NAMES)}) per cell"
+            )
         action = action.reshape(-1, 6)
         bad = ~np.isfinite(action)
         if not bad.any():
             return action, np.zeros(len(action), bool)
         if self.config.nonfinite_actions == "raise":
-            cells = "; ".join(f"cell {row}: " + ", ".join(f"{ACTION_NAMES[c]}={action[row, c]}"
-                                                          for c in np.flatnonzero(bad[row]))
-                              for row in np.flatnonzero(bad.any(axis=1)))
-            raise ValueError(f"action is not finite ({cells}); the step was refused and nothing changed. "
-                             f"Actions must be finite (values outside [-1, 1] are clipped); "
-                             f"nonfinite_actions='zero' zeroes such components instead")
+            cells = "; ".join(
+                f"cell {row}: " + ", ".join(f"{ACTION_NAMES[c]}={action[row, c]}" for c in np.flatnonzero(bad[row]))
+                for row in np.flatnonzero(bad.any(axis=1))
+            )
+            raise ValueError(
+                f"action is not finite ({cells}); the step was refused and nothing changed. "
+                f"Actions must be finite (values outside [-1, 1] are clipped); "
+                f"nonfinite_actions='zero' zeroes such components instead"
+            )
         return np.where(bad, 0.0, action), bad.any(axis=1)
 
     def sample_target(self, rng: np.random.Generator, n: int) -> np.ndarray:

@@ -60,8 +60,9 @@ def read_torch_file(path: Path, what: str, keys) -> dict:
     missing = [key for key in keys if key not in payload]
     if missing:
         held = sorted(map(str, payload))
-        raise CheckpointError(f"{path}: not a {what} (missing keys {missing}; it holds {held[:8]}"
-                              f"{' ...' if len(held) > 8 else ''})")
+        raise CheckpointError(
+            f"{path}: not a {what} (missing keys {missing}; it holds {held[:8]}{' ...' if len(held) > 8 else ''})"
+        )
     return payload
 
 

@@ -34,6 +34,12 @@ class GatherStorage(LazyTensorStorage):
         return self._storage.apply(lambda stored: stored.index_select(0, index), batch_size=index.shape)
 
     def _gathers(self, index) -> bool:
-        return (isinstance(index, torch.Tensor) and index.dim() == 1 and index.dtype == torch.int64
-                and self.initialized and self.ndim == 1 and type(self._storage) is TensorDict
-                and index.device == self._storage.device)
+        return (
+            isinstance(index, torch.Tensor)
+            and index.dim() == 1
+            and index.dtype == torch.int64
+            and self.initialized
+            and self.ndim == 1
+            and type(self._storage) is TensorDict
+            and index.device == self._storage.device
+        )

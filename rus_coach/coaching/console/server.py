@@ -42,7 +42,7 @@ def check_message(raw: str, view: dict | None) -> dict:
     try:
         message = json.loads(raw)
     except (json.JSONDecodeError, RecursionError):
-        raise ValueError(f"not JSON: send {{\"type\": {' | '.join(MESSAGE_TYPES)}, ...}}") from None
+        raise ValueError(f'not JSON: send {{"type": {" | ".join(MESSAGE_TYPES)}, ...}}') from None
     if not isinstance(message, dict) or message.get("type") not in MESSAGE_TYPES:
         raise ValueError(f"type must be one of {', '.join(MESSAGE_TYPES)}")
     if view is None:
@@ -103,13 +103,13 @@ class ConsoleServer:
         self._loop = asyncio.new_event_loop()
         started = threading.Event()
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._serve, args=(port, started), daemon=True,
-                                        name="coaching-console")
+        self._thread = threading.Thread(target=self._serve, args=(port, started), daemon=True, name="coaching-console")
         self._thread.start()
         started.wait()
         if self._error is not None:
-            raise OSError(f"the coaching console cannot listen on {host}:{port} (coaching.coach.host / port): "
-                          f"{self._error}") from self._error
+            raise OSError(
+                f"the coaching console cannot listen on {host}:{port} (coaching.coach.host / port): {self._error}"
+            ) from self._error
 
     @property
     def url(self) -> str:
@@ -119,9 +119,15 @@ class ConsoleServer:
     def _serve(self, port: int, started: threading.Event) -> None:
         asyncio.set_event_loop(self._loop)
         app = web.Application()
-        app.add_routes([web.get("/", self._page), web.get("/frame/{index}.png", self._frame),
-                        web.get("/preview/{index}.png", self._frame), web.get("/robot/{index}.png", self._frame),
-                        web.get("/ws", self._socket)])
+        app.add_routes(
+            [
+                web.get("/", self._page),
+                web.get("/frame/{index}.png", self._frame),
+                web.get("/preview/{index}.png", self._frame),
+                web.get("/robot/{index}.png", self._frame),
+                web.get("/ws", self._socket),
+            ]
+        )
         self._runner = web.AppRunner(app, access_log=None)
         try:
             self._loop.run_until_complete(self._runner.setup())
@@ -148,8 +154,9 @@ class ConsoleServer:
         if not self._authorised(request):
             raise web.HTTPForbidden(text="wrong or missing token")
         index = request.match_info["index"]
-        frames = {"preview": self.preview_frames, "robot": self.robot_frames}.get(request.path.split("/")[1],
-                                                                                  self.frames)
+        frames = {"preview": self.preview_frames, "robot": self.robot_frames}.get(
+            request.path.split("/")[1], self.frames
+        )
         if not (index.isascii() and index.isdecimal()) or int(index) >= len(frames):
             raise web.HTTPNotFound(text=f"no frame {index}: the rollout has {len(frames)}")
         # the same address shows another rollout's frame later: never cached
@@ -211,6 +218,7 @@ class ConsoleServer:
                         await socket.send_json(message)
                 except (ConnectionError, RuntimeError):  # a page closed meanwhile: it is dropped, training goes on
                     self._sockets.discard(socket)
+
         try:
             asyncio.run_coroutine_threadsafe(broadcast(), self._loop).result(timeout=10)
         except TimeoutError:  # a page too slow to take it: the others have it, training goes on
@@ -219,10 +227,12 @@ class ConsoleServer:
     def close(self) -> None:
         """Stop serving (the thread ends)."""
         if self._loop.is_running():
+
             async def shutdown():
                 for socket in list(self._sockets):  # open pages first: the runner waits for their connections
                     await socket.close(message=b"training ended")
                 await self._runner.cleanup()
+
             asyncio.run_coroutine_threadsafe(shutdown(), self._loop).result(timeout=30)
             self._loop.call_soon_threadsafe(self._loop.stop)
             self._thread.join(timeout=10)
