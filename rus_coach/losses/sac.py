@@ -83,23 +83,16 @@ def gradient_step(
         opt.zero_grad(set_to_none=True)
     sum(value for key, value in out.items() if key.startswith("loss_")).backward()
     params = {
-        name: [p for group in opt.param_groups for p in group["params"] if p.grad is not None]
-        for name, opt in optimizers.items()
+        n: [p for g in opt.param_groups for p in g["params"] if p.grad is not None] for n, opt in optimizers.items()
     }
     norms = {name: torch.nn.utils.get_total_norm([p.grad for p in group]) for name, group in params.items()}
-    if joint_clip:
-        torch.nn.utils.clip_grads_with_norm_(
-            [p for group in params.values() for p in group],
-            max_grad_norm,
-            torch.linalg.vector_norm(torch.stack(list(norms.values()))),
-        )
-    else:
-        for name, group in params.items():
-            torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, norms[name])
+    if joint_clip:  # one group of every gradient, clipped by the norm of the optimisers' norms
+        params = {"joint": [p for group in params.values() for p in group]}
+        clip_norms = {"joint": torch.linalg.vector_norm(torch.stack(list(norms.values())))}
+    for name, group in params.items():
+        torch.nn.utils.clip_grads_with_norm_(group, max_grad_norm, (clip_norms if joint_clip else norms)[name])
     for opt in optimizers.values():
         opt.step()
     target_updater.step()
-    return {
-        **{key: float(value.detach()) for key, value in out.items()},
-        **{f"grad_norm_{name}": float(norm) for name, norm in norms.items()},
-    }
+    logged = {key: float(value.detach()) for key, value in out.items()}
+    return logged | {f"grad_norm_{name}": float(norm) for name, norm in norms.items()}
