@@ -10,11 +10,13 @@ it does not (Haarnoja et al. 2018; TorchRL's sota-implementations/sac).
 
 from __future__ import annotations
 
+import ast
+import importlib.util
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from hydra.utils import get_object
 from omegaconf import OmegaConf
 
 from rus_coach.coaching.config import CoachingConfig
@@ -75,21 +77,47 @@ NETWORK_SECTIONS = ("actor", "critic")
 """The ``agent`` sections that name a network by ``_target_``."""
 
 
+def defined_names(module: str) -> set[str] | None:
+    """The names a module's source defines or imports at its top level, read without running it (None where its
+    source cannot be found: a compiled or a frozen module)."""
+    spec = importlib.util.find_spec(module)
+    if spec is None:
+        raise ModuleNotFoundError(f"no module named {module!r}")
+    if not (spec.origin and spec.origin.endswith(".py")):
+        return None
+    names = set()
+    for node in ast.parse(Path(spec.origin).read_text()).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((alias.asname or alias.name).split(".")[0] for alias in node.names)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(target.id for target in targets if isinstance(target, ast.Name))
+    return names
+
+
 def network_section(key: str, section) -> None:
-    """Check an ``agent.actor`` / ``agent.critic`` section: a dict whose ``_target_`` names an importable callable."""
+    """Check an ``agent.actor`` / ``agent.critic`` section: a dict whose ``_target_`` names a factory or class that
+    its module defines. The module is found and read, not run (a config never runs code); the network is built,
+    and its module imported, when the run starts."""
     require(
-        isinstance(section, dict) and isinstance(section.get("_target_"), str),
+        isinstance(section, dict) and isinstance(section.get("_target_"), str) and "." in section["_target_"],
         key,
         section,
-        "a mapping with a '_target_' naming a factory or class (and its keyword arguments)",
+        "a mapping with a '_target_' naming a factory or class as module.name (and its keyword arguments)",
     )
+    module, name = section["_target_"].rsplit(".", 1)
     try:
-        factory = get_object(section["_target_"])
-    except Exception as error:  # its import failed: the reason, in one line
-        raise ConfigError(
-            f"{key}._target_={section['_target_']!r} cannot be imported: {str(error).splitlines()[0]}"
-        ) from None
-    require(callable(factory), f"{key}._target_", section["_target_"], "a callable (a factory or a class)")
+        names = defined_names(module)
+    except (ImportError, SyntaxError, OSError, ValueError) as error:  # the reason, in one line
+        raise ConfigError(f"{key}._target_={section['_target_']!r}: {str(error).splitlines()[0]}") from None
+    require(
+        names is None or name in names,
+        f"{key}._target_",
+        section["_target_"],
+        f"a name that module {module} defines (it has no {name!r})",
+    )
 
 
 @dataclass

@@ -26,32 +26,45 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
+# The config is checked before torch is imported: the modules that train, evaluate and checkpoint (torch,
+# TorchRL, MuJoCo) are imported by the functions that use them, so a bad value is refused in about a second.
 from rus_coach.analysis import records
 from rus_coach.analysis.paths import portable
-from rus_coach.storage.checkpoint import load_checkpoint, run_finished, save_checkpoint
-from rus_coach.coaching.replay_coach import check_source
 from rus_coach.cli.help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
+from rus_coach.coaching.replay_coach import check_source
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
-from rus_coach.evaluate import evaluate_policy
-from rus_coach.policies import RandomPolicy, ScriptedSonographer
-from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
-from rus_coach.report import write_report
-from rus_coach.run import MetricsWindow, Run
 from rus_coach.run_logger import log_to_file, write_config, write_json
+from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
 from rus_coach.runtime.threads import use_threads
+
+if TYPE_CHECKING:
+    from rus_coach.run import Run
 
 register_configs()
 log = logging.getLogger("rus_coach.train")  # not __name__: "__main__" under python -m
 EVAL_PHANTOMS = ("p0", "p1")
 """The paper's evaluation: the training phantom and the unseen one."""
-REFERENCE_POLICIES = {"scripted": ScriptedSonographer, "random": lambda phantom: RandomPolicy(seed=0)}
-"""Policies evaluated beside the trained one under the same protocol: the task's ceiling and its floor."""
+
+
+def reference_policies() -> dict:
+    """Policies evaluated beside the trained one under the same protocol: the task's ceiling and its floor."""
+    from rus_coach.policies import RandomPolicy, ScriptedSonographer
+
+    return {"scripted": ScriptedSonographer, "random": lambda phantom: RandomPolicy(seed=0)}
+
+
+def run_finished(run_dir: Path) -> bool:
+    """Whether the run in ``run_dir`` finished (``rus_coach.storage.checkpoint.run_finished``)."""
+    from rus_coach.storage import checkpoint
+
+    return checkpoint.run_finished(run_dir)
 
 
 def next_multiple(steps: int, every: int) -> int:
@@ -113,6 +126,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     """
     open_run_folder(run_dir, cfg, resuming=resume_payload is not None)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
+    from rus_coach.run import Run
+
     run = run or Run.from_config(cfg, run_dir, resume_payload)
     try:
         return train_and_evaluate(run, cfg, run_dir, resume_payload, threads)
@@ -125,6 +140,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
 
 def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload: dict | None, threads: int) -> dict:
     """Algorithm 1's loop, the final checkpoint and the evaluation of a built ``run``."""
+    from rus_coach.run import MetricsWindow
+    from rus_coach.storage.checkpoint import save_checkpoint
+
     log.info(
         "%s %s: %d env steps, %s, %d thread(s)",
         "resuming" if resume_payload else "training",
@@ -224,6 +242,8 @@ def evaluation(run_dir: Path, cfg: TrainConfig, policy, phantom: str, name: str 
     path = records.evaluation_path(run_dir, phantom, policy=name)
     if path.is_file():
         return json.loads(path.read_text())
+    from rus_coach.evaluate import evaluate_policy
+
     result = evaluate_policy(policy, phantom, trials=cfg.logger.eval_trials, eval_seed=cfg.eval_seed, env=cfg.env)
     write_json(path, result)
     log.info("evaluated %s on %s: %.2f HQIs per trial", name or "the policy", phantom, result["mean"]["n_hqi_gt"])
@@ -240,7 +260,7 @@ def evaluate_and_report(run: Run) -> dict:
     evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
     references = {
         name: {phantom: evaluation(run_dir, cfg, make(phantom), phantom, name) for phantom in EVAL_PHANTOMS}
-        for name, make in REFERENCE_POLICIES.items()
+        for name, make in reference_policies().items()
         if cfg.logger.eval_references
     }
     if run.coaching.sessions:  # pi_hat judged on its own, beside the actor it is meant to teach
@@ -260,6 +280,8 @@ def evaluate_and_report(run: Run) -> dict:
         "phase_s": run.timer.totals,
         "phase_shares": run.timer.shares(),
     }
+    from rus_coach.report import write_report
+
     report = write_report(run_dir, cfg, run.logger.rows, evaluations, run.actor, references, status)
     run.logger.finish()
     write_json(run_dir / "status.json", status)
@@ -292,6 +314,8 @@ def settings_changed(requested: TrainConfig, saved: TrainConfig) -> list[str]:
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     """Validated config, run directory and, when resuming, the checkpoint to continue from."""
     cfg = OmegaConf.to_object(raw)
+    from rus_coach.storage.checkpoint import load_checkpoint
+
     if cfg.resume is None:
         return cfg, Path(HydraConfig.get().runtime.output_dir), None
     if cfg.resume == "auto":
