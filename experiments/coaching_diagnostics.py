@@ -58,7 +58,7 @@ def rebuild(run_dir: Path, scratch: Path):
 def value_table(loss, rows: TensorDict) -> dict[str, torch.Tensor]:
     """Per-row reward, Q(s, a), V(s') and |TD error| of (relabelled) transitions, by the loss's own TD(0) target."""
     with torch.no_grad():
-        q_sa = loss.qvalues(rows, rows["action"], loss.qvalue_network_params).min(0).values
+        q_sa = loss.qvalues(rows, rows["action"], loss.qvalue_network_params)[0].min(0).values
         target = loss.td_target(rows)  # r + gamma (1 - terminated) V(s'), a' ~ pi(. | s') as in training
         reward = rows["next", "reward"].reshape(-1).float()
         terminal = rows["next", "terminated"].reshape(-1)

@@ -148,9 +148,11 @@ class BatchedSACLoss(SACLoss):
             if not isinstance(getattr(qvalue, "module", None), MLP):
                 raise ValueError("the critic is not a ValueOperator(MLP)")
             self.q_keys = list(qvalue.in_keys)
-            if self.tensor_keys.action not in self.q_keys:
-                raise ValueError(f"the critic's in_keys {self.q_keys} do not include the action")
+            if len(self.q_keys) < 2 or self.q_keys[-1] != self.tensor_keys.action:
+                raise ValueError(f"the critic's in_keys {self.q_keys} do not end with the action after the state")
             self.q_plan = _mlp_plan(qvalue, qvalue.module, "critic")
+            if self.q_plan[0][0] != "linear":
+                raise ValueError("the critic does not start with a Linear layer")
             self.batched = (
                 self.value_network_params is None
                 and not self.skip_done_states
@@ -184,10 +186,27 @@ class BatchedSACLoss(SACLoss):
         """A reparameterised action and its log-probability, drawn as ``SACLoss`` draws them."""
         return compute_rsample_log_prob(self.actor_plan.distribution(loc, scale))
 
-    def qvalues(self, tensordict: TensorDictBase, action: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
-        """Q_i(s, a) of the N critics with ``params`` (stacked [N, ...]): a [N, B] tensor."""
-        x = torch.cat([action if key == self.tensor_keys.action else tensordict.get(key) for key in self.q_keys], -1)
-        return _run_plan(x.expand(self.num_qvalue_nets, *x.shape), self.q_plan, params, True).squeeze(-1)
+    def qvalues(
+        self,
+        tensordict: TensorDictBase,
+        action: torch.Tensor,
+        params: TensorDictBase,
+        state_product: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Q_i(s, a) of the N critics with ``params`` (stacked [N, ...]), [N, B], and the first layer's product with
+        the state's columns plus its bias, [N, B, H]: W [s, a] + b = (W_s s + b) + W_a a. A second call on the same
+        states with another action passes that product back as ``state_product`` (the state is multiplied once)."""
+        n, width = self.num_qvalue_nets, action.shape[-1]
+        weight = params.get(self.q_plan[0][1])
+        if state_product is None:
+            state = torch.cat([tensordict.get(key) for key in self.q_keys[:-1]], -1)
+            state_product = torch.baddbmm(
+                params.get(self.q_plan[0][2]).unsqueeze(-2),
+                state.expand(n, *state.shape),
+                weight[..., :-width].transpose(-1, -2),
+            )
+        x = torch.baddbmm(state_product, action.expand(n, *action.shape), weight[..., -width:].transpose(-1, -2))
+        return _run_plan(x, self.q_plan[1:], params, True).squeeze(-1), state_product
 
     def td_target(self, tensordict: TensorDictBase) -> torch.Tensor:
         """SAC v2's TD(0) target r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a' | s')) [B], with
@@ -196,7 +215,7 @@ class BatchedSACLoss(SACLoss):
         with torch.no_grad():
             next_td = tensordict.get("next")
             next_action, next_log_prob = self.draw(*self.policy_loc_scale(next_td.get(self.actor_plan.key)))
-            next_q = self.qvalues(next_td, next_action, self.target_qvalue_network_params)
+            next_q = self.qvalues(next_td, next_action, self.target_qvalue_network_params)[0]
             next_value = (next_q - self.log_alpha.exp() * next_log_prob).min(0)[0]
             terminated = next_td.get(keys.terminated, None)
             terminated = next_td.get(keys.done) if terminated is None else terminated
@@ -212,12 +231,13 @@ class BatchedSACLoss(SACLoss):
         """
         alpha = self.log_alpha.detach().exp()
         target = self.td_target(tensordict)
-        q = self.qvalues(tensordict, tensordict.get(self.tensor_keys.action), self.qvalue_network_params)
+        q, state_product = self.qvalues(tensordict, tensordict.get(self.tensor_keys.action), self.qvalue_network_params)
         loss_qvalue = distance_loss(q, target.expand_as(q), loss_function=self.loss_function).sum(0).mean()
         tensordict.set(self.tensor_keys.priority, (q - target).abs().detach().max(0)[0])
         action, log_prob = self.draw(*policy)
-        # the critics' parameters detached: the actor term moves the actor only
-        min_q = self.qvalues(tensordict, action, self.qvalue_network_params.detach()).min(0)[0]
+        # the critics' parameters detached (their state product too): the actor term moves the actor only
+        min_q = self.qvalues(tensordict, action, self.qvalue_network_params.detach(), state_product.detach())[0]
+        min_q = min_q.min(0)[0]
         return TensorDict(
             {
                 "loss_actor": (alpha * log_prob - min_q).mean(),
