@@ -57,6 +57,7 @@ import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import SESSION_PARTS, storable
+from rus_coach.analysis.paths import portable
 from rus_coach.runtime.provenance import code_version
 from rus_coach.config import (
     AgentSection,
@@ -659,7 +660,7 @@ def main() -> None:
     )
     code = code_version()
     result.update(commit=code["commit"], dirty=code["dirty"], before=before)
-    command = "python benchmarks/throughput.py " + " ".join(sys.argv[1:])
+    command = "python benchmarks/throughput.py " + " ".join(portable(argument) for argument in sys.argv[1:])
     (out / "throughput.json").write_text(json.dumps(result, indent=2))
     (out / "throughput.md").write_text(markdown(result, command.strip()))
     (out / "throughput_profile.txt").write_text(

@@ -91,7 +91,9 @@ class EvaluationProtocol:
     env each time): the env's one random generator (the initial poses) is put back into its seeded state
     before each rollout, and the reset places every cell anew. For a policy judged again and again
     (the expert after each coaching session) it saves building the env, its imaging and its encoder.
-    Arguments: those of :func:`evaluate_policy`.
+    ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one).
+    ``env``: a training config's env section, whose state, reward source and eta replace the three arguments
+    (a run's policies are judged under the state and reward they were trained with).
     """
 
     def __init__(
@@ -149,35 +151,12 @@ class EvaluationProtocol:
         }
 
 
-def evaluate_policy(
-    policy,
-    phantom: str,
-    *,
-    trials: int = 10,
-    steps: int = 50,
-    eval_seed: int = EVAL_SEED,
-    state: str = "quality_features",
-    reward_source: str = "predicted",
-    eta: float = 10.0,
-    quality_checkpoint: str | None = None,
-    env=None,
-) -> dict:
+def evaluate_policy(policy, phantom: str, **protocol) -> dict:
     """Run the protocol for ``policy`` (a TorchRL actor) on ``phantom``; returns the JSON-ready summary.
 
-    ``quality_checkpoint``: the quality network of the state and reward (default: the shipped one).
-    ``env``: a training config's env section, whose state, reward source and eta replace the three arguments
-    (a run's policies are judged under the state and reward they were trained with)."""
-    return EvaluationProtocol(
-        phantom,
-        trials=trials,
-        steps=steps,
-        eval_seed=eval_seed,
-        state=state,
-        reward_source=reward_source,
-        eta=eta,
-        quality_checkpoint=quality_checkpoint,
-        env=env,
-    )(policy)
+    ``protocol``: :class:`EvaluationProtocol`'s arguments (trials, steps, eval_seed, state, reward_source, eta,
+    quality_checkpoint, env), by keyword."""
+    return EvaluationProtocol(phantom, **protocol)(policy)
 
 
 def policy_from_checkpoint(payload: dict):

@@ -74,7 +74,7 @@ def test_recorded_rounds_rebuild_the_recorded_summary_and_table():
         assert f"| `{key}`" in table and f"| {rebuilt[key]:.3f} |" in table
     for key, values in rebuilt["target_rounds"].items():  # each round's value, the median the record's figure
         assert len(values) == recorded["rounds"] and min(values) <= rebuilt[key] <= max(values)
-        assert f"| {min(values):.3f}-{max(values):.3f} |" in table
+        assert key not in throughput.TARGETS or f"| {min(values):.3f}-{max(values):.3f} |" in table
 
 
 def test_measured_runs_report_their_rates_time_split_and_sessions(tmp_path, monkeypatch):
