@@ -3,7 +3,7 @@
     loss_coach_kl = kl_coef * mean_{rows with is_coach} KL(pi_theta(. | s) || pi(. | s, theta_hat*))
 
 A loss module of its own, so that it composes with any TorchRL loss on the
-same actor: sum its ``loss_*`` with those of ``SACLoss``, ``FusedSACLoss``, TD3+BC...
+same actor: sum its ``loss_*`` with those of ``SACLoss``, ``BatchedSACLoss``, TD3+BC...
 (``CoachedSACLoss`` is that sum for SAC). Both policies are tanh-Normal with the
 same bounds; a shared invertible transform leaves the KL unchanged, so it is
 computed exactly, in closed form, between the two pre-tanh diagonal Normals. The
