@@ -503,7 +503,7 @@ def markdown(result: dict, command: str) -> str:
         f"| TorchRL's `SACLoss` code (`batched` off) | {u['torchrl_regular_ms']:.2f} | "
         f"{u['torchrl_coach_ms']:.2f} | - |",
         f"| `BatchedSACLoss` (the default) | {u['ours_regular_ms']:.2f} | {u['ours_coach_ms']:.2f} | "
-        f"{before_cell(before, ('update', 'fused_regular_ms'))} |",
+        f"{before_cell(before, ('update', 'default_regular_ms'))} |",
         f"| Stable-Baselines3 SAC (`model.train`, same sizes) | {u['sb3_regular_ms']:.2f} | - | "
         f"{before_cell(before, ('update', 'sb3_regular_ms'))} |",
         "",
@@ -568,7 +568,11 @@ def read_before(path: Path) -> dict:
             "env",
         )
     }
-    keep["update"] = {key: record["update"].get(key) for key in ("fused_regular_ms", "sb3_regular_ms")}
+    update = record["update"]  # the default update's time: ours_regular_ms, fused_regular_ms before the rename
+    keep["update"] = {
+        "default_regular_ms": update.get("ours_regular_ms", update.get("fused_regular_ms")),
+        "sb3_regular_ms": update.get("sb3_regular_ms"),
+    }
     return {**keep, "file": path.name}
 
 

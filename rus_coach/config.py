@@ -150,9 +150,10 @@ class AgentSection:
     @classmethod
     def of_widths(cls, *hidden: int, layer_norm: bool = True, **fields) -> "AgentSection":
         """The section with the default networks at ``hidden`` widths (small networks for tests and examples)."""
+        defaults = cls()  # one default section (each validates its networks' modules)
         return cls(
-            actor={**cls().actor, "hidden_sizes": list(hidden)},
-            critic={**cls().critic, "hidden_sizes": list(hidden), "layer_norm": layer_norm},
+            actor={**defaults.actor, "hidden_sizes": list(hidden)},
+            critic={**defaults.critic, "hidden_sizes": list(hidden), "layer_norm": layer_norm},
             **fields,
         )
 

@@ -149,4 +149,6 @@ def test_an_earlier_commits_record_is_shown_beside_this_runs_figures(tmp_path):
     before = throughput.read_before(tmp_path / "throughput.json")
     assert before["file"] == "throughput.json" and before["commit"] is None and "other" not in before["update"]
     table = throughput.markdown({**recorded, "before": {**before, "commit": "88672cbdeadbeef"}}, "cmd")
+    current = throughput.read_before(results / "throughput.json")  # a record of today's format reads as well
+    assert current["update"]["default_regular_ms"] == recorded["update"]["ours_regular_ms"]
     assert "| `ratio_vs_sb3` |" in table and "| 2.345 |" in table and "`88672cb`" in table and "| 10.80 |" in table

@@ -71,7 +71,8 @@ def test_a_users_own_networks_train_through_the_cli(overrides, tmp_path):
     keys = " ".join(payload["loss"])
     if USER_CRITIC[0] in overrides:
         assert payload["config"]["agent"]["critic"] == {"_target_": "tests.user_networks.BilinearCritic", "width": 4}
-        assert "qvalue_network_params.module.state.weight" in keys and "layer" not in keys.replace("state", "")
+        assert "qvalue_network_params.module.state.weight" in keys
+        assert "qvalue_network_params.module.0.weight" not in keys  # the default MLP's first layer is not built
     if USER_ACTOR[0] in overrides:
         assert payload["config"]["agent"]["actor"] == {"_target_": "tests.user_networks.GatedActor"}
         assert "module.0.module.gate.weight" in " ".join(payload["actor"])
