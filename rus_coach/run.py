@@ -27,7 +27,7 @@ from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys,
 from rus_coach.config import TrainConfig
 from rus_coach.sim import HQI
 from rus_coach.evaluate import EvaluationProtocol
-from rus_coach.envs import make_env
+from rus_coach.envs import continue_episodes, episodes_state, make_env
 from rus_coach.runtime.phase_timer import PhaseTimer
 from rus_coach.quality.state import reward_rating
 from rus_coach.storage.replay_storage import GatherStorage
@@ -77,14 +77,19 @@ def make_replay_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
 
 
 def make_collector(env, policy, cfg: TrainConfig, steps_done: int) -> Collector:
-    """Single-process collector over the batched env; random actions during the warm-up."""
-    return Collector(
-        env,
-        policy,
-        frames_per_batch=cfg.collector.frames_per_batch,
-        total_frames=cfg.total_steps - steps_done,
-        init_random_frames=max(cfg.collector.init_random_frames - steps_done, 0),
-    )
+    """Single-process collector over the batched env; random actions during the warm-up.
+
+    Built on a fork of torch's generator: TorchRL runs the policy once to check its outputs, and that draw must not
+    move the run's stream, so that a resumed run's collector, built after the generator is restored, goes on
+    with the same draws as the run it replaces."""
+    with torch.random.fork_rng(devices=[]):
+        return Collector(
+            env,
+            policy,
+            frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=cfg.total_steps - steps_done,
+            init_random_frames=max(cfg.collector.init_random_frames - steps_done, 0),
+        )
 
 
 class EpisodeTracker:
@@ -105,6 +110,13 @@ class EpisodeTracker:
     def pop(self) -> list[float]:
         finished, self.finished = self.finished, []
         return finished
+
+    def state_dict(self) -> dict:
+        """The returns of the episodes under way, for a checkpoint (the finished ones go with the metrics row)."""
+        return {"returns": self.returns.clone()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.returns = state["returns"].clone()
 
 
 @dataclass
@@ -279,6 +291,9 @@ class Run:
             "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
             "replay_buffer": buffer_contents(self.replay),
             "rng": {"torch": torch.get_rng_state(), "env": self.env.rng_state()},
+            # the episodes under way (cells, generator, last scores) and their returns: a resumed run goes on
+            # mid-episode, as the run it replaces did
+            "episodes": {"env": episodes_state(self.env), "returns": self.episodes.state_dict()},
             "counters": self.counters,
             "logger_rows": self.logger.positions() if self.logger else {},
             "finished": finished,
@@ -294,6 +309,9 @@ class Run:
         restore_buffer(self.replay, state["replay_buffer"], self.stored_keys)
         torch.set_rng_state(state["rng"]["torch"])
         self.env.set_rng_state(state["rng"]["env"])
+        if "episodes" in state:  # the collector's first reset goes on with the episodes under way
+            continue_episodes(self.env, state["episodes"]["env"])
+            self.episodes.load_state_dict(state["episodes"]["returns"])
         self.counters = dict(state["counters"])
         self.timer = PhaseTimer(self.counters.get("phase_s"))
         self.coaching.load_state_dict(state["coaching"])

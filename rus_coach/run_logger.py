@@ -89,9 +89,16 @@ class CsvTable:
             with open(self.path, newline="") as f:
                 rows = list(csv.DictReader(f))[:keep]
             self.rows = [{k: _number(v) for k, v in row.items() if v not in ("", None)} for row in rows]
+            self._write()  # cut back now: the file never holds rows the checkpoint does not
 
     def append(self, row: dict[str, float]) -> None:
         self.rows.append(dict(row))
+        self._write()
+
+    def _write(self) -> None:
+        if not self.rows:  # cut back to nothing: as before the first row, no file
+            self.path.unlink(missing_ok=True)
+            return
         columns = list(dict.fromkeys(k for r in self.rows for k in r))
         tmp = self.path.with_name(self.path.name + ".tmp")
         with open(tmp, "w", newline="") as f:

@@ -450,6 +450,23 @@ class CoachingProgram:
         self.replay_relabelled[: len(rows)] = self._combined_by_chunks(rows, self.replay_coach_reward, chunk)
         self._relabelled_with = self.reward.logits.detach().clone()
 
+    def cut_corrections(self) -> None:
+        """Cut ``corrections.jsonl`` back to the sessions this program has held (a resumed run holds the sessions of
+        its checkpoint: those after it are held again, and must not stand twice). A session's corrections are
+        written at its end, each with the session's step, and every later session's step is at least
+        ``next_session``; the file is rewritten atomically, so a kill leaves it whole, cut or not."""
+        if not self.corrections_path.is_file():
+            return
+        lines = self.corrections_path.read_text().splitlines(keepends=True)
+        kept = [  # a line without its newline is a write a kill cut short
+            line for line in lines if line.endswith("\n") and json.loads(line)["training_step"] < self.next_session
+        ]
+        if len(kept) < len(lines):
+            tmp = self.corrections_path.with_name(self.corrections_path.name + ".tmp")
+            tmp.write_text("".join(kept))
+            tmp.replace(self.corrections_path)
+            log.info("corrections.jsonl cut back to the checkpoint: %d of %d lines kept", len(kept), len(lines))
+
     def close(self) -> None:
         """Training is over: the coach releases what it holds (a person's console, its renderer)."""
         self.coach.close()
@@ -480,6 +497,7 @@ class CoachingProgram:
         restore_buffer(self.buffer, state["buffer"], self.stored_keys)
         self.reward.load_state_dict(state["reward"])
         self.next_session, self.sessions = int(state["next_session"]), int(state["sessions"])
+        self.cut_corrections()
         self.skipped = int(state.get("skipped", 0))
         self.wall_s = float(state["wall_s"])
         if "coach" in state:

@@ -6,7 +6,16 @@ same code with Gymnasium as ``RUSCoach-P0-v0`` and ``RUSCoach-P1-v0`` on import;
 """
 
 from rus_coach.envs.gym_env import GYM_IDS, UltrasoundScanGymEnv  # registers RUSCoach-P0/P1-v0
-from rus_coach.envs.scanning import SECTION_FIELDS, make_env
+from rus_coach.envs.scanning import SECTION_FIELDS, continue_episodes, episodes_state, make_env
 from rus_coach.envs.ultrasound_env import EnvConfig, UltrasoundScanEnv
 
-__all__ = ["GYM_IDS", "SECTION_FIELDS", "EnvConfig", "UltrasoundScanEnv", "UltrasoundScanGymEnv", "make_env"]
+__all__ = [
+    "GYM_IDS",
+    "SECTION_FIELDS",
+    "EnvConfig",
+    "UltrasoundScanEnv",
+    "UltrasoundScanGymEnv",
+    "continue_episodes",
+    "episodes_state",
+    "make_env",
+]

@@ -60,3 +60,20 @@ def make_env(
     if scorer is None:
         return UltrasoundScanEnv(config)
     return TransformedEnv(UltrasoundScanEnv(config), QualityTransform(scorer, reward_source, terminate_quality))
+
+
+def episodes_state(env) -> dict:
+    """The episodes under way in a :func:`make_env` env (cells, generator, the quality network's last scores), for
+    a checkpoint: :func:`continue_episodes` makes a new env of the same config go on with them."""
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    scores = env.transform.scores_state() if isinstance(env, TransformedEnv) else None
+    return {"episodes": base.episodes_state(), "scores": scores}
+
+
+def continue_episodes(env, state: dict) -> None:
+    """Make ``env`` (a :func:`make_env` env of the config ``state`` was taken under) go on with the episodes of
+    :func:`episodes_state` at its next reset, with the same observations, bit for bit."""
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    if isinstance(env, TransformedEnv):
+        env.transform.load_scores_state(state["scores"])
+    base.continue_episodes(state["episodes"])

@@ -106,6 +106,7 @@ class UltrasoundScanEnv(EnvBase):
         self.episodes = ScanningEpisodes(self.config)
         self.phantom = self.episodes.phantom
         self.task = self.episodes.task
+        self._resume_state: dict | None = None  # episodes the next full reset goes on with (continue_episodes)
         self._make_specs()
 
     def _make_specs(self) -> None:
@@ -154,7 +155,10 @@ class UltrasoundScanEnv(EnvBase):
         rows = None
         if tensordict is not None and "_reset" in tensordict.keys():
             rows = np.flatnonzero(tensordict.get("_reset").reshape(-1).cpu().numpy())
-        values = self.episodes.reset(rows)
+        if self._resume_state is not None and (rows is None or len(rows) == self.config.batch_size):
+            values, self._resume_state = self.episodes.resume(self._resume_state), None
+        else:
+            values = self.episodes.reset(rows)
         flag = np.zeros(self.config.batch_size, bool)
         return self._to_tensordict({**values, "done": flag, "terminated": flag, "truncated": flag})
 
@@ -177,6 +181,20 @@ class UltrasoundScanEnv(EnvBase):
         """Restore :meth:`rng_state`."""
         self.episodes.rng.bit_generator.state = state
 
+    def episodes_state(self) -> dict:
+        """The episodes under way in every cell, with the generator (``ScanningEpisodes.state_dict``), its arrays
+        as tensors (a checkpoint is read with ``weights_only=True``, which loads no NumPy object)."""
+        return _as_tensors(self.episodes.state_dict())
+
+    def continue_episodes(self, state: dict) -> None:
+        """Make the next reset of all cells go on with the episodes of an :meth:`episodes_state` instead of
+        starting new ones: a resumed run's collector, whose first act is a reset, then continues mid-episode."""
+        if len(state["cells"]) != self.config.batch_size:
+            raise ValueError(
+                f"the saved episodes have {len(state['cells'])} cells, this env has {self.config.batch_size}"
+            )
+        self._resume_state = _as_arrays(state)
+
     def snapshot(self, row: int = 0) -> dict:
         """Everything of cell ``row`` (physics, controller, target, step count) for :meth:`restore`."""
         return self.episodes.cell_state(row)
@@ -188,3 +206,21 @@ class UltrasoundScanEnv(EnvBase):
     def physics(self, row: int = 0):
         """The MuJoCo physics of cell ``row`` (``ScannerPhysics``: model, data, named accessors), e.g. to render it."""
         return self.episodes.scanner.cells[row]
+
+
+def _as_tensors(value):
+    """``value`` with every NumPy array in its dicts and lists as a tensor (of the same dtype)."""
+    if isinstance(value, dict):
+        return {key: _as_tensors(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_tensors(item) for item in value]
+    return torch.from_numpy(value.copy()) if isinstance(value, np.ndarray) else value
+
+
+def _as_arrays(value):
+    """The inverse of :func:`_as_tensors`."""
+    if isinstance(value, dict):
+        return {key: _as_arrays(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_arrays(item) for item in value]
+    return value.numpy().copy() if isinstance(value, torch.Tensor) else value

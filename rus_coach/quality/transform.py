@@ -80,6 +80,20 @@ class QualityTransform(Transform):
         )
         return out
 
+    def scores_state(self) -> dict | None:
+        """The last batch scored and its output (what a partial reset reuses), for a checkpoint."""
+        if self._last_scored is None:
+            return None
+        inputs, out = self._last_scored
+        return {"inputs": list(inputs), "observation": out.observation, "quality": out.quality}
+
+    def load_scores_state(self, state: dict | None) -> None:
+        """Restore :meth:`scores_state`: a resumed env's first observation reuses the scores it had, bit for bit
+        (the network on another batch of cells may round differently)."""
+        self._last_scored = (
+            None if state is None else (tuple(state["inputs"]), StateOutput(state["observation"], state["quality"]))
+        )
+
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset, reuse_unchanged=True)
 

@@ -47,6 +47,12 @@ class ScanningEpisodes:
         observed = self.observe(reuse_unchanged=len(rows) < self.config.batch_size)
         return self._flag_repairs(observed, np.zeros(self.config.batch_size, bool))
 
+    def resume(self, state: dict) -> dict:
+        """Go on with the episodes of a :meth:`state_dict` instead of starting new ones; returns their observation
+        as :meth:`reset` returns one (what a resumed run's collector starts from)."""
+        self.load_state_dict(state)
+        return self._flag_repairs(self.observe(reuse_unchanged=True), np.zeros(self.config.batch_size, bool))
+
     @property
     def repairs_actions(self) -> bool:
         """Whether non-finite action components are zeroed (and each step reports ``action_repaired``)."""
@@ -132,3 +138,26 @@ class ScanningEpisodes:
         self.scanner.set_state(row, state)
         self.targets[row] = state["target"]
         self.steps[row] = state["steps"]
+
+    def state_dict(self) -> dict:
+        """Every cell's snapshot, the random generator and the last observation's images and ratings: all a
+        checkpoint needs to go on with the episodes under way (:meth:`load_state_dict`)."""
+        last = self._last_imaged
+        return {
+            "cells": [self.cell_state(row) for row in range(self.config.batch_size)],
+            "rng": self.rng.bit_generator.state,
+            "last_imaged": None if last is None else {"view": last[0], "images": last[1], "quality": last[2]},
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Put the episodes back into a :meth:`state_dict`; the next :meth:`observe` with ``reuse_unchanged``
+        gives the observation they had (the images and ratings of cells measured as then are not recomputed)."""
+        if len(state["cells"]) != self.config.batch_size:
+            raise ValueError(
+                f"the saved episodes have {len(state['cells'])} cells, this env has {self.config.batch_size}"
+            )
+        for row, cell in enumerate(state["cells"]):
+            self.restore_cell(row, cell)
+        self.rng.bit_generator.state = state["rng"]
+        last = state["last_imaged"]
+        self._last_imaged = None if last is None else (last["view"], last["images"], last["quality"])

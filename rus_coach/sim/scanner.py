@@ -109,10 +109,17 @@ class BatchedScanner:
         )
 
     def get_state(self, row: int) -> dict:
-        """Snapshot of one cell (physics and controller) for :meth:`set_state`."""
-        return {"physics": self.cells[row].get_state(), "controller": self.controller.state(row)}
+        """Snapshot of one cell (physics, controller, and the peak force and violation of its last step) for
+        :meth:`set_state`."""
+        return {
+            "physics": self.cells[row].get_state(),
+            "controller": self.controller.state(row),
+            "peak_force": float(self._peak[row]),
+            "safety_violation": bool(self._violation[row]),
+        }
 
     def set_state(self, row: int, state: dict) -> None:
         """Restore one cell from :meth:`get_state` (e.g. to replay a corrected trajectory)."""
         self.cells[row].set_state(state["physics"])
         self.controller.set_state(row, state["controller"])
+        self._peak[row], self._violation[row] = state["peak_force"], state["safety_violation"]
