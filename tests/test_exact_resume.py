@@ -6,6 +6,7 @@ after another (``tests/kill_points.py``: the process ends as a kill would end it
 readings (``fps``, the ``*_s`` timings, wall times and phase shares) may differ.
 """
 
+import asyncio
 import csv
 import json
 import math
@@ -13,9 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
-from conftest import COACHED_RUN, ROOT, TINY
+from conftest import COACHED, COACHED_RUN, ROOT, TINY
 
 KILLER = Path(__file__).with_name("kill_points.py")
 KILLED = 86  # kill_points.KILLED
@@ -89,3 +89,65 @@ def test_a_coached_run_killed_at_every_point_resumes_to_the_uninterrupted_runs_r
     for name in expected:
         assert got[name] == expected[name], name
     assert not list(run.glob("*.tmp"))
+
+
+def _console_run(args: list[str]) -> tuple[subprocess.Popen, type]:
+    """``python -m rus_coach.train`` with ``args`` until its first session waits: the process and its console."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "rus_coach.train", *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    for line in process.stdout:  # the run prints the console's URL when a session waits
+        if "open http://" in line:
+            url = line.split("open ", 1)[1].strip()
+            port, token = url.split(":")[2].split("/")[0], url.split("token=")[1]
+            return process, type("Server", (), {"port": port, "token": token})
+    process.kill()
+    raise AssertionError(process.stderr.read()[-3000:])
+
+
+def _first_rollout(console) -> dict:
+    """What a person at the console sees first: the first rollout it is shown (they do not answer)."""
+    import aiohttp
+
+    async def watch():
+        async with aiohttp.ClientSession() as session:
+            async with session.ws_connect(f"http://127.0.0.1:{console.port}/ws?token={console.token}") as socket:
+                while True:
+                    message = await socket.receive_json(timeout=120)
+                    if message.get("type") == "rollout":
+                        return message
+
+    return asyncio.run(watch())
+
+
+def test_a_run_killed_mid_session_with_a_person_at_the_console_resumes_to_the_same_session(tmp_path):
+    from test_coaching_console import _person
+
+    run = tmp_path / "human"
+    process, console = _console_run(
+        [*TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=120", "logger.video=false", f"hydra.run.dir={run}"]
+    )
+    try:
+        before = _first_rollout(console)  # the person sees the session's rollout; killed while it waits for them
+    finally:
+        process.kill()
+    process.wait(timeout=60)
+    assert not (run / "corrections.jsonl").exists()
+    process, console = _console_run([f"resume={run}", f"hydra.run.dir={tmp_path / 'call'}"])
+    try:
+        after = []
+        person = _person(
+            console,
+            [{"type": "correct", "t_c": 25, "a_c": [0.01, 0, 0, 0, 0, 0]}, {"type": "done"}, {"type": "skip"}],
+            after,
+        )
+        person.join(timeout=300)
+        assert process.wait(timeout=300) == 0, process.stderr.read()[-3000:]
+    finally:
+        process.kill()
+    assert after[0] == before  # the same session: step, trajectory, ratings and frames as first shown
+    assert [json.loads(line)["training_step"] for line in (run / "corrections.jsonl").read_text().splitlines()] == [48]
