@@ -20,13 +20,13 @@ from conftest import COACHED, COACHED_RUN, ROOT, TINY
 KILLER = Path(__file__).with_name("kill_points.py")
 KILLED = 86  # kill_points.KILLED
 CHAIN = [  # the points, in the run's own order; TINY: checkpoints at 32, 64, 96, sessions at 48 and 96
-    ("after the session at step 48 wrote its corrections, before the checkpoint at 64", "rus_coach.run:Run.store@7"),
     (
-        "mid-collection, in the collector's rollout after step 40",
-        "rus_coach.envs.ultrasound_env:UltrasoundScanEnv._step@5",
+        "mid-collection, in the collector's rollout after the checkpoint at 32",
+        "rus_coach.envs.ultrasound_env:UltrasoundScanEnv._step@9",
     ),
-    ("mid-session, before the expert's refit", "rus_coach.coaching.program:fit_expert_policy@1"),
-    ("mid-checkpoint, the new checkpoint written but not yet in place", "torch:save@1+"),
+    ("mid-session, the session at 48 before the expert's refit", "rus_coach.coaching.program:fit_expert_policy@1"),
+    # the session at 48 has written its corrections: the resume from 32 must cut them back, and hold it again
+    ("mid-checkpoint, the checkpoint at 64 written but not yet in place", "torch:save@1+"),
     ("mid-evaluation, P0 evaluated, P1 not", "rus_coach.train:evaluation@2"),
     ("before status.json, the report written", "rus_coach.report:write_report@1+"),
 ]
@@ -76,6 +76,8 @@ def test_a_coached_run_killed_at_every_point_resumes_to_the_uninterrupted_runs_r
             [sys.executable, str(KILLER), spec, *args], cwd=ROOT, capture_output=True, text=True, timeout=600
         )
         assert result.returncode == KILLED, f"{point}: {result.stderr[-3000:]}"
+        if "mid-checkpoint" in point:  # what this kill left for the next resume to cut back
+            assert (run / "checkpoint.pt.tmp").is_file() and (run / "corrections.jsonl").read_text()
     result = subprocess.run(
         [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'call'}"],
         cwd=ROOT,
