@@ -153,3 +153,33 @@ def test_a_run_killed_mid_session_with_a_person_at_the_console_resumes_to_the_sa
         process.kill()
     assert after[0] == before  # the same session: step, trajectory, ratings and frames as first shown
     assert [json.loads(line)["training_step"] for line in (run / "corrections.jsonl").read_text().splitlines()] == [48]
+
+
+def _act(td, generator):
+    import torch
+
+    return td.set("action", 2 * torch.rand(td.batch_size + (6,), generator=generator) - 1)
+
+
+def test_an_env_continued_from_its_saved_episodes_observes_and_steps_as_the_original(tmp_path):
+    import torch
+
+    from rus_coach.envs import continue_episodes, episodes_state, make_env
+    from rus_coach.storage.checkpoint import load_checkpoint, save_checkpoint
+
+    original = make_env("p0", batch_size=3, seed=4, max_episode_steps=3)  # episodes end and restart on the way
+    generator = torch.Generator().manual_seed(0)
+    td = original.reset()
+    for _ in range(4):
+        _, td = original.step_and_maybe_reset(_act(td, generator))
+    save_checkpoint(tmp_path, {"config": {}, "actor": {}, "loss": {}, "episodes": episodes_state(original)})
+    continued = make_env("p0", batch_size=3, seed=99, max_episode_steps=3)  # another seed: the saved state rules
+    continue_episodes(continued, load_checkpoint(tmp_path)["episodes"])  # read back with weights_only=True
+    resumed = continued.reset()
+    assert set(resumed.keys(True)) == set(td.exclude("action").keys(True))
+    assert (resumed == td.exclude("action")).all()
+    ours, theirs = torch.Generator().manual_seed(1), torch.Generator().manual_seed(1)
+    for _ in range(5):
+        expected, td = original.step_and_maybe_reset(_act(td, ours))
+        got, resumed = continued.step_and_maybe_reset(_act(resumed, theirs))
+        assert (got == expected).all()
