@@ -11,7 +11,10 @@ it does not (Haarnoja et al. 2018; TorchRL's sota-implementations/sac).
 from __future__ import annotations
 
 import ast
+import dataclasses
+import difflib
 import importlib.util
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,14 +26,23 @@ from rus_coach.coaching.config import CoachingConfig
 from rus_coach.sim.ground_truth import Q_MAX
 from rus_coach.sim.phantoms import PHANTOMS
 from rus_coach.quality import REWARD_SOURCES, STATES
-from rus_coach.cli.validation import ConfigError, boolean, positive_int, require
+from rus_coach.cli.validation import ConfigError, boolean, positive_int, require, seed
+from rus_coach.coaching.replay_coach import check_schedule, logged_run_config, session_steps
 
 
 GRAD_CLIPS = ("joint", "per_optimizer")
 """How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
 EVAL_SEED = 2024
 """Seed of the evaluation's initial poses while developing (final comparisons pre-register their own)."""
-__all__ = ["EVAL_SEED", "ConfigError", "TrainConfig", "register_configs", "run_warnings", "saved_config"]
+__all__ = [
+    "EVAL_SEED",
+    "ConfigError",
+    "TrainConfig",
+    "register_configs",
+    "run_warnings",
+    "saved_config",
+    "train_config",
+]
 
 
 @dataclass
@@ -201,7 +213,9 @@ class OptimSection:
     lr: float = 3e-4
     """Adam learning rate of actor, critics and temperature (standard SAC)."""
     utd_ratio: float = 1.0
-    """Gradient updates per collected env step (update-to-data ratio)."""
+    """Gradient updates per collected env step (update-to-data ratio): each collection of
+    collector.frames_per_batch steps gets round(utd_ratio x frames_per_batch) updates, so at least
+    1/frames_per_batch (smaller values are refused; one that rounds is said before the run starts)."""
     target_update_polyak: float = 0.995
     """Polyak factor of the target Q networks (tau = 0.005, standard SAC)."""
     max_grad_norm: float = 10.0
@@ -280,7 +294,7 @@ class TrainConfig:
     total_steps: int = 200_000
     """Env steps to train for (paper: 200k)."""
     seed: int = 0
-    """Seed of everything: env starts, network init, exploration, replay sampling."""
+    """Seed of everything: env starts, network init, exploration, replay sampling (0..2**32 - 1)."""
     resume: str | None = None
     """Run directory of a killed run to continue (its config is reused), or 'auto': continue
     this run's own directory if it holds a checkpoint, skip it if it finished (sweeps rerun safely)."""
@@ -288,12 +302,12 @@ class TrainConfig:
     """Let ``resume`` (auto or a run folder) continue a run last trained under another git commit (refused
     otherwise; never refused where either commit is unknown; uncommitted changes are warned of, not refused)."""
     device: str = "cpu"
-    """Torch device of the networks."""
+    """Torch device of the networks: one this torch has (cpu, cuda, cuda:N, mps), checked before any work."""
     num_threads: int | None = None
     """CPU threads of torch and numba for this run (None: the cores the machine's load leaves free, see
     rus_coach/runtime/threads.py; 1 for parallel sweep jobs)."""
     eval_seed: int = EVAL_SEED
-    """Seed of the evaluation's initial poses: the same for every policy."""
+    """Seed of the evaluation's initial poses: the same for every policy (0..2**32 - 1)."""
     env: EnvSection = field(default_factory=EnvSection)
     agent: AgentSection = field(default_factory=AgentSection)
     collector: CollectorSection = field(default_factory=CollectorSection)
@@ -306,7 +320,8 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         positive_int("total_steps", self.total_steps)
-        require(isinstance(self.seed, int) and not isinstance(self.seed, bool), "seed", self.seed, "an integer")
+        seed("seed", self.seed)
+        seed("eval_seed", self.eval_seed)
         boolean("resume_other_commit", self.resume_other_commit)
         if self.num_threads is not None:
             positive_int("num_threads", self.num_threads)
@@ -324,6 +339,24 @@ class TrainConfig:
             self.total_steps,
             f">= collector.frames_per_batch={self.collector.frames_per_batch}",
         )
+        batch = self.collector.frames_per_batch
+        require(
+            self.optim.utd_ratio * batch >= 1 - 1e-9,  # Run.updates_per: round(utd_ratio x frames) per collection
+            "optim.utd_ratio",
+            self.optim.utd_ratio,
+            f">= 1/collector.frames_per_batch = {1 / batch:g}: at least one update per collection of {batch} "
+            "env steps (each gets round(utd_ratio x frames_per_batch) updates)",
+        )
+        if self.coaching.coach.kind == "replay":  # the logged sessions must be sessions of this run
+            check_schedule(
+                self.coaching.coach.path,
+                session_steps(self.coaching.every, batch, self.total_steps),
+                schedule=f"coaching.every={self.coaching.every}, collector.frames_per_batch={batch}, "
+                f"total_steps={self.total_steps}",
+                seed=self.seed,
+                max_corrections=self.coaching.coach.max_corrections,
+                trajectory_steps=self.env.max_episode_steps,
+            )
 
 
 def run_warnings(cfg: TrainConfig) -> list[str]:
@@ -346,7 +379,54 @@ def run_warnings(cfg: TrainConfig) -> list[str]:
             f"total_steps={cfg.total_steps} is not a whole number of collections of "
             f"collector.frames_per_batch={batch}: the run collects {collected} env steps"
         )
+    updates = round(cfg.optim.utd_ratio * batch)
+    if abs(updates / batch - cfg.optim.utd_ratio) > 1e-9 * cfg.optim.utd_ratio:
+        found.append(
+            f"optim.utd_ratio={cfg.optim.utd_ratio} makes round({cfg.optim.utd_ratio} x collector.frames_per_batch="
+            f"{batch}) = {updates} updates per collection: an update-to-data ratio of {updates / batch:g}"
+        )
+    update = cfg.coaching.update
+    if cfg.coaching.every and update.mode == "sac" and update.steps == 0:
+        found.append(
+            "coaching.update.steps=0 under coaching.update.mode=sac: no coaching gradient step, so R^c and the KL "
+            "of eq. (7) reach no update (coaching acts through eq. (6)'s reward weights only; "
+            "coaching.update.mode=mixed puts R^c rows into the SAC batches)"
+        )
+    coach = cfg.coaching.coach
+    if cfg.coaching.every and coach.kind == "replay" and logged_run_config(coach.path) is None:
+        found.append(
+            f"coaching.coach.path={coach.path!r} is not a run folder's corrections.jsonl beside its config.yaml: "
+            "the seed it was logged under cannot be checked (a replay under another seed parts from it)"
+        )
     return found
+
+
+def unknown_keys(node, cls: type | None = None, prefix: str = "") -> None:
+    """Refuse a key that is not a field of its structured section (``+agent.hiddn_sizes=[3]``: Hydra adds it,
+    and ``OmegaConf.to_object`` would set it as an attribute nothing reads). ``node``: the composed config (a
+    ``DictConfig``); the free-form sections (``agent.actor``, ``agent.critic``) take any key."""
+    from omegaconf import DictConfig
+
+    cls = cls or TrainConfig
+    fields, hints = [f.name for f in dataclasses.fields(cls)], typing.get_type_hints(cls)
+    for key in node.keys():
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), fields, n=1)
+            raise ConfigError(
+                f"{prefix}{key}={OmegaConf.to_container(node, resolve=False)[key]!r} is not allowed: "
+                f"{prefix[:-1] or 'the training config'} has no key {key!r}"
+                + (f" (did you mean {prefix}{close[0]}?)" if close else "")
+                + f"; its keys: {', '.join(fields)}"
+            )
+        if dataclasses.is_dataclass(hints[key]) and isinstance(node._get_node(key), DictConfig):
+            unknown_keys(node[key], hints[key], f"{prefix}{key}.")
+
+
+def train_config(raw) -> TrainConfig:
+    """The validated :class:`TrainConfig` of a composed config (Hydra's ``raw``): unknown keys refused, then
+    every section's own checks (``OmegaConf.to_object`` runs their ``__post_init__``)."""
+    unknown_keys(raw)
+    return OmegaConf.to_object(raw)
 
 
 PILOT_RECORDS_TAG = "pilot-50k-records"

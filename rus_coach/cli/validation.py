@@ -36,3 +36,55 @@ def positive_number(key: str, value) -> None:
 def boolean(key: str, value) -> None:
     """``value`` must be true or false."""
     require(isinstance(value, bool), key, value, "true or false")
+
+
+SEED_MAX = 2**32 - 1
+"""The largest seed: NumPy's legacy seeding (``np.random.seed``, which a run calls) takes 0..2**32 - 1."""
+
+
+def seed(key: str, value) -> None:
+    """``value`` must be a seed: an integer in 0..:data:`SEED_MAX`."""
+    require(
+        isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX,
+        key,
+        value,
+        f"an integer in 0..{SEED_MAX} (2**32 - 1)",
+    )
+
+
+def torch_devices() -> list[str]:
+    """The devices this torch can run on (``cpu``, then ``cuda``/``cuda:N`` and ``mps`` where present). Imports
+    torch: call it where a device is checked, not where a config is read."""
+    import torch
+
+    found = ["cpu"]
+    if torch.cuda.is_available():
+        found += ["cuda"] + [f"cuda:{index}" for index in range(torch.cuda.device_count())]
+    mps = getattr(torch.backends, "mps", None)
+    if mps is not None and mps.is_available():
+        found.append("mps")
+    return found
+
+
+def torch_device(key: str, value) -> None:
+    """``value`` must name a device this torch has (:func:`torch_devices`). ``cpu`` is taken without importing
+    torch; any other name imports it."""
+    if value in ("cpu", "cpu:0"):
+        return
+    require(isinstance(value, str) and bool(value), key, value, "a torch device name, e.g. cpu")
+    available = torch_devices()
+    import torch
+
+    try:
+        device = torch.device(value)
+    except (RuntimeError, TypeError, ValueError):
+        device = None
+    if device is not None and device.type == "cuda":
+        ok = torch.cuda.is_available() and (device.index or 0) < torch.cuda.device_count()
+    elif device is not None and device.type in ("cpu", "mps"):
+        ok = device.type in available and not device.index
+    else:
+        ok = False
+    if not ok:
+        build = f"torch {torch.__version__}" + ("" if torch.backends.cuda.is_built() else ", built without CUDA")
+        require(False, key, value, f"a device this torch has: {', '.join(available)} ({build})")

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rus_coach.cli.validation import boolean, positive_int, positive_number, require
+from rus_coach.cli.validation import boolean, positive_int, positive_number, require, seed
 from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.replay_coach import read_corrections
 from rus_coach.sim.ground_truth import Q_MAX
@@ -41,7 +41,9 @@ class CoachSection:
     """Who coaches: ``synthetic`` (the scripted sonographer below), ``human`` (a person at the coaching console,
     ``coach=human``) or ``replay`` (the corrections of ``path``, ``coach=replay``)."""
     path: str | None = None
-    """With ``kind=replay``: the corrections.jsonl of the run to replay."""
+    """With ``kind=replay``: the corrections.jsonl of the run to replay; each of its sessions must fall on one of this
+    run's (from coaching.every, collector.frames_per_batch and total_steps) and, where the file lies in its run's
+    folder, beside its config.yaml, that run's seed must be this run's: both checked before any work."""
     host: str = "127.0.0.1"
     """With ``kind=human``: the interface the console listens on (127.0.0.1: this machine only)."""
     port: int = 0
@@ -138,7 +140,7 @@ class ExpertSection:
     """Trials of the short evaluation of the expert after each session (its HQIs per trial go to coaching.csv;
     0: none); the full protocol runs for it at the end of the run beside the actor."""
     eval_seed: int = 515
-    """Seed of the initial poses of that short evaluation (its own: not the runs' eval seeds)."""
+    """Seed of the initial poses of that short evaluation (its own: not the runs' eval seeds; 0..2**32 - 1)."""
     cache: bool = True
     """pi_hat's pre-tanh (loc, scale) kept per row of R^c from one fit to the next (both change only in sessions):
     the coaching steps' KL reads it instead of evaluating pi_hat on each batch (the same values to float rounding)."""
@@ -147,12 +149,7 @@ class ExpertSection:
         positive_int("coaching.expert.fit_steps", self.fit_steps)
         positive_int("coaching.expert.eval_trials", self.eval_trials, minimum=0)
         boolean("coaching.expert.cache", self.cache)
-        require(
-            isinstance(self.eval_seed, int) and not isinstance(self.eval_seed, bool),
-            "coaching.expert.eval_seed",
-            self.eval_seed,
-            "an integer",
-        )
+        seed("coaching.expert.eval_seed", self.eval_seed)
         require(
             isinstance(self.action_edge, (int, float)) and 0 < self.action_edge < 1,
             "coaching.expert.action_edge",
@@ -173,7 +170,8 @@ class CoachUpdateSection:
     kl_coef: float = 1.0
     """Weight lambda of the KL towards the approximate expert policy (eq. 7)."""
     steps: int = 2
-    """Coaching gradient steps per collection under 'sac', once R^c holds data."""
+    """Coaching gradient steps per collection under 'sac', once R^c holds data (0: none, an ablation in which coach
+    data reach training through eq. (6)'s reward weights only; said before the run starts)."""
     batch_size: int = 128
     """Transitions per coaching gradient step under 'sac'."""
     rows: int = 16

@@ -91,6 +91,80 @@ def check_source(path: str | Path, run_dir: Path) -> None:
         )
 
 
+def session_steps(every: int, frames_per_batch: int, total_steps: int) -> list[int]:
+    """The env steps at which a run has its coaching sessions: after each collection of ``frames_per_batch`` steps
+    that reaches the next due step (``CoachingProgram.due``: a multiple of ``every`` counted from the last session),
+    up to the ``total_steps`` the collector rounds up to whole collections; none for ``every`` 0."""
+    if every <= 0:
+        return []
+    found, due = [], every
+    for steps in range(frames_per_batch, -(-total_steps // frames_per_batch) * frames_per_batch + 1, frames_per_batch):
+        if steps >= due:
+            found.append(steps)
+            due += every
+    return found
+
+
+def logged_run_config(path: str | Path) -> dict | None:
+    """The config of the run that logged ``path``: its folder's ``config.yaml``, where ``path`` is a run folder's
+    own ``corrections.jsonl`` (None otherwise: a file copied elsewhere, or no config beside it)."""
+    path = Path(path)
+    config = path.parent / "config.yaml"
+    if path.name != "corrections.jsonl" or not config.is_file():
+        return None
+    from omegaconf import OmegaConf
+
+    loaded = OmegaConf.to_container(OmegaConf.load(config))
+    return loaded if isinstance(loaded, dict) else None
+
+
+def check_schedule(
+    path: str | Path,
+    steps: list[int],
+    *,
+    schedule: str,
+    seed: int,
+    max_corrections: int,
+    trajectory_steps: int,
+) -> None:
+    """Refuse, before any work, a corrections file a run cannot replay to its end: a logged session at a step that
+    is not one of the run's session ``steps`` (another schedule, described by ``schedule``), sessions out of order,
+    more corrections in a session than ``max_corrections``, a t_c outside the sessions' ``trajectory_steps``, or
+    a file its run logged under another ``seed`` (read from the run folder's config.yaml where the file is
+    one's own corrections.jsonl)."""
+    where = f"coaching.coach.path={str(path)!r}"
+    corrections = read_corrections(Path(path))
+    logged = list(dict.fromkeys(c["training_step"] for c in corrections))
+    if logged != sorted(logged) or len(logged) != len({*logged}):
+        raise ReplayError(f"{where}: its sessions are not in training order (steps {', '.join(map(str, logged))})")
+    missing = [step for step in logged if step not in set(steps)]
+    if missing:
+        shown = ", ".join(map(str, steps[:6])) + (", ..." if len(steps) > 6 else "") if steps else "none"
+        raise ReplayError(
+            f"{where} holds a session at step {missing[0]}, which this run ({schedule}) has no session at "
+            f"(its sessions: {shown}): replay it under the schedule it was logged with"
+        )
+    for step in logged:
+        count = sum(c["training_step"] == step for c in corrections)
+        if count > max_corrections:
+            raise ReplayError(
+                f"{where}: its session at step {step} has {count} corrections, more than "
+                f"coaching.coach.max_corrections={max_corrections} lets a session give"
+            )
+    late = next((c for c in corrections if c["t_c"] >= trajectory_steps), None)
+    if late is not None:
+        raise ReplayError(
+            f"{where}: t_c={late['t_c']} at step {late['training_step']} lies outside this run's "
+            f"{trajectory_steps}-step sessions (env.max_episode_steps={trajectory_steps})"
+        )
+    config = logged_run_config(path)
+    if config is not None and config.get("seed") != seed:
+        raise ReplayError(
+            f"{where} was logged by a run of seed={config.get('seed')} ({Path(path).parent / 'config.yaml'}), "
+            f"this run has seed={seed}: a replay is its run only under the same seed (seed={config.get('seed')})"
+        )
+
+
 def _int(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
