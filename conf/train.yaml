@@ -11,6 +11,7 @@ defaults:
   - logger: default
   - coaching: paper
   - coach: synthetic      # who coaches: conf/coach/ (coach=replay coaching.coach.path=RUN/corrections.jsonl)
+  - override hydra/job_logging: train_log   # train.log opened at its first line, not before the checks
   - _self_
 
 total_steps: 200000   # paper: 200k env steps
@@ -24,3 +25,11 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  # Nothing is written before the config is accepted: Hydra's .hydra/ copy of the command is written by
+  # rus_coach.train once it is (hydra.output_subdir=null on the command line: none; another name: Hydra's, early),
+  # and RunFolders notes what of the run folder exists, so that a refused start removes what Hydra made
+  # (rus_coach/cli/run_folder.py).
+  output_subdir: null
+  callbacks:
+    run_folders:
+      _target_: rus_coach.cli.run_folder.RunFolders

@@ -30,16 +30,17 @@ from typing import TYPE_CHECKING
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import OmegaConf
 from tqdm import tqdm
 
 # The config is checked before torch is imported: the modules that train, evaluate and checkpoint (torch,
 # TorchRL, MuJoCo) are imported by the functions that use them, so a bad value is refused in about a second.
 from rus_coach.analysis import records
 from rus_coach.analysis.paths import portable
+from rus_coach.cli import run_folder
 from rus_coach.cli.help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
+from rus_coach.cli.validation import torch_device
 from rus_coach.coaching.replay_coach import check_source
-from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config
+from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config, train_config
 from rus_coach.run_logger import log_to_file, write_config, write_json
 from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
 from rus_coach.runtime.threads import use_threads
@@ -73,10 +74,13 @@ def next_multiple(steps: int, every: int) -> int:
 
 
 def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> None:
-    """The run folder before any work: its log file, its resolved config with the commits it ran under, and a
-    warning for each setting under which the run would do less than it seems to promise."""
+    """The run folder before any work: its log file, the partial writes a kill left (when ``resuming``), its
+    resolved config with the commits it ran under, and a warning for each setting under which the run would do
+    less than it seems to promise."""
     run_dir.mkdir(parents=True, exist_ok=True)
     log_to_file(run_dir)  # train.log: the run's own log lines, also when resumed from another folder
+    if resuming:
+        remove_stale_writes(run_dir)
     write_config(run_dir, cfg, code=run_code(run_dir, resuming))
     for message in run_warnings(cfg):
         log.warning(message)
@@ -313,7 +317,7 @@ def settings_changed(requested: TrainConfig, saved: TrainConfig) -> list[str]:
 
 def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     """Validated config, run directory and, when resuming, the checkpoint to continue from."""
-    cfg = OmegaConf.to_object(raw)
+    cfg = train_config(raw)
     from rus_coach.storage.checkpoint import load_checkpoint
 
     if cfg.resume is None:
@@ -326,7 +330,7 @@ def resolve_run(raw) -> tuple[TrainConfig, Path, dict | None]:
     else:
         run_dir = Path(cfg.resume)
         if run_finished(run_dir):
-            raise SystemExit(f"run {run_dir} already finished (its status.json exists); nothing to resume")
+            raise ValueError(f"run {run_dir} already finished (its status.json exists); nothing to resume")
         if not (run_dir / "checkpoint.pt").is_file() and (run_dir / records.CONFIG).is_file():
             # killed before its first checkpoint: start it again, as it was configured
             return saved_config({"config": records.config(run_dir) | {"resume": None}}), run_dir, None
@@ -360,19 +364,42 @@ def refuse_other_commit(run_dir: Path, how: str) -> None:
         )
 
 
+STALE = "*.tmp"
+"""A record being written (``checkpoint.pt.tmp``, ``status.json.tmp``, ...): one found when a run is resumed was
+left by a kill mid-write."""
+
+
+def remove_stale_writes(run_dir: Path) -> None:
+    """Remove the partial writes (:data:`STALE`) a killed run left in its folder; said in the log."""
+    for path in sorted(run_dir.glob(STALE)):
+        if path.is_file():
+            path.unlink()
+            log.info("removed %s, left by a kill while it was being written", path.name)
+
+
 @hydra.main(version_base=None, config_path="../conf", config_name="train")
 def main(raw) -> None:
+    """One start: every value checked before anything is written (a refused start leaves the folders as they
+    were: ``rus_coach.cli.run_folder``), then the run trained, continued or skipped."""
+    hydra_cfg = HydraConfig.get()
+    output_dir = Path(hydra_cfg.runtime.output_dir)
     try:
         cfg, run_dir, payload = resolve_run(raw)
+        torch_device("device", cfg.device)
         if cfg.coaching.coach.kind == "replay":
             check_source(cfg.coaching.coach.path, run_dir)
-    except (ValueError, FileNotFoundError) as error:  # bad values: one message, nothing written
+    except BaseException as error:  # bad values (OmegaConf wraps the ValueError): one message, nothing written
+        run_folder.abandon(output_dir, hydra_cfg)
+        if isinstance(error, (KeyboardInterrupt, SystemExit)):
+            raise
         raise SystemExit(f"invalid training config: {error}") from None
-    except Exception as error:  # OmegaConf validation errors wrap the ValueError
-        raise SystemExit(f"invalid training config: {error}") from None
+    if run_dir.resolve() != output_dir.resolve():  # resume=RUN_DIR runs in RUN_DIR: Hydra's folder is not used
+        run_folder.abandon(output_dir, hydra_cfg)
     if raw.resume == "auto" and run_finished(run_dir):
         log.info("run %s already finished; skipped", portable(str(run_dir)))
         return
+    if raw.resume in (None, "auto"):  # the command that started (or continued) this folder, as Hydra writes it
+        run_folder.write_hydra_record(raw, hydra_cfg, run_dir)
     train(cfg, run_dir, payload)
 
 

@@ -126,8 +126,8 @@ def config_groups(
 
     chosen = {}
     for entry in OmegaConf.to_container(OmegaConf.load(conf_dir / primary)).get("defaults", []):
-        if isinstance(entry, dict):
-            chosen.update({str(group): str(option) for group, option in entry.items()})
+        if isinstance(entry, dict):  # "override hydra/job_logging: X" chooses the default of a Hydra group
+            chosen.update({str(group).removeprefix("override "): str(option) for group, option in entry.items()})
     groups = []
     for folder in sorted({path.parent for path in conf_dir.rglob("*.yaml")} - {conf_dir}):
         group = folder.relative_to(conf_dir).as_posix()

@@ -1,0 +1,21 @@
+# Hydra's default job logging (console and RUN_DIR/train.log), with the file opened at its first line
+# (delay): a start refused before any work leaves no empty train.log (rus_coach/cli/run_folder.py).
+version: 1
+formatters:
+  simple:
+    format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+handlers:
+  console:
+    class: logging.StreamHandler
+    formatter: simple
+    stream: ext://sys.stdout
+  file:
+    class: logging.FileHandler
+    formatter: simple
+    filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+    delay: true
+root:
+  level: INFO
+  handlers: [console, file]
+
+disable_existing_loggers: false
