@@ -14,6 +14,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import os
 import sys
 import textwrap
 import typing
@@ -167,8 +168,21 @@ def help_requested(argv: list[str] | None = None) -> bool:
     return any(arg in HELP_FLAGS for arg in (sys.argv[1:] if argv is None else argv))
 
 
+def print_to_closed_pipe(text: str) -> None:
+    """Print ``text`` to stdout; a reader that has gone (``--help | head -1``) ends the writing quietly instead of
+    a ``BrokenPipeError`` traceback (and stdout goes to /dev/null, so that the exit's flush does not fail again)."""
+    try:
+        print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
 def exit_with_help(build, argv: list[str] | None = None) -> None:
-    """Print ``build()`` and exit 0 if the command line asks for help; otherwise return."""
+    """Print ``build()`` and exit 0 if the command line asks for help (a reader that stops early, as ``head``
+    does, is no error: :func:`print_to_closed_pipe`); otherwise return."""
     if help_requested(argv):
-        print(build())
+        print_to_closed_pipe(build())
         raise SystemExit(0)
