@@ -12,7 +12,11 @@ person skipped it or did not answer) is skipped too. It checks that the runs
 stay together: a session that ends before all of its logged corrections were
 given, or logged corrections of a session step the replay has passed, stop the
 run with a message saying where the two part (another config, seed or code
-version).
+version). What can be known before any work is checked then, by the config
+(``check_schedule``): every logged session falls on a session step of the run
+(``session_steps``), no session holds more corrections than a session may give
+or a point outside its trajectory, and a run folder's own file was logged under
+the run's seed.
 """
 
 from __future__ import annotations
