@@ -80,7 +80,7 @@ def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> 
     run_dir.mkdir(parents=True, exist_ok=True)
     log_to_file(run_dir)  # train.log: the run's own log lines, also when resumed from another folder
     if resuming:
-        remove_stale_writes(run_dir)
+        run_folder.remove_stale_writes(run_dir)
     write_config(run_dir, cfg, code=run_code(run_dir, resuming))
     for message in run_warnings(cfg):
         log.warning(message)
@@ -362,19 +362,6 @@ def refuse_other_commit(run_dir: Path, how: str) -> None:
             f"{current}; continue it under this commit with resume_other_commit=true, or check out "
             f"{recorded[:12]} to continue it with the code it was trained with"
         )
-
-
-STALE = "*.tmp"
-"""A record being written (``checkpoint.pt.tmp``, ``status.json.tmp``, ...): one found when a run is resumed was
-left by a kill mid-write."""
-
-
-def remove_stale_writes(run_dir: Path) -> None:
-    """Remove the partial writes (:data:`STALE`) a killed run left in its folder; said in the log."""
-    for path in sorted(run_dir.glob(STALE)):
-        if path.is_file():
-            path.unlink()
-            log.info("removed %s, left by a kill while it was being written", path.name)
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="train")

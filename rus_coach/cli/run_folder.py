@@ -15,7 +15,9 @@ line) and this module does the rest:
   empty, never one that was there before, and never a file;
 - :func:`write_hydra_record` writes Hydra's three files into ``.hydra/`` once the start
   is accepted (unless the command sets ``hydra.output_subdir`` itself: ``null`` keeps
-  them out, another name is written by Hydra as before, ahead of the checks).
+  them out, another name is written by Hydra as before, ahead of the checks);
+- :func:`remove_stale_writes` removes, when a run is resumed, the partial writes a kill
+  left in its folder (``checkpoint.pt.tmp``), so that a finished run keeps none.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from pathlib import Path
 from hydra.experimental.callback import Callback
 from omegaconf import OmegaConf
 
+log = logging.getLogger(__name__)
 ENV = "RUS_COACH_START"
 """The environment variable :class:`RunFolders` writes: the folder Hydra will make, its deepest part that exists
 already, and when the start began."""
@@ -139,3 +142,20 @@ def write_hydra_record(task_cfg, hydra_cfg, folder: Path) -> Path | None:
     ):
         (out / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
     return out
+
+
+STALE = "*.tmp"
+"""A record being written (``checkpoint.pt.tmp``, ``status.json.tmp``, ...; written whole, then renamed): one found
+when a run is resumed was left by a kill mid-write."""
+
+
+def remove_stale_writes(run_dir: Path) -> list[str]:
+    """Remove the partial writes (:data:`STALE`) a killed run left in its folder; each is said in the log.
+    Returns their names."""
+    removed = []
+    for path in sorted(Path(run_dir).glob(STALE)):
+        if path.is_file():
+            path.unlink()
+            removed.append(path.name)
+            log.info("removed %s, left by a kill while it was being written", path.name)
+    return removed
