@@ -14,6 +14,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import os
 import sys
 import textwrap
 import typing
@@ -126,8 +127,8 @@ def config_groups(
 
     chosen = {}
     for entry in OmegaConf.to_container(OmegaConf.load(conf_dir / primary)).get("defaults", []):
-        if isinstance(entry, dict):
-            chosen.update({str(group): str(option) for group, option in entry.items()})
+        if isinstance(entry, dict):  # "override hydra/job_logging: X" chooses the default of a Hydra group
+            chosen.update({str(group).removeprefix("override "): str(option) for group, option in entry.items()})
     groups = []
     for folder in sorted({path.parent for path in conf_dir.rglob("*.yaml")} - {conf_dir}):
         group = folder.relative_to(conf_dir).as_posix()
@@ -167,8 +168,21 @@ def help_requested(argv: list[str] | None = None) -> bool:
     return any(arg in HELP_FLAGS for arg in (sys.argv[1:] if argv is None else argv))
 
 
+def print_to_closed_pipe(text: str) -> None:
+    """Print ``text`` to stdout; a reader that has gone (``--help | head -1``) ends the writing quietly instead of
+    a ``BrokenPipeError`` traceback (and stdout goes to /dev/null, so that the exit's flush does not fail again)."""
+    try:
+        print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
 def exit_with_help(build, argv: list[str] | None = None) -> None:
-    """Print ``build()`` and exit 0 if the command line asks for help; otherwise return."""
+    """Print ``build()`` and exit 0 if the command line asks for help (a reader that stops early, as ``head``
+    does, is no error: :func:`print_to_closed_pipe`); otherwise return."""
     if help_requested(argv):
-        print(build())
+        print_to_closed_pipe(build())
         raise SystemExit(0)
