@@ -32,11 +32,22 @@ def _foreign(path: Path) -> Path:
     return path
 
 
+def _holding_a_function(path: Path) -> Path:
+    """The right keys, and a function of a module torch blocks (os): once read as a truncated file."""
+    torch.save({"config": {}, "actor": {"hook": os.system}, "loss": {}}, path)
+    return path
+
+
+PYTHON_OBJECT = (
+    f"it holds the Python object {os.system.__module__}.system; only tensors and plain containers are ever loaded"
+)
 BAD_FILES = [
     (_truncated, "truncated or corrupt torch file"),
     (_random_bytes, "not a torch file"),
     (_foreign, "missing keys"),
+    (_holding_a_function, PYTHON_OBJECT),
 ]
+BAD_FILE_IDS = ["truncated", "random_bytes", "foreign_dict", "function"]
 """How a file goes wrong and the reason its error must give."""
 
 LOADERS = [
@@ -46,7 +57,7 @@ LOADERS = [
 ]
 
 
-@pytest.mark.parametrize("make, reason", BAD_FILES, ids=["truncated", "random_bytes", "foreign_dict"])
+@pytest.mark.parametrize("make, reason", BAD_FILES, ids=BAD_FILE_IDS)
 @pytest.mark.parametrize("load, what", LOADERS, ids=["checkpoint", "dataset", "quality_net"])
 def test_bad_file_raises_one_line_naming_the_file_and_the_reason(tmp_path, make, reason, load, what):
     path = make(tmp_path / "bad.pt")
@@ -67,7 +78,7 @@ def test_file_holding_python_objects_is_refused_without_running_them(tmp_path):
     from fractions import Fraction
 
     torch.save({"config": Fraction(1, 2), "actor": {}, "loss": {}}, tmp_path / "objects.pt")
-    with pytest.raises(CheckpointError, match="holds Python objects") as error:
+    with pytest.raises(CheckpointError, match="holds the Python object fractions.Fraction; only tensors") as error:
         load_checkpoint(tmp_path / "objects.pt")
     assert "weights_only" not in str(error.value)
 
@@ -80,7 +91,7 @@ def test_valid_files_still_load(tmp_path):
     assert load_dataset(tmp_path / "data.pt")["meta"] == {"phantom": "p0"}
 
 
-@pytest.mark.parametrize("make, reason", BAD_FILES[:2], ids=["truncated", "random_bytes"])
+@pytest.mark.parametrize("make, reason", [BAD_FILES[i] for i in (0, 1, 3)], ids=[BAD_FILE_IDS[i] for i in (0, 1, 3)])
 @pytest.mark.parametrize(
     "command, prefix",
     [

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
 import warnings
 from pathlib import Path
 
@@ -30,6 +31,14 @@ class CheckpointError(ValueError):
     """A file that is not what rus_coach wrote there (a checkpoint, a dataset): one line naming it and why."""
 
 
+_PYTHON_OBJECT = (  # torch's weights-only unpickler refusing a Python object; the group names it
+    re.compile(r"Unsupported global: GLOBAL (\S+) was not an allowed global"),
+    re.compile(r"unsupported GLOBAL (\S+) whose module \S+ is blocked"),  # os, sys, posix, nt
+    re.compile(r"reduce for unrecognized function (.+?)(?: which belongs to |$)", re.MULTILINE),
+    re.compile(r"Can only (?:create new object|build) .* but got <class '([^']+)'>"),
+)
+
+
 def _unreadable(path: Path, error: Exception) -> str:
     """Why ``torch.load(path, weights_only=True)`` failed, in a few words (never its advice to lower
     ``weights_only``: that would run code from the file)."""
@@ -37,8 +46,11 @@ def _unreadable(path: Path, error: Exception) -> str:
         head = f.read(4)
     if not head:
         return "empty file"
-    if isinstance(error, pickle.UnpicklingError) and "Unsupported global" in str(error):
-        return "it holds Python objects, and only tensors and plain containers are ever loaded"
+    if isinstance(error, pickle.UnpicklingError):
+        for pattern in _PYTHON_OBJECT:
+            match = pattern.search(str(error))
+            if match:
+                return f"it holds the Python object {match.group(1)}; only tensors and plain containers are ever loaded"
     if head == b"PK\x03\x04":  # the zip archive of torch.save
         return "truncated or corrupt torch file"
     return "not a torch file"
