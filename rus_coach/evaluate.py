@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from rus_coach.storage.checkpoint import CheckpointError, load_checkpoint
+from rus_coach.storage.checkpoint import CheckpointError, load_checkpoint, load_weights
 from rus_coach.cli.help import config_help, exit_with_help
 from rus_coach.config import EVAL_SEED, ConfigError, saved_config
 from rus_coach.sim import HQI, PHANTOMS, get_phantom
@@ -159,18 +159,19 @@ def evaluate_policy(policy, phantom: str, **protocol) -> dict:
     return EvaluationProtocol(phantom, **protocol)(policy)
 
 
-def policy_from_checkpoint(payload: dict):
-    """The trained actor of a loaded checkpoint, rebuilt from its config."""
+def policy_from_checkpoint(payload: dict, path: Path | str = "the checkpoint"):
+    """The trained actor of a loaded checkpoint (read from ``path``), rebuilt from its config; weights that do
+    not fit the actor the config builds raise :class:`CheckpointError`, one line naming the tensor."""
     cfg = saved_config(payload)
     actor, _ = make_sac_models(make_env(cfg.env), cfg.agent)  # the env gives the actor its specs
-    actor.load_state_dict(payload["actor"])
+    load_weights(actor, payload["actor"], "actor", path)
     return actor.eval()
 
 
 def load_policy(path: Path):
     """The trained actor of a checkpoint (rebuilt from its config) and that config (a plain dict)."""
     payload = load_checkpoint(path)
-    return policy_from_checkpoint(payload), payload["config"]
+    return policy_from_checkpoint(payload, path), payload["config"]
 
 
 @dataclass

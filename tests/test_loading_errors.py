@@ -1,6 +1,7 @@
 """A corrupt or foreign checkpoint or dataset: one line naming the file and why, never advice to lower weights_only."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -107,3 +108,68 @@ def test_cli_on_a_bad_checkpoint_prints_one_line_and_fails(tmp_path, make, reaso
     assert result.returncode != 0
     assert result.stderr.strip().splitlines() == [f"{prefix}: {path}: not a rus_coach checkpoint ({reason})"]
     assert "weights_only=False" not in result.stderr
+
+
+def _checkpoint_of_width(path: Path, saved: int, built: int) -> Path:
+    """A checkpoint whose actor weights have hidden width ``saved`` where its config builds width ``built``."""
+    from omegaconf import OmegaConf
+
+    from rus_coach.config import AgentSection, TrainConfig
+    from rus_coach.envs import make_env
+    from rus_coach.losses.sac import make_sac_models
+
+    config = OmegaConf.to_container(OmegaConf.structured(TrainConfig(agent=AgentSection.of_widths(built))))
+    actor, _ = make_sac_models(make_env("p0"), AgentSection.of_widths(saved))
+    torch.save({"config": config, "actor": actor.state_dict(), "loss": {}}, path)
+    return path
+
+
+MISFIT = r"module\.\S+\.weight has shape \[8, \d+\] in the file, the config builds \[16, \d+\]; \d+ more tensors differ"
+"""How a tensor of another shape is named (the first layer's weight: width 8 saved, 16 built)."""
+
+
+def test_evaluate_on_weights_of_another_shape_names_the_tensor_in_one_line(tmp_path):
+    path = _checkpoint_of_width(tmp_path / "checkpoint.pt", saved=8, built=16)
+    out = tmp_path / "eval.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "rus_coach.evaluate", f"checkpoint={path}", f"out={out}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode != 0 and not out.exists()
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    prefix = f"invalid evaluation arguments: {path}: actor does not fit the network its config builds ("
+    assert lines[0].startswith(prefix) and re.fullmatch(MISFIT + r"\)", lines[0][len(prefix) :]), lines[0]
+
+
+def test_load_weights_names_the_wrong_part_of_a_training_checkpoint_in_one_line(tmp_path):
+    """Train's resume loads the SAC loss module's state through ``load_weights`` (rus_coach/run.py)."""
+    from rus_coach.config import AgentSection, OptimSection
+    from rus_coach.envs import make_env
+    from rus_coach.losses.sac import make_loss, make_sac_models
+    from rus_coach.storage.checkpoint import load_weights
+
+    env = make_env("p0")
+
+    def loss_of_width(width: int):
+        agent = AgentSection.of_widths(width)
+        return make_loss(*make_sac_models(env, agent), agent, OptimSection())[0]
+
+    saved, built = loss_of_width(8).state_dict(), loss_of_width(16)
+    path = tmp_path / "checkpoint.pt"
+    with pytest.raises(CheckpointError) as error:
+        load_weights(built, saved, "loss", path)
+    message = str(error.value)
+    assert message.startswith(f"{path}: loss does not fit the network its config builds (") and "\n" not in message
+    assert re.search(r"\S+ has shape \[.*\] in the file, the config builds \[.*\]; \d+ more tensors differ\)$", message)
+    fitting = loss_of_width(8)
+    lacking = {key: value for key, value in saved.items() if key != "log_alpha"}
+    with pytest.raises(CheckpointError, match=r"\(the file lacks log_alpha\)$"):
+        load_weights(fitting, lacking, "loss", path)
+    with pytest.raises(CheckpointError, match=r": loss is not a dict of weights \(it holds a list\)$"):
+        load_weights(fitting, [1], "loss", path)
+    load_weights(fitting, saved, "loss", path)  # weights that fit load as load_state_dict loads them
+    assert all(torch.equal(value, saved[key]) for key, value in fitting.state_dict().items())

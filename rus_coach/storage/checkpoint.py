@@ -18,6 +18,7 @@ import os
 import pickle
 import re
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 
 import torch
@@ -100,6 +101,41 @@ def load_checkpoint(path: Path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
     return read_torch_file(path, "rus_coach checkpoint", CHECKPOINT_KEYS)
+
+
+def load_weights(module: torch.nn.Module, state, what: str, path) -> None:
+    """``module.load_state_dict(state)`` (strict), for the part ``what`` (``actor``, ``loss`` ...) of the file at
+    ``path``; weights that do not fit the module its config builds raise :class:`CheckpointError`, one line:
+    "<path>: <what> does not fit the network its config builds (<key> has shape [32, 256] in the file, the
+    config builds [64, 256]; 5 more tensors differ)", naming the first wrong tensor, missing or unexpected key."""
+    if not isinstance(state, Mapping):
+        raise CheckpointError(f"{path}: {what} is not a dict of weights (it holds a {type(state).__name__})")
+    try:
+        module.load_state_dict(state)
+    except RuntimeError as error:
+        raise CheckpointError(
+            f"{path}: {what} does not fit the network its config builds ({_misfit(module, state, error)})"
+        ) from None
+
+
+def _misfit(module: torch.nn.Module, state: Mapping, error: RuntimeError) -> str:
+    """The first way ``state`` does not fit ``module``, and how many others there are."""
+    built = module.state_dict()
+    found = [
+        f"{key} has shape {list(value.shape)} in the file, the config builds {list(built[key].shape)}"
+        for key, value in state.items()
+        if key in built
+        and isinstance(value, torch.Tensor)
+        and isinstance(built[key], torch.Tensor)
+        and value.shape != built[key].shape
+    ]
+    found += [f"the file lacks {key}" for key in built if key not in state]
+    found += [f"the file has {key}, which the config does not build" for key in state if key not in built]
+    if not found:  # a reason of load_state_dict's own: its first line after the heading
+        lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+        return lines[1] if len(lines) > 1 else (lines[0] if lines else type(error).__name__)
+    more = f"; {len(found) - 1} more tensors differ" if len(found) > 1 else ""
+    return found[0] + more
 
 
 def buffer_contents(buffer) -> dict:
