@@ -19,16 +19,18 @@ Writes JSON with the per-trial values and their mean and standard deviation.
 
 from __future__ import annotations
 
-import json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from rus_coach.storage.checkpoint import CheckpointError, load_checkpoint, load_weights
+from rus_coach.analysis import records
+from rus_coach.cli.validation import require
+from rus_coach.run_logger import write_json
+from rus_coach.storage.checkpoint import CHECKPOINT_NAME, CheckpointError, load_checkpoint, load_weights
 from rus_coach.cli.help import config_help, exit_with_help
 from rus_coach.config import EVAL_SEED, ConfigError, saved_config
 from rus_coach.sim import HQI, PHANTOMS, get_phantom
@@ -37,6 +39,8 @@ from rus_coach.sim.geometry import probe_rotation
 from rus_coach.losses.sac import make_sac_models
 
 
+STEPS = 50
+"""Steps per trial of the paper's protocol (and of every evaluation a run's records name)."""
 METRICS = ("n_hqi_gt", "n_hqi_pred", "first_hqi_step_gt", "first_hqi_step_pred", "err_p", "err_o", "err_f")
 
 
@@ -101,7 +105,7 @@ class EvaluationProtocol:
         phantom: str,
         *,
         trials: int = 10,
-        steps: int = 50,
+        steps: int = STEPS,
         eval_seed: int = EVAL_SEED,
         state: str = "quality_features",
         reward_source: str = "predicted",
@@ -174,6 +178,16 @@ def load_policy(path: Path):
     return policy_from_checkpoint(payload, path), payload["config"]
 
 
+MAX_SEED = 2**32 - 1
+ALLOWED = {
+    "trials": "an integer >= 1",
+    "steps": "an integer >= 1",
+    "eval_seed": f"null (the checkpoint's own) or an integer in 0..{MAX_SEED}",
+    "overwrite": "true or false",
+}
+"""What each typed argument of ``python -m rus_coach.evaluate`` allows, in words."""
+
+
 @dataclass
 class EvaluateConfig:
     """``python -m rus_coach.evaluate`` arguments."""
@@ -184,29 +198,99 @@ class EvaluateConfig:
     """Phantom to evaluate on: 'p0' or 'p1'."""
     trials: int = 10
     """Trials (paper: 10)."""
-    steps: int = 50
+    steps: int = STEPS
     """Steps per trial (paper: 50)."""
     eval_seed: int | None = None
     """Initial-pose seed; None: the one stored in the checkpoint's config."""
     out: str | None = None
-    """JSON output path; None: ``eval_<env>.json`` beside the checkpoint."""
+    """JSON output path; None: beside the checkpoint as ``eval_<env>_<trials>trials.json``
+    (``..._seed<eval_seed>.json`` where eval_seed is given), never the run's own ``eval_<env>.json``."""
+    overwrite: bool = False
+    """Replace an existing output file (never one of the run's own records)."""
 
     def __post_init__(self) -> None:
-        if self.env not in PHANTOMS:
-            raise ValueError(f"env={self.env!r} is not allowed: one of {sorted(PHANTOMS)}")
+        require(self.env in PHANTOMS, "env", self.env, f"one of {sorted(PHANTOMS)}")
         for name in ("trials", "steps"):
-            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
-                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed: an integer >= 1")
+            value = getattr(self, name)
+            require(isinstance(value, int) and not isinstance(value, bool) and value >= 1, name, value, ALLOWED[name])
+        seed = self.eval_seed
+        require(
+            seed is None or (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED),
+            "eval_seed",
+            seed,
+            ALLOWED["eval_seed"],
+        )
+        require(isinstance(self.overwrite, bool), "overwrite", self.overwrite, ALLOWED["overwrite"])
         path = Path(self.checkpoint)
         if path.is_dir():
-            path = path / "checkpoint.pt"
-        if not path.is_file():
-            raise ValueError(f"checkpoint={self.checkpoint!r} is not allowed: no checkpoint file there")
+            path = path / CHECKPOINT_NAME
+        require(path.is_file(), "checkpoint", self.checkpoint, "a checkpoint file or a run folder holding one")
         self.checkpoint = str(path)
+        if self.out is not None:
+            out = Path(self.out)
+            require(not out.is_dir(), "out", self.out, "a file path, not a folder")
+            require(out.parent.is_dir(), "out", self.out, f"a file in an existing folder (no folder {out.parent})")
+        if self.out is None and self.steps != STEPS:
+            raise ConfigError(
+                f"steps={self.steps} is not allowed without out=PATH: the name given beside the checkpoint, "
+                f"eval_{self.env}_{self.trials}trials[_seed<e>].json, means {STEPS} steps"
+            )
+
+
+def output_path(cfg: EvaluateConfig, run_eval_seed: int) -> Path:
+    """Where the evaluation goes: ``out``, or beside the checkpoint under the name the run's records give it
+    (:func:`records.evaluation_path` with its trials and, where given, its seed: ``eval_p1_10trials.json``,
+    ``eval_p1_10trials_seed7.json``), which is never one the training run writes (``eval_p1.json``).
+
+    Refused with one :class:`ConfigError` line, before any work: an existing file without ``overwrite``; in the
+    checkpoint's folder, an existing file other than a later evaluation (the run's own records, even with
+    ``overwrite``), and any ``eval_*.json`` name but this evaluation's (the records read an evaluation's phantom,
+    trials and seed from its name, and the run's own evaluation is ``eval_<phantom>.json``)."""
+    run_dir = Path(cfg.checkpoint).parent
+    seed = run_eval_seed if cfg.eval_seed is None else cfg.eval_seed
+    default = records.evaluation_path(run_dir, cfg.env, trials=cfg.trials, eval_seed=cfg.eval_seed)
+    names = [default.name]
+    if seed == run_eval_seed:  # the run's own seed, named or not
+        names = [records.evaluation_path(run_dir, cfg.env, trials=cfg.trials, eval_seed=e).name for e in (None, seed)]
+    out = default if cfg.out is None else Path(cfg.out)
+    if out.resolve().parent == run_dir.resolve():
+        if out.name.startswith("eval_") and out.name.endswith(".json"):
+            if cfg.steps != STEPS:
+                raise ConfigError(
+                    f"out={str(out)!r} is not allowed: in the run's folder an eval_*.json file is an evaluation of "
+                    f"{STEPS} steps; give this one of steps={cfg.steps} another name"
+                )
+            if out.name not in names:
+                raise ConfigError(
+                    f"out={str(out)!r} is not allowed: in the run's folder an evaluation is named for what it is "
+                    f"({' or '.join(names)} for this one; eval_{cfg.env}.json is the run's own)"
+                )
+        elif out.exists():
+            raise ConfigError(f"out={str(out)!r} is not allowed: it is one of the run's own records, never overwritten")
+    if out.exists() and not cfg.overwrite:
+        raise ConfigError(f"out={str(out)!r} is not allowed: the file exists (overwrite=true replaces it)")
+    return out
+
+
+def _one_line(error: Exception, argv: list[str] = ()) -> str:
+    """An OmegaConf error on the command line ``argv`` as one line naming the key and what is allowed."""
+    from omegaconf.errors import ConfigKeyError, MissingMandatoryValue
+
+    key = getattr(error, "full_key", None)
+    if isinstance(error, MissingMandatoryValue):
+        return "checkpoint=PATH is required: a checkpoint file or a run folder holding one"
+    if isinstance(error, ConfigKeyError) and key:
+        return f"{key!r} is not an argument: one of {[f.name for f in fields(EvaluateConfig)]}"
+    given = [arg.split("=", 1)[1] for arg in argv if arg.startswith(f"{key}=")] if key else []
+    if given and key in ALLOWED:
+        return f"{key}={given[-1]!r} is not allowed: {ALLOWED[key]}"
+    first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    return f"{key}: {first}" if key and key not in first else first
 
 
 def main(argv: list[str] | None = None) -> None:
     from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
     argv = sys.argv[1:] if argv is None else argv
     exit_with_help(
@@ -221,10 +305,18 @@ def main(argv: list[str] | None = None) -> None:
     )
     try:
         cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(EvaluateConfig), OmegaConf.from_dotlist(argv)))
-    except Exception as error:
+    except ConfigError as error:
         raise SystemExit(f"invalid evaluation arguments: {error}") from None
-    try:
-        policy, train_cfg = load_policy(cfg.checkpoint)
+    except Exception as error:  # OmegaConf's: a value of the wrong type, an unknown key
+        raise SystemExit(f"invalid evaluation arguments: {_one_line(error, argv)}") from None
+    try:  # every refusal before any work: the file, its config, where the result goes, then the weights
+        payload = load_checkpoint(cfg.checkpoint)
+        try:
+            train_cfg = saved_config(payload)
+        except OmegaConfBaseException as error:  # a checkpoint of another version
+            raise ConfigError(f"{cfg.checkpoint}: its config does not fit this version ({_one_line(error)})") from None
+        out = output_path(cfg, train_cfg.eval_seed)
+        policy = policy_from_checkpoint(payload, cfg.checkpoint)
     except (CheckpointError, ConfigError, FileNotFoundError) as error:  # missing, corrupt, foreign or of an older
         raise SystemExit(f"invalid evaluation arguments: {error}") from None  # version: one line naming why
     result = evaluate_policy(
@@ -232,13 +324,10 @@ def main(argv: list[str] | None = None) -> None:
         cfg.env,
         trials=cfg.trials,
         steps=cfg.steps,
-        eval_seed=train_cfg["eval_seed"] if cfg.eval_seed is None else cfg.eval_seed,
-        state=train_cfg["env"]["state"],
-        reward_source=train_cfg["env"]["reward_source"],
-        eta=train_cfg["env"]["eta"],
+        eval_seed=train_cfg.eval_seed if cfg.eval_seed is None else cfg.eval_seed,
+        env=train_cfg.env,
     )
-    out = Path(cfg.out) if cfg.out else Path(cfg.checkpoint).parent / f"eval_{cfg.env}.json"
-    out.write_text(json.dumps(result, indent=2))
+    write_json(out, result)  # atomically: a kill leaves the file whole or absent
     mean, std = result["mean"], result["std"]
     print(f"{cfg.env}: " + ", ".join(f"{k} {mean[k]:.3g} +- {std[k]:.2g}" for k in METRICS))
     print(f"wrote {out}")

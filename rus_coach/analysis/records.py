@@ -5,7 +5,8 @@ config), ``metrics.csv`` (one row per logging window), ``coaching.csv`` (one row
 runs), ``corrections.jsonl`` (every correction of a coached run), ``status.json`` (written when the run has
 finished, evaluated and reported), ``train.log``, and evaluations ``eval_<phantom>.json`` (the paper's protocol at
 the end of training) and ``eval_[<policy>_]<phantom>[_<n>trials][_seed<e>].json`` (later ones: ``rus_coach.evaluate
-trials=50 out=...``, the approximate expert's ``eval_expert_p0.json``).
+trials=50`` writes ``eval_<phantom>_50trials.json``, never the run's own; the approximate expert's
+``eval_expert_p0.json``).
 
 A packed record (``python -m rus_coach.analysis.pack RECORD``) holds the run folders ``RECORD/runs/<arm>/seed<k>/``
 of a recorded comparison in a handful of files beside its report:
