@@ -1,6 +1,6 @@
 """A training run on a shared machine: its wall time beside other work, over its time alone (issue 39, item 8).
 
-    python benchmarks/contention.py                                  # ~9 min on an idle 2-core CPU
+    python benchmarks/contention.py                                  # about 10 min on an idle 2-core CPU
     python benchmarks/contention.py --rounds 1 --steps 512 --out /tmp/ct   # a quick look
 
 Each measured run is ``rus_coach.train``'s loop at its defaults (the thread count its own, chosen from the
@@ -148,7 +148,8 @@ def worker(args: argparse.Namespace) -> None:
     seen: dict = {}
     limit_s = None if args.worker_limit_s is None else float(args.worker_limit_s)
     store, update = Run.store, Run.update
-    calls_follow_load = hasattr(train_module, "follow_load")  # once train.py's loop calls it itself
+    # once train.py's loop calls it itself (a second call between looks would cost only a clock read)
+    calls_follow_load = hasattr(train_module, "follow_load")
 
     def store_and_follow(self, batch):
         if not seen:  # the loop's first batch: the parent may start what comes mid-run
