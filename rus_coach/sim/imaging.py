@@ -254,21 +254,11 @@ def _capsule_span(ox, oy, oz, dx, dy, dz, a, b, radius):
 
 @njit(cache=True, fastmath=True, inline="always")
 def _apply(t, x, y, z):
-    """The 3 x 3 matrix ``t`` times (x, y, z)."""
+    """The 3 x 3 matrix ``t`` times (x, y, z) (``t.T`` for its transpose: a view, the same products and sums)."""
     return (
         t[0, 0] * x + t[0, 1] * y + t[0, 2] * z,
         t[1, 0] * x + t[1, 1] * y + t[1, 2] * z,
         t[2, 0] * x + t[2, 1] * y + t[2, 2] * z,
-    )
-
-
-@njit(cache=True, fastmath=True, inline="always")
-def _apply_transposed(t, x, y, z):
-    """The transpose of the 3 x 3 matrix ``t`` times (x, y, z)."""
-    return (
-        t[0, 0] * x + t[1, 0] * y + t[2, 0] * z,
-        t[0, 1] * x + t[1, 1] * y + t[2, 1] * z,
-        t[0, 2] * x + t[1, 2] * y + t[2, 2] * z,
     )
 
 
@@ -416,7 +406,7 @@ def _trace(
                 elif s >= 0 and kinds[s] == 0:  # gradient of |T (p - c)|^2: T^T T (p - c)
                     t = to_sphere[b, s]
                     sx, sy, sz = _apply(t, px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2])
-                    nx, ny, nz = _apply_transposed(t, sx, sy, sz)
+                    nx, ny, nz = _apply(t.T, sx, sy, sz)
                 elif s >= 0 and kinds[s] == 2:
                     t = to_sphere[b, s]
                     wx, wy, wz = px - start[s, 0], py - start[s, 1], pz + drop[b] - start[s, 2]
