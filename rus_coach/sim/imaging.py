@@ -168,6 +168,22 @@ _TEXTURE = 128  # speckle texture edge (voxels); periodic
 
 
 @njit(cache=True, fastmath=True, inline="always")
+def _blend(tex, c, i0, j0, k0, i1, j1, k1, w):
+    """Channel ``c`` of ``tex`` at the cell's eight corners, weighted by ``w`` (w000, w100, w010, w110, w001, w101,
+    w011, w111: the corner's index bits i, j, k)."""
+    return (
+        tex[i0, j0, k0, c] * w[0]
+        + tex[i1, j0, k0, c] * w[1]
+        + tex[i0, j1, k0, c] * w[2]
+        + tex[i1, j1, k0, c] * w[3]
+        + tex[i0, j0, k1, c] * w[4]
+        + tex[i1, j0, k1, c] * w[5]
+        + tex[i0, j1, k1, c] * w[6]
+        + tex[i1, j1, k1, c] * w[7]
+    )
+
+
+@njit(cache=True, fastmath=True, inline="always")
 def _texture(tex, x, y, z, inv_voxel):
     """Trilinear lookup of the (in-phase, quadrature) speckle texture [n, n, n, 2], periodic (n a power of 2)."""
     u = x * inv_voxel
@@ -178,35 +194,17 @@ def _texture(tex, x, y, z, inv_voxel):
     mask = tex.shape[0] - 1
     i0, j0, k0 = int(fu) & mask, int(fv) & mask, int(fw) & mask
     i1, j1, k1 = (i0 + 1) & mask, (j0 + 1) & mask, (k0 + 1) & mask
-    w000 = (1 - du) * (1 - dv) * (1 - dw)
-    w100 = du * (1 - dv) * (1 - dw)
-    w010 = (1 - du) * dv * (1 - dw)
-    w110 = du * dv * (1 - dw)
-    w001 = (1 - du) * (1 - dv) * dw
-    w101 = du * (1 - dv) * dw
-    w011 = (1 - du) * dv * dw
-    w111 = du * dv * dw
-    a = (
-        tex[i0, j0, k0, 0] * w000
-        + tex[i1, j0, k0, 0] * w100
-        + tex[i0, j1, k0, 0] * w010
-        + tex[i1, j1, k0, 0] * w110
-        + tex[i0, j0, k1, 0] * w001
-        + tex[i1, j0, k1, 0] * w101
-        + tex[i0, j1, k1, 0] * w011
-        + tex[i1, j1, k1, 0] * w111
+    weights = (
+        (1 - du) * (1 - dv) * (1 - dw),
+        du * (1 - dv) * (1 - dw),
+        (1 - du) * dv * (1 - dw),
+        du * dv * (1 - dw),
+        (1 - du) * (1 - dv) * dw,
+        du * (1 - dv) * dw,
+        (1 - du) * dv * dw,
+        du * dv * dw,
     )
-    b = (
-        tex[i0, j0, k0, 1] * w000
-        + tex[i1, j0, k0, 1] * w100
-        + tex[i0, j1, k0, 1] * w010
-        + tex[i1, j1, k0, 1] * w110
-        + tex[i0, j0, k1, 1] * w001
-        + tex[i1, j0, k1, 1] * w101
-        + tex[i0, j1, k1, 1] * w011
-        + tex[i1, j1, k1, 1] * w111
-    )
-    return a, b
+    return _blend(tex, 0, i0, j0, k0, i1, j1, k1, weights), _blend(tex, 1, i0, j0, k0, i1, j1, k1, weights)
 
 
 @njit(cache=True, fastmath=True, inline="always")
