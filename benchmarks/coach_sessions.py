@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rus_coach.coaching.coach import SyntheticCoach
 from rus_coach.coaching.config import CoachSection
+from rus_coach.coaching.program import make_coach
 from rus_coach.coaching.session import run_session
 from rus_coach.config import AgentSection
 from rus_coach.sim import HQI, PHANTOMS
@@ -36,14 +36,7 @@ def measure(phantom: str, sessions: int, seed: int) -> dict:
     env = make_env(phantom, batch_size=1, seed=seed, terminate_quality=None)
     actor, _ = make_sac_models(env, AgentSection())
     coach_config = CoachSection()
-    coach = SyntheticCoach(
-        env.phantom,
-        noise=coach_config.noise,
-        bias=coach_config.bias,
-        max_magnitude=coach_config.max_magnitude,
-        reaction_delay=coach_config.reaction_delay,
-        seed=seed,
-    )
+    coach = make_coach(coach_config, env, seed, run_dir=None)  # training's coach (a synthetic one reads no run folder)
     outcomes = []
     for step in range(sessions):
         result = run_session(

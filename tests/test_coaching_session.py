@@ -95,6 +95,7 @@ def test_coach_data_is_the_approach_to_the_corrected_image_and_ends_where_traini
 def test_sessions_on_p0_end_at_a_high_quality_image_nine_times_in_ten():
     """The default coach with corrections that arrive whole (issue 19; 67 % of sessions before, 30 on P0)."""
     from rus_coach.coaching.config import CoachSection
+    from rus_coach.coaching.program import make_coach
     from rus_coach.sim import HQI
     from rus_coach.losses.sac import make_sac_models
 
@@ -102,14 +103,7 @@ def test_sessions_on_p0_end_at_a_high_quality_image_nine_times_in_ten():
     env = make_env("p0", batch_size=1, seed=3, terminate_quality=None)
     actor, _ = make_sac_models(env, AgentSection())
     knobs = CoachSection()
-    coach = SyntheticCoach(
-        env.phantom,
-        noise=knobs.noise,
-        bias=knobs.bias,
-        max_magnitude=knobs.max_magnitude,
-        reaction_delay=knobs.reaction_delay,
-        seed=3,
-    )
+    coach = make_coach(knobs, env, seed=3, run_dir=None)  # training's coach (a synthetic one reads no run folder)
     reached = [
         run_session(env, actor, coach, training_step=k, mu=knobs.mu, max_corrections=knobs.max_corrections)
         .corrections[-1]
