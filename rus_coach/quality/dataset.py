@@ -152,6 +152,16 @@ def generate_dataset(
     }
 
 
+def rendering_variety(settings) -> dict:
+    """The ``speckle_seeds``, ``standoff_probability`` and ``max_standoff_mm`` of ``settings`` (this module's CLI
+    arguments, a ``QualityTrainConfig``), as :func:`generate_dataset` takes them."""
+    return {
+        "speckle_seeds": tuple(settings.speckle_seeds),
+        "standoff_probability": settings.standoff_probability,
+        "max_standoff_mm": settings.max_standoff_mm,
+    }
+
+
 def view_offsets(phantom, poses, forces) -> np.ndarray:
     """Signed offsets [n, 6] of probe poses [n, 5] and forces [n] from ``phantom``'s optimum, each over its
     action half-range: the view head's targets (x, y, roll, pitch, yaw, fz; 0 at the optimum)."""
@@ -215,16 +225,7 @@ def main(argv=None) -> None:
     if not args.out.parent.exists():
         parser.error(f"--out directory {str(args.out.parent)!r} does not exist")
     start = time.perf_counter()
-    data = generate_dataset(
-        args.phantom,
-        args.n,
-        args.seed,
-        args.image_size,
-        progress=True,
-        speckle_seeds=tuple(args.speckle_seeds),
-        standoff_probability=args.standoff_probability,
-        max_standoff_mm=args.max_standoff_mm,
-    )
+    data = generate_dataset(args.phantom, args.n, args.seed, args.image_size, progress=True, **rendering_variety(args))
     meta = {
         "phantom": args.phantom,
         "n": args.n,

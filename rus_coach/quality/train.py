@@ -46,7 +46,7 @@ from rus_coach.sim.imaging import BModeSimulator, ImagingConfig
 from rus_coach.sim.phantoms import PHANTOMS
 from rus_coach.sim.task import ACTION_LIMITS
 from rus_coach.quality.augment import AugmentConfig, ImageAugment
-from rus_coach.quality.dataset import generate_dataset, load_dataset, view_offsets
+from rus_coach.quality.dataset import generate_dataset, load_dataset, rendering_variety, view_offsets
 from rus_coach.quality.model import QualityNet, QualityNetConfig
 
 
@@ -190,15 +190,7 @@ def train(cfg: QualityTrainConfig) -> dict:
     if cfg.dataset:
         data = load_dataset(Path(cfg.dataset))
     else:
-        data = generate_dataset(
-            cfg.phantom,
-            cfg.n_images,
-            cfg.seed,
-            progress=True,
-            speckle_seeds=tuple(cfg.speckle_seeds),
-            standoff_probability=cfg.standoff_probability,
-            max_standoff_mm=cfg.max_standoff_mm,
-        )
+        data = generate_dataset(cfg.phantom, cfg.n_images, cfg.seed, progress=True, **rendering_variety(cfg))
     images, labels = data["images"], data["labels"]
     if not bool(((labels >= 1) & (labels <= 5)).all()):
         raise ValueError("training labels must be ratings 1..5")
