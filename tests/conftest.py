@@ -55,10 +55,30 @@ COACHED_RUN = (*COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false
 SHARED_RUNS = {"trained_run", "coached_run"}
 
 
+def tiny_command(run_dir, *overrides) -> list[str]:
+    """The command line of ``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
+    return [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+
+
 def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.CompletedProcess:
     """``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+    args = tiny_command(run_dir, *overrides)
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
+
+
+def start_human_run(run_dir, timeout_s: float) -> subprocess.Popen:
+    """A tiny coached run with ``coach=human`` (``timeout_s`` for each answer) into ``run_dir``, started in the
+    background, its output read as text: it prints the console's URL when a session waits (``console_url``)."""
+    args = tiny_command(run_dir, *COACHED, "coach=human", f"coaching.coach.timeout_s={timeout_s}", "logger.video=false")
+    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def console_url(process: subprocess.Popen) -> str:
+    """The coaching console's URL, as the run ``process`` (``start_human_run``) prints it when a session waits."""
+    for line in process.stdout:
+        if "open http://" in line:
+            return line.split("open ", 1)[1].strip()
+    raise AssertionError(f"the run printed no console URL: {process.stderr.read()}")
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,7 @@ import aiohttp
 import numpy as np
 import pytest
 
-from conftest import COACHED, ROOT, TINY
+from conftest import COACHED, ROOT, console_url, start_human_run
 from rus_coach.coaching.coach import Coach, SessionSkipped
 from rus_coach.coaching.console.server import ConsoleServer, check_message
 from rus_coach.coaching.human_coach import HumanCoach, correction_group
@@ -190,25 +190,9 @@ def _still_policy():
 
 def test_training_with_coach_human_waits_for_the_person_and_goes_on(tmp_path):
     run = tmp_path / "human"
-    args = [
-        sys.executable,
-        "-m",
-        "rus_coach.train",
-        *TINY,
-        *COACHED,
-        "coach=human",
-        "coaching.coach.timeout_s=60",
-        "logger.video=false",
-        f"hydra.run.dir={run}",
-    ]
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = start_human_run(run, timeout_s=60)
     try:
-        url = None
-        for line in process.stdout:  # the run prints the console's URL when a session waits
-            if "open http://" in line:
-                url = line.split("open ", 1)[1].strip()
-                break
-        assert url is not None, process.stderr.read()
+        url = console_url(process)  # the run prints the console's URL when a session waits
         port, token = url.split(":")[2].split("/")[0], url.split("token=")[1]
         server = type("Server", (), {"port": port, "token": token})
         seen = []

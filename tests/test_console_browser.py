@@ -10,15 +10,13 @@ these tests are skipped, unless ``RUS_COACH_REQUIRE_BROWSER=1`` makes that an er
 import json
 import os
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 import torch
 
-from conftest import COACHED, ROOT, TINY
+from conftest import ROOT, console_url, start_human_run
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 if not (CHROMIUM and DRIVER):
@@ -48,11 +46,14 @@ def browser():
     driver.quit()
 
 
-def _console_url(process) -> str:
-    for line in process.stdout:
-        if "open http://" in line:
-            return line.split("open ", 1)[1].strip()
-    raise AssertionError(f"the run printed no console URL: {process.stderr.read()}")
+@pytest.fixture
+def server():
+    """A coaching console's server on a free port, closed after the test (before the browser quits)."""
+    from rus_coach.coaching.console.server import ConsoleServer
+
+    server = ConsoleServer()
+    yield server
+    server.close()
 
 
 def _shot(driver, name: str, tmp_path: Path) -> None:
@@ -90,20 +91,9 @@ def _show_rollout(browser, server) -> None:
 
 def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
     run = tmp_path / "human"
-    args = [
-        sys.executable,
-        "-m",
-        "rus_coach.train",
-        *TINY,
-        *COACHED,
-        "coach=human",
-        "coaching.coach.timeout_s=120",
-        "logger.video=false",
-        f"hydra.run.dir={run}",
-    ]
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = start_human_run(run, timeout_s=120)
     try:
-        url = _console_url(process)
+        url = console_url(process)
         start = time.perf_counter()
         browser.get(url)
         wait = WebDriverWait(browser, 60)
@@ -159,78 +149,55 @@ def test_a_person_coaches_a_run_from_the_browser(browser, tmp_path):
     print(f"page showed the rollout {shown_s:.2f} s after opening")
 
 
-def test_a_wrong_token_gets_no_console(browser, tmp_path):
-    from rus_coach.coaching.console.server import ConsoleServer
-
-    server = ConsoleServer()
-    try:
-        browser.get(f"http://127.0.0.1:{server.port}/?token=guess")
-        assert "wrong or missing token" in browser.find_element(By.TAG_NAME, "body").text
-    finally:
-        server.close()
+def test_a_wrong_token_gets_no_console(browser, server):
+    browser.get(f"http://127.0.0.1:{server.port}/?token=guess")
+    assert "wrong or missing token" in browser.find_element(By.TAG_NAME, "body").text
 
 
-def test_a_correction_outside_the_limits_is_refused_on_the_page(browser):
-    from rus_coach.coaching.console.server import ConsoleServer
-
-    server = ConsoleServer()
-    try:
-        _show_rollout(browser, server)
-        browser.execute_script(
-            "socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0], session: 1}))"
-        )  # what a tampered page could send
-        WebDriverWait(browser, 30).until(
-            ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits")
-        )
-        assert "error" in browser.find_element(By.ID, "status").get_attribute("class")
-        assert server.answers.empty()
-    finally:
-        server.close()
+def test_a_correction_outside_the_limits_is_refused_on_the_page(browser, server):
+    _show_rollout(browser, server)
+    browser.execute_script(
+        "socket.send(JSON.stringify({type: 'correct', t_c: 2, a_c: [0.5, 0, 0, 0, 0, 0], session: 1}))"
+    )  # what a tampered page could send
+    WebDriverWait(browser, 30).until(
+        ready.text_to_be_present_in_element((By.ID, "status"), "outside the correction limits")
+    )
+    assert "error" in browser.find_element(By.ID, "status").get_attribute("class")
+    assert server.answers.empty()
 
 
-def test_an_unanswered_session_is_skipped_and_the_page_told(browser):
+def test_an_unanswered_session_is_skipped_and_the_page_told(browser, server):
     from rus_coach.coaching.coach import SessionSkipped
-    from rus_coach.coaching.console.server import ConsoleServer
     from rus_coach.coaching.human_coach import HumanCoach
     from rus_coach.coaching.session import run_session
     from rus_coach.envs import make_env
 
-    server = ConsoleServer()
-    try:
-        _connect(browser, server)
-        env = make_env("p0", batch_size=1, seed=0)
-        coach = HumanCoach(server, timeout_s=2.0, announce=lambda text: None)
-        with pytest.raises(SessionSkipped, match="no answer within"):
-            run_session(
-                env,
-                lambda td: td.set("action", torch.zeros(1, 6)),
-                coach,
-                training_step=0,
-                mu=1.0,
-                max_corrections=2,
-                steps=10,
-            )
-        WebDriverWait(browser, 30).until(
-            ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session")
+    _connect(browser, server)
+    env = make_env("p0", batch_size=1, seed=0)
+    coach = HumanCoach(server, timeout_s=2.0, announce=lambda text: None)
+    with pytest.raises(SessionSkipped, match="no answer within"):
+        run_session(
+            env,
+            lambda td: td.set("action", torch.zeros(1, 6)),
+            coach,
+            training_step=0,
+            mu=1.0,
+            max_corrections=2,
+            steps=10,
         )
-    finally:
-        server.close()
+    WebDriverWait(browser, 30).until(
+        ready.text_to_be_present_in_element((By.ID, "status"), "Waiting for a coaching session")
+    )
 
 
-def test_a_gamepads_left_stick_moves_the_position_sliders(browser):
-    from rus_coach.coaching.console.server import ConsoleServer
-
-    server = ConsoleServer()
-    try:
-        _show_rollout(browser, server)
-        # a pad through the Gamepad API: the left stick pushed right and up (headless Chromium has no device)
-        browser.execute_script("navigator.getGamepads = () => [{axes: [0.9, -0.9, 0, 0], buttons: []}]")
-        WebDriverWait(browser, 30).until(
-            lambda d: (
-                float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01
-                and float(d.find_element(By.ID, "a_y").get_attribute("value")) > 0.01
-            )
+def test_a_gamepads_left_stick_moves_the_position_sliders(browser, server):
+    _show_rollout(browser, server)
+    # a pad through the Gamepad API: the left stick pushed right and up (headless Chromium has no device)
+    browser.execute_script("navigator.getGamepads = () => [{axes: [0.9, -0.9, 0, 0], buttons: []}]")
+    WebDriverWait(browser, 30).until(
+        lambda d: (
+            float(d.find_element(By.ID, "a_x").get_attribute("value")) > 0.01
+            and float(d.find_element(By.ID, "a_y").get_attribute("value")) > 0.01
         )
-        assert float(browser.find_element(By.ID, "a_roll").get_attribute("value")) == 0
-    finally:
-        server.close()
+    )
+    assert float(browser.find_element(By.ID, "a_roll").get_attribute("value")) == 0
