@@ -4,6 +4,7 @@ import json
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -14,7 +15,7 @@ from rus_coach.storage.checkpoint import load_checkpoint
 from rus_coach.sim import get_phantom
 from rus_coach.evaluate import EvaluationProtocol, evaluate_policy, load_policy, orientation_error, trial_metrics
 
-from conftest import COACHED, ROOT, TINY, UNCOACHED_RUN
+from conftest import COACHED, ROOT, TINY, UNCOACHED_RUN, tiny_command
 from conftest import train_tiny as _train
 
 
@@ -135,26 +136,29 @@ def test_bad_config_stops_the_cli_before_any_work(tmp_path, override, message):
         assert not (run / produced).exists()
 
 
+def _kill_once(run, ready, *overrides) -> list[str]:
+    """Start ``python -m rus_coach.train`` at the tiny settings plus ``overrides`` (no video) into ``run``, and kill it
+    without warning as soon as its checkpoint passes ``ready`` (or after 300 s); its command line, to rerun it with."""
+    args = tiny_command(run, *overrides, "logger.video=false")
+    with tempfile.TemporaryFile() as stderr:
+        process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=stderr)
+        deadline = time.time() + 300
+        while time.time() < deadline and process.poll() is None:
+            if (run / "checkpoint.pt").exists() and ready(load_checkpoint(run)):
+                break
+            time.sleep(0.2)
+        running = process.poll() is None
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        stderr.seek(0)
+        assert running, stderr.read().decode()[-2000:]  # still running, past a checkpoint
+    return args
+
+
 def test_killed_run_resumes_to_completion(tmp_path):
     run = tmp_path / "run"
-    args = [
-        sys.executable,
-        "-m",
-        "rus_coach.train",
-        *TINY,
-        "total_steps=400",
-        "logger.checkpoint_every=64",
-        "logger.video=false",
-        f"hydra.run.dir={run}",
-    ]
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while time.time() < deadline:  # wait for a checkpoint, then kill without warning
-        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["counters"]["env_steps"] >= 128:
-            break
-        time.sleep(0.2)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    overrides = ("total_steps=400", "logger.checkpoint_every=64")
+    args = _kill_once(run, lambda payload: payload["counters"]["env_steps"] >= 128, *overrides)
     killed_at = load_checkpoint(run)["counters"]["env_steps"]
     assert 128 <= killed_at < 400 and not (run / "status.json").exists()
     # the same command as the first, with resume=auto: what a rerun sweep does
@@ -269,25 +273,8 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
 
 def test_coach_buffer_survives_kill_and_resume(tmp_path):
     run = tmp_path / "run"
-    args = [
-        sys.executable,
-        "-m",
-        "rus_coach.train",
-        *TINY,
-        *COACHED,
-        "total_steps=400",
-        "logger.checkpoint_every=64",
-        "logger.video=false",
-        f"hydra.run.dir={run}",
-    ]
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while time.time() < deadline:
-        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["coaching"].get("sessions", 0) >= 2:
-            break
-        time.sleep(0.2)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    overrides = (*COACHED, "total_steps=400", "logger.checkpoint_every=64")
+    _kill_once(run, lambda payload: payload["coaching"].get("sessions", 0) >= 2, *overrides)
     before = load_checkpoint(run)["coaching"]
     assert before["sessions"] >= 2
     subprocess.run(
@@ -334,27 +321,13 @@ def test_ground_truth_state_and_reward_checkpoint_and_resume(tmp_path):
     """The plain env (no quality network) checkpoints its generator and resumes: it used to fail at the first
     checkpoint, reaching for a TransformedEnv's base_env."""
     run = tmp_path / "run"
-    args = [
-        sys.executable,
-        "-m",
-        "rus_coach.train",
-        *TINY,
+    overrides = (
         "total_steps=320",
         "logger.checkpoint_every=32",
-        "logger.video=false",
         "env.state=ground_truth",
         "env.reward_source=ground_truth",
-        f"hydra.run.dir={run}",
-    ]
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 300
-    while time.time() < deadline and process.poll() is None:
-        if (run / "checkpoint.pt").exists() and load_checkpoint(run)["counters"]["env_steps"] >= 64:
-            break
-        time.sleep(0.2)
-    assert process.poll() is None, process.stderr.read().decode()[-2000:]  # still running, past a checkpoint
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    )
+    args = _kill_once(run, lambda payload: payload["counters"]["env_steps"] >= 64, *overrides)
     payload = load_checkpoint(run)
     assert 64 <= payload["counters"]["env_steps"] < 320 and "state" in payload["rng"]["env"]
     result = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
