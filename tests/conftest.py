@@ -25,8 +25,7 @@ from pathlib import Path  # noqa: E402
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "total_steps=96",
+TINY_SIZES = [
     "collector.init_random_frames=32",
     "collector.frames_per_batch=8",
     "env.num_envs=4",
@@ -34,6 +33,12 @@ TINY = [
     "agent.actor.hidden_sizes=[32,32]",
     "agent.critic.hidden_sizes=[32,32]",
     "logger.log_every=16",
+]
+"""The sizes of a tiny run (part of ``TINY``; test_reproduction.py's runs use them too): 4 cells, 32 random steps
+before the updates, batches of 16, small networks, a log row every 16 steps."""
+TINY = [
+    "total_steps=96",
+    *TINY_SIZES,
     "logger.checkpoint_every=32",
     "logger.eval_trials=2",
     "logger.eval_references=false",

@@ -12,8 +12,10 @@ import pytest
 from rus_coach.analysis.curves import convergence_step, plot_learning_curves, seed_band
 from rus_coach.analysis.table import COLUMNS, collect, derived_claims, latex, markdown, read_csv, write_csv
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT, TINY_SIZES
+
 PAPER = ROOT / "benchmarks" / "paper_table1.csv"
+REPRODUCE = [sys.executable, "benchmarks/reproduce.py"]
 
 
 def _fake_run(folder: Path, n_hqi: list[int], err_p: float, rewards: list[float] | None = None) -> Path:
@@ -124,13 +126,7 @@ def test_launcher_configs_compose_for_joblib_submitit_and_slurm():
 
 
 TINY = [
-    "collector.init_random_frames=32",
-    "collector.frames_per_batch=8",
-    "env.num_envs=4",
-    "replay_buffer.batch_size=16",
-    "agent.actor.hidden_sizes=[32,32]",
-    "agent.critic.hidden_sizes=[32,32]",
-    "logger.log_every=16",
+    *TINY_SIZES,
     "logger.checkpoint_every=200",
     "logger.eval_trials=2",
     "coaching.expert.fit_steps=10",
@@ -138,23 +134,14 @@ TINY = [
 ]
 
 
+def _reproduce_quick(out, *args) -> list[str]:
+    """The command line of ``benchmarks/reproduce.py --scale quick`` with one seed and ``args`` into ``out``, each
+    run at the tiny sizes."""
+    return [*REPRODUCE, "--scale", "quick", "--seeds", "1", *args, "--out", str(out), *TINY]
+
+
 def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_on_rerun(tmp_path):
-    command = [
-        sys.executable,
-        "benchmarks/reproduce.py",
-        "--scale",
-        "quick",
-        "--seeds",
-        "1",
-        "--policies",
-        "none",
-        "every_5k",
-        "--steps",
-        "560",
-        "--out",
-        str(tmp_path),
-        *TINY,
-    ]
+    command = _reproduce_quick(tmp_path, "--policies", "none", "every_5k", "--steps", "560")
     first = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]
     assert (tmp_path / "runs" / "every_500" / "seed0" / "coaching.csv").is_file()  # quick: every_5k -> every 500
@@ -175,23 +162,7 @@ def test_reproduce_runs_two_policies_through_the_local_launcher_and_skips_them_o
 
 
 def test_reproduce_runs_through_the_submitit_local_launcher(tmp_path):
-    command = [
-        sys.executable,
-        "benchmarks/reproduce.py",
-        "--scale",
-        "quick",
-        "--seeds",
-        "1",
-        "--policies",
-        "none",
-        "--steps",
-        "96",
-        "--launcher",
-        "submitit_local",
-        "--out",
-        str(tmp_path),
-        *TINY,
-    ]
+    command = _reproduce_quick(tmp_path, "--policies", "none", "--steps", "96", "--launcher", "submitit_local")
     result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     assert json.loads((tmp_path / "runs" / "none" / "seed0" / "status.json").read_text())["finished"]
@@ -208,7 +179,7 @@ def test_reproduce_runs_through_the_submitit_local_launcher(tmp_path):
 )
 def test_reproduce_rejects_bad_arguments_before_any_work(tmp_path, args, message):
     result = subprocess.run(
-        [sys.executable, "benchmarks/reproduce.py", *args, "--out", str(tmp_path / "out")],
+        [*REPRODUCE, *args, "--out", str(tmp_path / "out")],
         cwd=ROOT,
         capture_output=True,
         text=True,
