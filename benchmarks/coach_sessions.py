@@ -14,12 +14,10 @@ segments' rows rated q >= 4.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-from pathlib import Path
 
 import numpy as np
 import torch
+from timing import check_paths, parse_args, write_results
 
 from rus_coach.coaching.config import CoachSection
 from rus_coach.coaching.program import make_coach
@@ -28,6 +26,13 @@ from rus_coach.config import AgentSection
 from rus_coach.sim import HQI, PHANTOMS
 from rus_coach.losses.sac import make_sac_models
 from rus_coach.envs import make_env
+
+
+TABLE = (
+    "| phantom | sessions | reach q >= 4 | corrections per session | preferred rows q >= 4 |\n|---|---|---|---|---|",
+    "| {phantom} | {sessions} | {share_reaching_hqi:.0%} | {corrections_per_session:.2f} | {segment_hqi_share:.0%} |",
+)
+"""The printed table's header, and the format of its rows (one result of ``measure`` each)."""
 
 
 def measure(phantom: str, sessions: int, seed: int) -> dict:
@@ -71,24 +76,15 @@ def main() -> None:
     parser.add_argument("--sessions", type=int, default=40)
     parser.add_argument("--phantom", default="p0", choices=sorted(PHANTOMS) + ["all"])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--json", type=Path, help="also write the results to this JSON file")
-    args = parser.parse_args()
+    args = parse_args(parser, json=True)
     if args.sessions < 1:
         parser.error(f"--sessions must be >= 1, got {args.sessions}")
-    if args.json is not None and not args.json.parent.is_dir():
-        parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
+    check_paths(parser, args.json)
     phantoms = sorted(PHANTOMS) if args.phantom == "all" else [args.phantom]
     results = [measure(phantom, args.sessions, args.seed) for phantom in phantoms]
-    print(
-        "| phantom | sessions | reach q >= 4 | corrections per session | preferred rows q >= 4 |\n|---|---|---|---|---|"
-    )
-    for r in results:
-        print(
-            f"| {r['phantom']} | {r['sessions']} | {r['share_reaching_hqi']:.0%} | "
-            f"{r['corrections_per_session']:.2f} | {r['segment_hqi_share']:.0%} |"
-        )
-    if args.json:
-        args.json.write_text(json.dumps({"machine": platform.platform(), "results": results}, indent=2))
+    header, row = TABLE
+    print("\n".join([header, *(row.format(**r) for r in results)]))
+    write_results(args.json, results=results)
 
 
 if __name__ == "__main__":

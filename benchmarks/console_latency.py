@@ -22,7 +22,6 @@ import json
 import statistics
 import threading
 import time
-from pathlib import Path
 
 import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
@@ -34,7 +33,7 @@ from rus_coach.coaching.human_coach import HumanCoach
 from rus_coach.coaching.session import run_session
 from rus_coach.envs import make_env
 
-from timing import finish
+from timing import finish, parse_args
 
 
 def person(server: ConsoleServer, sessions: int, timings: dict) -> threading.Thread:
@@ -79,8 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description="Coaching console latency with an instant scripted person")
     parser.add_argument("--sessions", type=int, default=5, help="coaching sessions (>= 1)")
     parser.add_argument("--steps", type=int, default=50, help="steps per rollout (>= 2)")
-    parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON")
-    args = parser.parse_args()
+    args = parse_args(parser, out="the JSON")
     if args.sessions < 1 or args.steps < 2:
         parser.error(f"--sessions must be >= 1 and --steps >= 2, got {args.sessions}, {args.steps}")
     env = make_env("p0", batch_size=1, seed=0)

@@ -10,11 +10,10 @@ images/s batched.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 
 import torch
-from timing import rate
+from timing import parse_args, rate, write_results
 
 from rus_coach.quality.pretrained import load_pretrained
 from rus_coach.quality.state import QualityState
@@ -40,8 +39,7 @@ def main() -> None:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[16, 64, 256])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--trials", type=int, default=3)
-    parser.add_argument("--json", help="also write the results to this JSON file")
-    args = parser.parse_args()
+    args = parse_args(parser, json=True)
     results = []
     print("| batch | images/s (best) | median |\n|---|---|---|")
     for batch in args.batch_sizes:
@@ -49,9 +47,7 @@ def main() -> None:
         results.append({"batch_size": batch, "images_per_s": best, "median": median})
         print(f"| {batch} | {best:.0f} | {median:.0f} |")
     print(f"machine: {platform.machine()}, {torch.get_num_threads()} torch thread(s)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"machine": platform.platform(), "results": results}, f, indent=2)
+    write_results(args.json, results=results)
 
 
 if __name__ == "__main__":

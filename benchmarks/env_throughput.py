@@ -15,12 +15,12 @@ batch 16.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
+from functools import partial
 
 import torch
 
-from timing import rate, rate_table
+from timing import parse_args, rate, rate_table, write_results
 
 from rus_coach.envs import make_env
 from rus_coach.quality.state import REWARD_SOURCES, STATES
@@ -49,23 +49,15 @@ def main() -> None:
         help="RL state; 'ground_truth' with --reward-source ground_truth skips the network",
     )
     parser.add_argument("--reward-source", default="predicted", choices=REWARD_SOURCES)
-    parser.add_argument("--json", help="also write the results to this JSON file")
-    args = parser.parse_args()
-    results = rate_table(
-        lambda phantom, batch: measure(
-            phantom, batch, args.steps, args.image_size, args.trials, state=args.state, reward_source=args.reward_source
-        ),
-        args.batch_sizes,
-        "env steps/s",
-        "steps_per_s",
-    )
+    args = parse_args(parser, json=True)
+    options = {"state": args.state, "reward_source": args.reward_source}
+    measure_at = partial(measure, steps=args.steps, image_size=args.image_size, trials=args.trials, **options)
+    results = rate_table(measure_at, args.batch_sizes, "env steps/s", "steps_per_s")
     print(
         f"state {args.state}, reward {args.reward_source}, image size {args.image_size or 'none'}; "
         f"machine: {platform.machine()}"
     )
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"machine": platform.platform(), "results": results}, f, indent=2)
+    write_results(args.json, results=results)
 
 
 if __name__ == "__main__":

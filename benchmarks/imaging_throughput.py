@@ -10,12 +10,12 @@ machine: >= 2,000 images/s at batch 16.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
+from functools import partial
 
 import numba
 import numpy as np
-from timing import rate, rate_table
+from timing import parse_args, rate, rate_table, write_results
 
 from rus_coach.sim import ACTION_LIMITS
 from rus_coach.sim.imaging import BModeSimulator
@@ -43,21 +43,14 @@ def main() -> None:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--trials", type=int, default=3, help="repetitions; best and median are reported")
-    parser.add_argument("--json", help="also write the results to this JSON file")
-    args = parser.parse_args()
-    results = rate_table(
-        lambda phantom, batch: measure(phantom, batch, args.repeats, args.image_size, args.trials),
-        args.batch_sizes,
-        "images/s",
-        "images_per_s",
-    )
+    args = parse_args(parser, json=True)
+    measure_at = partial(measure, repeats=args.repeats, image_size=args.image_size, trials=args.trials)
+    results = rate_table(measure_at, args.batch_sizes, "images/s", "images_per_s")
     print(
         f"image {args.image_size} x {args.image_size}; machine: {platform.machine()}, "
         f"{numba.get_num_threads()} numba thread(s)"
     )
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"machine": platform.platform(), "image_size": args.image_size, "results": results}, f, indent=2)
+    write_results(args.json, image_size=args.image_size, results=results)
 
 
 if __name__ == "__main__":

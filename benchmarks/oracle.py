@@ -28,16 +28,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import sys
 import time
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModuleBase
+from timing import check_paths, parse_args, run_record
 
-from rus_coach.analysis.paths import portable
 from rus_coach.config import AgentSection
 from rus_coach.sim import PHANTOMS
 from rus_coach.envs import make_env
@@ -169,14 +167,10 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--quality-checkpoint", type=Path, help="quality network of the state and reward (default: the shipped one)"
     )
-    parser.add_argument("--json", type=Path, help="also write the results here")
-    args = parser.parse_args(argv)
-    if args.quality_checkpoint is not None and not args.quality_checkpoint.is_file():
-        parser.error(f"--quality-checkpoint {str(args.quality_checkpoint)!r} is not a file")
+    args = parse_args(parser, argv, json=True)
     if min(args.trials) < 1 or args.pairs < 256 or args.epochs < 1 or args.action_noise < 0:
         parser.error("--trials must be >= 1, --pairs >= 256, --epochs >= 1 and --action-noise >= 0")
-    if args.json is not None and not args.json.parent.is_dir():
-        parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
+    check_paths(parser, args.json, quality_checkpoint=args.quality_checkpoint)
     start = time.perf_counter()
     scripted = {
         p: {
@@ -205,19 +199,9 @@ def main(argv=None) -> None:
             "evaluation": evaluate_all(RandomPolicy(args.seed), "ground_truth", args.trials, args.eval_seed),
         }
     )
-    arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-    results = {
-        "command": " ".join(["python benchmarks/oracle.py", *arguments]),
-        "machine": platform.platform(),
-        "pairs": args.pairs,
-        "action_noise": args.action_noise,
-        "epochs": args.epochs,
-        "seed": args.seed,
-        "eval_seed": args.eval_seed,
-        "metrics": list(METRICS),
-        "seconds": time.perf_counter() - start,
-        "policies": rows,
-    }
+    settings = ("pairs", "action_noise", "epochs", "seed", "eval_seed")
+    seconds = time.perf_counter() - start
+    results = run_record(__file__, argv, args, settings, metrics=list(METRICS), seconds=seconds, policies=rows)
     print(table(results, args.trials))
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import sys
 from pathlib import Path
+
+from timing import check_paths, parse_args, run_record
 
 from rus_coach.analysis.paths import portable
 from rus_coach.sim.phantoms import PHANTOMS
@@ -41,30 +41,18 @@ def main(argv=None) -> None:
     parser.add_argument("--checkpoint", type=Path, help="a quality-network checkpoint (default: the shipped one)")
     parser.add_argument("--n", type=int, default=5000, help="images per phantom (>= 5)")
     parser.add_argument("--seed", type=int, default=100, help="seed of P0's images (P1: seed + 1)")
-    parser.add_argument("--json", type=Path, help="also write the results here")
-    args = parser.parse_args(argv)
+    args = parse_args(parser, argv, json=True)
     if args.n < 5:
         parser.error(f"--n must be >= 5, got {args.n}")
-    if args.checkpoint is not None and not args.checkpoint.is_file():
-        parser.error(f"--checkpoint {str(args.checkpoint)!r} is not a file")
-    if args.json is not None and not args.json.parent.is_dir():
-        parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
+    check_paths(parser, args.json, checkpoint=args.checkpoint)
     net = load_quality_net(args.checkpoint) if args.checkpoint else load_pretrained()
     results = accuracy(net, args.n, args.seed)
     for phantom, result in results.items():
         print(f"{phantom}: exact {result['exact']:.4f}, within +-1 {result['within_one']:.4f}, n={result['n']}")
     if args.json:
-        arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-        record = {
-            "command": " ".join(["python benchmarks/quality_accuracy.py", *arguments]),
-            "machine": platform.platform(),
-            "n": args.n,
-            "seed": args.seed,
-            "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped",
-            "confusion_rows": "ground-truth rating 1..5",
-            "confusion_columns": "predicted rating 1..5",
-            "results": results,
-        }
+        checkpoint = portable(str(args.checkpoint)) if args.checkpoint else "shipped"
+        confusion = {"confusion_rows": "ground-truth rating 1..5", "confusion_columns": "predicted rating 1..5"}
+        record = run_record(__file__, argv, args, ("n", "seed"), checkpoint=checkpoint, **confusion, results=results)
         args.json.write_text(json.dumps(record, indent=2) + "\n")
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 import rus_coach.runtime.rendering  # noqa: F401  (must precede mujoco: picks the GL backend)
 
@@ -29,15 +28,14 @@ from rus_coach.storage.replay_storage import GatherStorage
 from rus_coach.run import make_train_env
 from rus_coach.losses.sac import make_loss, make_sac_models
 
-from timing import finish
+from timing import finish, parse_args
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description="Replay sampling time, every key vs the keys the update reads")
     parser.add_argument("--rows", type=int, default=20480, help="rows in each buffer (a multiple of 512)")
     parser.add_argument("--rounds", type=int, default=15, help="rounds of 50 draws from each buffer in turn")
-    parser.add_argument("--out", default=str(Path(__file__).parent / "results"), help="folder for the JSON")
-    args = parser.parse_args()
+    args = parse_args(parser, out="the JSON")
     if args.rows < 512 or args.rows % 512 or args.rounds < 1:
         parser.error(f"--rows must be a positive multiple of 512 and --rounds >= 1, got {args.rows}, {args.rounds}")
     cfg = TrainConfig()

@@ -26,12 +26,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
+from timing import check_paths, parse_args, run_record
 
 from rus_coach.analysis.paths import portable
 from rus_coach.sim.imaging import BModeSimulator
@@ -131,30 +130,18 @@ def main(argv=None) -> None:
     parser.add_argument("--n-train", type=int, default=3000)
     parser.add_argument("--n-test", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="seed of the P0 probe poses (P1: seed + 1)")
-    parser.add_argument("--json", type=Path, help="also write the results here")
-    args = parser.parse_args(argv)
+    args = parse_args(parser, argv, json=True)
     if args.n_train < 50 or args.n_test < 20:
         parser.error(f"--n-train must be >= 50 and --n-test >= 20, got {args.n_train} and {args.n_test}")
-    if args.checkpoint is not None and not args.checkpoint.is_file():
-        parser.error(f"--checkpoint {str(args.checkpoint)!r} is not a file")
-    if args.json is not None and not args.json.parent.is_dir():
-        parser.error(f"--json directory {str(args.json.parent)!r} does not exist")
+    check_paths(parser, args.json, checkpoint=args.checkpoint)
     if args.phantom and len(set(args.phantom)) != len(args.phantom):
         parser.error(f"--phantom names each phantom at most once, got {args.phantom}")
     net = load_quality_net(args.checkpoint) if args.checkpoint else load_pretrained()
     results = run_probe(net, tuple(args.phantom or sorted(PHANTOMS)), args.n_train, args.n_test, args.seed)
     print(table(results))
     if args.json:
-        arguments = [portable(a) for a in (sys.argv[1:] if argv is None else argv)]
-        record = {
-            "command": " ".join(["python benchmarks/state_probe.py", *arguments]),
-            "machine": platform.platform(),
-            "n_train": args.n_train,
-            "n_test": args.n_test,
-            "seed": args.seed,
-            "checkpoint": portable(str(args.checkpoint)) if args.checkpoint else "shipped",
-            "results": results,
-        }
+        checkpoint = portable(str(args.checkpoint)) if args.checkpoint else "shipped"
+        record = run_record(__file__, argv, args, ("n_train", "n_test", "seed"), checkpoint=checkpoint, results=results)
         args.json.write_text(json.dumps(record, indent=2) + "\n")
 
 

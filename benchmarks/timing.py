@@ -1,15 +1,61 @@
-"""Shared timing helpers of the benchmarks: repeated trials, best and median rate, one table per phantom and batch."""
+"""Shared helpers of the benchmarks: repeated trials, best and median rate, one table per phantom and batch; the
+command-line options they share, and the JSON records they write."""
 
 from __future__ import annotations
 
+import argparse
 import json
+import platform
 import statistics
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from rus_coach.analysis.paths import portable
 from rus_coach.run_logger import write_json
 from rus_coach.sim.phantoms import PHANTOMS
+
+RESULTS = Path(__file__).parent / "results"
+"""Where a benchmark's records go by default (``--out``)."""
+
+
+def parse_args(
+    parser: argparse.ArgumentParser, argv: list[str] | None = None, *, out: str | None = None, json: bool = False
+) -> argparse.Namespace:
+    """``argv`` (None: this process's arguments) parsed by ``parser`` with the options benchmarks share added last:
+    with ``out`` (what the folder gets), ``--out FOLDER`` (default ``RESULTS``) for :func:`finish`; with ``json``,
+    ``--json FILE`` (:func:`check_paths` checks its folder)."""
+    if out is not None:
+        parser.add_argument("--out", default=str(RESULTS), help=f"folder for {out}")
+    if json:
+        parser.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    return parser.parse_args(argv)
+
+
+def check_paths(parser: argparse.ArgumentParser, json_file: Path | None, **files: Path | None) -> None:
+    """``parser.error`` unless each of ``files`` given is a file (named as its option: ``quality_checkpoint`` for
+    ``--quality-checkpoint``) and the folder of ``json_file`` (``--json``), where given, exists."""
+    for name, path in files.items():
+        if path is not None and not path.is_file():
+            parser.error(f"--{name.replace('_', '-')} {str(path)!r} is not a file")
+    if json_file is not None and not json_file.parent.is_dir():
+        parser.error(f"--json directory {str(json_file.parent)!r} does not exist")
+
+
+def run_record(script: str, argv: list[str] | None, args: argparse.Namespace, names: Iterable[str], **fields) -> dict:
+    """The record of a benchmark run: the command that ran ``script`` (the benchmark's ``__file__``) with ``argv``
+    (None: this process's arguments), its paths made portable; this machine; the values of ``args`` that ``names``
+    names, then ``fields``."""
+    arguments = sys.argv[1:] if argv is None else argv
+    command = " ".join([f"python benchmarks/{Path(script).name}", *(portable(a) for a in arguments)])
+    return {"command": command, "machine": platform.platform(), **{n: getattr(args, n) for n in names}, **fields}
+
+
+def write_results(path: str | Path | None, **fields) -> None:
+    """Write ``{"machine": this machine, **fields}`` as JSON to ``path`` (``--json``), unless that is None."""
+    if path:
+        Path(path).write_text(json.dumps({"machine": platform.platform(), **fields}, indent=2))
 
 
 def finish(result: dict, out: str, name: str) -> None:
