@@ -25,8 +25,7 @@ from pathlib import Path  # noqa: E402
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "total_steps=96",
+TINY_SIZES = [
     "collector.init_random_frames=32",
     "collector.frames_per_batch=8",
     "env.num_envs=4",
@@ -34,6 +33,12 @@ TINY = [
     "agent.actor.hidden_sizes=[32,32]",
     "agent.critic.hidden_sizes=[32,32]",
     "logger.log_every=16",
+]
+"""The sizes of a tiny run (part of ``TINY``; test_reproduction.py's runs use them too): 4 cells, 32 random steps
+before the updates, batches of 16, small networks, a log row every 16 steps."""
+TINY = [
+    "total_steps=96",
+    *TINY_SIZES,
     "logger.checkpoint_every=32",
     "logger.eval_trials=2",
     "logger.eval_references=false",
@@ -55,10 +60,30 @@ COACHED_RUN = (*COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false
 SHARED_RUNS = {"trained_run", "coached_run"}
 
 
+def tiny_command(run_dir, *overrides) -> list[str]:
+    """The command line of ``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
+    return [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+
+
 def train_tiny(run_dir, *overrides, check=True, **kwargs) -> subprocess.CompletedProcess:
     """``python -m rus_coach.train`` at the tiny settings (plus ``overrides``) into ``run_dir``."""
-    args = [sys.executable, "-m", "rus_coach.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"]
+    args = tiny_command(run_dir, *overrides)
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600, check=check, **kwargs)
+
+
+def start_human_run(run_dir, timeout_s: float) -> subprocess.Popen:
+    """A tiny coached run with ``coach=human`` (``timeout_s`` for each answer) into ``run_dir``, started in the
+    background, its output read as text: it prints the console's URL when a session waits (``console_url``)."""
+    args = tiny_command(run_dir, *COACHED, "coach=human", f"coaching.coach.timeout_s={timeout_s}", "logger.video=false")
+    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def console_url(process: subprocess.Popen) -> str:
+    """The coaching console's URL, as the run ``process`` (``start_human_run``) prints it when a session waits."""
+    for line in process.stdout:
+        if "open http://" in line:
+            return line.split("open ", 1)[1].strip()
+    raise AssertionError(f"the run printed no console URL: {process.stderr.read()}")
 
 
 @pytest.fixture(scope="session")
