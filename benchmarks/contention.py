@@ -147,11 +147,9 @@ def worker(args: argparse.Namespace) -> None:
     cfg = worker_config(args.steps, args.warmup, args.seed, threads_given, args.tiny)
     seen: dict = {}
     limit_s = None if args.worker_limit_s is None else float(args.worker_limit_s)
-    store, update = Run.store, Run.update
-    # once train.py's loop calls it itself (a second call between looks would cost only a clock read)
-    calls_follow_load = hasattr(train_module, "follow_load")
+    store = Run.store  # train.py's loop follows the load itself (threads.follow_load, per batch and update)
 
-    def store_and_follow(self, batch):
+    def store_and_watch(self, batch):
         if not seen:  # the loop's first batch: the parent may start what comes mid-run
             seen["threads"], seen["start"] = torch.get_num_threads(), time.perf_counter()
             sys.stdout.write(STARTED + "\n")
@@ -163,17 +161,9 @@ def worker(args: argparse.Namespace) -> None:
             stopped = {"wall_s": time.perf_counter() - seen["start"], "threads_at_start": seen["threads"]}
             Path(args.worker).write_text(json.dumps(stopped | {"stopped": True}))
             os._exit(0)
-        if not calls_follow_load:
-            threads.follow_load()  # where train.py's loop is to call it: once per collected batch ...
         return store(self, batch)
 
-    def update_and_follow(self, batch):
-        threads.follow_load()  # ... and before each update
-        return update(self, batch)
-
-    Run.store = store_and_follow
-    if not calls_follow_load:
-        Run.update = update_and_follow
+    Run.store = store_and_watch
 
     def no_evaluation(run) -> dict:  # the evaluation is not timed, and takes minutes
         return {"train_wall_s": run.counters["wall_s"], "phase_s": run.timer.totals, "updates": run.counters["updates"]}

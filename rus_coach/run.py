@@ -21,7 +21,7 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.data import TensorDictReplayBuffer
 
-from rus_coach.storage.checkpoint import buffer_contents, restore_buffer
+from rus_coach.storage.checkpoint import CHECKPOINT_NAME, buffer_contents, load_weights, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
 from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys, storable
 from rus_coach.config import TrainConfig
@@ -301,9 +301,11 @@ class Run:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Continue from a :meth:`state_dict` of the same config."""
-        self.loss.load_state_dict(state["loss"])
-        self.actor.load_state_dict(state["actor"])
+        """Continue from a :meth:`state_dict` of the same config; weights that do not fit the networks the config
+        builds raise ``CheckpointError`` (one line naming the tensor) before anything of the run is changed."""
+        path = self.run_dir / CHECKPOINT_NAME
+        load_weights(self.loss, state["loss"], "loss", path)
+        load_weights(self.actor, state["actor"], "actor", path)
         for name, opt in self.optimizers.items():
             opt.load_state_dict(state["optimizers"][name])
         restore_buffer(self.replay, state["replay_buffer"], self.stored_keys)

@@ -43,7 +43,8 @@ from rus_coach.coaching.replay_coach import check_source
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config, train_config
 from rus_coach.run_logger import log_to_file, write_config, write_json
 from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
-from rus_coach.runtime.threads import use_threads
+from rus_coach.runtime.threads import follow_load, use_threads
+from rus_coach.storage.checkpoint import CheckpointError
 
 if TYPE_CHECKING:
     from rus_coach.run import Run
@@ -73,14 +74,18 @@ def next_multiple(steps: int, every: int) -> int:
     return (steps // every + 1) * every
 
 
-def open_run_folder(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> None:
-    """The run folder before any work: its log file, the partial writes a kill left (when ``resuming``), its
-    resolved config with the commits it ran under, and a warning for each setting under which the run would do
-    less than it seems to promise."""
+def open_run_folder(run_dir: Path, resuming: bool = False) -> None:
+    """The run folder before any work: its log file and, when ``resuming``, the partial writes a kill left
+    removed."""
     run_dir.mkdir(parents=True, exist_ok=True)
     log_to_file(run_dir)  # train.log: the run's own log lines, also when resumed from another folder
     if resuming:
         run_folder.remove_stale_writes(run_dir)
+
+
+def record_config(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> None:
+    """The run's resolved config with the commits it ran under, and a warning for each setting under which the
+    run would do less than it seems to promise."""
     write_config(run_dir, cfg, code=run_code(run_dir, resuming))
     for message in run_warnings(cfg):
         log.warning(message)
@@ -128,11 +133,16 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     here, continued from ``resume_payload``. Either way its coaching is closed at the end (a person's console
     stops serving). Returns the summary written to ``status.json``.
     """
-    open_run_folder(run_dir, cfg, resuming=resume_payload is not None)
+    open_run_folder(run_dir, resuming=resume_payload is not None)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     from rus_coach.run import Run
 
-    run = run or Run.from_config(cfg, run_dir, resume_payload)
+    # built before config.yaml is rewritten: a checkpoint whose weights do not fit stops the resume first
+    try:
+        run = run or Run.from_config(cfg, run_dir, resume_payload)
+    except CheckpointError as error:  # weights of another network: one line, the run's files as they were
+        raise SystemExit(f"cannot resume: {error}") from None
+    record_config(run_dir, cfg, resuming=resume_payload is not None)
     try:
         return train_and_evaluate(run, cfg, run_dir, resume_payload, threads)
     finally:  # a person's console stops serving when the run ends, however it ends
@@ -202,12 +212,14 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         return MetricsWindow(counters["env_steps"], max_reward=window.max_reward)
 
     for batch in timer.iterate(collector, "collect"):
+        follow_load()  # the thread count follows the machine's load (a look at most every 0.1 s: threads.py)
         with timer("store"):
             window.collected(batch)
             run.store(batch)
         if run.learning:
             with timer("update"):  # SAC on batches from R (eq. 6 once coaching has started)
                 for _ in range(run.updates_per(batch.numel())):
+                    follow_load()
                     window.losses.append(run.update(run.sac_batch()))
             with timer("coach_update"):  # Algorithm 1's coaching gradient steps on R^c (+ the KL of eq. 7)
                 for coach_batch in coaching.coaching_steps():

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 
-from conftest import COACHED, COACHED_RUN, ROOT, TINY
+from conftest import COACHED_RUN, ROOT, TINY, console_url, start_human_run
 
 KILLER = Path(__file__).with_name("kill_points.py")
 KILLED = 86  # kill_points.KILLED
@@ -93,22 +93,14 @@ def test_a_coached_run_killed_at_every_point_resumes_to_the_uninterrupted_runs_r
     assert not list(run.glob("*.tmp"))
 
 
-def _console_run(args: list[str]) -> tuple[subprocess.Popen, type]:
-    """``python -m rus_coach.train`` with ``args`` until its first session waits: the process and its console."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "rus_coach.train", *args],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    for line in process.stdout:  # the run prints the console's URL when a session waits
-        if "open http://" in line:
-            url = line.split("open ", 1)[1].strip()
-            port, token = url.split(":")[2].split("/")[0], url.split("token=")[1]
-            return process, type("Server", (), {"port": port, "token": token})
-    process.kill()
-    raise AssertionError(process.stderr.read()[-3000:])
+def _console(process: subprocess.Popen) -> type:
+    """The console of ``process``, a run whose first session waits (conftest's ``console_url``): port and token."""
+    try:
+        url = console_url(process)
+    except AssertionError:
+        process.kill()
+        raise
+    return type("Server", (), {"port": url.split(":")[2].split("/")[0], "token": url.split("token=")[1]})
 
 
 def _first_rollout(console) -> dict:
@@ -130,16 +122,17 @@ def test_a_run_killed_mid_session_with_a_person_at_the_console_resumes_to_the_sa
     from test_coaching_console import _person
 
     run = tmp_path / "human"
-    process, console = _console_run(
-        [*TINY, *COACHED, "coach=human", "coaching.coach.timeout_s=120", "logger.video=false", f"hydra.run.dir={run}"]
-    )
+    process = start_human_run(run, timeout_s=120)
+    console = _console(process)
     try:
         before = _first_rollout(console)  # the person sees the session's rollout; killed while it waits for them
     finally:
         process.kill()
     process.wait(timeout=60)
     assert not (run / "corrections.jsonl").exists()
-    process, console = _console_run([f"resume={run}", f"hydra.run.dir={tmp_path / 'call'}"])
+    args = [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'call'}"]
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    console = _console(process)
     try:
         after = []
         person = _person(

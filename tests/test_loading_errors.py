@@ -173,3 +173,32 @@ def test_load_weights_names_the_wrong_part_of_a_training_checkpoint_in_one_line(
         load_weights(fitting, [1], "loss", path)
     load_weights(fitting, saved, "loss", path)  # weights that fit load as load_state_dict loads them
     assert all(torch.equal(value, saved[key]) for key, value in fitting.state_dict().items())
+
+
+def test_a_resume_whose_checkpoint_weights_do_not_fit_stops_in_one_line_and_leaves_the_run_as_it_was(
+    trained_run, tmp_path
+):
+    """``resume=DIR`` of a checkpoint whose critic was saved at another width: one line naming the file and the
+    tensor (``Run.load_state_dict`` through ``load_weights``), before config.yaml, the tables or the checkpoint
+    are touched (train.log only gains the start's lines)."""
+    import shutil
+
+    from conftest import ROOT
+
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    (run / "status.json").unlink()  # killed after its last checkpoint: a resume continues it
+    payload = load_checkpoint(run)
+    key = next(k for k, v in payload["loss"].items() if k.startswith("qvalue") and v.dim() == 2)
+    payload["loss"][key] = torch.zeros(payload["loss"][key].shape[0] + 1, payload["loss"][key].shape[1])
+    save_checkpoint(run, payload)
+    before = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "train.log"}
+    result = subprocess.run(
+        [sys.executable, "-m", "rus_coach.train", f"resume={run}"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert lines[-1].startswith(f"cannot resume: {run / 'checkpoint.pt'}: loss does not fit the network"), lines
+    assert key in lines[-1] and "Traceback" not in result.stderr, result.stderr
+    after = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "train.log"}
+    assert after == before
