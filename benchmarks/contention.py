@@ -42,7 +42,6 @@ import argparse
 import hashlib
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -364,33 +363,6 @@ def judge(value: float, target: tuple[str, float]) -> bool:
     return value <= bound if op == "<=" else value >= bound
 
 
-def cpu_model() -> str:
-    """The CPU's model name as the kernel reports it (throughput.py's, without importing the training code)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def machine() -> dict:
-    import numba
-    import torch
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_model": cpu_model(),
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        "cpus": os.cpu_count(),
-        "numba": numba.__version__,
-        "torch": torch.__version__,
-        "python": platform.python_version(),
-    }
-
-
 def markdown(result: dict, command: str) -> str:
     m, s, arms, scenarios = result["machine"], result["summary"], result["arms"], result["scenarios"]
     contended = [scenario for scenario in scenarios if scenario != "alone"]
@@ -511,6 +483,7 @@ def main() -> None:
     from rus_coach.analysis.paths import portable
     from rus_coach.runtime.provenance import code_version
     from rus_coach.runtime.threads import machine_cores, machine_load
+    from timing import machine
 
     load = machine_load()
     if load >= 0.5:

@@ -39,7 +39,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import platform
 import statistics
 import sys
 import tempfile
@@ -52,6 +51,7 @@ import numpy as np
 import torch
 
 from env_throughput import measure as env_rate
+from timing import machine
 
 import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
@@ -82,36 +82,6 @@ TARGETS = {"ratio_vs_sb3": (">=", 1.5), "coaching_costs_over_uncoached": ("<=", 
 # SB3's critics are plain MLPs and its SAC does not clip gradients: our side runs plain critics too (the default
 # since issue 16 is LayerNorm critics with per-optimiser clipping), with the joint clip the recorded tables used.
 SAME_AS_SB3 = {"agent": {"critic": {**AgentSection().critic, "layer_norm": False}}, "optim": {"grad_clip": "joint"}}
-
-
-def machine() -> dict:
-    import os
-
-    import numba
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_model": cpu_model(),
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        "cpus": os.cpu_count(),
-        "torch_threads": torch.get_num_threads(),
-        "numba_threads": numba.get_num_threads(),
-        "torch": torch.__version__,
-        "python": platform.python_version(),
-    }
-
-
-def cpu_model() -> str:
-    """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere: the
-    machines this benchmark runs on change between sessions, and the figures with them."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 # ---------------------------------------------------------------- 2. the update
@@ -660,7 +630,7 @@ def main() -> None:
         args.steps,
         args.warmup,
         date=time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
-        machine=machine(),
+        machine=machine(threads=True),
     )
     code = code_version()
     result.update(commit=code["commit"], dirty=code["dirty"], before=before)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -56,6 +57,38 @@ def write_results(path: str | Path | None, **fields) -> None:
     """Write ``{"machine": this machine, **fields}`` as JSON to ``path`` (``--json``), unless that is None."""
     if path:
         Path(path).write_text(json.dumps({"machine": platform.platform(), **fields}, indent=2))
+
+
+def cpu_model() -> str:
+    """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere: the
+    machines these benchmarks run on change between sessions, and the figures with them."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine(threads: bool = False) -> dict:
+    """This machine, as a timing record names it: platform, CPU, cores, the torch and numba versions (and, with
+    ``threads``, this process's thread counts)."""
+    import numba
+    import torch
+
+    counts = {"torch_threads": torch.get_num_threads(), "numba_threads": numba.get_num_threads()} if threads else {}
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_model": cpu_model(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "cpus": os.cpu_count(),
+        **counts,
+        "numba": numba.__version__,
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+    }
 
 
 def finish(result: dict, out: str, name: str) -> None:

@@ -44,7 +44,6 @@ from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_
 from rus_coach.run_logger import log_to_file, write_config, write_json
 from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
 from rus_coach.runtime.threads import follow_load, use_threads
-from rus_coach.storage.checkpoint import CheckpointError
 
 if TYPE_CHECKING:
     from rus_coach.run import Run
@@ -136,6 +135,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume_payload: dict | None = None, r
     open_run_folder(run_dir, resuming=resume_payload is not None)
     threads = use_threads(cfg.num_threads)  # parallel sweep jobs on a few cores must not oversubscribe them
     from rus_coach.run import Run
+    from rus_coach.storage.checkpoint import CheckpointError
 
     # built before config.yaml is rewritten: a checkpoint whose weights do not fit stops the resume first
     try:
