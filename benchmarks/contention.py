@@ -364,16 +364,12 @@ def judge(value: float, target: tuple[str, float]) -> bool:
 
 
 def markdown(result: dict, command: str) -> str:
-    m, s, arms, scenarios = result["machine"], result["summary"], result["arms"], result["scenarios"]
+    from timing import record_heading
+
+    s, arms, scenarios = result["summary"], result["arms"], result["scenarios"]
     contended = [scenario for scenario in scenarios if scenario != "alone"]
     lines = [
-        "# A training run on a shared machine",
-        "",
-        f"Command: `{command}` at commit `{(result.get('commit') or 'unknown')[:7]}`"
-        + (" (uncommitted changes)" if result.get("dirty") else "")
-        + "  ",
-        f"Machine: {m['processor']}, {m['cpu_model']} (torch's {m['cpu_capability']} kernels), {m['cpus']} CPUs, "
-        f"torch {m['torch']}, numba {m['numba']}, Python {m['python']}, {m['platform']}  ",
+        *record_heading("A training run on a shared machine", command, result),
         f"Measured {result['date']} (UTC): {result['rounds']} rounds; each run {result['steps']} env steps, the "
         f"first {result['warmup']} random, its own process, the training loop's wall time"
         + (" (tiny networks and batches: `--tiny`)" if result["tiny"] else "")

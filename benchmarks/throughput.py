@@ -51,7 +51,7 @@ import numpy as np
 import torch
 
 from env_throughput import measure as env_rate
-from timing import machine
+from timing import machine, record_heading
 
 import rus_coach.train as train_module
 from rus_coach.coaching.config import CoachingConfig, ExpertSection
@@ -417,17 +417,11 @@ def before_cell(before: dict | None, path: tuple, digits: int = 2) -> str:
 
 
 def markdown(result: dict, command: str) -> str:
-    m, u, e, f = result["machine"], result["update"], result["end_to_end"], result["full_run"]
+    u, e, f = result["update"], result["end_to_end"], result["full_run"]
     before = result.get("before")
     then = f"`{before['commit'][:7]}`" if before and before.get("commit") else "the `--before` record"
     lines = [
-        "# Training throughput",
-        "",
-        f"Command: `{command}` at commit `{(result.get('commit') or 'unknown')[:7]}`"
-        + (" (uncommitted changes)" if result.get("dirty") else "")
-        + "  ",
-        f"Machine: {m['processor']}, {m['cpu_model']} (torch's {m['cpu_capability']} kernels), {m['cpus']} CPUs, "
-        f"torch {m['torch']} ({m['torch_threads']} threads), Python {m['python']}, {m['platform']}  ",
+        *record_heading("Training throughput", command, result),
         f"Measured {result['date']} (UTC). Updates: medians of {u['rounds']} interleaved rounds of {u['chunk']}. "
         f"Training: {result['rounds']} rounds of four runs in turn (ours, SB3 8 envs, ours coached, SB3 1 env), "
         f"{result['steps']} env steps each, the first {result['warmup']} random; ratios are medians of the "

@@ -91,6 +91,23 @@ def machine(threads: bool = False) -> dict:
     }
 
 
+def record_heading(title: str, command: str, result: dict) -> list[str]:
+    """The first lines of a timing record in markdown: ``title``, the ``command`` and the commit it ran at, and the
+    machine (``result["machine"]``, as :func:`machine` records it)."""
+    m = result["machine"]
+    threads = f" ({m['torch_threads']} threads)" if "torch_threads" in m else ""
+    numba = f", numba {m['numba']}" if "numba" in m else ""
+    return [
+        f"# {title}",
+        "",
+        f"Command: `{command}` at commit `{(result.get('commit') or 'unknown')[:7]}`"
+        + (" (uncommitted changes)" if result.get("dirty") else "")
+        + "  ",
+        f"Machine: {m['processor']}, {m['cpu_model']} (torch's {m['cpu_capability']} kernels), {m['cpus']} CPUs, "
+        f"torch {m['torch']}{threads}{numba}, Python {m['python']}, {m['platform']}  ",
+    ]
+
+
 def finish(result: dict, out: str, name: str) -> None:
     """Stamp ``result`` with the time (UTC), write it as ``out/name`` (atomically) and print it."""
     result["date"] = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
