@@ -34,6 +34,8 @@ GRAD_CLIPS = ("joint", "per_optimizer")
 """How ``optim.max_grad_norm`` applies: one norm over all SAC parameters, or one per optimiser."""
 EVAL_SEED = 2024
 """Seed of the evaluation's initial poses while developing (final comparisons pre-register their own)."""
+CURVE_SEED = 2025
+"""Seed of the learning-speed evaluations' initial poses during training (``logger.curve_seed``)."""
 __all__ = [
     "EVAL_SEED",
     "ConfigError",
@@ -275,6 +277,14 @@ class LoggerSection:
     eval_references: bool = True
     """Also evaluate the scripted sonographer and random actions under the same protocol (the report's
     ceiling and floor rows)."""
+    eval_every: int = 2500
+    """Env steps between the learning-speed evaluations during training (``eval_curve.csv``: the protocol on the
+    training phantom at step 0, every ``eval_every`` steps and at the end; 0: none)."""
+    curve_trials: int = 10
+    """Trials of each learning-speed evaluation (50 steps each, as the final protocol)."""
+    curve_seed: int = CURVE_SEED
+    """Seed of the learning-speed evaluations' initial poses: never the final evaluation's ``eval_seed``
+    (0..2**32 - 1)."""
     wandb: WandbSection = field(default_factory=WandbSection)
     """Weights & Biases settings."""
 
@@ -283,6 +293,9 @@ class LoggerSection:
         positive_int("logger.checkpoint_every", self.checkpoint_every)
         positive_int("logger.eval_trials", self.eval_trials)
         boolean("logger.eval_references", self.eval_references)
+        positive_int("logger.eval_every", self.eval_every, minimum=0)
+        positive_int("logger.curve_trials", self.curve_trials)
+        seed("logger.curve_seed", self.curve_seed)
         if isinstance(self.wandb, dict):
             self.wandb = WandbSection(**self.wandb)
 
@@ -322,6 +335,13 @@ class TrainConfig:
         positive_int("total_steps", self.total_steps)
         seed("seed", self.seed)
         seed("eval_seed", self.eval_seed)
+        # the final evaluation's initial poses are never seen while training (issue 40: the curve has its own)
+        require(
+            self.logger.eval_every == 0 or self.logger.curve_seed != self.eval_seed,
+            "logger.curve_seed",
+            self.logger.curve_seed,
+            f"a seed other than eval_seed={self.eval_seed} (the final evaluation's), or logger.eval_every=0",
+        )
         boolean("resume_other_commit", self.resume_other_commit)
         if self.num_threads is not None:
             positive_int("num_threads", self.num_threads)

@@ -10,6 +10,8 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from rus_coach.analysis import records
+from rus_coach.analysis.learning_speed import FRACTIONS, learning_speed
 from rus_coach.evaluate import METRICS
 from rus_coach.runtime.rendering import offscreen_renderer
 
@@ -35,6 +37,53 @@ def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def speed_curve(rows: list[dict], path: Path, title: str = "") -> Path:
+    """The learning-speed evaluations (``eval_curve.csv``): HQIs per trial over env steps, with the scripted
+    sonographer's level and the 50 % / 80 % marks the steps-to figures are read at."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    reference = float(rows[0]["scripted_n_hqi_gt"])
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
+    steps, hqi = records.column(rows, "n_hqi_gt")
+    ax.plot(steps, hqi, marker="o", label="policy (ground truth)")
+    ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
+    for fraction in FRACTIONS:
+        ax.axhline(fraction * reference, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("HQIs per trial")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def speed_lines(cfg, speed: dict) -> list[str]:
+    """The report's paragraph on the learning-speed figures (``rus_coach.analysis.learning_speed.figures``)."""
+
+    def reached(key: int) -> str:
+        steps = f"{speed[f'steps_to_{key}']:.0f} env steps"
+        return f"not by {steps} (censored)" if speed[f"censored_{key}"] else f"at {steps}"
+
+    logger = cfg.logger
+    return [
+        f"Learning speed (`eval_curve.csv`: the protocol with {logger.curve_trials} trials on {cfg.env.phantom} from "
+        f"initial-pose seed {logger.curve_seed}, at step 0, every {logger.eval_every} env steps and at the end): "
+        f"the scripted sonographer finds {speed['scripted_n_hqi_gt']:.1f} HQIs per trial; the policy reached 50 % "
+        f"of that {reached(50)} and 80 % {reached(80)}; area under its curve over the run "
+        f"{speed['auc']:.2f} HQIs per trial, {speed['final_n_hqi_gt']:.1f} at the end.",
+        "",
+        "![learning speed](eval_curve.png)",
+        "",
+    ]
 
 
 def evaluation_video(policy, cfg, path: Path, phantom: str = "p0", steps: int = 50) -> Path:
@@ -127,9 +176,14 @@ def write_report(
     status: dict | None = None,
 ) -> Path:
     """``report.md``: what the run was (steps, updates, coaching sessions), the evaluation table with the
-    reference policies' rows, the learning curve and the video."""
+    reference policies' rows, the learning curve, the learning-speed figures (where the run has
+    ``eval_curve.csv``) and the video."""
     run_dir = Path(run_dir)
     figure = learning_curve(rows, run_dir / "learning_curve.png", f"SAC on {cfg.env.phantom}") if rows else None
+    speed = learning_speed(run_dir)
+    if speed:
+        title = f"SAC on {cfg.env.phantom}: learning speed"
+        speed_curve(records.eval_curve(run_dir), run_dir / "eval_curve.png", title)
     video = evaluation_video(policy, cfg, run_dir / "evaluation.mp4") if cfg.logger.video else None
     status = status or {}
     lines = [
@@ -151,6 +205,8 @@ def write_report(
     ]
     if figure:
         lines += ["![learning curve](learning_curve.png)", ""]
+    if speed:
+        lines += speed_lines(cfg, speed)
     if video:
         lines += [f"Evaluation video: [{video.name}]({video.name})", ""]
     path = run_dir / "report.md"

@@ -185,6 +185,45 @@ WINDOW_LISTS = ("rewards", "hqi", "hqi_gt", "losses", "coach_losses")
 """What a :class:`MetricsWindow` collects, per batch or per update."""
 
 
+class LearningCurve:
+    """The learning-speed evaluations of a run (``eval_curve.csv``): the paper's protocol on the training phantom,
+    ``logger.curve_trials`` trials from ``logger.curve_seed`` (never the final evaluation's seed).
+
+    Each row holds the actor's means and, under the same protocol, the scripted sonographer's HQIs per trial,
+    the reference of the steps-to-50/80 % figures (``rus_coach.analysis.learning_speed``). Evaluating draws
+    nothing from the training streams (torch's and NumPy's generators are put back), so a run logs the same
+    training numbers with or without its curve. The protocol's env is built at the first evaluation.
+    """
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        self.cfg = cfg
+        self.protocol: EvaluationProtocol | None = None
+        self.scripted: float | None = None
+
+    def row(self, actor, env_steps: int) -> dict[str, float]:
+        """The ``eval_curve.csv`` row of ``actor`` at ``env_steps``."""
+        from rus_coach.policies import ScriptedSonographer
+
+        numpy_state = np.random.get_state()
+        with torch.random.fork_rng(devices=[]):
+            try:
+                if self.protocol is None:
+                    logger = self.cfg.logger
+                    self.protocol = EvaluationProtocol(
+                        self.cfg.env.phantom, trials=logger.curve_trials, eval_seed=logger.curve_seed, env=self.cfg.env
+                    )
+                if self.scripted is None:
+                    self.scripted = self.protocol(ScriptedSonographer(self.cfg.env.phantom))["mean"]["n_hqi_gt"]
+                mean = self.protocol(actor)["mean"]
+            finally:
+                np.random.set_state(numpy_state)
+        return {"env_steps": env_steps, **{key: mean[key] for key in CURVE_METRICS}, "scripted_n_hqi_gt": self.scripted}
+
+
+CURVE_METRICS = ("n_hqi_gt", "n_hqi_pred", "first_hqi_step_gt", "err_p", "err_o", "err_f")
+"""The protocol's per-trial means an ``eval_curve.csv`` row holds (``rus_coach.evaluate.trial_metrics``)."""
+
+
 class Run:
     """The objects of one training run and the steps the training loop takes with them.
 
@@ -213,6 +252,7 @@ class Run:
         self.logger: RunLogger | None = None
         self.timer = PhaseTimer()
         self.episodes = EpisodeTracker(cfg.env.num_envs)
+        self.curve = LearningCurve(cfg)
 
     @classmethod
     def from_config(cls, cfg: TrainConfig, run_dir: Path, resume: dict | None = None) -> "Run":
@@ -272,6 +312,15 @@ class Run:
     def sac_batch(self) -> TensorDict:
         """A batch from R as the SAC update sees it (coaching's ``sac_batch``: eq. 6 once coaching has started)."""
         return self.coaching.sac_batch(self.replay.sample())
+
+    def curve_row(self) -> dict[str, float]:
+        """The learning-speed evaluation of the actor now; its ``eval_curve.csv`` row."""
+        return self.curve.row(self.actor, self.counters["env_steps"])
+
+    def curve_steps(self) -> int | None:
+        """The env steps of the last ``eval_curve.csv`` row (None before the first)."""
+        rows = self.logger.tables["eval_curve"].rows
+        return int(rows[-1]["env_steps"]) if rows else None
 
     def coaching_session(self) -> dict[str, float]:
         """One coaching session now; its ``coaching.csv`` row."""

@@ -108,14 +108,20 @@ class CsvTable:
         tmp.replace(self.path)
 
 
+TABLES = ("metrics", "coaching", "eval_curve")
+"""A run's CSV tables, ``<table>.csv``: the training curve, one row per coaching session, one per learning-speed
+evaluation."""
+
+
 class RunLogger:
-    """Writes ``metrics.csv`` and ``coaching.csv`` in ``run_dir`` and mirrors rows to wandb / TensorBoard.
+    """Writes ``metrics.csv``, ``coaching.csv`` and ``eval_curve.csv`` in ``run_dir`` and mirrors rows to wandb /
+    TensorBoard.
 
     Args:
         run_dir: the run's directory.
         config: logger settings.
         run_config: the full run config (recorded by wandb).
-        resume_rows: rows per table to keep from before a resume ({"metrics": n, "coaching": m}).
+        resume_rows: rows per table to keep from before a resume ({"metrics": n, "coaching": m, ...}).
     """
 
     def __init__(
@@ -124,8 +130,7 @@ class RunLogger:
         keep = resume_rows or {}
         resuming = resume_rows is not None
         self.tables = {
-            name: CsvTable(Path(run_dir) / f"{name}.csv", keep.get(name, 0) if resuming else None)
-            for name in ("metrics", "coaching")
+            name: CsvTable(Path(run_dir) / f"{name}.csv", keep.get(name, 0) if resuming else None) for name in TABLES
         }
         self._wandb = None
         if config.wandb.mode != "disabled":
@@ -159,7 +164,7 @@ class RunLogger:
         return {name: len(table.rows) for name, table in self.tables.items()}
 
     def log(self, row: dict[str, float], table: str = "metrics") -> None:
-        """Record one row in ``table`` ('metrics' or 'coaching')."""
+        """Record one row in ``table`` (one of ``TABLES``)."""
         self.tables[table].append(row)
         step = int(row.get("env_steps", len(self.tables[table].rows)))
         prefix = "" if table == "metrics" else f"{table}/"

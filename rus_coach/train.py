@@ -174,6 +174,11 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         run.episodes.finished = list(resume_payload["metrics_window"]["finished_episodes"])
     next_log = next_multiple(counters["env_steps"], cfg.logger.log_every)
     next_checkpoint = next_multiple(counters["env_steps"], cfg.logger.checkpoint_every)
+    curve_every = cfg.logger.eval_every  # learning speed: the protocol on its own seed at 0, every n steps, the end
+    next_curve = next_multiple(counters["env_steps"], curve_every) if curve_every else None
+    if curve_every and run.curve_steps() is None:
+        with timer("eval_curve"):
+            run.logger.log(run.curve_row(), table="eval_curve")
     collector = run.collector()
     progress = tqdm(
         total=cfg.total_steps,
@@ -232,6 +237,10 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
             with timer("logging"):
                 window = log_row()
             next_log += cfg.logger.log_every
+        if next_curve is not None and counters["env_steps"] >= next_curve:
+            with timer("eval_curve"):  # draws nothing from the training streams (Run.curve)
+                run.logger.log(run.curve_row(), table="eval_curve")
+            next_curve += curve_every
         if counters["env_steps"] >= next_checkpoint:
             with timer("checkpoint"):
                 checkpoint()
@@ -239,6 +248,9 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
     if counters["env_steps"] > window.steps:  # the steps since the last row (a run shorter than log_every too)
         with timer("logging"):
             window = log_row()
+    if curve_every and run.curve_steps() < counters["env_steps"]:  # the curve ends where the run does
+        with timer("eval_curve"):
+            run.logger.log(run.curve_row(), table="eval_curve")
     progress.close()
     collector.shutdown()
     checkpoint(finished=True)  # after the last row: a resume from it keeps that row and logs no other
@@ -272,6 +284,8 @@ def evaluate_and_report(run: Run) -> dict:
     ``status.json`` comes last: until it exists the run is not finished, and resuming it completes what is
     missing (evaluations already written are kept).
     """
+    from rus_coach.analysis.learning_speed import learning_speed
+
     cfg, run_dir, counters = run.cfg, run.run_dir, run.counters
     evaluations = {phantom: evaluation(run_dir, cfg, run.actor, phantom) for phantom in EVAL_PHANTOMS}
     references = {
@@ -295,6 +309,7 @@ def evaluate_and_report(run: Run) -> dict:
         "coaching_wall_s": run.coaching.wall_s,
         "phase_s": run.timer.totals,
         "phase_shares": run.timer.shares(),
+        "learning_speed": learning_speed(run_dir),  # from eval_curve.csv (None without it)
     }
     from rus_coach.report import write_report
 

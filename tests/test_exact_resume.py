@@ -20,12 +20,10 @@ from conftest import COACHED_RUN, ROOT, TINY, console_url, start_human_run
 KILLER = Path(__file__).with_name("kill_points.py")
 KILLED = 86  # kill_points.KILLED
 CHAIN = [  # the points, in the run's own order; TINY: checkpoints at 32, 64, 96, sessions at 48 and 96
-    (
-        "mid-collection, in the collector's rollout after the checkpoint at 32",
-        "rus_coach.envs.ultrasound_env:UltrasoundScanEnv._step@9",
-    ),
+    ("mid-collection, the batch after the checkpoint at 32 collected, not yet stored", "rus_coach.run:Run.store@5"),
     ("mid-session, the session at 48 before the expert's refit", "rus_coach.coaching.program:fit_expert_policy@1"),
-    # the session at 48 has written its corrections: the resume from 32 must cut them back, and hold it again
+    # the session at 48 has written its corrections and the learning-speed evaluation at 64 its row: the resume
+    # from 32 must cut both back, and hold them again
     ("mid-checkpoint, the checkpoint at 64 written but not yet in place", "torch:save@1+"),
     ("mid-evaluation, P0 evaluated, P1 not", "rus_coach.train:evaluation@2"),
     ("before status.json, the report written", "rus_coach.report:write_report@1+"),
@@ -56,7 +54,7 @@ def _json(path: Path):
 
 def _records(run: Path) -> dict:
     """Every record of a finished run, its clock readings left out."""
-    records = {name: _table(run / name) for name in ("metrics.csv", "coaching.csv")}
+    records = {name: _table(run / name) for name in ("metrics.csv", "coaching.csv", "eval_curve.csv")}
     records["corrections.jsonl"] = [_json_line(line) for line in (run / "corrections.jsonl").read_text().splitlines()]
     for path in sorted(run.glob("eval_*.json")) + [run / "status.json"]:
         records[path.name] = _json(path)
@@ -78,6 +76,7 @@ def test_a_coached_run_killed_at_every_point_resumes_to_the_uninterrupted_runs_r
         assert result.returncode == KILLED, f"{point}: {result.stderr[-3000:]}"
         if "mid-checkpoint" in point:  # what this kill left for the next resume to cut back
             assert (run / "checkpoint.pt.tmp").is_file() and (run / "corrections.jsonl").read_text()
+            assert [row["env_steps"] for row in _table(run / "eval_curve.csv")] == ["0", "32", "64"]
     result = subprocess.run(
         [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'call'}"],
         cwd=ROOT,

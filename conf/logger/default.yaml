@@ -7,3 +7,5 @@ eval_trials: 10
 wandb:
   mode: offline
   project: rus_coach
+eval_every: 2500     # learning-speed evaluations during training (eval_curve.csv), own seed; 0: none
+curve_trials: 10

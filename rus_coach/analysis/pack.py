@@ -38,6 +38,7 @@ KEPT = (
     "config.yaml",
     "metrics.csv",
     "coaching.csv",
+    "eval_curve.csv",
     "status.json",
     "eval_*.json",
     "corrections.jsonl",
@@ -210,7 +211,7 @@ def _table(run: Run, table: str) -> list[dict[str, str]]:
             return records.metrics(run)
         except FileNotFoundError:
             return []
-    return records.coaching(run)
+    return {"coaching": records.coaching, "eval_curve": records.eval_curve}[table](run)
 
 
 def _status(run: Run) -> dict | None:

@@ -47,8 +47,8 @@ CODE = "code"
 (``rus_coach.runtime.provenance``); absent in runs recorded before it."""
 RUNS = "runs"
 """The folder of a recorded comparison that holds its run folders, ``<arm>/seed<k>/``."""
-TABLES = ("metrics", "coaching")
-"""A run's CSV tables, ``<table>.csv``."""
+TABLES = ("metrics", "coaching", "eval_curve")
+"""A run's CSV tables, ``<table>.csv`` (``rus_coach.run_logger.TABLES``)."""
 PACKED = {
     "runs": "runs.jsonl",
     "configs": "configs.yaml",
@@ -145,6 +145,14 @@ def coaching(run: Run) -> list[dict[str, str]]:
     if isinstance(run, PackedRun):
         return _table(run, "coaching")
     path = Path(run) / "coaching.csv"
+    return _csv(path) if path.is_file() else []
+
+
+def eval_curve(run: Run) -> list[dict[str, str]]:
+    """The rows of ``eval_curve.csv``, one per learning-speed evaluation; empty for a run recorded without them."""
+    if isinstance(run, PackedRun):
+        return _table(run, "eval_curve")
+    path = Path(run) / "eval_curve.csv"
     return _csv(path) if path.is_file() else []
 
 

@@ -1,0 +1,59 @@
+"""How soon a run learnt to scan, from its learning-speed evaluations (``eval_curve.csv``; issue 40, item 1).
+
+The curve is the evaluated HQIs per trial (ground truth, ``n_hqi_gt``) against env steps, from step 0 to the
+run's end. Its reference is the scripted sonographer's HQIs per trial under the same protocol
+(``scripted_n_hqi_gt``, the same in every row):
+
+- ``steps_to_50`` / ``steps_to_80``: the env steps at which the curve first reaches 50 % / 80 % of the reference,
+  interpolated linearly between the two evaluations around the crossing; a run that never reaches it is
+  *censored*: its figure is its last evaluated step, and ``censored_50`` / ``censored_80`` say so (a lower bound,
+  not a value).
+- ``auc``: the area under the curve (trapezoids) over the steps it spans, in HQIs per trial: the mean level over
+  the run, higher for a run that learnt sooner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rus_coach.analysis import records
+
+FRACTIONS = (0.5, 0.8)
+"""Shares of the scripted sonographer's HQIs per trial whose first crossing is reported."""
+
+
+def steps_to(steps: np.ndarray, hqi: np.ndarray, target: float) -> tuple[float, bool]:
+    """(env steps at which ``hqi`` first reaches ``target``, censored): interpolated between the evaluations
+    around the crossing; (the last step, True) where it never does."""
+    reached = np.flatnonzero(hqi >= target)
+    if reached.size == 0:
+        return float(steps[-1]), True
+    i = int(reached[0])
+    if i == 0:
+        return float(steps[0]), False
+    s0, s1, h0, h1 = steps[i - 1], steps[i], hqi[i - 1], hqi[i]
+    return float(s0 + (target - h0) / (h1 - h0) * (s1 - s0)), False
+
+
+def figures(rows: list[dict]) -> dict:
+    """The learning-speed figures of one run's ``eval_curve.csv`` rows (``records.eval_curve``)."""
+    if len(rows) < 2:
+        raise ValueError(f"a learning curve needs at least two evaluations, got {len(rows)}")
+    steps, hqi = records.column(rows, "n_hqi_gt")
+    if np.any(np.diff(steps) <= 0):
+        raise ValueError(f"eval_curve rows must be in increasing env steps, got {steps.tolist()}")
+    reference = float(rows[0]["scripted_n_hqi_gt"])
+    result = {"scripted_n_hqi_gt": reference, "evaluations": len(rows), "last_step": int(steps[-1])}
+    for fraction in FRACTIONS:
+        key = round(fraction * 100)
+        result[f"steps_to_{key}"], result[f"censored_{key}"] = steps_to(steps, hqi, fraction * reference)
+    result["auc"] = float(np.trapezoid(hqi, steps) / (steps[-1] - steps[0]))
+    result["final_n_hqi_gt"] = float(hqi[-1])
+    return result
+
+
+def learning_speed(run: records.Run) -> dict | None:
+    """:func:`figures` of ``run``'s learning-speed evaluations; None for a run recorded without (at least two of)
+    them."""
+    rows = records.eval_curve(run)
+    return figures(rows) if len(rows) >= 2 else None
