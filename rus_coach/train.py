@@ -176,6 +176,7 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
     next_checkpoint = next_multiple(counters["env_steps"], cfg.logger.checkpoint_every)
     curve_every = cfg.logger.eval_every  # learning speed: the protocol on its own seed at 0, every n steps, the end
     next_curve = next_multiple(counters["env_steps"], curve_every) if curve_every else None
+    started = time.perf_counter() - counters["wall_s"]  # the wall time counts what the phases time, from here
     if curve_every and run.curve_steps() is None:
         with timer("eval_curve"):
             run.logger.log(run.curve_row(), table="eval_curve")
@@ -188,7 +189,6 @@ def train_and_evaluate(run: Run, cfg: TrainConfig, run_dir: Path, resume_payload
         mininterval=2.0,
         desc="training",
     )
-    started = time.perf_counter() - counters["wall_s"]
 
     def checkpoint(finished: bool = False) -> None:
         counters["wall_s"] = time.perf_counter() - started

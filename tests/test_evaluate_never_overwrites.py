@@ -67,7 +67,8 @@ def test_evaluate_writes_beside_the_run_under_a_name_of_its_own_and_leaves_the_r
     assert records.evaluation(run, "p1") == own and own["trials_n"] == 2
     assert records.evaluation(run, "p1", trials=10)["trials_n"] == 10
     assert records.evaluation(run, "p1", trials=3, eval_seed=7)["eval_seed"] == 7
-    assert set(records.evaluations(run)) == {name for name in after if name.startswith("eval_")}  # each name read
+    evaluations = {name for name in after if name.startswith("eval_") and name.endswith(".json")}
+    assert set(records.evaluations(run)) == evaluations  # each evaluation's name is read (eval_curve.csv: a table)
 
 
 def test_evaluate_refuses_to_overwrite_a_file_without_overwrite_true(trained_run, tmp_path, no_work):
