@@ -23,7 +23,7 @@ from torchrl.data import TensorDictReplayBuffer
 
 from rus_coach.storage.checkpoint import CHECKPOINT_NAME, buffer_contents, load_weights, restore_buffer
 from rus_coach.coaching.expert_policy import make_expert_policy
-from rus_coach.coaching.program import CoachingProgram, NoCoaching, replay_keys, storable
+from rus_coach.coaching.program import CoachingProgram, NoCoaching, coaching_seeds, replay_keys, storable
 from rus_coach.config import TrainConfig
 from rus_coach.sim import HQI
 from rus_coach.evaluate import EvaluationProtocol
@@ -44,6 +44,11 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
     """The coaching plug-in: a coached run's program (``coaching.every`` > 0), ``NoCoaching`` without (eq. 2 only)."""
     if cfg.coaching.every == 0:
         return NoCoaching()
+    with torch.random.fork_rng(devices=[]):  # built without a draw from the training stream (paired arms)
+        return _coaching_program(cfg, actor, run_dir)
+
+
+def _coaching_program(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram:
     expert = make_expert_policy(actor, cfg.coaching.expert.min_scale)  # pi(a | s, theta_hat*), actor's form
     short = cfg.coaching.expert
 
@@ -59,7 +64,7 @@ def make_coaching(cfg: TrainConfig, actor, run_dir: Path) -> CoachingProgram | N
 
     return CoachingProgram(
         cfg.coaching,
-        lambda: make_env(cfg.env, batch_size=1, seed=cfg.seed + 1, terminate_quality=None),
+        lambda: make_env(cfg.env, batch_size=1, seed=coaching_seeds(cfg.seed)["session_env"], terminate_quality=None),
         expert,
         run_dir,
         cfg.seed,

@@ -19,6 +19,12 @@ gradient steps (or mixes coach rows into every SAC batch). With
 training buffer R (``attach_replay``, ``stored``): r_c changes only when a
 session changes the coach-state bank, so it is recomputed for all of R then,
 not for each of the ~200k sampled batches.
+
+Coaching draws from random streams of its own (``coaching_seeds``, spawned from the run's seed): the coach's
+noise, the session env's starts, pi_hat's fits, the reward model's bank, and, for what draws from torch's global
+generator (the policy's actions in a session, R^c's sampler, networks built for coaching), a torch generator
+state of its own, swapped in for the call and saved after it (``own_stream``). So a coached arm's training
+stream is the uncoached arm's of the same seed until coach data first enters an update.
 """
 
 from __future__ import annotations
@@ -27,9 +33,11 @@ import json
 import logging
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.data import TensorDictReplayBuffer
@@ -52,6 +60,18 @@ from rus_coach.losses.sac import make_loss
 
 NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_repaired", "collector", "loc", "scale")
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
+
+
+STREAMS = ("coach", "session_env", "expert", "reward", "torch")
+"""Coaching's random streams: the synthetic coach's noise, the session env's starts, pi_hat's fits, the reward
+model's bank, and what draws from torch's global generator (``CoachingProgram.own_stream``)."""
+
+
+def coaching_seeds(seed: int) -> dict[str, int]:
+    """The seed of each of coaching's ``STREAMS``, spawned from the run's ``seed`` by NumPy's ``SeedSequence``
+    (hashed children, not ``seed + k``, so that no stream is another run's training seed)."""
+    children = np.random.SeedSequence(seed).spawn(len(STREAMS))
+    return {name: int(child.generate_state(1)[0]) for name, child in zip(STREAMS, children)}
 
 
 def make_coach(section, env, seed: int, run_dir: Path) -> Coach:
@@ -162,7 +182,7 @@ class CoachingProgram:
         make_coaching_env: builds the batch-1 env used for coaching sessions.
         expert_policy: the approximate expert policy (a frozen copy of the actor's architecture).
         run_dir: where ``corrections.jsonl`` is written.
-        seed: seed of the coach and of the reward model.
+        seed: the run's seed, from which coaching's own streams are spawned (``coaching_seeds``).
         terminate_quality: the training task's termination rating, applied to the coach data
             (the coaching env itself never terminates, so the corrected trajectory runs its course).
         judge_expert: runs a short form of the evaluation protocol for a policy and returns its result
@@ -181,13 +201,17 @@ class CoachingProgram:
         judge_expert=None,
     ) -> None:
         self.config = config
+        self.seeds = coaching_seeds(seed)
+        self.torch_rng = torch.Generator().manual_seed(self.seeds["torch"]).get_state()
         self.env = make_coaching_env()
         coach, update = config.coach, config.update
-        self.coach = make_coach(coach, self.env, seed, Path(run_dir))
+        self.coach = make_coach(coach, self.env, self.seeds["coach"], Path(run_dir))
         self.buffer = TensorDictReplayBuffer(
             storage=GatherStorage(update.buffer_size), batch_size=update.rows if self.mixes else update.batch_size
         )
-        self.reward = CoachReward(seed=seed, width=config.reward.width, max_aux_weight=config.reward.max_aux_weight)
+        self.reward = CoachReward(
+            seed=self.seeds["reward"], width=config.reward.width, max_aux_weight=config.reward.max_aux_weight
+        )
         self.expert = expert_policy
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
         self.next_session = config.every
@@ -207,6 +231,17 @@ class CoachingProgram:
         self._coach_relabelled_with: torch.Tensor | None = None  # last session (these logits)
         self.policy_kl = None  # the loss's KL term (make_loss): how it evaluates pi_hat, and its key names
         self.coach_policy_rows: tuple[torch.Tensor, torch.Tensor] | None = None  # pi_hat's (loc, scale) per R^c row
+
+    @contextmanager
+    def own_stream(self):
+        """Coaching's draws from torch's global generator inside come from its own stream (``torch_rng``); the
+        training stream is put back afterwards, as if nothing had been drawn."""
+        with torch.random.fork_rng(devices=[]):
+            torch.set_rng_state(self.torch_rng)
+            try:
+                yield
+            finally:
+                self.torch_rng = torch.get_rng_state()
 
     @property
     def mixes(self) -> bool:
@@ -255,7 +290,12 @@ class CoachingProgram:
             yield self._with_coach_policy(self._relabel_coach_rows(self.coach_batch()))
 
     def session(self, policy, env_steps: int) -> dict[str, float]:
-        """Run one coaching session and refit the reward weights and the expert policy; returns log values."""
+        """Run one coaching session and refit the reward weights and the expert policy (drawing from coaching's
+        own streams); returns log values."""
+        with self.own_stream():
+            return self._session(policy, env_steps)
+
+    def _session(self, policy, env_steps: int) -> dict[str, float]:
         start = time.perf_counter()
         try:
             result = run_session(
@@ -293,7 +333,7 @@ class CoachingProgram:
             stored["observation"],
             stored["action"],
             steps=self.config.expert.fit_steps,
-            seed=self.seed + self.sessions,
+            seed=self.seeds["expert"] + self.sessions,
             action_edge=self.config.expert.action_edge,
         )
         fitted = time.perf_counter()
@@ -474,7 +514,10 @@ class CoachingProgram:
     def coach_batch(self) -> TensorDict | None:
         """A batch from R^c (None while it is empty): ``update.batch_size`` rows for a coaching
         gradient step, or ``update.rows`` to join an R batch under ``update.mode=mixed``."""
-        return self.buffer.sample() if len(self.buffer) else None
+        if not len(self.buffer):
+            return None
+        with self.own_stream():  # R^c's sampler draws from coaching's stream, not training's
+            return self.buffer.sample()
 
     def state_dict(self) -> dict:
         return {
@@ -486,6 +529,7 @@ class CoachingProgram:
             "wall_s": self.wall_s,
             "coach": self.coach.state_dict(),
             "env_rng": self.env.rng_state(),
+            "torch_rng": self.torch_rng,
             "expert": self.expert.state_dict(),
             # the cache is saved, not recomputed on resume, so that a resumed run is the same run
             "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone()
@@ -505,6 +549,8 @@ class CoachingProgram:
         else:  # checkpoints before the coach kinds: the synthetic coach's random state
             self.coach.load_state_dict({"rng": state["coach_rng"]})
         self.env.set_rng_state(state["env_rng"])
+        if "torch_rng" in state:  # checkpoints before coaching's own streams drew from training's
+            self.torch_rng = state["torch_rng"]
         self.expert.load_state_dict(state["expert"])
         if self._caching:
             cached = state["replay_coach_reward"]
