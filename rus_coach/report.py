@@ -11,7 +11,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.analysis import records
-from rus_coach.analysis.learning_speed import FRACTIONS, learning_speed
+from rus_coach.analysis.learning_speed import FRACTIONS, effort_at, learning_speed
 from rus_coach.evaluate import METRICS
 from rus_coach.runtime.rendering import offscreen_renderer
 
@@ -39,27 +39,32 @@ def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
     return path
 
 
-def speed_curve(rows: list[dict], path: Path, title: str = "") -> Path:
+def speed_curve(rows: list[dict], path: Path, title: str = "", coaching_rows: list[dict] | None = None) -> Path:
     """The learning-speed evaluations (``eval_curve.csv``): HQIs per trial over env steps, with the scripted
-    sonographer's level and the 50 % / 80 % marks the steps-to figures are read at."""
+    sonographer's level and the 50 % / 80 % marks the steps-to figures are read at; beside it, for a coached run
+    (``coaching_rows``, its ``coaching.csv``), the same curve over the corrections the coach had given."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     reference = float(rows[0]["scripted_n_hqi_gt"])
-    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
     steps, hqi = records.column(rows, "n_hqi_gt")
-    ax.plot(steps, hqi, marker="o", label="policy (ground truth)")
-    ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
-    for fraction in FRACTIONS:
-        ax.axhline(fraction * reference, color="grey", linestyle=":", linewidth=1)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("HQIs per trial")
-    ax.set_ylim(bottom=0)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    axes_x = {"env steps": steps}
+    if coaching_rows and "effort_corrections" in coaching_rows[0]:
+        axes_x["corrections given"] = effort_at(coaching_rows, steps)["corrections"]
+    fig, axes = plt.subplots(1, len(axes_x), figsize=(6 * len(axes_x), 3.5), dpi=120, squeeze=False)
+    for ax, (label, x) in zip(axes[0], axes_x.items()):
+        ax.plot(x, hqi, marker="o", label="policy (ground truth)")
+        ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
+        for fraction in FRACTIONS:
+            ax.axhline(fraction * reference, color="grey", linestyle=":", linewidth=1)
+        ax.set_xlabel(label)
+        ax.set_ylabel("HQIs per trial")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -74,6 +79,21 @@ def speed_lines(cfg, speed: dict) -> list[str]:
         return f"not by {steps} (censored)" if speed[f"censored_{key}"] else f"at {steps}"
 
     logger = cfg.logger
+    effort = []
+    if "effort" in speed:  # a coached run: what the coach gave, and the crossings in corrections
+        given = speed["effort"]
+
+        def in_corrections(key: int) -> str:
+            at = speed[f"corrections_to_{key}"]
+            return f"{key} %: not reached" if at is None else f"{key} % after {at:.0f} corrections"
+
+        effort = [
+            f"The coach gave {given['sessions']:.0f} sessions ({given['skipped']:.0f} more skipped), "
+            f"{given['corrections']:.0f} corrections, {given['rows']:.0f} corrected steps into R^c and "
+            f"{given['answer_s']:.1f} s of answering (a person's time at the console; a scripted or replayed "
+            f"coach's own). In corrections given: {in_corrections(50)}, {in_corrections(80)}.",
+            "",
+        ]
     return [
         f"Learning speed (`eval_curve.csv`: the protocol with {logger.curve_trials} trials on {cfg.env.phantom} from "
         f"initial-pose seed {logger.curve_seed}, at step 0, every {logger.eval_every} env steps and at the end): "
@@ -81,6 +101,7 @@ def speed_lines(cfg, speed: dict) -> list[str]:
         f"of that {reached(50)} and 80 % {reached(80)}; area under its curve over the run "
         f"{speed['auc']:.2f} HQIs per trial, {speed['final_n_hqi_gt']:.1f} at the end.",
         "",
+        *effort,
         "![learning speed](eval_curve.png)",
         "",
     ]
@@ -183,7 +204,7 @@ def write_report(
     speed = learning_speed(run_dir)
     if speed:
         title = f"SAC on {cfg.env.phantom}: learning speed"
-        speed_curve(records.eval_curve(run_dir), run_dir / "eval_curve.png", title)
+        speed_curve(records.eval_curve(run_dir), run_dir / "eval_curve.png", title, records.coaching(run_dir))
     video = evaluation_video(policy, cfg, run_dir / "evaluation.mp4") if cfg.logger.video else None
     status = status or {}
     lines = [

@@ -19,7 +19,16 @@ from omegaconf import OmegaConf
 from rus_coach.analysis import records
 from rus_coach.config import LoggerSection
 
-WALL_CLOCK_COLUMNS = ("fps", "coach_session_s", "coach_rollouts_s", "coach_fit_s", "coach_caches_s", "coach_judge_s")
+WALL_CLOCK_COLUMNS = (
+    "fps",
+    "coach_session_s",
+    "coach_rollouts_s",
+    "coach_fit_s",
+    "coach_caches_s",
+    "coach_judge_s",
+    "coach_answer_s",
+    "effort_answer_s",
+)
 """Columns of ``metrics.csv`` and ``coaching.csv`` that measure wall-clock time: they differ between any two runs
 of one config (the rest is the same for the same seed on the CPU)."""
 

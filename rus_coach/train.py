@@ -307,6 +307,7 @@ def evaluate_and_report(run: Run) -> dict:
         "coaching_every": cfg.coaching.every,
         "coaching_sessions": run.coaching.sessions,
         "coaching_wall_s": run.coaching.wall_s,
+        "coaching_effort": run.coaching.effort(),  # what the coach gave (EFFORT; empty without coaching)
         "phase_s": run.timer.totals,
         "phase_shares": run.timer.shares(),
         "learning_speed": learning_speed(run_dir),  # from eval_curve.csv (None without it)

@@ -46,7 +46,10 @@ def test_a_coached_run_whose_sessions_correct_nothing_logs_what_the_uncoached_ru
     none, coached = tmp_path / "none", tmp_path / "coached"
     train_tiny(none, "seed=4", "logger.video=false")
     train_tiny(coached, "seed=4", "logger.video=false", *COACHED, "coach=human", "coaching.coach.timeout_s=0.5")
-    assert [row["coach_skipped"] for row in _table(coached / "coaching.csv")] == ["1", "2"]
+    sessions = list(csv.DictReader(open(coached / "coaching.csv")))
+    assert [row["coach_skipped"] for row in sessions] == [row["effort_skipped"] for row in sessions] == ["1", "2"]
+    # the person's time is counted even where they gave nothing: each unanswered session waited out its timeout
+    assert float(sessions[-1]["effort_answer_s"]) >= 2 * 0.5 and sessions[-1]["effort_corrections"] == "0"
     plain, with_coach = _table(none / "metrics.csv"), _table(coached / "metrics.csv")
     assert [{k: row[k] for k in plain[0]} for row in with_coach] == plain  # the coached run adds its KL's columns
     assert _table(coached / "eval_curve.csv") == _table(none / "eval_curve.csv")

@@ -10,6 +10,11 @@ run's end. Its reference is the scripted sonographer's HQIs per trial under the 
   not a value).
 - ``auc``: the area under the curve (trapezoids) over the steps it spans, in HQIs per trial: the mean level over
   the run, higher for a run that learnt sooner.
+
+A coached run's figures add what the coach gave (issue 40, item 3), from ``coaching.csv``'s cumulative
+``effort_*`` columns (``rus_coach.coaching.program.EFFORT``): ``effort``, its totals at the run's end, and
+``corrections_to_50`` / ``corrections_to_80``, the corrections the coach had given by the step of the crossing
+(the curve against effort, not env steps; None where the crossing is censored).
 """
 
 from __future__ import annotations
@@ -52,8 +57,33 @@ def figures(rows: list[dict]) -> dict:
     return result
 
 
+def effort_at(coaching_rows: list[dict], steps) -> dict[str, np.ndarray]:
+    """The coach's cumulative effort (each ``effort_*`` column of ``coaching.csv``, without the prefix) at each of
+    ``steps``: that logged by the last session at or before the step (a session at the step of an evaluation
+    comes before it), 0 before the first session."""
+    steps = np.asarray(steps, float)
+    names = [key for key in (coaching_rows[0] if coaching_rows else {}) if key.startswith("effort_")]
+    session_steps = np.array([float(row["env_steps"]) for row in coaching_rows])
+    last = np.searchsorted(session_steps, steps, side="right") - 1  # -1: before the first session
+    effort = {}
+    for name in names:
+        given = np.array([0.0] + [float(row.get(name) or "nan") for row in coaching_rows])  # "": not counted then
+        effort[name.removeprefix("effort_")] = given[last + 1]
+    return effort
+
+
 def learning_speed(run: records.Run) -> dict | None:
-    """:func:`figures` of ``run``'s learning-speed evaluations; None for a run recorded without (at least two of)
-    them."""
+    """:func:`figures` of ``run``'s learning-speed evaluations, with the coach's effort where the run was coached
+    (see the module docstring); None for a run recorded without (at least two of) them."""
     rows = records.eval_curve(run)
-    return figures(rows) if len(rows) >= 2 else None
+    if len(rows) < 2:
+        return None
+    result = figures(rows)
+    coaching = records.coaching(run)
+    if coaching and "effort_corrections" in coaching[0]:  # coaching.csv from before the effort count: no figures
+        result["effort"] = {name: float(value[0]) for name, value in effort_at(coaching, [result["last_step"]]).items()}
+        for fraction in FRACTIONS:
+            key = round(fraction * 100)
+            at = effort_at(coaching, [result[f"steps_to_{key}"]])["corrections"][0]
+            result[f"corrections_to_{key}"] = None if result[f"censored_{key}"] else float(at)
+    return result

@@ -26,7 +26,12 @@ CORRECTION_GROUPS = (*GROUPS, "mixed")
 
 
 class SessionSkipped(Exception):
-    """Raised by a coach to skip the session (no coach data; the reason is logged)."""
+    """Raised by a coach to skip the session (no coach data; the reason is logged). ``answer_s``: the seconds
+    the coach spent on the session before skipping it (``run_session`` sets it)."""
+
+    def __init__(self, reason: str = "", answer_s: float = 0.0) -> None:
+        super().__init__(reason)
+        self.answer_s = answer_s
 
 
 class SessionEnded(Exception):

@@ -62,6 +62,13 @@ NOT_STORED = ("image", "joint_pos", "target_pose", "safety_violation", "action_r
 """Per-step keys the updates never read, kept out of the replay buffers (without a ``keys`` list)."""
 
 
+EFFORT = ("sessions", "skipped", "corrections", "rows", "answer_s")
+"""What the coach has given so far, logged as ``effort_*`` in every ``coaching.csv`` row: sessions held and
+skipped, corrections, rows added to R^c (corrected steps, counted as added even where a full R^c drops old
+ones), and seconds the coach took to answer (a person's time at the console; the synthetic coach's and a
+replay's own time, near 0)."""
+
+
 STREAMS = ("coach", "session_env", "expert", "reward", "torch")
 """Coaching's random streams: the synthetic coach's noise, the session env's starts, pi_hat's fits, the reward
 model's bank, and what draws from torch's global generator (``CoachingProgram.own_stream``)."""
@@ -147,6 +154,10 @@ class NoCoaching:
         """The SAC loss and its target updater (``rus_coach.losses.sac.make_loss``)."""
         return make_loss(actor, qvalue, agent, optim)
 
+    def effort(self) -> dict[str, float]:
+        """No coach, no effort."""
+        return {}
+
     def attach_replay(self, replay: TensorDictReplayBuffer) -> None:
         """Nothing to keep about R."""
 
@@ -219,6 +230,9 @@ class CoachingProgram:
         self.skipped = 0
         """Sessions the coach skipped (or left unanswered), logged in coaching.csv."""
         self.wall_s = 0.0
+        self.corrections = 0  # the coach's effort so far (EFFORT, with sessions and skipped)
+        self.rows_added = 0
+        self.answer_s = 0.0
         self.seed = seed
         self.terminate_quality = terminate_quality
         self.judge_expert = judge_expert
@@ -242,6 +256,11 @@ class CoachingProgram:
                 yield
             finally:
                 self.torch_rng = torch.get_rng_state()
+
+    def effort(self) -> dict[str, float]:
+        """The coach's effort so far, as ``coaching.csv``'s ``effort_*`` columns (``EFFORT``)."""
+        given = (self.sessions, self.skipped, self.corrections, self.rows_added, self.answer_s)
+        return {f"effort_{name}": value for name, value in zip(EFFORT, given)}
 
     @property
     def mixes(self) -> bool:
@@ -313,8 +332,15 @@ class CoachingProgram:
             self.next_session += self.config.every
             elapsed = time.perf_counter() - start
             self.wall_s += elapsed
+            self.answer_s += reason.answer_s
             log.warning("coaching session at step %d skipped: %s", env_steps, reason)
-            return {"coach_sessions": self.sessions, "coach_skipped": self.skipped, "coach_session_s": elapsed}
+            return {
+                "coach_sessions": self.sessions,
+                "coach_skipped": self.skipped,
+                "coach_session_s": elapsed,
+                "coach_answer_s": reason.answer_s,
+                **self.effort(),
+            }
         rollouts_done = time.perf_counter()
         coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
         # R^c's per-row caches describe its rows as they were: invalid from here until refreshed below (also if the
@@ -342,6 +368,9 @@ class CoachingProgram:
                 f.write(json.dumps(asdict(correction)) + "\n")
         self.sessions += 1
         self.next_session += self.config.every
+        self.corrections += len(result.corrections)
+        self.rows_added += len(coach_data)
+        self.answer_s += result.answer_s
         self._refresh_replay_coach_reward()
         self._refresh_coach_relabelled()
         self._refresh_coach_policy()
@@ -371,7 +400,9 @@ class CoachingProgram:
             **judged,
             "coach_session_s": elapsed,
             **parts,
+            "coach_answer_s": result.answer_s,
             **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)},
+            **self.effort(),
         }
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
@@ -507,6 +538,12 @@ class CoachingProgram:
             tmp.replace(self.corrections_path)
             log.info("corrections.jsonl cut back to the checkpoint: %d of %d lines kept", len(kept), len(lines))
 
+    def _logged_corrections(self) -> int:
+        """The corrections ``corrections.jsonl`` holds (after ``cut_corrections``)."""
+        if not self.corrections_path.is_file():
+            return 0
+        return len(self.corrections_path.read_text().splitlines())
+
     def close(self) -> None:
         """Training is over: the coach releases what it holds (a person's console, its renderer)."""
         self.coach.close()
@@ -527,6 +564,7 @@ class CoachingProgram:
             "sessions": self.sessions,
             "skipped": self.skipped,
             "wall_s": self.wall_s,
+            "effort": {"corrections": self.corrections, "rows": self.rows_added, "answer_s": self.answer_s},
             "coach": self.coach.state_dict(),
             "env_rng": self.env.rng_state(),
             "torch_rng": self.torch_rng,
@@ -544,6 +582,19 @@ class CoachingProgram:
         self.cut_corrections()
         self.skipped = int(state.get("skipped", 0))
         self.wall_s = float(state["wall_s"])
+        if "effort" in state:
+            effort = state["effort"]
+            self.corrections, self.rows_added = int(effort["corrections"]), int(effort["rows"])
+            self.answer_s = float(effort["answer_s"])
+        else:  # checkpoints before the effort was counted: what the kept records still tell
+            self.corrections = self._logged_corrections()
+            self.rows_added = len(self.buffer)
+            log.warning(
+                "this checkpoint predates the coach's effort count: effort_corrections is recounted from "
+                "corrections.jsonl, effort_rows from R^c's rows (%d; a lower bound where R^c was full) and "
+                "effort_answer_s counts from this resume",
+                self.rows_added,
+            )
         if "coach" in state:
             self.coach.load_state_dict(state["coach"])
         else:  # checkpoints before the coach kinds: the synthetic coach's random state

@@ -24,6 +24,7 @@ preference.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,8 @@ class SessionResult:
     corrections: list[Correction] = field(default_factory=list)
     segment: tuple[int, int] = (0, 0)
     """[start, stop) steps of the preferred segment (see the module docstring)."""
+    answer_s: float = 0.0
+    """Seconds the coach took to give its answers (``Coach.correct``): a person's time at the console."""
 
     def preferred_segment(self) -> TensorDict:
         """The coach data: the preferred segment of the executed corrected trajectory."""
@@ -127,7 +130,8 @@ def run_session(
     terminated); it is applied to the reward source's rating (``quality``, else ``quality_gt``).
 
     Raises:
-        SessionSkipped: the coach skipped the session (or ended it before any correction).
+        SessionSkipped: the coach skipped the session (or ended it before any correction); its ``answer_s`` is
+            the seconds the coach took until then.
     """
     increments = np.asarray(env.config.task.max_increment, float)
     start = env.reset()
@@ -158,24 +162,32 @@ def run_session(
         return rollout
 
     coach.start_session(training_step, preview=preview)
+    answer_s = 0.0  # the coach's effort in time: each answer's seconds, previews looked at included
     while len(corrections) < max_corrections:
         executed = history[-1][0]
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
         coach.observe(executed)
+        asked_at = time.perf_counter()
         try:
             asked, a_c, group = coach.correct(targets, quality, focus)
-        except SessionEnded:  # a SessionSkipped goes to the caller, which logs it
+        except SessionSkipped as skipped:  # goes to the caller, which logs it
+            skipped.answer_s = answer_s + time.perf_counter() - asked_at
+            raise
+        except SessionEnded:
+            answer_s += time.perf_counter() - asked_at
             if corrections:
                 break
-            raise SessionSkipped("ended before any correction") from None
+            raise SessionSkipped("ended before any correction", answer_s=answer_s) from None
         except UndoCorrection:
+            answer_s += time.perf_counter() - asked_at
             if corrections:
                 corrections.pop()
                 history.pop()
                 env.set_rng_state(history[-1][1])
                 focus = corrections[-1].t_c if corrections else None
             continue
+        answer_s += time.perf_counter() - asked_at
         t_c, span, executed = execute(asked, a_c, executed)
         focus = t_c
         after = executed["next", "quality_gt"][:, 0, 0].numpy()
@@ -205,4 +217,6 @@ def run_session(
         for name in ("terminated", "done"):
             executed["next", name] = executed["next", name] | torch.as_tensor(terminal)[:, None]
     segment = preferred_segment(executed["next", "quality_gt"][:, 0].numpy(), focus, corrections[-1].window, terminal)
-    return SessionResult(coach_transitions=executed, robot_transitions=robot, corrections=corrections, segment=segment)
+    return SessionResult(
+        coach_transitions=executed, robot_transitions=robot, corrections=corrections, segment=segment, answer_s=answer_s
+    )
