@@ -367,6 +367,15 @@ class TrainConfig:
             f">= 1/collector.frames_per_batch = {1 / batch:g}: at least one update per collection of {batch} "
             "env steps (each gets round(utd_ratio x frames_per_batch) updates)",
         )
+        update = self.coaching.update
+        if update.mode == "mixed" and update.replace_rows:
+            require(
+                update.rows < self.replay_buffer.batch_size,
+                "coaching.update.rows",
+                update.rows,
+                f"< replay_buffer.batch_size={self.replay_buffer.batch_size} with coaching.update.replace_rows=true "
+                "(R^c's rows replace as many of R's in each SAC batch)",
+            )
         if self.coaching.coach.kind == "replay":  # the logged sessions must be sessions of this run
             check_schedule(
                 self.coaching.coach.path,

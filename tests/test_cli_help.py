@@ -10,7 +10,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("override, choices", [("env=p9", ["p0", "p1"]), ("coaching=nope", ["mixed_rows", "paper"])])
+RECIPES = sorted(path.stem for path in (ROOT / "conf" / "coaching").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("override, choices", [("env=p9", ["p0", "p1"]), ("coaching=nope", RECIPES)])
 def test_unknown_group_option_lists_the_real_choices_and_no_schema(override, choices):
     from hydra import compose, initialize_config_dir
     from hydra.errors import MissingConfigException
@@ -104,7 +107,7 @@ def test_train_help_documents_every_field_its_default_and_the_groups():
     assert f"coaching.update.kl_coef=1.0 {field_docs(CoachUpdateSection)['kl_coef']}" in out
     assert f"env.phantom=p0 {field_docs(EnvSection)['phantom']}" in out
     assert "env.terminate_quality=5" in out and "logger.wandb.mode=offline" in out
-    assert "coaching: mixed_rows, paper (default: paper)" in out
+    assert f"coaching: {', '.join(RECIPES)} (default: paper)" in out
     schedules = out.split(" schedule: ", 1)[1].split("(", 1)[0]  # the help is already one line here
     assert {"none", "every_5k", "every_10k", "every_20k", "every_1k"} <= set(schedules.replace(",", " ").split())
     assert "+schedule=OPTION" in out

@@ -32,6 +32,11 @@ of a run's corrections.jsonl."""
 UPDATE_MODES = ("sac", "mixed")
 """How coach data reaches the SAC updates (``coaching.update.mode``)."""
 
+COACH_DATA = ("segment", "to_hqi")
+"""What of a session's executed corrected trajectory goes into R^c (``coaching.update.coach_data``): the preferred
+segment (the paper's "segments of preferred trajectories") or the whole trajectory from the session's start to
+the segment's end, its best image."""
+
 
 @dataclass
 class CoachSection:
@@ -115,6 +120,12 @@ class CoachRewardSection:
     """Kernel width of r_c in coached steps (the median distance between consecutive coached states)."""
     max_aux_weight: float = MAX_AUX_WEIGHT
     """Upper bound of the learnt w_c and w_Pi (w_u = 1): one rating step of eq. 2, a "small" reward."""
+    coach_term: bool = True
+    """Whether eq. (6) has its r_c term (false: w_c = 0, the r_c ablation; w_Pi is still learnt)."""
+    intervention_penalty: float = 0.0
+    """RLIF's signal (Luo et al. 2024): the robot's own transition at each correction point goes into R^c with
+    its reward lowered by this much (the intervention as a negative reward; 0: none). Those rows are not coach
+    rows: no KL, BC or expert fit reads them."""
     cache: bool = True
     """Keep r_c of every transition in R, and eq. (6) of every transition in R and R^c (recomputed after each
     session, when the coach-state bank and the weights change) instead of computing them on each sampled batch:
@@ -123,6 +134,15 @@ class CoachRewardSection:
     def __post_init__(self) -> None:
         positive_number("coaching.reward.width", self.width)
         positive_number("coaching.reward.max_aux_weight", self.max_aux_weight)
+        boolean("coaching.reward.coach_term", self.coach_term)
+        require(
+            isinstance(self.intervention_penalty, (int, float))
+            and not isinstance(self.intervention_penalty, bool)
+            and 0 <= self.intervention_penalty < math.inf,
+            "coaching.reward.intervention_penalty",
+            self.intervention_penalty,
+            "a finite number >= 0 (0: no penalty rows)",
+        )
         boolean("coaching.reward.cache", self.cache)
 
 
@@ -177,6 +197,18 @@ class CoachUpdateSection:
     rows: int = 16
     """R^c rows appended to each SAC batch under 'mixed' (16 per 256: the share of coach rows that 'sac'
     updates on, 2 x 128 per 16 x 256)."""
+    replace_rows: bool = False
+    """Under 'mixed': R^c's ``rows`` replace as many of R's in each SAC batch, so the batch keeps
+    ``replay_buffer.batch_size`` rows (``rows`` = half of it: RLPD's symmetric sampling); false: they are added."""
+    bc_coef: float = 0.0
+    """Weight of a behaviour-cloning term on coach rows (``CoachBCLoss``: -log pi_theta(a^c | s); 0: none)."""
+    kl_gate: bool = False
+    """Gate the KL of eq. (7) by pi_hat's measured quality: after each session, the KL pulls (at ``kl_coef``) only
+    while pi_hat's short evaluation finds at least as many HQIs per trial as the actor's (needs
+    ``coaching.expert.eval_trials`` > 0)."""
+    coach_data: str = "segment"
+    """What of a session's executed corrected trajectory goes into R^c: ``segment`` (the preferred segment) or
+    ``to_hqi`` (from the session's start to the segment's end)."""
     buffer_size: int = 20000
     """Capacity of the coach replay buffer R^c."""
 
@@ -192,6 +224,25 @@ class CoachUpdateSection:
         positive_int("coaching.update.batch_size", self.batch_size)
         positive_int("coaching.update.rows", self.rows)
         positive_int("coaching.update.buffer_size", self.buffer_size)
+        boolean("coaching.update.replace_rows", self.replace_rows)
+        require(
+            not self.replace_rows or self.mode == "mixed",
+            "coaching.update.replace_rows",
+            self.replace_rows,
+            "false unless coaching.update.mode=mixed (only mixed batches hold R^c rows to replace R's)",
+        )
+        require(
+            isinstance(self.bc_coef, (int, float))
+            and not isinstance(self.bc_coef, bool)
+            and 0 <= self.bc_coef < math.inf,
+            "coaching.update.bc_coef",
+            self.bc_coef,
+            "a finite number >= 0 (0: no BC term)",
+        )
+        boolean("coaching.update.kl_gate", self.kl_gate)
+        require(
+            self.coach_data in COACH_DATA, "coaching.update.coach_data", self.coach_data, f"one of {list(COACH_DATA)}"
+        )
 
 
 def _section(value, kind):
@@ -220,3 +271,10 @@ class CoachingConfig:
         self.reward = _section(self.reward, CoachRewardSection)
         self.expert = _section(self.expert, ExpertSection)
         self.update = _section(self.update, CoachUpdateSection)
+        if self.update.kl_gate:
+            require(
+                self.expert.eval_trials > 0,
+                "coaching.expert.eval_trials",
+                self.expert.eval_trials,
+                "> 0 with coaching.update.kl_gate=true (the gate reads pi_hat's short evaluation)",
+            )

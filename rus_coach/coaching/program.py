@@ -221,7 +221,10 @@ class CoachingProgram:
             storage=GatherStorage(update.buffer_size), batch_size=update.rows if self.mixes else update.batch_size
         )
         self.reward = CoachReward(
-            seed=self.seeds["reward"], width=config.reward.width, max_aux_weight=config.reward.max_aux_weight
+            seed=self.seeds["reward"],
+            width=config.reward.width,
+            max_aux_weight=config.reward.max_aux_weight,
+            coach_term=config.reward.coach_term,
         )
         self.expert = expert_policy
         self.corrections_path = Path(run_dir) / "corrections.jsonl"
@@ -244,6 +247,7 @@ class CoachingProgram:
         self.coach_relabelled = torch.zeros(0)  # eq. (6) per row of R^c, for the reward weights and bank of the
         self._coach_relabelled_with: torch.Tensor | None = None  # last session (these logits)
         self.policy_kl = None  # the loss's KL term (make_loss): how it evaluates pi_hat, and its key names
+        self.kl_open = True  # coaching.update.kl_gate: whether the KL pulls (pi_hat judged at least the actor's match)
         self.coach_policy_rows: tuple[torch.Tensor, torch.Tensor] | None = None  # pi_hat's (loc, scale) per R^c row
 
     @contextmanager
@@ -285,6 +289,7 @@ class CoachingProgram:
             loss_class=CoachedSACLoss,
             coach_policy=self.expert,
             kl_coef=self.config.update.kl_coef,
+            bc_coef=self.config.update.bc_coef,
         )
         self.stored_keys = replay_keys(loss)  # R^c keeps what R keeps
         self.policy_kl = loss.policy_kl
@@ -295,6 +300,8 @@ class CoachingProgram:
         ``update.mode=mixed``, ``update.rows`` rows of R^c appended (their r_c computed, R's read from its cache).
         The KL pulls on the rows marked ``is_coach``: R^c's."""
         coach_rows = self.coach_batch() if self.mixes and self.started else None
+        if coach_rows is not None and self.config.update.replace_rows:  # RLPD: the batch keeps its size
+            sample = sample[: len(sample) - len(coach_rows)]
         sample = self.relabel(sample, from_replay=True)
         if coach_rows is not None:
             sample = torch.cat([sample, self._relabel_coach_rows(coach_rows)])
@@ -342,18 +349,29 @@ class CoachingProgram:
                 **self.effort(),
             }
         rollouts_done = time.perf_counter()
-        coach_data = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
+        segment = storable(result.preferred_segment(), is_coach=True, keys=self.stored_keys)
+        coach_data = segment  # what goes into R^c (coaching.update.coach_data)
+        if self.config.update.coach_data == "to_hqi":
+            whole = result.coach_transitions[: result.segment[1]]
+            coach_data = storable(whole, is_coach=True, keys=self.stored_keys)
         # R^c's per-row caches describe its rows as they were: invalid from here until refreshed below (also if the
         # session fails before that, or the new rows overwrite old ones in a full buffer)
         self._coach_relabelled_with, self.coach_policy_rows = None, None
         self.buffer.extend(coach_data)
+        penalty = self.config.reward.intervention_penalty
+        if penalty:  # RLIF: the robot's own step where the coach first stepped in, its reward lowered
+            t_c = result.corrections[0].t_c
+            intervened = storable(result.robot_transitions[t_c : t_c + 1], is_coach=False, keys=self.stored_keys)
+            intervened.set(REWARD_U, intervened.get(REWARD_U) - penalty)
+            self.buffer.extend(intervened)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
-        self.reward.add_segment(coach_data.get(("next", "observation")), coach_data.get(("next", "quality_gt")))
+        self.reward.add_segment(segment.get(("next", "observation")), segment.get(("next", "quality_gt")))
         robot_data = storable(result.robot_segment(), is_coach=False, keys=self.stored_keys)
-        self.reward.add_preference(self._terms(coach_data), self._terms(robot_data))
+        self.reward.add_preference(self._terms(segment), self._terms(robot_data))
         likelihood = self.reward.fit_weights()
-        margin = self.reward.margin(self._terms(coach_data), self._terms(robot_data))
+        margin = self.reward.margin(self._terms(segment), self._terms(robot_data))
         stored = self.buffer[: len(self.buffer)]
+        stored = stored[stored.get(IS_COACH).reshape(-1)]  # the coach's rows (not RLIF's penalty rows)
         nll = fit_expert_policy(
             self.expert,
             stored["observation"],
@@ -378,6 +396,10 @@ class CoachingProgram:
         judged = {}
         if self.judge_expert is not None:  # does pi_hat itself scan? (it is what the KL pulls the actor to)
             judged = {"expert_hqi_per_trial": self.judge_expert(self.expert)["mean"]["n_hqi_gt"]}
+            if self.config.update.kl_gate:  # the KL pulls only towards a pi_hat that scans at least as the actor
+                judged["actor_hqi_per_trial"] = self.judge_expert(policy)["mean"]["n_hqi_gt"]
+                self.set_kl_gate(judged["expert_hqi_per_trial"] >= judged["actor_hqi_per_trial"])
+                judged["kl_gate_open"] = float(self.kl_open)
         end = time.perf_counter()
         elapsed = end - start
         marks = (start, rollouts_done, fitted, cached, end)  # where the session's time went: SESSION_PARTS
@@ -404,6 +426,12 @@ class CoachingProgram:
             **{f"w_{name[2:]}": float(w) for name, w in zip(TERMS, weights)},
             **self.effort(),
         }
+
+    def set_kl_gate(self, open_: bool) -> None:
+        """Open (the KL at ``update.kl_coef``) or close (at 0) the gate of ``update.kl_gate``."""
+        self.kl_open = bool(open_)
+        if self.policy_kl is not None:
+            self.policy_kl.kl_coef = self.config.update.kl_coef if self.kl_open else 0.0
 
     def _terms(self, data: TensorDict, coach_reward: torch.Tensor | None = None) -> torch.Tensor:
         return self.reward.terms(
@@ -568,6 +596,7 @@ class CoachingProgram:
             "coach": self.coach.state_dict(),
             "env_rng": self.env.rng_state(),
             "torch_rng": self.torch_rng,
+            "kl_open": self.kl_open,
             "expert": self.expert.state_dict(),
             # the cache is saved, not recomputed on resume, so that a resumed run is the same run
             "replay_coach_reward": self.replay_coach_reward[: len(self.replay)].clone()
@@ -602,6 +631,7 @@ class CoachingProgram:
         self.env.set_rng_state(state["env_rng"])
         if "torch_rng" in state:  # checkpoints before coaching's own streams drew from training's
             self.torch_rng = state["torch_rng"]
+        self.set_kl_gate(state.get("kl_open", True))
         self.expert.load_state_dict(state["expert"])
         if self._caching:
             cached = state["replay_coach_reward"]

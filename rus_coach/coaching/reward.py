@@ -51,6 +51,7 @@ class CoachReward:
         seed: seed of the bank subsampling.
         width: kernel width of r_c in coached steps (see the module docstring).
         max_aux_weight: upper bound of w_c and w_Pi.
+        coach_term: whether eq. (6) has r_c (False: w_c = 0, the r_c ablation).
     """
 
     def __init__(
@@ -61,10 +62,12 @@ class CoachReward:
         max_bank: int = 2048,
         prior: float = 0.01,
         seed: int = 0,
+        coach_term: bool = True,
     ) -> None:
         if max_bank < 1 or prior < 0 or not width > 0 or not max_aux_weight > 0:
             raise ValueError("CoachReward needs max_bank >= 1, prior >= 0, width > 0 and max_aux_weight > 0")
         self.max_bank, self.prior, self.width, self.max_aux_weight = max_bank, prior, width, max_aux_weight
+        self.aux_on = torch.tensor([1.0 if coach_term else 0.0, 1.0])  # (w_c, w_Pi) in use
         self.generator = torch.Generator().manual_seed(seed)
         self.bank = torch.zeros(0, 0)
         self.step_distances = torch.zeros(0)
@@ -74,8 +77,8 @@ class CoachReward:
         self.pairs: list[tuple[torch.Tensor, torch.Tensor]] = []
 
     def weights_of(self, logits: torch.Tensor) -> torch.Tensor:
-        """(w_u, w_c, w_Pi) of ``logits``: w_u = 1, w_c and w_Pi in (0, max_aux_weight)."""
-        return torch.cat([torch.ones(1), self.max_aux_weight * torch.sigmoid(logits[1:])])
+        """(w_u, w_c, w_Pi) of ``logits``: w_u = 1, w_c and w_Pi in (0, max_aux_weight) (w_c = 0 without r_c)."""
+        return torch.cat([torch.ones(1), self.aux_on * self.max_aux_weight * torch.sigmoid(logits[1:])])
 
     @property
     def weights(self) -> torch.Tensor:

@@ -1,0 +1,110 @@
+"""Coaching recipes (issue 40, item 4): each file in conf/coaching/ names its rationale and source, composes into a
+valid config, and trains a tiny coached run that does what the recipe says."""
+
+import csv
+import re
+
+import pytest
+import torch
+
+from conftest import COACHED_RUN, ROOT, train_tiny
+from rus_coach.config import ConfigError
+from rus_coach.storage.checkpoint import load_checkpoint
+from test_refused_before_work import _config
+
+RECIPES = sorted(path.stem for path in (ROOT / "conf" / "coaching").glob("*.yaml"))
+RECIPE_RUN = [*COACHED_RUN, "logger.eval_every=0"]
+"""The shared coached run's overrides (the paper's recipe, seed 5), without the learning-speed curve."""
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_the_recipes_are_the_paper_its_ablations_and_the_anchors_variants():
+    expected = {"paper", "mixed_rows", "rlpd", "rlif", "bc", "gated_kl", "whole_trajectory"}
+    assert expected | {"ablate_kl", "ablate_rc", "ablate_rc_updates"} == set(RECIPES)
+
+
+@pytest.mark.parametrize("recipe", RECIPES)
+def test_each_recipe_names_its_source_and_usage_and_composes_into_a_valid_config(recipe):
+    text = (ROOT / "conf" / "coaching" / f"{recipe}.yaml").read_text()
+    assert re.search(r"^# Source: \S", text, re.M), f"{recipe}.yaml names no source"
+    if recipe != "paper":  # (the defaults: nothing to say how to select)
+        assert f"coaching={recipe}" in text, f"{recipe}.yaml shows no command"
+    cfg = _config("+schedule=every_10k", "coaching.every=48", f"coaching={recipe}", "coaching.update.rows=8")
+    assert cfg.coaching.every == 48
+
+
+def test_symmetric_sampling_needs_fewer_coach_rows_than_a_batch_and_a_mixed_batch():
+    with pytest.raises(ConfigError, match=r"coaching\.update\.rows=16 .*< replay_buffer\.batch_size=16"):
+        _config("+schedule=every_10k", "coaching.every=48", "coaching=rlpd", "coaching.update.rows=16")
+    with pytest.raises(ConfigError, match=r"coaching\.update\.replace_rows=True .*mode=mixed"):
+        _config("+schedule=every_10k", "coaching.every=48", "coaching.update.replace_rows=true")
+    with pytest.raises(ConfigError, match=r"coaching\.expert\.eval_trials=0 .*kl_gate=true"):
+        _config("+schedule=every_10k", "coaching=gated_kl", "coaching.expert.eval_trials=0")
+
+
+def _train(tmp_path, recipe, *overrides):
+    run = tmp_path / recipe
+    result = train_tiny(run, *RECIPE_RUN, f"coaching={recipe}", *overrides, check=False)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return run, _rows(run / "metrics.csv"), _rows(run / "coaching.csv")
+
+
+def _after_first_session(rows):
+    return [row for row in rows if int(row["env_steps"]) > 48]
+
+
+def test_rlpd_fills_half_of_every_sac_batch_from_the_coach_buffer_at_the_batchs_size(tmp_path):
+    run, metrics, sessions = _train(tmp_path, "rlpd", "coaching.update.rows=8")  # half of the tiny batch of 16
+    assert len(sessions) == 2
+    fractions = {float(row["coach_fraction"]) for row in _after_first_session(metrics)}
+    assert fractions == {0.5}  # 8 of 16 rows: R's batch cut to make room, not grown
+    assert all(float(row["coach_kl"]) == 0 or float(row["loss_coach_kl"]) == 0 for row in metrics if row["coach_kl"])
+    assert not any(key.startswith("coach_step_") for key in metrics[0])  # no coaching gradient steps
+
+
+def test_bc_clones_the_coach_rows_in_the_coaching_steps_and_drops_the_kl(tmp_path):
+    run, metrics, _ = _train(tmp_path, "bc")
+    late = _after_first_session(metrics)
+    assert late and all(float(row["coach_step_loss_coach_bc"]) != 0 for row in late)
+    assert all(float(row["coach_step_loss_coach_kl"]) == 0 for row in late)
+
+
+def test_gated_kl_judges_pi_hat_against_the_actor_and_opens_the_gate_only_where_it_scans_as_well(tmp_path):
+    run, metrics, sessions = _train(tmp_path, "gated_kl", "coaching.expert.eval_trials=2")
+    for row in sessions:
+        opened = float(row["expert_hqi_per_trial"]) >= float(row["actor_hqi_per_trial"])
+        assert float(row["kl_gate_open"]) == float(opened)
+    checkpoint = load_checkpoint(run / "checkpoint.pt")
+    assert checkpoint["coaching"]["kl_open"] == bool(float(sessions[-1]["kl_gate_open"]))
+
+
+def test_rlif_puts_the_robots_intervened_step_into_the_coach_buffer_with_a_penalty_and_out_of_the_kl(tmp_path):
+    run, _, sessions = _train(tmp_path, "rlif")
+    buffer = load_checkpoint(run / "checkpoint.pt")["coaching"]["buffer"]
+    is_coach = buffer["is_coach"].reshape(-1)
+    assert int((~is_coach).sum()) == len(sessions) == 2  # one intervened step per session
+    assert float(sessions[-1]["coach_buffer_rows"]) == int(is_coach.sum())  # the coach's rows, counted alone
+    penalised = buffer["next"]["reward_u"].reshape(-1)[~is_coach]
+    assert torch.all(penalised <= buffer["next"]["reward"].reshape(-1)[~is_coach] - 0.2 + 1e-6)
+
+
+def test_whole_trajectory_stores_more_of_the_same_first_session_than_the_paper(tmp_path, coached_run):
+    _, _, sessions = _train(tmp_path, "whole_trajectory")
+    paper = _rows(coached_run / "coaching.csv")  # the paper's recipe, same seed: the same first session
+    assert sessions[0]["coach_corrections"] == paper[0]["coach_corrections"]
+    assert sessions[0]["coach_preference_margin"] == paper[0]["coach_preference_margin"]  # (on the segment)
+    assert int(sessions[0]["coach_segment_steps"]) > int(paper[0]["coach_segment_steps"])
+
+
+def test_the_ablations_remove_their_term_and_keep_the_rest(tmp_path):
+    _, metrics, sessions = _train(tmp_path, "ablate_rc")
+    assert all(float(row["w_c"]) == 0 and float(row["w_pi"]) > 0 for row in sessions)
+    _, metrics, _ = _train(tmp_path, "ablate_kl")
+    late = _after_first_session(metrics)
+    assert all(float(row["coach_step_loss_coach_kl"]) == 0 and float(row["coach_step_loss_actor"]) != 0 for row in late)
+    _, metrics, sessions = _train(tmp_path, "ablate_rc_updates")
+    assert len(sessions) == 2 and not any(key.startswith("coach_step_") for key in metrics[0])
