@@ -1,7 +1,10 @@
 """Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
 
-    python experiments/coaching_effect.py [--scale quick|medium] [--steps N] [--seeds 0 1 2] [--schedules ...]
-        [--jobs 2] [--report-only]
+    python experiments/coaching_effect.py [--scale quick|medium|speed_tuning] [--steps N] [--seeds 0 1 2]
+        [--schedules ARM ...] [--jobs 2] [--report-only]
+
+An arm is a schedule of conf/schedule/ (``none``, or ``every_1250``: the paper's recipe at that schedule) or
+``<recipe>@<schedule>``, a recipe of conf/coaching/ at a schedule (``rlpd@every_1250``).
 
 ``--scale medium`` is the pre-registered comparison of ``benchmarks/results/medium/PLAN.md``: 50k env steps,
 none vs coaching every 5k / 2.5k / 1.25k, seeds 0-4, two runs at a time on one thread each, every run
@@ -34,12 +37,19 @@ from pathlib import Path
 import numpy as np
 
 from rus_coach.analysis import records
+from rus_coach.analysis.compare import seed_statistics
+from rus_coach.analysis.learning_speed import effort_at, learning_speed
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
 RESULTS = ROOT / "benchmarks" / "results"
 FINAL_EVAL_SEED = 60417
 """The medium comparison's final evaluation seed (benchmarks/results/medium/PLAN.md): used for nothing else."""
+TUNING_CURVE_SEED = 3031
+"""The learning-speed evaluations' seed while recipes are tuned (benchmarks/results/speed_tuning/PLAN.md): not
+the default curve seed, nor any final evaluation's."""
+RECIPE_ARMS = ["paper", "rlpd", "rlif", "bc", "gated_kl", "whole_trajectory"]
+"""The recipes the speed tuning screens, each at the paper's every_1250 budget (conf/coaching/)."""
 SCALES = {
     "quick": {
         "steps": 20000,
@@ -57,18 +67,46 @@ SCALES = {
         "out": RESULTS / "medium",
         "final_trials": 50,
     },
+    "speed_tuning": {
+        "steps": 25000,
+        "seeds": [101],
+        "schedules": ["none", *(f"{recipe}@every_1250" for recipe in RECIPE_ARMS)],
+        "runs": RESULTS / "speed_tuning" / "runs",
+        "out": RESULTS / "speed_tuning",
+        "final_trials": None,
+        "overrides": [f"logger.curve_seed={TUNING_CURVE_SEED}"],
+    },
 }
-"""Per scale: steps, seeds, schedules (conf/schedule/), run folders, report folder, final-evaluation trials."""
+"""Per scale: steps, seeds, arms (``schedules``), run folders, report folder, final-evaluation trials, and the
+overrides of every run (before the command line's)."""
+
+
+def arm_overrides(arm: str) -> list[str]:
+    """The training overrides of a comparison arm: ``<schedule>`` (conf/schedule/; the default recipe) or
+    ``<recipe>@<schedule>`` (a recipe of conf/coaching/ at that schedule)."""
+    recipe, _, schedule = arm.rpartition("@")
+    return [*([f"coaching={recipe}"] if recipe else []), f"+schedule={schedule}"]
+
+
+def arm_error(arm: str) -> str | None:
+    """What is wrong with an arm's name, naming the valid choices (None: nothing)."""
+    recipe, _, schedule = arm.rpartition("@")
+    for group, name in (("coaching", recipe), ("schedule", schedule)):
+        valid = sorted(p.stem for p in (ROOT / "conf" / group).glob("*.yaml"))
+        if (name or group == "schedule") and name not in valid:
+            return f"unknown {group} {name!r} in arm {arm!r}; valid: {valid} (an arm: SCHEDULE or RECIPE@SCHEDULE)"
+    return None
 
 
 def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], final_trials: int | None = None) -> Path:
-    """Train one run (resume=auto: a finished run is skipped, a killed one continued from its checkpoint) and,
-    with ``final_trials``, evaluate it and its expert on P0 and P1 from ``FINAL_EVAL_SEED``."""
+    """Train one run of arm ``schedule`` (``arm_overrides``; resume=auto: a finished run is skipped, a killed one
+    continued from its checkpoint) and, with ``final_trials``, evaluate it and its expert on P0 and P1 from
+    ``FINAL_EVAL_SEED``."""
     run_dir = out / schedule / f"seed{seed}"
     inside = Path(os.path.relpath(run_dir, ROOT)) if run_dir.resolve().is_relative_to(ROOT) else run_dir
     # the run folder as the run's own records name it: relative to the repository, no absolute paths
     overrides = [
-        f"+schedule={schedule}",
+        *arm_overrides(schedule),
         f"total_steps={steps}",
         f"seed={seed}",
         "logger.video=false",
@@ -77,6 +115,7 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], f
         f"hydra.run.dir={inside}",
         "hydra.output_subdir=null",
         *extra,
+        *(["coaching.every=0"] if schedule == "none" else []),  # the uncoached arm stays so, whatever extra says
     ]  # config.yaml is the run's config record; Hydra's copy holds cwd
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True, env=one_thread)
@@ -541,21 +580,27 @@ def reference_policies(runs: dict[str, list[records.Run]]) -> list[str]:
     return ["## Reference policies", "", *lines, ""] if lines else []
 
 
-def configurations_run(runs_dir: Path) -> list[str]:
+MEDIUM_CONFIGURATIONS = (
+    "No other configuration was trained for this comparison: every arm is the shipped default but for "
+    "its schedule, and nothing was tuned on these runs (the plan, below). The "
+    "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
+    "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
+    "state's in [../informative_state/README.md](../informative_state/README.md)."
+)
+"""What the medium report says of the configurations behind it."""
+
+
+def configurations_run(runs_dir: Path, behind: str = MEDIUM_CONFIGURATIONS) -> list[str]:
     """The report's section listing every run under ``runs_dir`` (any arm, planned or not; folders or packed):
-    finished or not, how often it was started again (its ``train.log`` has a line per start), its wall time."""
+    finished or not, how often it was started again (its ``train.log`` has a line per start), its wall time;
+    ``behind``: what else was (not) tried for the comparison."""
     lines = [
         "## Every configuration run for this comparison",
         "",
         "Every run folder under the comparison's `runs/`, planned arm or not. The sweep's command was "
         "started again after each working session that ended it (a session's end kills its jobs): a run killed "
         "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
-        "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). "
-        "No other configuration was trained for this comparison: every arm is the shipped default but for "
-        "its schedule, and nothing was tuned on these runs (the plan, below). The "
-        "configurations tried before it, while the coaching was developed (four pilot rounds at 50k steps, "
-        "failures included), are in [../pilot_50k/README.md](../pilot_50k/README.md), and the uncoached "
-        "state's in [../informative_state/README.md](../informative_state/README.md).",
+        "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). " + behind,
         "",
         "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
         "|---|---|---|---|---|---|",
@@ -571,6 +616,110 @@ def configurations_run(runs_dir: Path) -> list[str]:
                 wall, done = "-", False
             lines.append(f"| {arm} | seed{seed} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} |")
     return lines
+
+
+SPEED_MEASURES = {
+    "steps_to_50": ("env steps to 50 % of the scripted coach", "less", 0),
+    "steps_to_80": ("env steps to 80 %", "less", 0),
+    "auc": ("area under the curve per step (HQIs per trial)", "greater", 2),
+    "final_n_hqi_gt": ("last evaluated HQIs per trial", "greater", 1),
+}
+"""The learning-speed figures a speed report tests (``rus_coach.analysis.learning_speed``) -> (what it is, the
+alternative under which a coached arm is better, decimals)."""
+
+
+def speed_figures(run: records.Run) -> dict:
+    """One run's learning-speed figures, its final evaluation on P0 and P1 (the run's own) and the coach's effort."""
+    speed = learning_speed(run)
+    if speed is None:
+        raise SystemExit(f"{run} has no learning-speed evaluations (eval_curve.csv): run it with logger.eval_every > 0")
+    figures = {**speed, **{f"{p}_n_hqi_gt": records.evaluation(run, p)["mean"]["n_hqi_gt"] for p in ("p0", "p1")}}
+    sessions = records.coaching(run)
+    judged = [float(row["expert_hqi_per_trial"]) for row in sessions if row.get("expert_hqi_per_trial")]
+    figures["expert_hqi_per_trial_last"] = judged[-1] if judged else None
+    return figures
+
+
+def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], title: str) -> Path:
+    """``out/README.md`` and ``summary.json`` of a learning-speed comparison: per arm and seed the figures of
+    ``speed_figures``, and with two seeds or more each coached arm's paired difference to ``none`` (exact
+    sign-flip permutation over the seeds, seed-bootstrap CI; censored crossings enter at their censoring step, a
+    bound that favours none), the curves with seed bands, and every configuration run."""
+    runs = {arm: [records.run_at(runs_dir / arm / f"seed{k}") for k in seeds] for arm in arms}
+    missing = [str(run) for group in runs.values() for run in group if not records.has_evaluation(run, "p1")]
+    if missing:
+        raise SystemExit(f"these runs have not finished (rerun the same command to continue them): {missing}")
+    figures = {arm: [speed_figures(run) for run in group] for arm, group in runs.items()}
+    summary = {"title": title, "arms": arms, "seeds": seeds, "figures": figures, "tests": {}}
+    lines = [f"# {title}", "", "Per arm and seed (`≥`: censored, the level not reached by the run's end):", ""]
+    lines += [
+        "| arm | seed | steps to 50 % | steps to 80 % | AUC | last curve | P0 | P1 | corrections | pi_hat |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for arm, group in figures.items():
+        for seed, f in zip(seeds, group):
+            cells = [("≥" if f[f"censored_{key}"] else "") + f"{f[f'steps_to_{key}']:.0f}" for key in (50, 80)]
+            effort = f.get("effort", {}).get("corrections")
+            expert = f["expert_hqi_per_trial_last"]
+            lines.append(
+                f"| {arm} | {seed} | {cells[0]} | {cells[1]} | {f['auc']:.2f} | {f['final_n_hqi_gt']:.1f} | "
+                f"{f['p0_n_hqi_gt']:.1f} | {f['p1_n_hqi_gt']:.1f} | {'-' if effort is None else f'{effort:.0f}'} | "
+                f"{'-' if expert is None else f'{expert:.1f}'} |"
+            )
+    if len(seeds) >= 2 and "none" in figures:
+        lines += ["", "Each arm against `none`, paired by seed (difference of means [95 % CI], one-sided p):", ""]
+        lines += ["| arm | " + " | ".join(label for label, _, _ in SPEED_MEASURES.values()) + " |"]
+        lines += ["|---" * (len(SPEED_MEASURES) + 1) + "|"]
+        for arm in (a for a in arms if a != "none"):
+            tests = {}
+            for key, (_, alternative, _) in SPEED_MEASURES.items():
+                a = [f[key] for f in figures[arm]]
+                b = [f[key] for f in figures["none"]]
+                tests[key] = seed_statistics(a, b, alternative, paired=True)
+            summary["tests"][arm] = tests
+            cells = [_test_cell(tests[key], decimals) for key, (_, _, decimals) in SPEED_MEASURES.items()]
+            lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+    out.mkdir(parents=True, exist_ok=True)
+    figure = speed_curves(runs, out / "speed_curves.png")
+    behind = "Each arm is the shipped default but for its recipe and schedule (the plan in PLAN.md beside this file)."
+    lines += ["", f"![learning speed]({figure.name})", "", *configurations_run(runs_dir, behind)]
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    readme = out / "README.md"
+    readme.write_text("\n".join(lines) + "\n")
+    return readme
+
+
+def speed_curves(runs: dict[str, list[records.Run]], path: Path) -> Path:
+    """The evaluated HQIs per trial of each arm (mean over seeds, min-max band) against env steps, and against
+    the corrections the coach had given (coached arms)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (by_steps, by_effort) = plt.subplots(1, 2, figsize=(12, 4), dpi=120)
+    for arm, group in runs.items():
+        curves = [records.column(records.eval_curve(run), "n_hqi_gt") for run in group]
+        steps = curves[0][0]
+        hqi = np.array([values for _, values in curves if len(values) == len(steps)])
+        line = by_steps.plot(steps, hqi.mean(0), label=arm)[0]
+        by_steps.fill_between(steps, hqi.min(0), hqi.max(0), color=line.get_color(), alpha=0.2)
+        coaching = [records.coaching(run) for run in group]
+        if all(coaching):
+            effort = np.mean([effort_at(rows, steps)["corrections"] for rows in coaching], axis=0)
+            by_effort.plot(effort, hqi.mean(0), label=arm, color=line.get_color())
+    reference = float(records.eval_curve(next(iter(runs.values()))[0])[0]["scripted_n_hqi_gt"])
+    for ax, label in ((by_steps, "env steps"), (by_effort, "corrections given (mean over seeds)")):
+        ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
+        ax.set_xlabel(label)
+        ax.set_ylabel("HQIs per trial (learning-speed evaluation)")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
@@ -614,12 +763,10 @@ def main() -> None:
         parser.error("--steps must be >= 1 and --seeds non-empty")
     if not 1 <= args.jobs <= (os.cpu_count() or 1):
         parser.error(f"--jobs must be between 1 and the {os.cpu_count()} cores, got {args.jobs}")
-    for schedule in args.schedules:
-        if not (ROOT / "conf" / "schedule" / f"{schedule}.yaml").exists():
-            parser.error(
-                f"unknown schedule {schedule!r}; valid: "
-                f"{sorted(p.stem for p in (ROOT / 'conf' / 'schedule').glob('*.yaml'))}"
-            )
+    for arm in args.schedules:
+        if arm_error(arm):
+            parser.error(arm_error(arm))
+    args.overrides = [*preset.get("overrides", []), *args.overrides]
     pending = (
         []
         if args.report_only
@@ -636,6 +783,10 @@ def main() -> None:
             for schedule, seed in pending
         ]:
             done.result()
+    if args.scale.startswith("speed"):  # its report: learning speed, paired by seed
+        title = f"Learning speed: {args.steps} env steps on P0, seeds {args.seeds}"
+        print(f"report: {speed_report(args.runs, args.out, args.schedules, args.seeds, title)}")
+        return
     if args.scale == "medium":  # its report: tests on seed means, once every run has finished
         args.out.mkdir(parents=True, exist_ok=True)
         print(f"report: {medium_report(args.runs, args.out, args.schedules, args.seeds)}")
