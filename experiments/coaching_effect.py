@@ -90,7 +90,9 @@ def arm_overrides(arm: str) -> list[str]:
 
 def arm_error(arm: str) -> str | None:
     """What is wrong with an arm's name, naming the valid choices (None: nothing)."""
-    recipe, _, schedule = arm.rpartition("@")
+    recipe, at, schedule = arm.rpartition("@")
+    if at and not recipe:
+        return f"arm {arm!r} names no recipe before '@' (an arm: SCHEDULE or RECIPE@SCHEDULE)"
     for group, name in (("coaching", recipe), ("schedule", schedule)):
         valid = sorted(p.stem for p in (ROOT / "conf" / group).glob("*.yaml"))
         if (name or group == "schedule") and name not in valid:
@@ -115,7 +117,7 @@ def run_one(schedule: str, seed: int, steps: int, out: Path, extra: list[str], f
         f"hydra.run.dir={inside}",
         "hydra.output_subdir=null",
         *extra,
-        *(["coaching.every=0"] if schedule == "none" else []),  # the uncoached arm stays so, whatever extra says
+        *(["coaching.every=0"] if schedule.rpartition("@")[2] == "none" else []),  # uncoached, whatever extra says
     ]  # config.yaml is the run's config record; Hydra's copy holds cwd
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     subprocess.run([sys.executable, "-m", "rus_coach.train", *overrides], cwd=ROOT, check=True, env=one_thread)
@@ -701,11 +703,12 @@ def speed_curves(runs: dict[str, list[records.Run]], path: Path) -> Path:
     for arm, group in runs.items():
         curves = [records.column(records.eval_curve(run), "n_hqi_gt") for run in group]
         steps = curves[0][0]
-        hqi = np.array([values for _, values in curves if len(values) == len(steps)])
-        line = by_steps.plot(steps, hqi.mean(0), label=arm)[0]
+        kept = [i for i, (at, _) in enumerate(curves) if np.array_equal(at, steps)]  # seeds evaluated alike
+        hqi = np.array([curves[i][1] for i in kept])
+        line = by_steps.plot(steps, hqi.mean(0), label=f"{arm} ({len(kept)} seeds)")[0]
         by_steps.fill_between(steps, hqi.min(0), hqi.max(0), color=line.get_color(), alpha=0.2)
-        coaching = [records.coaching(run) for run in group]
-        if all(coaching):
+        coaching = [records.coaching(group[i]) for i in kept]
+        if all(rows and "effort_corrections" in rows[0] for rows in coaching):
             effort = np.mean([effort_at(rows, steps)["corrections"] for rows in coaching], axis=0)
             by_effort.plot(effort, hqi.mean(0), label=arm, color=line.get_color())
     reference = float(records.eval_curve(next(iter(runs.values()))[0])[0]["scripted_n_hqi_gt"])

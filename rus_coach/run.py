@@ -162,7 +162,7 @@ class MetricsWindow:
             for key in self.losses[0]:
                 row[key] = float(np.mean([entry[key] for entry in self.losses]))
         if self.coach_losses:  # the coaching gradient steps, on R^c batches
-            for key in ("loss_coach_kl", "coach_kl", "loss_coach_bc", "loss_actor", "loss_qvalue"):
+            for key in ("loss_coach_kl", "coach_kl", "loss_coach_bc", "coach_bc_nll", "loss_actor", "loss_qvalue"):
                 if key not in self.coach_losses[0]:  # (loss_coach_bc: only with coaching.update.bc_coef > 0)
                     continue
                 row[f"coach_step_{key}"] = float(np.mean([entry[key] for entry in self.coach_losses]))

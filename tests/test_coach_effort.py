@@ -18,11 +18,12 @@ def _session(step, sessions, corrections, rows, skipped=0, answer_s=0.0):
     return {"env_steps": str(step), **{f"effort_{name}": str(value) for name, value in zip(EFFORT, given)}}
 
 
-def test_the_effort_at_a_step_is_the_last_session_at_or_before_it_and_nothing_before_the_first():
+def test_the_effort_at_a_step_is_that_of_the_sessions_before_it_and_nothing_before_the_first():
     rows = [_session(1000, 1, 2, 10), _session(2000, 2, 3, 16)]
-    effort = effort_at(rows, [0, 999, 1000, 1500, 2000, 9000])
-    assert effort["corrections"].tolist() == [0, 0, 2, 2, 3, 3]  # a session at an evaluation's step comes first
-    assert effort["rows"].tolist() == [0, 0, 10, 10, 16, 16] and set(effort) == set(EFFORT)
+    effort = effort_at(rows, [0, 999, 1000, 1001, 2000, 9000])
+    # a session at an evaluation's step runs after that step's updates: the actor evaluated there has not used it
+    assert effort["corrections"].tolist() == [0, 0, 0, 2, 2, 3]
+    assert effort["rows"].tolist() == [0, 0, 0, 10, 10, 16] and set(effort) == set(EFFORT)
 
 
 def test_a_coached_runs_sessions_count_what_the_coach_gave_cumulatively(coached_run):
@@ -47,7 +48,7 @@ def test_a_coached_runs_sessions_count_what_the_coach_gave_cumulatively(coached_
     last = {name.removeprefix("effort_"): float(value) for name, value in rows[-1].items() if name.startswith("effort")}
     assert {name.removeprefix("effort_"): value for name, value in status["coaching_effort"].items()} == last
     speed = learning_speed(coached_run)
-    assert speed["effort"] == last  # the totals at the run's end (its last evaluation at step 96)
+    assert speed["effort"] == last  # the totals: every session of the run
     for key in (50, 80):
         at = speed[f"corrections_to_{key}"]
         assert at is None if speed[f"censored_{key}"] else at in {0.0, *column("effort_corrections")}

@@ -3,6 +3,7 @@ valid config, and trains a tiny coached run that does what the recipe says."""
 
 import csv
 import re
+import sys
 
 import pytest
 import torch
@@ -108,3 +109,15 @@ def test_the_ablations_remove_their_term_and_keep_the_rest(tmp_path):
     assert all(float(row["coach_step_loss_coach_kl"]) == 0 and float(row["coach_step_loss_actor"]) != 0 for row in late)
     _, metrics, sessions = _train(tmp_path, "ablate_rc_updates")
     assert len(sessions) == 2 and not any(key.startswith("coach_step_") for key in metrics[0])
+
+
+def test_comparison_arms_are_a_schedule_or_a_recipe_at_a_schedule():
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import coaching_effect
+
+    assert coaching_effect.arm_overrides("rlpd@every_1250") == ["coaching=rlpd", "+schedule=every_1250"]
+    assert coaching_effect.arm_overrides("every_1250") == ["+schedule=every_1250"]
+    assert coaching_effect.arm_error("bc@every_500") is None and coaching_effect.arm_error("none") is None
+    assert "names no recipe before '@'" in coaching_effect.arm_error("@every_1250")
+    assert "unknown coaching 'rlpx'" in coaching_effect.arm_error("rlpx@every_1250")
+    assert "unknown schedule 'every_3'" in coaching_effect.arm_error("paper@every_3")

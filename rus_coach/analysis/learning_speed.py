@@ -58,13 +58,13 @@ def figures(rows: list[dict]) -> dict:
 
 
 def effort_at(coaching_rows: list[dict], steps) -> dict[str, np.ndarray]:
-    """The coach's cumulative effort (each ``effort_*`` column of ``coaching.csv``, without the prefix) at each of
-    ``steps``: that logged by the last session at or before the step (a session at the step of an evaluation
-    comes before it), 0 before the first session."""
+    """The coach's cumulative effort (each ``effort_*`` column of ``coaching.csv``, without the prefix) the actor
+    evaluated at each of ``steps`` could have learnt from: that logged by the last session before the step (a
+    session at an evaluation's step runs just before it, after that step's updates), 0 before the first."""
     steps = np.asarray(steps, float)
     names = [key for key in (coaching_rows[0] if coaching_rows else {}) if key.startswith("effort_")]
     session_steps = np.array([float(row["env_steps"]) for row in coaching_rows])
-    last = np.searchsorted(session_steps, steps, side="right") - 1  # -1: before the first session
+    last = np.searchsorted(session_steps, steps, side="left") - 1  # -1: before the first session
     effort = {}
     for name in names:
         given = np.array([0.0] + [float(row.get(name) or "nan") for row in coaching_rows])  # "": not counted then
@@ -81,7 +81,8 @@ def learning_speed(run: records.Run) -> dict | None:
     result = figures(rows)
     coaching = records.coaching(run)
     if coaching and "effort_corrections" in coaching[0]:  # coaching.csv from before the effort count: no figures
-        result["effort"] = {name: float(value[0]) for name, value in effort_at(coaching, [result["last_step"]]).items()}
+        last = coaching[-1]  # the totals: every session of the run
+        result["effort"] = {key.removeprefix("effort_"): float(last[key]) for key in last if key.startswith("effort_")}
         for fraction in FRACTIONS:
             key = round(fraction * 100)
             at = effort_at(coaching, [result[f"steps_to_{key}"]])["corrections"][0]

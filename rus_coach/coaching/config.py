@@ -123,9 +123,10 @@ class CoachRewardSection:
     coach_term: bool = True
     """Whether eq. (6) has its r_c term (false: w_c = 0, the r_c ablation; w_Pi is still learnt)."""
     intervention_penalty: float = 0.0
-    """RLIF's signal (Luo et al. 2024): the robot's own transition at each correction point goes into R^c with
-    its reward lowered by this much (the intervention as a negative reward; 0: none). Those rows are not coach
-    rows: no KL, BC or expert fit reads them."""
+    """RLIF's signal (Luo et al. 2024): the robot's own transition where the coach first stepped in (each
+    session's first correction point) goes into R^c with its r_u lowered by this much (the intervention as a
+    negative reward; 0: none; eq. 6's r_c, gated on r_u > 0, is then lost too where r_u <= the penalty). Those
+    rows are not coach rows: no KL, BC or expert fit reads them."""
     cache: bool = True
     """Keep r_c of every transition in R, and eq. (6) of every transition in R and R^c (recomputed after each
     session, when the coach-state bank and the weights change) instead of computing them on each sampled batch:

@@ -51,6 +51,7 @@ from rus_coach.coaching.human_coach import HumanCoach, RobotView
 from rus_coach.coaching.replay_coach import ReplayCoach, check_source
 from rus_coach.coaching.reward import TERMS, CoachReward
 from rus_coach.coaching.session import run_session
+from rus_coach.quality.state import reward_rating
 from rus_coach.coaching.config import CoachingConfig
 from rus_coach.sim.ground_truth import HQI
 from rus_coach.sim.task import Q_MAX
@@ -361,7 +362,13 @@ class CoachingProgram:
         penalty = self.config.reward.intervention_penalty
         if penalty:  # RLIF: the robot's own step where the coach first stepped in, its reward lowered
             t_c = result.corrections[0].t_c
-            intervened = storable(result.robot_transitions[t_c : t_c + 1], is_coach=False, keys=self.stored_keys)
+            step = result.robot_transitions[t_c : t_c + 1].clone()
+            if self.terminate_quality is not None:  # ended where the training task would have ended it
+                terminal = reward_rating(step) >= self.terminate_quality
+                for name in ("terminated", "done"):
+                    step["next", name] = step["next", name] | terminal
+            intervened = storable(step, is_coach=False, keys=self.stored_keys)
+            # eq. (6) reads the lowered r_u: where r_u <= the penalty (no contact, rating 1), r_c is gated off too
             intervened.set(REWARD_U, intervened.get(REWARD_U) - penalty)
             self.buffer.extend(intervened)
         # the coach judges by the image: ground-truth ratings pick the states it led the robot to
