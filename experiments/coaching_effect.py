@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from rus_coach.analysis import records
-from rus_coach.analysis.compare import seed_statistics
+from rus_coach.analysis.compare import holm, seed_statistics
 from rus_coach.analysis.learning_speed import effort_at, learning_speed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -670,8 +670,8 @@ def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], t
             )
     if len(seeds) >= 2 and "none" in figures:
         lines += ["", "Each arm against `none`, paired by seed (difference of means [95 % CI], one-sided p):", ""]
-        lines += ["| arm | " + " | ".join(label for label, _, _ in SPEED_MEASURES.values()) + " |"]
-        lines += ["|---" * (len(SPEED_MEASURES) + 1) + "|"]
+        lines += ["| arm | " + " | ".join(label for label, _, _ in SPEED_MEASURES.values()) + " | Holm p, 50 % |"]
+        lines += ["|---" * (len(SPEED_MEASURES) + 2) + "|"]
         for arm in (a for a in arms if a != "none"):
             tests = {}
             for key, (_, alternative, _) in SPEED_MEASURES.items():
@@ -679,8 +679,13 @@ def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], t
                 b = [f[key] for f in figures["none"]]
                 tests[key] = seed_statistics(a, b, alternative, paired=True)
             summary["tests"][arm] = tests
+        coached = list(summary["tests"])  # Holm's correction across the recipes, on the primary measure
+        for arm, p in zip(coached, holm([summary["tests"][arm]["steps_to_50"]["p"] for arm in coached])):
+            summary["tests"][arm]["steps_to_50"]["p_holm"] = p
+        for arm in coached:
+            tests = summary["tests"][arm]
             cells = [_test_cell(tests[key], decimals) for key, (_, _, decimals) in SPEED_MEASURES.items()]
-            lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+            lines.append(f"| {arm} | " + " | ".join(cells) + f" | {tests['steps_to_50']['p_holm']:.3f} |")
     out.mkdir(parents=True, exist_ok=True)
     figure = speed_curves(runs, out / "speed_curves.png")
     behind = "Each arm is the shipped default but for its recipe and schedule (the plan in PLAN.md beside this file)."

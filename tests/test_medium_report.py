@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "experiments"))
@@ -174,3 +175,10 @@ def test_medium_report_tests_the_errors_and_pi_hat_against_its_own_actor(tmp_pat
     assert expert["against_actor_p0"]["assignments"] == 8 and expert["against_actor_p0"]["difference"] == -3.0
     assert expert["last_session"] == [0.6, 0.6, 0.6] and expert["per_window"] == [0.5]
     assert "with 3 seeds the smallest two-sided p is 0.250" in text
+
+
+def test_holm_multiplies_the_kth_smallest_p_by_the_hypotheses_left_and_keeps_the_order():
+    from rus_coach.analysis.compare import holm
+
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])  # 3 x 0.01; 2 x 0.03; max(0.06, 0.04)
+    assert holm([0.5, 0.6]) == [1.0, 1.0] and holm([0.02]) == [0.02]

@@ -93,6 +93,18 @@ def seed_statistics(
     return result
 
 
+def holm(pvalues) -> list[float]:
+    """Holm's step-down adjustment of ``pvalues`` (one per hypothesis of a family), in their order: the k-th
+    smallest p times (m - k + 1), made monotone and capped at 1. A family's hypotheses are rejected at level alpha
+    where the adjusted p < alpha, with the family-wise error rate kept at alpha (scipy has BH, not Holm)."""
+    p = np.asarray(pvalues, dtype=float)
+    adjusted, running = np.empty(len(p)), 0.0
+    for rank, i in enumerate(np.argsort(p, kind="stable")):
+        running = max(running, (len(p) - rank) * p[i])
+        adjusted[i] = min(1.0, running)
+    return adjusted.tolist()
+
+
 def compare(
     group_a: list[records.Run],
     group_b: list[records.Run],
