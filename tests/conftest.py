@@ -43,20 +43,22 @@ TINY = [
     "logger.eval_trials=2",
     "logger.eval_references=false",
     "logger.curve_trials=2",
+    "logger.eval_every=0",
     "logger.wandb.mode=disabled",
 ]
-"""Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials (also in
-the learning-speed evaluations, at step 0 and at the end), no reference policies (the shared uncoached run
-evaluates them)."""
+"""Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials, no
+learning-speed evaluations (they cost a tiny run about 2 s; the shared runs and the tests of the curve turn them
+on, with two trials), no reference policies (the shared uncoached run evaluates them)."""
 COACHED = [
     "+schedule=every_10k",
     "coaching.every=48",
     "coaching.expert.fit_steps=10",
     "coaching.coach.max_corrections=3",
+    "coaching.expert.eval_trials=2",
 ]
-"""A coaching session every 48 env steps (two in a tiny run), short expert fits and sessions."""
-UNCOACHED_RUN = ("logger.video=false", "seed=3", "resume=auto", "logger.eval_references=true")
-"""Overrides of the shared uncoached run (``trained_run``)."""
+"""A coaching session every 48 env steps (two in a tiny run), short expert fits, sessions and judging of pi_hat."""
+UNCOACHED_RUN = ("logger.video=false", "seed=3", "resume=auto", "logger.eval_references=true", "logger.eval_every=2500")
+"""Overrides of the shared uncoached run (``trained_run``): learning-speed evaluations at 0 and 96."""
 COACHED_RUN = (*COACHED, "logger.video=false", "seed=5", "optim.fused_adam=false", "logger.eval_every=32")
 """Overrides of the shared coached run (``coached_run``): learning-speed evaluations at 0, 32, 64 and 96."""
 SHARED_RUNS = {"trained_run", "coached_run"}

@@ -62,7 +62,7 @@ def _table(path):
 
 def test_a_run_evaluates_its_curve_at_step_0_and_at_its_end_and_reports_its_figures(trained_run):
     rows = records.eval_curve(trained_run)
-    assert [row["env_steps"] for row in rows] == ["0", "96"]  # TINY: 96 steps, eval_every 2500
+    assert [row["env_steps"] for row in rows] == ["0", "96"]  # 96 steps, eval_every 2500: at 0 and the end
     assert {"n_hqi_gt", "n_hqi_pred", "first_hqi_step_gt", "err_p", "err_o", "err_f"} <= rows[0].keys()
     assert float(rows[0]["scripted_n_hqi_gt"]) > 30  # the scripted sonographer scans under the same protocol
     speed = learning_speed(trained_run)

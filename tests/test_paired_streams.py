@@ -44,8 +44,9 @@ def test_a_coached_run_whose_sessions_correct_nothing_logs_what_the_uncoached_ru
     """A person who never answers: both sessions are skipped, so no coach data is ever used; everything the run
     logs (training curve, learning-speed curve, final evaluations) is the uncoached run's of the same seed."""
     none, coached = tmp_path / "none", tmp_path / "coached"
-    train_tiny(none, "seed=4", "logger.video=false")
-    train_tiny(coached, "seed=4", "logger.video=false", *COACHED, "coach=human", "coaching.coach.timeout_s=0.5")
+    plain = ["seed=4", "logger.video=false", "logger.eval_every=48"]
+    train_tiny(none, *plain)
+    train_tiny(coached, *plain, *COACHED, "coach=human", "coaching.coach.timeout_s=0.5")
     sessions = list(csv.DictReader(open(coached / "coaching.csv")))
     assert [row["coach_skipped"] for row in sessions] == [row["effort_skipped"] for row in sessions] == ["1", "2"]
     # the person's time is counted even where they gave nothing: each unanswered session waited out its timeout

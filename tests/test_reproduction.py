@@ -129,6 +129,7 @@ TINY = [
     *TINY_SIZES,
     "logger.checkpoint_every=200",
     "logger.eval_trials=2",
+    "logger.eval_every=0",
     "coaching.expert.fit_steps=10",
     "coaching.coach.max_corrections=2",
 ]
