@@ -239,13 +239,13 @@ def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_
     assert "## pi_hat, the approximate expert" in (tmp_path / "out" / "README.md").read_text()
 
 
-def test_speed_tuning_trains_recipe_arms_and_reports_their_learning_speed_paired_by_seed(tmp_path):
-    """experiments/coaching_effect.py --scale speed_tuning at tiny size: none and a recipe arm over two seeds, each
-    run with its learning-speed curve from the tuning curve seed; the report pairs the arm with none by seed."""
+def test_speed_tuning_trains_recipe_arms_and_reports_their_learning_speed(tmp_path):
+    """experiments/coaching_effect.py --scale speed_tuning at tiny size: none and a recipe arm on one seed, each run
+    with its learning-speed curve from the tuning curve seed, and the report (its paired tests: test_speed_report)."""
     from conftest import TINY
 
     runs, out = tmp_path / "runs", tmp_path / "out"
-    common = ["--scale", "speed_tuning", "--steps", "96", "--seeds", "0", "1", "--runs", str(runs), "--out", str(out)]
+    common = ["--scale", "speed_tuning", "--steps", "96", "--seeds", "1", "--runs", str(runs), "--out", str(out)]
     bad = _run("experiments/coaching_effect.py", "--schedules", "none", "rlpx@every_1250", *common, check=False)
     assert bad.returncode != 0 and "unknown coaching 'rlpx' in arm 'rlpx@every_1250'; valid: [" in bad.stderr
     assert not runs.exists()  # refused before any run
@@ -266,14 +266,13 @@ def test_speed_tuning_trains_recipe_arms_and_reports_their_learning_speed_paired
         check=False,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    assert not (runs / "none" / "seed0" / "coaching.csv").exists()  # the uncoached arm, whatever every run is told
+    assert not (runs / "none" / "seed1" / "coaching.csv").exists()  # the uncoached arm, whatever every run is told
     run = runs / "rlpd@every_1250" / "seed1"
     config = (run / "config.yaml").read_text()
     assert "curve_seed: 3031" in config and "replace_rows: true" in config
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["tests"]) == {"rlpd@every_1250"}
-    assert summary["tests"]["rlpd@every_1250"]["auc"]["assignments"] == 4  # 2 seeds: 2^2 sign flips
-    assert [len(summary["figures"][arm]) for arm in ("none", "rlpd@every_1250")] == [2, 2]
+    assert summary["tests"] == {}  # one seed: a screen, no test
+    assert [len(summary["figures"][arm]) for arm in ("none", "rlpd@every_1250")] == [1, 1]
     readme = (out / "README.md").read_text()
     assert "| rlpd@every_1250 | 1 |" in readme and "![learning speed](speed_curves.png)" in readme
     assert (out / "speed_curves.png").is_file()

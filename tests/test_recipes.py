@@ -14,8 +14,9 @@ from rus_coach.storage.checkpoint import load_checkpoint
 from test_refused_before_work import _config
 
 RECIPES = sorted(path.stem for path in (ROOT / "conf" / "coaching").glob("*.yaml"))
-RECIPE_RUN = [*COACHED_RUN, "logger.eval_every=0"]
-"""The shared coached run's overrides (the paper's recipe, seed 5), without the learning-speed curve."""
+RECIPE_RUN = [*COACHED_RUN, "logger.eval_every=0", "logger.eval_trials=1"]
+"""The shared coached run's overrides (the paper's recipe, seed 5), without the learning-speed curve, with one
+final evaluation trial per phantom."""
 
 
 def _rows(path):
@@ -101,12 +102,18 @@ def test_whole_trajectory_stores_more_of_the_same_first_session_than_the_paper(t
     assert int(sessions[0]["coach_segment_steps"]) > int(paper[0]["coach_segment_steps"])
 
 
-def test_the_ablations_remove_their_term_and_keep_the_rest(tmp_path):
-    _, metrics, sessions = _train(tmp_path, "ablate_rc")
+def test_ablate_rc_sets_w_c_to_zero_and_still_learns_w_pi(tmp_path):
+    _, _, sessions = _train(tmp_path, "ablate_rc")
     assert all(float(row["w_c"]) == 0 and float(row["w_pi"]) > 0 for row in sessions)
+
+
+def test_ablate_kl_keeps_the_coaching_steps_without_their_kl(tmp_path):
     _, metrics, _ = _train(tmp_path, "ablate_kl")
     late = _after_first_session(metrics)
     assert all(float(row["coach_step_loss_coach_kl"]) == 0 and float(row["coach_step_loss_actor"]) != 0 for row in late)
+
+
+def test_ablate_rc_updates_holds_sessions_but_no_coaching_steps(tmp_path):
     _, metrics, sessions = _train(tmp_path, "ablate_rc_updates")
     assert len(sessions) == 2 and not any(key.startswith("coach_step_") for key in metrics[0])
 

@@ -1,0 +1,67 @@
+"""The learning-speed comparison's report from run records: per-seed figures, paired tests against none, Holm."""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "experiments"))
+
+import coaching_effect  # noqa: E402
+
+CROSSING = {"none": [10000, 12000, 14000], "rlpd@every_1250": [5000, 6000, 7000], "bc@every_1250": [9000, 13000, 30000]}
+"""The env step at which each arm's seed (0, 1, 2) jumps from 0 to 40 HQIs per trial (30000: never, in 20k)."""
+
+
+def _records(root: Path) -> Path:
+    runs = root / "runs"
+    for arm, crossings in CROSSING.items():
+        for seed, crossing in enumerate(crossings):
+            run = runs / arm / f"seed{seed}"
+            run.mkdir(parents=True)
+            rows = [(step, 40.0 if step >= crossing else 0.0) for step in range(0, 20001, 2500)]
+            (run / "eval_curve.csv").write_text(
+                "env_steps,n_hqi_gt,scripted_n_hqi_gt\n" + "".join(f"{s},{h},40.0\n" for s, h in rows)
+            )
+            for phantom in ("p0", "p1"):
+                evaluation = {"steps": 50, "mean": {"n_hqi_gt": 30.0 + seed}, "trials": {"n_hqi_gt": [30.0 + seed]}}
+                (run / f"eval_{phantom}.json").write_text(json.dumps(evaluation))
+            if arm != "none":
+                (run / "coaching.csv").write_text(
+                    "env_steps,expert_hqi_per_trial,effort_sessions,effort_skipped,effort_corrections,effort_rows,"
+                    "effort_answer_s\n1250,2.0,1,0,2,10,0.1\n5000,3.0,2,0,5,20,0.2\n"
+                )
+            (run / "status.json").write_text(json.dumps({"finished": True, "train_wall_s": 600.0}))
+            (run / "train.log").write_text(f"[t][rus_coach.train][INFO] - training {arm}/seed{seed}: ...\n")
+    return runs
+
+
+def test_each_recipe_is_tested_against_none_paired_by_seed_with_holms_correction(tmp_path):
+    runs = _records(tmp_path)
+    arms, seeds = list(CROSSING), [0, 1, 2]
+    readme = coaching_effect.speed_report(runs, tmp_path / "out", arms, seeds, "Speed").read_text()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    rlpd, bc = summary["tests"]["rlpd@every_1250"], summary["tests"]["bc@every_1250"]
+    # 50 % of 40 is 20: crossed halfway between the evaluations around each jump (linear interpolation)
+    assert [f["steps_to_50"] for f in summary["figures"]["none"]] == [8750.0, 11250.0, 13750.0]
+    # rlpd crosses at 3750, 6250, 6250 (its jumps land on the evaluations at 5000, 7500, 7500)
+    assert rlpd["steps_to_50"]["difference"] == pytest.approx((-5000 - 5000 - 7500) / 3, abs=1e-6)
+    assert rlpd["steps_to_50"]["assignments"] == 8
+    assert rlpd["steps_to_50"]["p"] == pytest.approx(1 / 8)  # every seed sooner: the smallest of 2^3 sign flips
+    assert bc["steps_to_50"]["p"] > rlpd["steps_to_50"]["p"]  # one seed later, one never (censored at 20k)
+    ps = sorted([rlpd["steps_to_50"]["p"], bc["steps_to_50"]["p"]])
+    assert rlpd["steps_to_50"]["p_holm"] == pytest.approx(min(1.0, 2 * ps[0]))
+    assert bc["steps_to_50"]["p_holm"] == pytest.approx(min(1.0, max(2 * ps[0], ps[1])))
+    assert "| bc@every_1250 | 2 | ≥20000 |" in readme  # a censored crossing is a bound, marked
+    assert "| rlpd@every_1250 | 0 | 3750 |" in readme and (tmp_path / "out" / "speed_curves.png").is_file()
+    # 80 % (32) at 7500 + 0.8 x 2500; AUC: (2500 x 40 / 2 + 10000 x 40) / 20000
+    assert "| none | 0 | 8750 | 9500 | 22.50 | 40.0 | 30.0 | 30.0 | - | - |" in readme
+
+
+def test_a_report_needs_every_run_finished_and_its_curve(tmp_path):
+    runs = _records(tmp_path)
+    (runs / "none" / "seed1" / "eval_p1.json").unlink()
+    with pytest.raises(SystemExit, match="have not finished"):
+        coaching_effect.speed_report(runs, tmp_path / "out", list(CROSSING), [0, 1, 2], "Speed")
