@@ -226,14 +226,16 @@ def _test_cell(test: dict, decimals: int, scale: float = 1.0) -> str:
     )
 
 
-def medium_report(runs_dir: Path, out: Path, schedules: list[str], seeds: list[int]) -> Path:
+def medium_report(
+    runs_dir: Path, out: Path, schedules: list[str], seeds: list[int], trials: int = SCALES["medium"]["final_trials"]
+) -> Path:
     """``out/README.md`` and ``summary.json`` of the pre-registered medium comparison (PLAN.md): per arm and
     phantom the seed means, each coached arm's difference to none with its exact permutation p and seed-bootstrap
     CI, the secondary tests, pi_hat's figures, the sessions, the learning curves with seed bands, and the plan's
     target judged."""
     from rus_coach.analysis.curves import plot_learning_curves
 
-    which = {"trials": SCALES["medium"]["final_trials"], "eval_seed": FINAL_EVAL_SEED}
+    which = {"trials": trials, "eval_seed": FINAL_EVAL_SEED}
     runs = {arm: [records.run_at(runs_dir / arm / f"seed{k}") for k in seeds] for arm in schedules}
     missing = [str(run) for group in runs.values() for run in group if not records.has_evaluation(run, "p1", **which)]
     if missing:
@@ -759,6 +761,9 @@ def main() -> None:
     parser.add_argument("--schedules", nargs="+", default=None)
     parser.add_argument("--runs", type=Path, default=None, help="where the run folders are (and go)")
     parser.add_argument("--out", type=Path, default=None, help="where the summary goes")
+    parser.add_argument(
+        "--final-trials", type=int, default=None, help="trials of the final evaluations (medium: the plan's 50)"
+    )
     parser.add_argument("--jobs", type=int, default=1, help="runs at a time, one thread each (at most one per core)")
     parser.add_argument("--report-only", action="store_true", help="rebuild the summary from the recorded runs")
     parser.add_argument("overrides", nargs="*", help="extra key=value overrides for every run")
@@ -769,6 +774,13 @@ def main() -> None:
             setattr(args, name, preset[name])
     if args.steps < 1 or not args.seeds:
         parser.error("--steps must be >= 1 and --seeds non-empty")
+    if args.final_trials is None:
+        args.final_trials = preset["final_trials"]
+    elif preset["final_trials"] is None or args.final_trials < 1:
+        parser.error(
+            f"--final-trials must be >= 1, and only where the scale has final evaluations (medium), got "
+            f"{args.final_trials} with --scale {args.scale}"
+        )
     if not 1 <= args.jobs <= (os.cpu_count() or 1):
         parser.error(f"--jobs must be between 1 and the {os.cpu_count()} cores, got {args.jobs}")
     for arm in args.schedules:
@@ -787,7 +799,7 @@ def main() -> None:
     )
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:  # each job a subprocess on one thread
         for done in [
-            pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides, preset["final_trials"])
+            pool.submit(run_one, schedule, seed, args.steps, args.runs, args.overrides, args.final_trials)
             for schedule, seed in pending
         ]:
             done.result()
@@ -797,7 +809,7 @@ def main() -> None:
         return
     if args.scale == "medium":  # its report: tests on seed means, once every run has finished
         args.out.mkdir(parents=True, exist_ok=True)
-        print(f"report: {medium_report(args.runs, args.out, args.schedules, args.seeds)}")
+        print(f"report: {medium_report(args.runs, args.out, args.schedules, args.seeds, args.final_trials)}")
         return
     summary = summarise(args.runs, args.schedules, args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -201,8 +201,8 @@ def test_quality_accuracy_benchmark_scores_fresh_images_of_both_phantoms(tmp_pat
 
 
 def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_final_seed(tmp_path):
-    """experiments/coaching_effect.py --scale medium at tiny size: a coached run, then 50-trial evaluations of
-    its policy and of its approximate expert on both phantoms from the plan's final eval seed."""
+    """experiments/coaching_effect.py --scale medium at tiny size: a coached run, then evaluations of its policy and
+    of its approximate expert on both phantoms from the plan's final eval seed (4 trials here, the plan's 50)."""
     from conftest import TINY
 
     runs = tmp_path / "runs"
@@ -216,6 +216,8 @@ def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_
         "0",
         "--schedules",
         "every_1250",
+        "--final-trials",
+        "4",
         "--runs",
         str(runs),
         "--out",
@@ -229,13 +231,13 @@ def test_medium_coaching_effect_trains_and_evaluates_policy_and_expert_from_the_
     assert result.returncode == 0, result.stderr[-2000:]
     run = runs / "every_1250" / "seed0"
     for name in (
-        "eval_p0_50trials_seed60417.json",
-        "eval_p1_50trials_seed60417.json",
-        "eval_expert_p0_50trials_seed60417.json",
-        "eval_expert_p1_50trials_seed60417.json",
+        "eval_p0_4trials_seed60417.json",
+        "eval_p1_4trials_seed60417.json",
+        "eval_expert_p0_4trials_seed60417.json",
+        "eval_expert_p1_4trials_seed60417.json",
     ):
         evaluation = json.loads((run / name).read_text())
-        assert evaluation["eval_seed"] == 60417 and len(evaluation["trials"]["n_hqi_gt"]) == 50
+        assert evaluation["eval_seed"] == 60417 and len(evaluation["trials"]["n_hqi_gt"]) == 4
     assert "## pi_hat, the approximate expert" in (tmp_path / "out" / "README.md").read_text()
 
 

@@ -157,20 +157,20 @@ def _kill_once(run, ready, *overrides) -> list[str]:
 
 def test_killed_run_resumes_to_completion(tmp_path):
     run = tmp_path / "run"
-    overrides = ("total_steps=400", "logger.checkpoint_every=64")
+    overrides = ("total_steps=320", "logger.checkpoint_every=64")
     args = _kill_once(run, lambda payload: payload["counters"]["env_steps"] >= 128, *overrides)
     killed_at = load_checkpoint(run)["counters"]["env_steps"]
-    assert 128 <= killed_at < 400 and not (run / "status.json").exists()
+    assert 128 <= killed_at < 320 and not (run / "status.json").exists()
     # the same command as the first, with resume=auto: what a rerun sweep does
     result = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     status = json.loads((run / "status.json").read_text())
-    assert status["finished"] and status["env_steps"] == 400
+    assert status["finished"] and status["env_steps"] == 320
     metrics = (run / "metrics.csv").read_text()
     steps = [line.split(",")[0] for line in metrics.splitlines()[1:]]
-    assert all(step.isdigit() for step in steps)  # rows kept across the resume stay integers (not 512.0)
+    assert all(step.isdigit() for step in steps)  # rows kept across the resume stay integers (not 320.0)
     steps = [int(step) for step in steps]
-    assert steps == sorted(steps) and steps[-1] == 400  # no duplicated or lost rows around the kill
+    assert steps == sorted(steps) and steps[-1] == 320  # no duplicated or lost rows around the kill
     again = subprocess.run([*args, "resume=auto"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "already finished; skipped" in again.stdout
     assert (run / "metrics.csv").read_text() == metrics and json.loads((run / "status.json").read_text()) == status
@@ -273,7 +273,7 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
 
 def test_coach_buffer_survives_kill_and_resume(tmp_path):
     run = tmp_path / "run"
-    overrides = (*COACHED, "total_steps=400", "logger.checkpoint_every=64")
+    overrides = (*COACHED, "total_steps=240", "logger.checkpoint_every=64")  # sessions at 48, 96, ..., 240
     _kill_once(run, lambda payload: payload["coaching"].get("sessions", 0) >= 2, *overrides)
     before = load_checkpoint(run)["coaching"]
     assert before["sessions"] >= 2
@@ -286,7 +286,7 @@ def test_coach_buffer_survives_kill_and_resume(tmp_path):
         timeout=600,
     )
     after = load_checkpoint(run)["coaching"]
-    assert after["sessions"] == 400 // 48
+    assert after["sessions"] == 240 // 48
     assert torch.equal(after["buffer"]["action"][: len(before["buffer"]["action"])], before["buffer"]["action"])
     assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]
 
