@@ -14,7 +14,7 @@ import rus_coach.losses.batched_sac as batched_sac
 from rus_coach.config import AgentSection, OptimSection
 from rus_coach.losses import BatchedSACLoss, CoachedSACLoss, PolicyKLLoss
 from rus_coach.losses.sac import make_loss, make_optimizers
-from rus_coach.losses.testing import own_critic, tiny_actor, tiny_qvalue
+from rus_coach.testing import own_critic, tiny_actor, tiny_qvalue
 
 OBS, ACT = 5, 3
 

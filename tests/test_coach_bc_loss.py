@@ -8,7 +8,7 @@ import torch
 import rus_coach.losses.coach_bc as coach_bc
 from rus_coach.losses import CoachedSACLoss
 from rus_coach.losses.coach_bc import CoachBCLoss
-from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
+from rus_coach.testing import tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT = 5, 3
 

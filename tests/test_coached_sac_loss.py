@@ -8,7 +8,7 @@ import rus_coach.losses.coached_sac as coached_sac
 from torchrl.objectives import SoftUpdate
 
 from rus_coach.losses import CoachedSACLoss, PolicyKLLoss, normal_kl
-from rus_coach.losses.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
+from rus_coach.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT = 5, 3
 

@@ -7,7 +7,7 @@ from tensordict import TensorDict
 
 from rus_coach.coaching.expert_policy import fit_expert_policy, make_expert_policy
 from rus_coach.coaching.reward import MAX_AUX_WEIGHT, PRIOR_FRACTION, CoachReward, smoothness_reward
-from rus_coach.losses.testing import tiny_actor
+from rus_coach.testing import tiny_actor
 
 
 def test_coach_reward_is_high_near_coach_states_and_low_far_away():

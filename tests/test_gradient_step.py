@@ -6,7 +6,7 @@ import torch
 from tensordict import TensorDict
 
 from rus_coach.config import AgentSection, OptimSection
-from rus_coach.losses.testing import tiny_actor, tiny_qvalue
+from rus_coach.testing import tiny_actor, tiny_qvalue
 from rus_coach.losses.sac import gradient_step, make_loss, make_optimizers
 
 OBS, ACT = 5, 3

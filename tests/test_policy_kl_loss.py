@@ -13,7 +13,7 @@ from torchrl.objectives import SACLoss
 
 import rus_coach.losses.policy_kl as policy_kl
 from rus_coach.losses import BatchedSACLoss, CoachedSACLoss, PolicyKLLoss, normal_kl
-from rus_coach.losses.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
+from rus_coach.testing import own_critic, tiny_actor, tiny_batch, tiny_qvalue
 
 OBS, ACT, N, MARKED = 5, 3, 16, 6
 

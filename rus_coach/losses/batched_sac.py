@@ -132,7 +132,7 @@ class BatchedSACLoss(SACLoss):
 
     Examples:
         >>> from rus_coach.losses.batched_sac import BatchedSACLoss
-        >>> from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
+        >>> from rus_coach.testing import tiny_actor, tiny_batch, tiny_qvalue
         >>> loss = BatchedSACLoss(tiny_actor(4, 2), tiny_qvalue(4, 2))
         >>> loss.make_value_estimator(gamma=0.99)
         >>> batch = tiny_batch(8, 4, 2)

@@ -39,7 +39,7 @@ class CoachBCLoss(LossModule):
 
     Examples:
         >>> from rus_coach.losses.coach_bc import CoachBCLoss
-        >>> from rus_coach.losses.testing import tiny_actor, tiny_batch
+        >>> from rus_coach.testing import tiny_actor, tiny_batch
         >>> bc = CoachBCLoss(tiny_actor(4, 2), bc_coef=0.5)
         >>> out = bc(tiny_batch(8, 4, 2, coach_rows=3))
         >>> sorted(out.keys())

@@ -53,7 +53,7 @@ class CoachedSACLoss(BatchedSACLoss):
 
     Examples:
         >>> from rus_coach.losses.coached_sac import CoachedSACLoss
-        >>> from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
+        >>> from rus_coach.testing import tiny_actor, tiny_batch, tiny_qvalue
         >>> actor, coach, qvalue = tiny_actor(4, 2), tiny_actor(4, 2), tiny_qvalue(4, 2)
         >>> loss = CoachedSACLoss(actor, qvalue, coach_policy=coach, kl_coef=0.5)
         >>> loss.make_value_estimator(gamma=0.99)

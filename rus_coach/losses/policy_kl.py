@@ -57,7 +57,7 @@ class PolicyKLLoss(LossModule):
     Examples:
         >>> from torchrl.objectives import SACLoss
         >>> from rus_coach.losses.policy_kl import PolicyKLLoss
-        >>> from rus_coach.losses.testing import tiny_actor, tiny_batch, tiny_qvalue
+        >>> from rus_coach.testing import tiny_actor, tiny_batch, tiny_qvalue
         >>> actor, coach = tiny_actor(4, 2), tiny_actor(4, 2)
         >>> sac, kl = SACLoss(actor, tiny_qvalue(4, 2)), PolicyKLLoss(actor, coach, kl_coef=0.5)
         >>> batch = tiny_batch(8, 4, 2, coach_rows=3)

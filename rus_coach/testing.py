@@ -1,4 +1,4 @@
-"""Tiny TorchRL modules for examples and tests of the losses (not used in training)."""
+"""Tiny TorchRL modules for the losses' examples and the tests (not used in training)."""
 
 from __future__ import annotations
 
