@@ -38,7 +38,8 @@ import numpy as np
 
 from rus_coach.analysis import records
 from rus_coach.analysis.compare import holm, seed_statistics
-from rus_coach.analysis.learning_speed import effort_at, learning_speed
+from rus_coach.analysis.curves import plot_speed_curves
+from rus_coach.analysis.learning_speed import learning_speed
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("n_hqi_gt", "first_hqi_step_gt", "n_hqi_pred", "err_p", "err_o", "err_f")
@@ -689,47 +690,13 @@ def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], t
             cells = [_test_cell(tests[key], decimals) for key, (_, _, decimals) in SPEED_MEASURES.items()]
             lines.append(f"| {arm} | " + " | ".join(cells) + f" | {tests['steps_to_50']['p_holm']:.3f} |")
     out.mkdir(parents=True, exist_ok=True)
-    figure = speed_curves(runs, out / "speed_curves.png")
+    figure = plot_speed_curves(runs, out / "speed_curves.png")
     behind = "Each arm is the shipped default but for its recipe and schedule (the plan in PLAN.md beside this file)."
     lines += ["", f"![learning speed]({figure.name})", "", *configurations_run(runs_dir, behind)]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     readme = out / "README.md"
     readme.write_text("\n".join(lines) + "\n")
     return readme
-
-
-def speed_curves(runs: dict[str, list[records.Run]], path: Path) -> Path:
-    """The evaluated HQIs per trial of each arm (mean over seeds, min-max band) against env steps, and against
-    the corrections the coach had given (coached arms)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (by_steps, by_effort) = plt.subplots(1, 2, figsize=(12, 4), dpi=120)
-    for arm, group in runs.items():
-        curves = [records.column(records.eval_curve(run), "n_hqi_gt") for run in group]
-        steps = curves[0][0]
-        kept = [i for i, (at, _) in enumerate(curves) if np.array_equal(at, steps)]  # seeds evaluated alike
-        hqi = np.array([curves[i][1] for i in kept])
-        line = by_steps.plot(steps, hqi.mean(0), label=f"{arm} ({len(kept)} seeds)")[0]
-        by_steps.fill_between(steps, hqi.min(0), hqi.max(0), color=line.get_color(), alpha=0.2)
-        coaching = [records.coaching(group[i]) for i in kept]
-        if all(rows and "effort_corrections" in rows[0] for rows in coaching):
-            effort = np.mean([effort_at(rows, steps)["corrections"] for rows in coaching], axis=0)
-            by_effort.plot(effort, hqi.mean(0), label=arm, color=line.get_color())
-    reference = float(records.eval_curve(next(iter(runs.values()))[0])[0]["scripted_n_hqi_gt"])
-    for ax, label in ((by_steps, "env steps"), (by_effort, "corrections given (mean over seeds)")):
-        ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
-        ax.set_xlabel(label)
-        ax.set_ylabel("HQIs per trial (learning-speed evaluation)")
-        ax.set_ylim(bottom=0)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
 
 
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
@@ -784,8 +751,8 @@ def main() -> None:
     if not 1 <= args.jobs <= (os.cpu_count() or 1):
         parser.error(f"--jobs must be between 1 and the {os.cpu_count()} cores, got {args.jobs}")
     for arm in args.schedules:
-        if arm_error(arm):
-            parser.error(arm_error(arm))
+        if error := arm_error(arm):
+            parser.error(error)
     args.overrides = [*preset.get("overrides", []), *args.overrides]
     pending = (
         []

@@ -13,6 +13,9 @@ policy has converged if the plateau lies at least ``min_rise`` above the
 smoothed curve's start, and its convergence step is the first step from which the
 smoothed curve stays at or above start + ``fraction`` x (plateau - start) until
 the end. Otherwise it has not converged within the run.
+
+``plot_speed_curves`` draws a speed comparison's learning-speed evaluations
+(``eval_curve.csv``) per arm, against env steps and against the coach's effort.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from rus_coach.analysis import records
+from rus_coach.analysis.learning_speed import effort_at
 from rus_coach.analysis.table import LABELS, POLICIES
 
 PAPER_CONVERGENCE = {"none": None, "every_20k": 150_000, "every_10k": 120_000, "every_5k": 100_000}
@@ -104,3 +108,37 @@ def plot_learning_curves(
     fig.savefig(path)
     plt.close(fig)
     return converged
+
+
+def plot_speed_curves(runs: dict[str, list[records.Run]], path: Path) -> Path:
+    """The evaluated HQIs per trial of each arm (mean over seeds, min-max band) against env steps, and against
+    the corrections the coach had given (coached arms)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (by_steps, by_effort) = plt.subplots(1, 2, figsize=(12, 4), dpi=120)
+    for arm, group in runs.items():
+        curves = [records.column(records.eval_curve(run), "n_hqi_gt") for run in group]
+        steps = curves[0][0]
+        kept = [i for i, (at, _) in enumerate(curves) if np.array_equal(at, steps)]  # seeds evaluated alike
+        hqi = np.array([curves[i][1] for i in kept])
+        line = by_steps.plot(steps, hqi.mean(0), label=f"{arm} ({len(kept)} seeds)")[0]
+        by_steps.fill_between(steps, hqi.min(0), hqi.max(0), color=line.get_color(), alpha=0.2)
+        coaching = [records.coaching(group[i]) for i in kept]
+        if all(rows and "effort_corrections" in rows[0] for rows in coaching):
+            effort = np.mean([effort_at(rows, steps)["corrections"] for rows in coaching], axis=0)
+            by_effort.plot(effort, hqi.mean(0), label=arm, color=line.get_color())
+    reference = float(records.eval_curve(next(iter(runs.values()))[0])[0]["scripted_n_hqi_gt"])
+    for ax, label in ((by_steps, "env steps"), (by_effort, "corrections given (mean over seeds)")):
+        ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
+        ax.set_xlabel(label)
+        ax.set_ylabel("HQIs per trial (learning-speed evaluation)")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

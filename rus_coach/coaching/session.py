@@ -163,31 +163,37 @@ def run_session(
 
     coach.start_session(training_step, preview=preview)
     answer_s = 0.0  # the coach's effort in time: each answer's seconds, previews looked at included
+
+    def ask(targets, quality, focus):
+        """The coach's answer (``Coach.correct``), its seconds added to ``answer_s`` however it ends."""
+        nonlocal answer_s
+        asked_at = time.perf_counter()
+        try:
+            return coach.correct(targets, quality, focus)
+        finally:
+            answer_s += time.perf_counter() - asked_at
+
     while len(corrections) < max_corrections:
         executed = history[-1][0]
         targets = executed["next", "target_pose"][:, 0].double().numpy()
         quality = executed["next", "quality_gt"][:, 0, 0].numpy()
         coach.observe(executed)
-        asked_at = time.perf_counter()
         try:
-            asked, a_c, group = coach.correct(targets, quality, focus)
+            asked, a_c, group = ask(targets, quality, focus)
         except SessionSkipped as skipped:  # goes to the caller, which logs it
-            skipped.answer_s = answer_s + time.perf_counter() - asked_at
+            skipped.answer_s = answer_s
             raise
         except SessionEnded:
-            answer_s += time.perf_counter() - asked_at
             if corrections:
                 break
             raise SessionSkipped("ended before any correction", answer_s=answer_s) from None
         except UndoCorrection:
-            answer_s += time.perf_counter() - asked_at
             if corrections:
                 corrections.pop()
                 history.pop()
                 env.set_rng_state(history[-1][1])
                 focus = corrections[-1].t_c if corrections else None
             continue
-        answer_s += time.perf_counter() - asked_at
         t_c, span, executed = execute(asked, a_c, executed)
         focus = t_c
         after = executed["next", "quality_gt"][:, 0, 0].numpy()
