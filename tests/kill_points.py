@@ -45,8 +45,12 @@ def kill_at(spec: str) -> None:
 if __name__ == "__main__":
     from pathlib import Path
 
+    import rus_coach
+
     spec, *overrides = sys.argv[1:]
-    conf = Path(__file__).resolve().parents[1] / "conf"  # Hydra finds it beside the module only under python -m
+    # Hydra finds conf/ beside the module only under python -m; the package's own checkout's conf/ (the one on
+    # PYTHONPATH: benchmarks/known_defects.py kills other checkouts' runs with this script)
+    conf = Path(rus_coach.__file__).resolve().parents[1] / "conf"
     sys.argv = ["rus_coach.train", f"--config-path={conf}", *overrides]
     import rus_coach.train  # before the patch: its imports are the modules patched
 
