@@ -49,8 +49,9 @@ FINAL_EVAL_SEED = 60417
 TUNING_CURVE_SEED = 3031
 """The learning-speed evaluations' seed while recipes are tuned (benchmarks/results/speed_tuning/PLAN.md): not
 the default curve seed, nor any final evaluation's."""
-RECIPE_ARMS = ["paper", "rlpd", "rlif", "bc", "gated_kl", "whole_trajectory"]
-"""The recipes the speed tuning screens, each at the paper's every_1250 budget (conf/coaching/)."""
+RECIPE_ARMS = ["paper", "rlpd", "rlif", "bc", "gated_kl", "whole_trajectory", "rlpd_bc", "rlpd_trajectory", "bc_strong"]
+"""The recipes the speed tuning screens, each at the paper's every_1250 budget (conf/coaching/); the last three were
+added after looks at its first seeds (benchmarks/results/speed_tuning/PLAN.md)."""
 SCALES = {
     "quick": {
         "steps": 20000,

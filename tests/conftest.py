@@ -107,7 +107,13 @@ def coached_run(tmp_path_factory) -> Path:
 
 
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist, the tests that read a shared run share one worker, so it is trained once."""
+    """Under pytest-xdist, the tests that read a shared run share one worker, so it is trained once; so do those
+    that read test_recipes.py's multirun of the recipes (``recipe_runs``)."""
     for item in items:
-        if SHARED_RUNS & set(getattr(item, "fixturenames", ())):
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if SHARED_RUNS & fixtures and "recipe_runs" in fixtures:  # one group each: it would train one of them twice
+            raise pytest.UsageError(f"{item.nodeid} reads a shared run and recipe_runs: read one of them")
+        if SHARED_RUNS & fixtures:
             item.add_marker(pytest.mark.xdist_group("shared_runs"))
+        elif "recipe_runs" in fixtures:
+            item.add_marker(pytest.mark.xdist_group("recipe_runs"))
