@@ -629,6 +629,8 @@ SPEED_MEASURES = {
     "steps_to_80": ("env steps to 80 %", "less", 0),
     "auc": ("area under the curve per step (HQIs per trial)", "greater", 2),
     "final_n_hqi_gt": ("last evaluated HQIs per trial", "greater", 1),
+    "p0_n_hqi_gt": ("final evaluation on P0 (HQIs per trial)", "greater", 1),
+    "p1_n_hqi_gt": ("final evaluation on P1 (HQIs per trial)", "greater", 1),
 }
 """The learning-speed figures a speed report tests (``rus_coach.analysis.learning_speed``) -> (what it is, the
 alternative under which a coached arm is better, decimals)."""
@@ -646,7 +648,9 @@ def speed_figures(run: records.Run) -> dict:
     return figures
 
 
-def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], title: str) -> Path:
+def speed_report(
+    runs_dir: Path, out: Path, arms: list[str], seeds: list[int], title: str, targets: bool = False
+) -> Path:
     """``out/README.md`` and ``summary.json`` of a learning-speed comparison: per arm and seed the figures of
     ``speed_figures``, and with two seeds or more each coached arm's paired difference to ``none`` (exact
     sign-flip permutation over the seeds, seed-bootstrap CI; censored crossings enter at their censoring step, a
@@ -690,6 +694,8 @@ def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], t
             tests = summary["tests"][arm]
             cells = [_test_cell(tests[key], decimals) for key, (_, _, decimals) in SPEED_MEASURES.items()]
             lines.append(f"| {arm} | " + " | ".join(cells) + f" | {tests['steps_to_50']['p_holm']:.3f} |")
+        if targets:  # the pre-registered comparison's verdict (a screen's figures are read as a screen)
+            lines += speed_targets(figures, summary)
     out.mkdir(parents=True, exist_ok=True)
     figure = plot_speed_curves(runs, out / "speed_curves.png")
     behind = "Each arm is the shipped default but for its recipe and schedule (the plan in PLAN.md beside this file)."
@@ -698,6 +704,57 @@ def speed_report(runs_dir: Path, out: Path, arms: list[str], seeds: list[int], t
     readme = out / "README.md"
     readme.write_text("\n".join(lines) + "\n")
     return readme
+
+
+SPEED_TARGET = {"steps_ratio": 0.5, "p_holm": 0.05, "p0_margin": 1.0, "auc_ratio": 1.5, "p1_p": 0.05}
+"""Issue 40's target for a coached arm against ``none``: mean env steps to 50 % at most ``steps_ratio`` times none's,
+with a Holm-corrected paired p below ``p_holm``, and its final P0 evaluation not below none's by more than
+``p0_margin`` (the one-sided 95 % seed-bootstrap bound); the stretch: an AUC of ``auc_ratio`` times none's, and a
+final P1 evaluation above none's with paired p below ``p1_p``."""
+
+
+def _ratio(a: float, b: float) -> float:
+    """a / b, nan where both are 0 (no ratio) and inf where only b is (comparisons with nan are false)."""
+    return a / b if b else (float("inf") if a else float("nan"))
+
+
+def speed_targets(figures: dict[str, list[dict]], summary: dict) -> list[str]:
+    """The report's verdict on ``SPEED_TARGET`` per coached arm (also in ``summary["targets"]``)."""
+    lines = ["", "Issue 40's target per arm (mean over seeds against `none`'s; censored crossings at their bound):", ""]
+    lines += [
+        "| arm | steps to 50 % / none's | Holm p | P0 - none, one-sided 95 % bound | target | AUC / none's | P1 p "
+        "| stretch |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    none = figures["none"]
+    base = {key: float(np.mean([f[key] for f in none])) for key in ("steps_to_50", "auc")}
+    summary["targets"] = {}
+    for arm, tests in summary["tests"].items():
+        mean = {key: float(np.mean([f[key] for f in figures[arm]])) for key in ("steps_to_50", "auc")}
+        p0 = [f["p0_n_hqi_gt"] for f in figures[arm]], [f["p0_n_hqi_gt"] for f in none]
+        bound = seed_statistics(*p0, "greater", paired=True, confidence=0.90)["ci"][0]  # one-sided 95 %
+        verdict = {
+            "steps_ratio": _ratio(mean["steps_to_50"], base["steps_to_50"]),
+            "p_holm": tests["steps_to_50"]["p_holm"],
+            "p0_bound": bound,
+            "auc_ratio": _ratio(mean["auc"], base["auc"]),
+            "p1_p": tests["p1_n_hqi_gt"]["p"],
+        }
+        verdict["target"] = bool(
+            verdict["steps_ratio"] <= SPEED_TARGET["steps_ratio"]
+            and verdict["p_holm"] < SPEED_TARGET["p_holm"]
+            and bound >= -SPEED_TARGET["p0_margin"]
+        )
+        verdict["stretch"] = bool(
+            verdict["auc_ratio"] >= SPEED_TARGET["auc_ratio"] and verdict["p1_p"] < SPEED_TARGET["p1_p"]
+        )
+        summary["targets"][arm] = verdict
+        lines.append(
+            f"| {arm} | {verdict['steps_ratio']:.2f} | {verdict['p_holm']:.3f} | {bound:+.1f} | "
+            f"{'met' if verdict['target'] else 'missed'} | {verdict['auc_ratio']:.2f} | {verdict['p1_p']:.3f} | "
+            f"{'met' if verdict['stretch'] else 'missed'} |"
+        )
+    return lines
 
 
 def summarise(out: Path, schedules: list[str], seeds: list[int]) -> dict:
@@ -773,7 +830,8 @@ def main() -> None:
             done.result()
     if args.scale.startswith("speed"):  # its report: learning speed, paired by seed
         title = f"Learning speed: {args.steps} env steps on P0, seeds {args.seeds}"
-        print(f"report: {speed_report(args.runs, args.out, args.schedules, args.seeds, title)}")
+        readme = speed_report(args.runs, args.out, args.schedules, args.seeds, title, targets=args.scale == "speed")
+        print(f"report: {readme}")
         return
     if args.scale == "medium":  # its report: tests on seed means, once every run has finished
         args.out.mkdir(parents=True, exist_ok=True)

@@ -15,9 +15,9 @@ CROSSING = {"none": [10000, 12000, 14000], "rlpd@every_1250": [5000, 6000, 7000]
 """The env step at which each arm's seed (0, 1, 2) jumps from 0 to 40 HQIs per trial (30000: never, in 20k)."""
 
 
-def _records(root: Path) -> Path:
+def _records(root: Path, crossing: dict[str, list[int]] = CROSSING) -> Path:
     runs = root / "runs"
-    for arm, crossings in CROSSING.items():
+    for arm, crossings in crossing.items():
         for seed, crossing in enumerate(crossings):
             run = runs / arm / f"seed{seed}"
             run.mkdir(parents=True)
@@ -65,3 +65,31 @@ def test_a_report_needs_every_run_finished_and_its_curve(tmp_path):
     (runs / "none" / "seed1" / "eval_p1.json").unlink()
     with pytest.raises(SystemExit, match="have not finished"):
         coaching_effect.speed_report(runs, tmp_path / "out", list(CROSSING), [0, 1, 2], "Speed")
+
+
+def test_the_target_needs_half_the_steps_a_holm_p_below_005_and_p0_within_one_hqi(tmp_path):
+    runs = _records(tmp_path)
+    for seed in range(3):  # rlpd's final P0 evaluation 0.5 HQIs per trial below none's on every seed
+        path = runs / "rlpd@every_1250" / f"seed{seed}" / "eval_p0.json"
+        evaluation = json.loads(path.read_text())
+        evaluation["mean"]["n_hqi_gt"] -= 0.5
+        path.write_text(json.dumps(evaluation))
+    arms, seeds = list(CROSSING), [0, 1, 2]
+    readme = coaching_effect.speed_report(runs, tmp_path / "out", arms, seeds, "Speed", targets=True).read_text()
+    rlpd = json.loads((tmp_path / "out" / "summary.json").read_text())["targets"]["rlpd@every_1250"]
+    assert rlpd["steps_ratio"] == pytest.approx((3750 + 6250 + 6250) / (8750 + 11250 + 13750))  # under 0.5
+    assert rlpd["p0_bound"] == pytest.approx(-0.5)  # within the 1.0 margin
+    assert rlpd["p_holm"] == pytest.approx(0.25) and not rlpd["target"]  # three seeds cannot reach p < 0.05
+    assert rlpd["auc_ratio"] > 1.5 and rlpd["p1_p"] == 1.0 and not rlpd["stretch"]  # P1 the same as none's
+    assert "| rlpd@every_1250 | 0.48 | 0.250 | -0.5 | missed |" in readme
+
+
+def test_eight_seeds_crossing_in_half_the_steps_meet_the_target_and_a_screen_gets_no_verdict(tmp_path):
+    crossing = {"none": [10000 + 500 * k for k in range(8)], "rlpd@every_1250": [5000] * 8}
+    runs = _records(tmp_path, crossing)
+    arms, seeds = list(crossing), list(range(8))
+    coaching_effect.speed_report(runs, tmp_path / "out", arms, seeds, "Speed", targets=True)
+    rlpd = json.loads((tmp_path / "out" / "summary.json").read_text())["targets"]["rlpd@every_1250"]
+    assert rlpd["steps_ratio"] <= 0.5 and rlpd["p_holm"] == pytest.approx(1 / 256) and rlpd["target"]
+    readme = coaching_effect.speed_report(runs, tmp_path / "screen", arms, seeds, "Screen").read_text()
+    assert "targets" not in json.loads((tmp_path / "screen" / "summary.json").read_text()) and "| met |" not in readme
