@@ -285,6 +285,10 @@ class LoggerSection:
     curve_seed: int = CURVE_SEED
     """Seed of the learning-speed evaluations' initial poses: never the final evaluation's ``eval_seed``
     (0..2**32 - 1)."""
+    compare_to: str | None = None
+    """A finished run whose learning-speed curve the report draws beside this run's (its folder, or
+    ``RECORD/runs/<arm>/seed<k>`` of a packed record), recorded with this run's seed, phantom, curve seed and
+    curve trials (``make demo``: the uncoached run of the demo's seed); None: none."""
     wandb: WandbSection = field(default_factory=WandbSection)
     """Weights & Biases settings."""
 
@@ -388,6 +392,32 @@ class TrainConfig:
             )
 
 
+def check_compared_run(cfg: TrainConfig) -> None:
+    """``logger.compare_to`` must be a run with learning-speed evaluations made as this run's are (the same seed,
+    phantom, curve seed and trials): its curve is drawn beside this run's, step for step."""
+    from rus_coach.analysis import records
+    from rus_coach.analysis.learning_speed import figures
+
+    path = cfg.logger.compare_to
+    allowed = "a finished run's folder (or RECORD/runs/<arm>/seed<k> of a packed record) with eval_curve.csv"
+    require(cfg.logger.eval_every > 0, "logger.compare_to", path, "None unless logger.eval_every > 0 (no curve)")
+    run = records.run_at(path)
+    rows = records.eval_curve(run)
+    try:
+        figures(rows)
+        other = records.config(run)
+    except (ValueError, KeyError, FileNotFoundError) as error:
+        require(False, "logger.compare_to", path, f"{allowed} and its config.yaml ({error})")
+    pairs = {
+        "seed": (cfg.seed, other.get("seed")),
+        "env.phantom": (cfg.env.phantom, other.get("env", {}).get("phantom")),
+        "logger.curve_seed": (cfg.logger.curve_seed, other.get("logger", {}).get("curve_seed")),
+        "logger.curve_trials": (cfg.logger.curve_trials, other.get("logger", {}).get("curve_trials")),
+    }
+    differing = [f"{key}={theirs!r} there, {mine!r} here" for key, (mine, theirs) in pairs.items() if mine != theirs]
+    require(not differing, "logger.compare_to", path, f"a run recorded as this one is ({'; '.join(differing)})")
+
+
 def run_warnings(cfg: TrainConfig) -> list[str]:
     """Allowed settings under which a run does less than it seems to promise, one sentence each (said before any
     work: a run that cannot train should not look like a result)."""
@@ -455,7 +485,10 @@ def train_config(raw) -> TrainConfig:
     """The validated :class:`TrainConfig` of a composed config (Hydra's ``raw``): unknown keys refused, then
     every section's own checks (``OmegaConf.to_object`` runs their ``__post_init__``)."""
     unknown_keys(raw)
-    return OmegaConf.to_object(raw)
+    cfg = OmegaConf.to_object(raw)
+    if cfg.logger.compare_to is not None:  # at a run's start only: a saved config is not held to its record's place
+        check_compared_run(cfg)
+    return cfg
 
 
 PILOT_RECORDS_TAG = "pilot-50k-records"

@@ -11,7 +11,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.analysis import records
-from rus_coach.analysis.learning_speed import FRACTIONS, effort_at, learning_speed
+from rus_coach.analysis.learning_speed import FRACTIONS, effort_at, figures, learning_speed
 from rus_coach.evaluate import METRICS
 from rus_coach.runtime.rendering import offscreen_renderer
 
@@ -39,10 +39,17 @@ def learning_curve(rows: list[dict], path: Path, title: str = "") -> Path:
     return path
 
 
-def speed_curve(rows: list[dict], path: Path, title: str = "", coaching_rows: list[dict] | None = None) -> Path:
+def speed_curve(
+    rows: list[dict],
+    path: Path,
+    title: str = "",
+    coaching_rows: list[dict] | None = None,
+    beside: tuple[str, list[dict]] | None = None,
+) -> Path:
     """The learning-speed evaluations (``eval_curve.csv``): HQIs per trial over env steps, with the scripted
     sonographer's level and the 50 % / 80 % marks the steps-to figures are read at; beside it, for a coached run
-    (``coaching_rows``, its ``coaching.csv``), the same curve over the corrections the coach had given."""
+    (``coaching_rows``, its ``coaching.csv``), the same curve over the corrections the coach had given.
+    ``beside``: (label, rows) of another run's curve, drawn over env steps with this one's."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,6 +63,8 @@ def speed_curve(rows: list[dict], path: Path, title: str = "", coaching_rows: li
     fig, axes = plt.subplots(1, len(axes_x), figsize=(6 * len(axes_x), 3.5), dpi=120, squeeze=False)
     for ax, (label, x) in zip(axes[0], axes_x.items()):
         ax.plot(x, hqi, marker="o", label="policy (ground truth)")
+        if beside and label == "env steps":
+            ax.plot(*records.column(beside[1], "n_hqi_gt"), marker="s", color="tab:grey", label=beside[0])
         ax.axhline(reference, color="k", linestyle="--", linewidth=1, label="scripted sonographer")
         for fraction in FRACTIONS:
             ax.axhline(fraction * reference, color="grey", linestyle=":", linewidth=1)
@@ -103,6 +112,42 @@ def speed_lines(cfg, speed: dict) -> list[str]:
         "",
         *effort,
         "![learning speed](eval_curve.png)",
+        "",
+    ]
+
+
+def compared_run(cfg, curve: list[dict]) -> dict:
+    """``logger.compare_to`` read for the report beside this run's ``curve`` (its ``eval_curve.csv`` rows): its
+    label (uncoached, or coached every N env steps), its learning-speed rows and both runs' figures over the env
+    steps both evaluated (each curve cut at the shorter one's last evaluation); ``{"error": ...}`` where it can no
+    longer be read (moved since the run's start)."""
+    run = records.run_at(cfg.logger.compare_to)
+    try:
+        every = records.config(run).get("coaching", {}).get("every", 0)
+        other = records.eval_curve(run)
+        last = min(float(curve[-1]["env_steps"]), float(other[-1]["env_steps"]))
+        rows, mine = ([row for row in table if float(row["env_steps"]) <= last] for table in (other, curve))
+        both = {"other": figures(rows), "this": figures(mine)}
+    except (FileNotFoundError, KeyError, IndexError, ValueError) as error:
+        return {"error": f"{type(error).__name__}: {error}"}
+    return {"label": "uncoached" if not every else f"coached every {every} env steps", "rows": rows, **both}
+
+
+def compared_lines(cfg, compared: dict) -> list[str]:
+    """The report's sentence on ``logger.compare_to`` (``compared_run``), the curve ``eval_curve.png`` draws beside."""
+    if "error" in compared:
+        return [f"The run to compare with (`{cfg.logger.compare_to}`) could not be read: {compared['error']}.", ""]
+    other, this = compared["other"], compared["this"]
+
+    def reached(result: dict, key: int) -> str:
+        steps = result[f"steps_to_{key}"]
+        return f"not by {steps:.0f} (censored)" if result[f"censored_{key}"] else f"at {steps:.0f}"
+
+    return [
+        f"Beside it in the figure, {compared['label']} from the same seed (`{cfg.logger.compare_to}`), over the "
+        f"{this['last_step']} env steps both evaluated: 50 % {reached(other, 50)} env steps against this run's "
+        f"{reached(this, 50)}; area under the curve {other['auc']:.2f} HQIs per trial against {this['auc']:.2f}; "
+        f"{other['final_n_hqi_gt']:.1f} at step {other['last_step']} against {this['final_n_hqi_gt']:.1f}.",
         "",
     ]
 
@@ -202,9 +247,12 @@ def write_report(
     run_dir = Path(run_dir)
     figure = learning_curve(rows, run_dir / "learning_curve.png", f"SAC on {cfg.env.phantom}") if rows else None
     speed = learning_speed(run_dir)
+    curve = records.eval_curve(run_dir) if speed else []
+    compared = compared_run(cfg, curve) if speed and cfg.logger.compare_to else None
     if speed:
         title = f"SAC on {cfg.env.phantom}: learning speed"
-        speed_curve(records.eval_curve(run_dir), run_dir / "eval_curve.png", title, records.coaching(run_dir))
+        beside = (f"{compared['label']}, same seed", compared["rows"]) if compared and "rows" in compared else None
+        speed_curve(curve, run_dir / "eval_curve.png", title, records.coaching(run_dir), beside)
     video = evaluation_video(policy, cfg, run_dir / "evaluation.mp4") if cfg.logger.video else None
     status = status or {}
     lines = [
@@ -228,6 +276,8 @@ def write_report(
         lines += ["![learning curve](learning_curve.png)", ""]
     if speed:
         lines += speed_lines(cfg, speed)
+    if compared:
+        lines += compared_lines(cfg, compared)
     if video:
         lines += [f"Evaluation video: [{video.name}]({video.name})", ""]
     path = run_dir / "report.md"
