@@ -32,6 +32,14 @@ WALL_CLOCK_COLUMNS = (
 """Columns of ``metrics.csv`` and ``coaching.csv`` that measure wall-clock time: they differ between any two runs
 of one config (the rest is the same for the same seed on the CPU)."""
 
+
+def clock_reading(key: str) -> bool:
+    """Whether a record's column or key is a wall-clock reading (``WALL_CLOCK_COLUMNS``, any ``*_s`` timing such as
+    status.json's ``train_wall_s`` and ``phase_s``, and ``phase_shares``): the values two runs of one config may
+    record differently, all else being the same bit for bit on CPU."""
+    return key in WALL_CLOCK_COLUMNS or key.endswith("_s") or key == "phase_shares"
+
+
 LOG_FILE = "train.log"
 LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"
 """The line format of ``train.log`` (Hydra's own)."""

@@ -16,6 +16,7 @@ from pathlib import Path
 
 
 from conftest import COACHED_RUN, ROOT, TINY, console_url, start_human_run
+from rus_coach.run_logger import clock_reading  # the only values a resumed run may record differently
 
 KILLER = Path(__file__).with_name("kill_points.py")
 KILLED = 86  # kill_points.KILLED
@@ -28,23 +29,17 @@ CHAIN = [  # the points, in the run's own order; TINY: checkpoints at 32, 64, 96
     ("mid-evaluation, P0 evaluated, P1 not", "rus_coach.train:evaluation@2"),
     ("before status.json, the report written", "rus_coach.report:write_report@1+"),
 ]
-CLOCK_KEYS = {"fps", "train_wall_s", "coaching_wall_s", "phase_s", "phase_shares"}
-"""Clock readings: the only values a resumed run may record differently."""
-
-
-def _clock(key: str) -> bool:
-    return key in CLOCK_KEYS or key.endswith("_s")
 
 
 def _table(path: Path) -> list[dict]:
     with open(path, newline="") as f:
-        return [{k: v for k, v in row.items() if not _clock(k)} for row in csv.DictReader(f)]
+        return [{k: v for k, v in row.items() if not clock_reading(k)} for row in csv.DictReader(f)]
 
 
 def _json(path: Path):
     def strip(value):
         if isinstance(value, dict):
-            return {k: strip(v) for k, v in value.items() if not _clock(k)}
+            return {k: strip(v) for k, v in value.items() if not clock_reading(k)}
         if isinstance(value, list):
             return [strip(v) for v in value]
         return "nan" if isinstance(value, float) and math.isnan(value) else value
@@ -62,7 +57,7 @@ def _records(run: Path) -> dict:
 
 
 def _json_line(line: str):
-    return {k: v for k, v in json.loads(line).items() if not _clock(k)}
+    return {k: v for k, v in json.loads(line).items() if not clock_reading(k)}
 
 
 def test_a_coached_run_killed_at_every_point_resumes_to_the_uninterrupted_runs_records(coached_run, tmp_path):
