@@ -23,11 +23,15 @@ def test_demo_prints_the_scripted_scan():
     assert "peak force" in out
 
 
-def test_demo_rejects_bad_arguments():
-    result = _run("-m", "rus_coach.demo", "--steps", "0", check=False)
-    assert result.returncode != 0 and "--steps must be >= 1" in result.stderr
-    result = _run("-m", "rus_coach.demo", "--phantom", "p3", check=False)
-    assert result.returncode != 0 and "invalid choice" in result.stderr
+@pytest.mark.parametrize(
+    "argv, message", [(["--steps", "0"], "--steps must be >= 1"), (["--phantom", "p3"], "invalid choice")]
+)
+def test_demo_rejects_bad_arguments(argv, message, capsys):
+    from rus_coach import demo  # in-process: argparse refuses before any episode (the subprocess run is above)
+
+    with pytest.raises(SystemExit) as exit_:
+        demo.main(argv)
+    assert exit_.value.code == 2 and message in capsys.readouterr().err
 
 
 def test_env_throughput_benchmark_runs(tmp_path):
@@ -278,3 +282,18 @@ def test_speed_tuning_trains_recipe_arms_and_reports_their_learning_speed(tmp_pa
     readme = (out / "README.md").read_text()
     assert "| rlpd@every_1250 | 1 |" in readme and "![learning speed](speed_curves.png)" in readme
     assert (out / "speed_curves.png").is_file()
+
+
+def test_demo_benchmark_times_make_demo_and_records_what_its_policy_finds(tmp_path):
+    """benchmarks/demo.py runs ``make demo`` as a user does (tiny overrides here: the figures say nothing)."""
+    import json
+
+    from conftest import TINY_SIZES
+
+    tiny = [*TINY_SIZES, "total_steps=96", "logger.eval_every=48", "coaching.every=48", "coaching.update.rows=8"]
+    tiny += ["coaching.expert.fit_steps=10", "logger.eval_trials=2", "logger.eval_references=false"]
+    tiny += ["logger.video=false", "logger.wandb.mode=disabled"]
+    _run("benchmarks/demo.py", "--out", str(tmp_path), "--overrides", *tiny)
+    record = json.loads((tmp_path / "demo.json").read_text())
+    assert record["figures"]["env_steps"] == 96 and record["figures"]["wall_s"] > record["figures"]["train_wall_s"]
+    assert set(record["met"]) == {"wall_s", "p0_n_hqi_gt"} and record["command"].startswith("python benchmarks/demo.py")

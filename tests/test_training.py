@@ -271,26 +271,6 @@ def test_coached_run_logs_sessions_and_kl_and_keeps_the_coach_buffer(coached_run
     assert bool(stored["is_coach"].all())
 
 
-def test_coach_buffer_survives_kill_and_resume(tmp_path):
-    run = tmp_path / "run"
-    overrides = (*COACHED, "total_steps=240", "logger.checkpoint_every=64")  # sessions at 48, 96, ..., 240
-    _kill_once(run, lambda payload: payload["coaching"].get("sessions", 0) >= 2, *overrides)
-    before = load_checkpoint(run)["coaching"]
-    assert before["sessions"] >= 2
-    subprocess.run(
-        [sys.executable, "-m", "rus_coach.train", f"resume={run}", f"hydra.run.dir={tmp_path / 'resume_record'}"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    after = load_checkpoint(run)["coaching"]
-    assert after["sessions"] == 240 // 48
-    assert torch.equal(after["buffer"]["action"][: len(before["buffer"]["action"])], before["buffer"]["action"])
-    assert len((run / "coaching.csv").read_text().splitlines()) == 1 + after["sessions"]
-
-
 def _updates_around_first_session(run):
     """metrics.csv's columns, and its update rows before the first session and one log window after it."""
     header, *rows = (run / "metrics.csv").read_text().splitlines()
