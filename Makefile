@@ -28,12 +28,17 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
-# The main job: a short SAC training on P0, then the paper's evaluation on P0 and P1,
-# with a report (table, learning curve, video) in the run folder it prints.
+# The main job: a coached SAC training on P0, then the paper's evaluation on P0 and P1,
+# with a report (table, learning curves, video) in the run folder it prints.
 DEMO_RUN := runs/demo/$(shell date +%Y-%m-%d_%H-%M-%S)
+# The screen's fastest recipe on tuning seed 101 for 12.5k env steps (issue 40: within 5 min), its learning curve drawn
+# beside the uncoached run of the same seed from the screen's record (benchmarks/results/speed_tuning/).
+DEMO_RECIPE := rlpd
+DEMO_OVERRIDES :=
 demo: install
-	$(BIN)/python -m rus_coach.train total_steps=4000 collector.init_random_frames=1000 \
-	  hydra.run.dir=$(DEMO_RUN)
+	$(BIN)/python -m rus_coach.train coaching=$(DEMO_RECIPE) +schedule=every_1250 total_steps=12500 seed=101 \
+	  logger.curve_seed=3031 logger.compare_to=benchmarks/results/speed_tuning/runs/none/seed101 \
+	  hydra.run.dir=$(DEMO_RUN) $(DEMO_OVERRIDES)
 
 scripted-demo: install
 	$(BIN)/python -m rus_coach.demo
