@@ -208,4 +208,7 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
+
+    freeze_at_exit()
     main()

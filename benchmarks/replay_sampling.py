@@ -87,4 +87,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
+
+    freeze_at_exit()
     main()

@@ -184,4 +184,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
+
+    freeze_at_exit()
     sys.exit(main())

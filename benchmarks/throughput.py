@@ -713,4 +713,7 @@ def summarise(
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
+
+    freeze_at_exit()
     main()

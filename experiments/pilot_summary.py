@@ -137,4 +137,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
+
+    freeze_at_exit()
     main()

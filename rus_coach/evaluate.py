@@ -29,6 +29,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from rus_coach.analysis import records
 from rus_coach.cli.validation import require
+from rus_coach.cli.ending import freeze_at_exit
 from rus_coach.run_logger import write_json
 from rus_coach.storage.checkpoint import CHECKPOINT_NAME, CheckpointError, load_checkpoint, load_weights
 from rus_coach.cli.help import config_help, exit_with_help
@@ -334,4 +335,5 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
+    freeze_at_exit()
     main()

@@ -37,6 +37,7 @@ from tqdm import tqdm
 from rus_coach.analysis import records
 from rus_coach.analysis.paths import portable
 from rus_coach.cli import run_folder
+from rus_coach.cli.ending import freeze_at_exit
 from rus_coach.cli.help import CONF_DIR, config_groups, config_help, exit_with_help, groups_help
 from rus_coach.cli.validation import torch_device
 from rus_coach.coaching.replay_coach import check_source
@@ -431,5 +432,6 @@ def help_text() -> str:
 
 
 if __name__ == "__main__":
+    freeze_at_exit()
     exit_with_help(help_text)  # before Hydra's own --help, which documents no field
     main()

@@ -310,8 +310,10 @@ def main(raw) -> None:
 
 
 if __name__ == "__main__":
+    from rus_coach.cli.ending import freeze_at_exit
     from rus_coach.cli.help import config_help, exit_with_help
 
+    freeze_at_exit()
     exit_with_help(
         lambda: config_help(
             "python -m rus_coach.quality.train [KEY=VALUE ...] [hydra options]",
