@@ -15,6 +15,7 @@ from pathlib import Path
 
 from rus_coach.analysis.paths import portable
 from rus_coach.run_logger import write_json
+from rus_coach.runtime.provenance import cpu_model
 from rus_coach.sim.phantoms import PHANTOMS
 
 RESULTS = Path(__file__).parent / "results"
@@ -57,18 +58,6 @@ def write_results(path: str | Path | None, **fields) -> None:
     """Write ``{"machine": this machine, **fields}`` as JSON to ``path`` (``--json``), unless that is None."""
     if path:
         Path(path).write_text(json.dumps({"machine": platform.platform(), **fields}, indent=2))
-
-
-def cpu_model() -> str:
-    """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere: the
-    machines these benchmarks run on change between sessions, and the figures with them."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def machine(threads: bool = False) -> dict:

@@ -608,8 +608,8 @@ def configurations_run(runs_dir: Path, behind: str = MEDIUM_CONFIGURATIONS) -> l
         "mid-way continued from its last checkpoint (`resume=auto`, counted as resumed), one killed before its "
         "first checkpoint started over, a finished one only re-checked its evaluation (counted in neither). " + behind,
         "",
-        "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) |",
-        "|---|---|---|---|---|---|",
+        "| arm | run | finished | resumed from a checkpoint | started over | training wall time (h) | CPU |",
+        "|---|---|---|---|---|---|---|",
     ]
     for arm, by_seed in records.runs_in(runs_dir).items():
         for seed, run in by_seed.items():
@@ -620,7 +620,38 @@ def configurations_run(runs_dir: Path, behind: str = MEDIUM_CONFIGURATIONS) -> l
                 wall, done = f"{records.status(run)['train_wall_s'] / 3600:.2f}", True
             except FileNotFoundError:
                 wall, done = "-", False
-            lines.append(f"| {arm} | seed{seed} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} |")
+            cpus = ", ".join(sorted(cpu_kinds(run)))
+            lines.append(f"| {arm} | seed{seed} | {'yes' if done else 'no'} | {resumed}x | {over}x | {wall} | {cpus} |")
+    return lines
+
+
+def cpu_kinds(run: records.Run) -> set[str]:
+    """The kinds of CPU a run trained on, one per start and resume (``code.machine`` of its config.yaml, from
+    ``rus_coach.runtime.provenance.machine``); ``unrecorded`` for a start from before runs named their machine."""
+    code = records.code(run) or {}
+    return {
+        f"{m['cpu']} ({m['torch_kernels']})" if (m := entry.get("machine")) else "unrecorded"
+        for entry in (code, *code.get("resumed", []))
+    }
+
+
+def pairing_lines(runs: dict[str, list[records.Run]], seeds: list[int]) -> list[str]:
+    """The report's word on where the arms of each seed trained: they share their random streams until coaching
+    first acts only on one kind of CPU (elsewhere float rounding parts them from the first update, as another
+    seed would), so a seed whose arms ran on several kinds, or on unrecorded ones, is named."""
+    kinds = {seed: {arm: cpu_kinds(group[i]) for arm, group in runs.items()} for i, seed in enumerate(seeds)}
+    every = set().union(*(k for by_arm in kinds.values() for k in by_arm.values()))
+    if len(every) == 1 and "unrecorded" not in every:
+        return ["", f"Every run trained on one kind of CPU, {every.pop()}: each seed's arms share their streams."]
+    lines = [
+        "",
+        "Seeds whose arms did not all train on one recorded kind of CPU (still paired by seed, but their streams "
+        "part from the first update, as another seed's would; every run's CPU is in the last table):",
+    ]
+    for seed, by_arm in kinds.items():
+        seen = set().union(*by_arm.values())
+        if len(seen) > 1 or "unrecorded" in seen:
+            lines.append(f"- seed {seed}: " + "; ".join(f"{arm} {', '.join(sorted(k))}" for arm, k in by_arm.items()))
     return lines
 
 
@@ -699,6 +730,7 @@ def speed_report(
     out.mkdir(parents=True, exist_ok=True)
     figure = plot_speed_curves(runs, out / "speed_curves.png")
     behind = "Each arm is the shipped default but for its recipe and schedule (the plan in PLAN.md beside this file)."
+    lines += pairing_lines(runs, seeds)
     lines += ["", f"![learning speed]({figure.name})", "", *configurations_run(runs_dir, behind)]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     readme = out / "README.md"

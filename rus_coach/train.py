@@ -43,7 +43,7 @@ from rus_coach.cli.validation import torch_device
 from rus_coach.coaching.replay_coach import check_source
 from rus_coach.config import TrainConfig, register_configs, run_warnings, saved_config, train_config
 from rus_coach.run_logger import log_to_file, write_config, write_json
-from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry
+from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, continued, last_entry, machine
 from rus_coach.runtime.threads import follow_load, use_threads
 
 if TYPE_CHECKING:
@@ -92,9 +92,9 @@ def record_config(run_dir: Path, cfg: TrainConfig, resuming: bool = False) -> No
 
 
 def run_code(run_dir: Path, resuming: bool) -> dict:
-    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.runtime.provenance``): this checkout's commit
-    and dirty flag, after the commits the run was trained under before when ``resuming``; said in the log."""
-    now = code_version()
+    """The ``code`` block of the run's ``config.yaml`` (``rus_coach.runtime.provenance``): this checkout's commit,
+    dirty flag and machine, after the commits the run was trained under before when ``resuming``; said in the log."""
+    now = {**code_version(), "machine": machine()}
     if now["commit"] is None:
         (log.info if now["note"] == NOT_A_CHECKOUT else log.warning)(
             "code: %s; the run records commit null", now["note"]
@@ -122,6 +122,13 @@ def run_code(run_dir: Path, resuming: bool) -> dict:
             "resuming a run last trained under commit %s under commit %s (resume_other_commit=true)",
             last["commit"],
             now["commit"],
+        )
+    if last.get("machine") not in (None, now["machine"]):  # valid training, but not the uninterrupted run's bits
+        log.warning(
+            "resuming a run last trained on %s on %s: float rounding differs from here on, so its records will "
+            "not match an uninterrupted run's bit for bit",
+            last["machine"],
+            now["machine"],
         )
     return continued(previous, now)
 

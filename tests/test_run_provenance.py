@@ -9,11 +9,12 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 
 from conftest import ROOT, TINY, train_tiny
 from rus_coach.analysis import records
 from rus_coach.storage.checkpoint import load_checkpoint
-from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version
+from rus_coach.runtime.provenance import NOT_A_CHECKOUT, code_version, cpu_model
 from rus_coach.run import MetricsWindow
 from rus_coach.train import refuse_other_commit
 
@@ -51,10 +52,11 @@ def _git(directory: Path, *args: str) -> str:
 
 
 def _checkout_code() -> dict:
-    """This checkout's commit and dirty flag, as git itself tells them."""
+    """This checkout's commit and dirty flag, as git itself tells them, and this machine."""
     return {
         "commit": _git(ROOT, "rev-parse", "HEAD").strip(),
         "dirty": bool(_git(ROOT, "status", "--porcelain", "--untracked-files=no").strip()),
+        "machine": {"cpu": cpu_model(), "torch_kernels": torch.backends.cpu.get_cpu_capability()},
     }
 
 
@@ -114,7 +116,9 @@ def test_resume_under_another_commit_is_refused_and_changes_nothing_unless_allow
         (run / name).unlink()
     now = _checkout_code()
     config = run / records.CONFIG
-    config.write_text(config.read_text().replace(f"commit: {now['commit']}", f"commit: {OTHER_COMMIT}"))
+    saved = yaml.safe_load(config.read_text())
+    saved["code"] |= {"commit": OTHER_COMMIT, "machine": {**now["machine"], "cpu": "Another CPU"}}  # trained elsewhere
+    config.write_text(yaml.safe_dump(saved, sort_keys=False))
     before = _files(run)
     auto = [
         sys.executable,
@@ -142,9 +146,12 @@ def test_resume_under_another_commit_is_refused_and_changes_nothing_unless_allow
     allowed = subprocess.run([*auto, "resume_other_commit=true"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert allowed.returncode == 0, allowed.stderr[-2000:]
     assert json.loads((run / "status.json").read_text())["finished"]
-    assert records.code(run) == {"commit": OTHER_COMMIT, "dirty": now["dirty"], "resumed": [now]}
+    elsewhere = {**now["machine"], "cpu": "Another CPU"}
+    assert records.code(run) == {"commit": OTHER_COMMIT, "dirty": now["dirty"], "machine": elsewhere, "resumed": [now]}
     assert (run / "metrics.csv").read_bytes() == before["metrics.csv"]  # its final row kept, not logged again
-    assert f"resuming a run last trained under commit {OTHER_COMMIT}" in (run / "train.log").read_text()
+    log = (run / "train.log").read_text()
+    assert f"resuming a run last trained under commit {OTHER_COMMIT}" in log
+    assert f"resuming a run last trained on {elsewhere} on {now['machine']}: float rounding differs" in log
 
 
 def test_a_run_whose_commit_is_unknown_or_the_same_is_not_refused(tmp_path):

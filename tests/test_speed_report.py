@@ -93,3 +93,29 @@ def test_eight_seeds_crossing_in_half_the_steps_meet_the_target_and_a_screen_get
     assert rlpd["steps_ratio"] <= 0.5 and rlpd["p_holm"] == pytest.approx(1 / 256) and rlpd["target"]
     readme = coaching_effect.speed_report(runs, tmp_path / "screen", arms, seeds, "Screen").read_text()
     assert "targets" not in json.loads((tmp_path / "screen" / "summary.json").read_text()) and "| met |" not in readme
+
+
+def _trained_on(run: Path, *cpus: str) -> None:
+    """A config.yaml whose code block says the run started on ``cpus[0]`` and was resumed on each of the others."""
+    entries = [f"commit: null\n  dirty: null\n  machine:\n    cpu: {cpu}\n    torch_kernels: AVX2\n" for cpu in cpus]
+    resumed = "".join("  - " + entry.replace("\n  ", "\n    ") for entry in entries[1:])
+    (run / "config.yaml").write_text("seed: 0\ncode:\n  " + entries[0] + ("  resumed:\n" + resumed if resumed else ""))
+
+
+def test_the_report_names_every_runs_cpu_and_the_seeds_whose_arms_trained_on_different_ones(tmp_path):
+    runs = _records(tmp_path)
+    for arm in CROSSING:
+        for seed in range(3):
+            _trained_on(runs / arm / f"seed{seed}", "CPU A")
+    arms, seeds = list(CROSSING), [0, 1, 2]
+    readme = coaching_effect.speed_report(runs, tmp_path / "same", arms, seeds, "Speed").read_text()
+    assert "Every run trained on one kind of CPU, CPU A (AVX2): each seed's arms share their streams." in readme
+    _trained_on(runs / "rlpd@every_1250" / "seed1", "CPU A", "CPU B")  # resumed elsewhere
+    (runs / "bc@every_1250" / "seed2" / "config.yaml").unlink()  # a run from before runs named their machine
+    readme = coaching_effect.speed_report(runs, tmp_path / "mixed", arms, seeds, "Speed").read_text()
+    named = [line for line in readme.splitlines() if line.startswith("- seed ")]
+    assert named == [
+        "- seed 1: none CPU A (AVX2); rlpd@every_1250 CPU A (AVX2), CPU B (AVX2); bc@every_1250 CPU A (AVX2)",
+        "- seed 2: none CPU A (AVX2); rlpd@every_1250 CPU A (AVX2); bc@every_1250 unrecorded",
+    ]
+    assert "| rlpd@every_1250 | seed1 | yes | 0x | 0x | 0.17 | CPU A (AVX2), CPU B (AVX2) |" in readme

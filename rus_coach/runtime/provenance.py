@@ -1,11 +1,13 @@
-"""Which code a run ran: the git commit of the package's checkout, and whether its tracked files had changes not
-yet committed.
+"""Which code a run ran, and where: the git commit of the package's checkout, whether its tracked files had changes
+not yet committed, and the kind of CPU.
 
 A run records it as the ``code`` block of its ``config.yaml`` (``run_logger.write_config``): ``commit`` (40 hex
 digits) and ``dirty`` (staged or unstaged changes to files git tracks anywhere in the checkout; new untracked
 files, such as run folders, do not count), and each later resume of the run under ``resumed``. Where the package
 is not in a git checkout that tracks it (an installed package), or git cannot read the checkout, ``commit`` and
 ``dirty`` are null and ``note`` says why. Records hold no absolute paths, so git's own messages are not kept.
+Each start and resume also records its ``machine`` (:func:`machine`): the same seed gives the same records bit for
+bit only on the same kind of CPU.
 """
 
 from __future__ import annotations
@@ -31,6 +33,29 @@ def _git(directory: Path, *args: str) -> subprocess.CompletedProcess:
         timeout=60,
         env=env | {"GIT_OPTIONAL_LOCKS": "0", "LC_ALL": "C"},
     )
+
+
+def cpu_model() -> str:
+    """The CPU's model name as the kernel reports it (/proc/cpuinfo), or platform's processor elsewhere."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict:
+    """Where a run runs, as far as its arithmetic depends on it: the CPU's model and the kernels torch picks for it
+    (``torch.backends.cpu.get_cpu_capability``). On another kind of CPU the same seed rounds floats differently from
+    the first update on (numba's fastmath imaging and torch's vector kernels), and training drifts apart as it would
+    between two seeds: the arms of a paired seed run on one kind."""
+    import torch
+
+    return {"cpu": cpu_model(), "torch_kernels": torch.backends.cpu.get_cpu_capability()}
 
 
 def unknown(note: str) -> dict:
@@ -76,6 +101,6 @@ def continued(previous: dict | None, now: dict) -> dict:
 
 
 def last_entry(code: dict | None) -> dict:
-    """The ``commit`` and ``dirty`` a run was last started or resumed under, from its ``code`` block (empty: a
-    run recorded before runs named their commit)."""
+    """The ``commit``, ``dirty`` and ``machine`` a run was last started or resumed under, from its ``code`` block
+    (empty: a run recorded before runs named their commit)."""
     return (code.get("resumed") or [code])[-1] if code else {}
