@@ -641,7 +641,9 @@ def pairing_lines(runs: dict[str, list[records.Run]], seeds: list[int]) -> list[
     seed would), so a seed whose arms ran on several kinds, or on unrecorded ones, is named."""
     kinds = {seed: {arm: cpu_kinds(group[i]) for arm, group in runs.items()} for i, seed in enumerate(seeds)}
     every = set().union(*(k for by_arm in kinds.values() for k in by_arm.values()))
-    if len(every) == 1 and "unrecorded" not in every:
+    if every == {"unrecorded"}:
+        return ["", "No run here names its CPU (all were recorded before runs named their machine)."]
+    if len(every) == 1:
         return ["", f"Every run trained on one kind of CPU, {every.pop()}: each seed's arms share their streams."]
     lines = [
         "",
