@@ -1,6 +1,6 @@
 """Does coaching help? No coaching vs coaching every n steps, scaled down, over seeds, on P0.
 
-    python experiments/coaching_effect.py [--scale quick|medium|speed_tuning] [--steps N] [--seeds 0 1 2]
+    python experiments/coaching_effect.py [--scale quick|medium|speed_tuning|speed] [--steps N] [--seeds 0 1 2]
         [--schedules ARM ...] [--jobs 2] [--report-only]
 
 An arm is a schedule of conf/schedule/ (``none``, or ``every_1250``: the paper's recipe at that schedule) or
@@ -10,6 +10,11 @@ An arm is a schedule of conf/schedule/ (``none``, or ``every_1250``: the paper's
 none vs coaching every 5k / 2.5k / 1.25k, seeds 0-4, two runs at a time on one thread each, every run
 then evaluated with 50 trials on P0 and P1 from the plan's final eval seed (the policy and, for coached runs,
 its approximate expert), in ``benchmarks/results/medium/runs/<schedule>/seed<k>/``.
+
+``--scale speed_tuning`` is the recipes' tuning screen (``benchmarks/results/speed_tuning/PLAN.md``), and
+``--scale speed`` the pre-registered learning-speed comparison it chose the recipes of
+(``benchmarks/results/speed/PLAN.md``): 30k env steps, none, ``paper`` and the two chosen recipes every 1,250
+and the first of them every 500, seeds 201-208, paired, with issue 40's target judged in its report.
 
 Each (schedule, seed) is one ``python -m rus_coach.train`` run in
 ``benchmarks/results/quick/runs/<schedule>/seed<k>/``, the folders of the
@@ -52,6 +57,15 @@ the default curve seed, nor any final evaluation's."""
 RECIPE_ARMS = ["paper", "rlpd", "rlif", "bc", "gated_kl", "whole_trajectory", "rlpd_bc", "rlpd_trajectory", "bc_strong"]
 """The recipes the speed tuning screens, each at the paper's every_1250 budget (conf/coaching/); the last three were
 added after looks at its first seeds (benchmarks/results/speed_tuning/PLAN.md)."""
+SPEED_RECIPES = ["bc", "rlpd_trajectory"]
+"""The two recipes the speed tuning screen chose by its plan's rule (benchmarks/results/speed_tuning/README.md), for
+the pre-registered speed comparison (benchmarks/results/speed/PLAN.md); the first is the better one."""
+SPEED_SEEDS = list(range(201, 209))
+"""The speed comparison's eight training seeds: none used in tuning (101-103) nor in any earlier record."""
+SPEED_CURVE_SEED = 4051
+"""The speed comparison's learning-speed evaluations' seed: not the tuning one, nor the default, nor a final one's."""
+SPEED_EVAL_SEED = 80233
+"""The speed comparison's final evaluation seed (its runs' own ``eval_seed``): never used before its runs."""
 SCALES = {
     "quick": {
         "steps": 20000,
@@ -77,6 +91,20 @@ SCALES = {
         "out": RESULTS / "speed_tuning",
         "final_trials": None,
         "overrides": [f"logger.curve_seed={TUNING_CURVE_SEED}"],
+    },
+    "speed": {
+        "steps": 30000,
+        "seeds": SPEED_SEEDS,
+        "schedules": [
+            "none",
+            "paper@every_1250",
+            *(f"{recipe}@every_1250" for recipe in SPEED_RECIPES),  # the paper's budget: same sessions, corrections
+            f"{SPEED_RECIPES[0]}@every_500",  # secondary: 2.5x the coach's effort
+        ],
+        "runs": RESULTS / "speed" / "runs",
+        "out": RESULTS / "speed",
+        "final_trials": None,  # each run's own final evaluation, 50 trials from the plan's eval seed
+        "overrides": [f"logger.curve_seed={SPEED_CURVE_SEED}", f"eval_seed={SPEED_EVAL_SEED}", "logger.eval_trials=50"],
     },
 }
 """Per scale: steps, seeds, arms (``schedules``), run folders, report folder, final-evaluation trials, and the

@@ -95,6 +95,39 @@ def test_eight_seeds_crossing_in_half_the_steps_meet_the_target_and_a_screen_get
     assert "targets" not in json.loads((tmp_path / "screen" / "summary.json").read_text()) and "| met |" not in readme
 
 
+def test_the_speed_scale_is_its_plans_comparison_on_seeds_tuning_never_used_at_the_papers_budget():
+    """``--scale speed`` runs what benchmarks/results/speed/PLAN.md pre-registers: 8 fresh training seeds, 30k env
+    steps, none, paper and the two chosen recipes every 1,250 (the same coach budget) and the first every 500, its
+    curve and final evaluation seeds used by nothing else."""
+    from rus_coach.config import CURVE_SEED, EVAL_SEED
+    from test_refused_before_work import _config
+
+    speed, scales = coaching_effect.SCALES["speed"], coaching_effect.SCALES
+    first, second = coaching_effect.SPEED_RECIPES
+    assert speed["steps"] == 30000 and speed["schedules"] == [
+        "none",
+        "paper@every_1250",
+        f"{first}@every_1250",
+        f"{second}@every_1250",
+        f"{first}@every_500",
+    ]
+    assert len(set(speed["seeds"])) == 8 and not set(speed["seeds"]) & {*scales["speed_tuning"]["seeds"], 101, 102, 103}
+    assert not set(speed["seeds"]) & {*scales["medium"]["seeds"], *scales["quick"]["seeds"]}
+    used = {EVAL_SEED, CURVE_SEED, coaching_effect.FINAL_EVAL_SEED, coaching_effect.TUNING_CURVE_SEED}
+    assert len({coaching_effect.SPEED_EVAL_SEED, coaching_effect.SPEED_CURVE_SEED} | used) == len(used) + 2
+    assert all(coaching_effect.arm_error(arm) is None for arm in speed["schedules"])
+    budgets = set()
+    for arm in speed["schedules"][1:4]:  # the recipes of the primary comparison: no more sessions or corrections
+        shipped = ["replay_buffer.batch_size=256", f"total_steps={speed['steps']}"]  # the shipped batch, not TINY's
+        cfg = _config(*coaching_effect.arm_overrides(arm), *speed["overrides"], *shipped)
+        assert cfg.eval_seed == coaching_effect.SPEED_EVAL_SEED and cfg.logger.eval_trials == 50
+        budgets.add((cfg.coaching.every, cfg.coaching.coach.max_corrections))
+    assert len(budgets) == 1 and next(iter(budgets))[0] == 1250
+    plan = (ROOT / "benchmarks" / "results" / "speed" / "PLAN.md").read_text()
+    for value in (*speed["seeds"], coaching_effect.SPEED_EVAL_SEED, coaching_effect.SPEED_CURVE_SEED, first, second):
+        assert str(value) in plan
+
+
 def _trained_on(run: Path, *cpus: str) -> None:
     """A config.yaml whose code block says the run started on ``cpus[0]`` and was resumed on each of the others."""
     entries = [f"commit: null\n  dirty: null\n  machine:\n    cpu: {cpu}\n    torch_kernels: AVX2\n" for cpu in cpus]
