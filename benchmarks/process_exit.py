@@ -2,7 +2,7 @@
 
     python benchmarks/process_exit.py [--rounds 3] [--out benchmarks/results]
 
-Each round trains one tiny run (tests/conftest.py's sizes: 96 env steps on 4 cells) twice, in turn, with
+Each round trains one tiny run (the tests' ``rus_coach.testing.TINY``: 96 env steps on 4 cells) twice, in turn, with
 ``python -m rus_coach.train`` as the tests start it: once as shipped (``rus_coach.cli.ending.freeze_at_exit``:
 ``gc.freeze()`` after the last exit handler), once with that call made a no-op (the interpreter's own teardown).
 A tiny launcher notes the time at which the command's ``__main__`` returns; the teardown is the time from there
@@ -21,26 +21,13 @@ import time
 from pathlib import Path
 
 from rus_coach.runtime.provenance import code_version
+from rus_coach.testing import TINY
 
 from timing import finish, machine, parse_args, run_record
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "total_steps=96",
-    "collector.init_random_frames=32",
-    "collector.frames_per_batch=8",
-    "env.num_envs=4",
-    "replay_buffer.batch_size=16",
-    "agent.actor.hidden_sizes=[32,32]",
-    "agent.critic.hidden_sizes=[32,32]",
-    "logger.log_every=16",
-    "logger.eval_trials=2",
-    "logger.eval_references=false",
-    "logger.eval_every=0",
-    "logger.video=false",
-    "logger.wandb.mode=disabled",
-]
-"""tests/conftest.py's tiny run (``TINY``), the run most of the test suite's processes train."""
+TINY_RUN = [*TINY, "logger.video=false"]
+"""The tests' tiny run (``rus_coach.testing.TINY``), the run most of the test suite's processes train."""
 LAUNCHER = """
 import runpy, sys, time
 import rus_coach.cli.ending as ending
@@ -60,7 +47,7 @@ def one_run(arm: str, folder: Path) -> dict:
     """Seconds of one tiny run's process in ``arm``: all of it, and from its ``__main__``'s return to its end."""
     stamp = folder / f"{arm}.stamp"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    args = [sys.executable, "-c", LAUNCHER, arm, str(stamp), *TINY, f"hydra.run.dir={folder / arm}"]
+    args = [sys.executable, "-c", LAUNCHER, arm, str(stamp), *TINY_RUN, f"hydra.run.dir={folder / arm}"]
     start = time.time()
     subprocess.run(args, cwd=ROOT, check=True, capture_output=True, env=env)
     end = time.time()

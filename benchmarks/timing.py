@@ -15,7 +15,7 @@ from pathlib import Path
 
 from rus_coach.analysis.paths import portable
 from rus_coach.run_logger import write_json
-from rus_coach.runtime.provenance import cpu_model
+from rus_coach.runtime.provenance import machine as run_machine
 from rus_coach.sim.phantoms import PHANTOMS
 
 RESULTS = Path(__file__).parent / "results"
@@ -67,11 +67,12 @@ def machine(threads: bool = False) -> dict:
     import torch
 
     counts = {"torch_threads": torch.get_num_threads(), "numba_threads": numba.get_num_threads()} if threads else {}
+    kind = run_machine()  # the kind of CPU, as a run's config.yaml records it
     return {
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
-        "cpu_model": cpu_model(),
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "cpu_model": kind["cpu"],
+        "cpu_capability": kind["torch_kernels"],
         "cpus": os.cpu_count(),
         **counts,
         "numba": numba.__version__,

@@ -402,9 +402,8 @@ def check_compared_run(cfg: TrainConfig) -> None:
     allowed = "a finished run's folder (or RECORD/runs/<arm>/seed<k> of a packed record) with eval_curve.csv"
     require(cfg.logger.eval_every > 0, "logger.compare_to", path, "None unless logger.eval_every > 0 (no curve)")
     run = records.run_at(path)
-    rows = records.eval_curve(run)
     try:
-        figures(rows)
+        figures(records.eval_curve(run))
         other = records.config(run)
     except (ValueError, KeyError, FileNotFoundError) as error:
         require(False, "logger.compare_to", path, f"{allowed} and its config.yaml ({error})")

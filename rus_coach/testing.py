@@ -1,4 +1,5 @@
-"""Tiny TorchRL modules for the losses' examples and the tests (not used in training)."""
+"""Tiny TorchRL modules for the losses' examples and the tests, and the overrides of a tiny training run (tests and
+benchmarks/process_exit.py); not used in training."""
 
 from __future__ import annotations
 
@@ -64,3 +65,29 @@ def tiny_batch(n: int, obs_dim: int, action_dim: int, coach_rows: int = 0) -> Te
         },
         [n],
     )
+
+
+TINY_SIZES = [
+    "collector.init_random_frames=32",
+    "collector.frames_per_batch=8",
+    "env.num_envs=4",
+    "replay_buffer.batch_size=16",
+    "agent.actor.hidden_sizes=[32,32]",
+    "agent.critic.hidden_sizes=[32,32]",
+    "logger.log_every=16",
+]
+"""The sizes of a tiny run (part of ``TINY``; tests/test_reproduction.py's runs use them too): 4 cells, 32 random steps
+before the updates, batches of 16, small networks, a log row every 16 steps."""
+TINY = [
+    "total_steps=96",
+    *TINY_SIZES,
+    "logger.checkpoint_every=32",
+    "logger.eval_trials=2",
+    "logger.eval_references=false",
+    "logger.curve_trials=2",
+    "logger.eval_every=0",
+    "logger.wandb.mode=disabled",
+]
+"""Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials, no
+learning-speed evaluations (they cost a tiny run about 2 s; the shared runs and the tests of the curve turn them
+on, with two trials), no reference policies (the shared uncoached run evaluates them)."""

@@ -24,31 +24,9 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
+from rus_coach.testing import TINY, TINY_SIZES  # noqa: E402,F401  (after the thread settings: it imports torch)
+
 ROOT = Path(__file__).resolve().parents[1]
-TINY_SIZES = [
-    "collector.init_random_frames=32",
-    "collector.frames_per_batch=8",
-    "env.num_envs=4",
-    "replay_buffer.batch_size=16",
-    "agent.actor.hidden_sizes=[32,32]",
-    "agent.critic.hidden_sizes=[32,32]",
-    "logger.log_every=16",
-]
-"""The sizes of a tiny run (part of ``TINY``; test_reproduction.py's runs use them too): 4 cells, 32 random steps
-before the updates, batches of 16, small networks, a log row every 16 steps."""
-TINY = [
-    "total_steps=96",
-    *TINY_SIZES,
-    "logger.checkpoint_every=32",
-    "logger.eval_trials=2",
-    "logger.eval_references=false",
-    "logger.curve_trials=2",
-    "logger.eval_every=0",
-    "logger.wandb.mode=disabled",
-]
-"""Settings of every tiny training run: 96 env steps on 4 cells, small networks, two evaluation trials, no
-learning-speed evaluations (they cost a tiny run about 2 s; the shared runs and the tests of the curve turn them
-on, with two trials), no reference policies (the shared uncoached run evaluates them)."""
 COACHED = [
     "+schedule=every_10k",
     "coaching.every=48",

@@ -124,8 +124,9 @@ def test_the_speed_scale_is_its_plans_comparison_on_seeds_tuning_never_used_at_t
         budgets.add((cfg.coaching.every, cfg.coaching.coach.max_corrections))
     assert len(budgets) == 1 and next(iter(budgets))[0] == 1250
     plan = (ROOT / "benchmarks" / "results" / "speed" / "PLAN.md").read_text()
-    for value in (*speed["seeds"], coaching_effect.SPEED_EVAL_SEED, coaching_effect.SPEED_CURVE_SEED, first, second):
+    for value in (*speed["seeds"], coaching_effect.SPEED_EVAL_SEED, coaching_effect.SPEED_CURVE_SEED):
         assert str(value) in plan
+    assert all(f"`{arm}`" in plan for arm in speed["schedules"])  # each arm by its name, not a word that holds it
 
 
 def _trained_on(run: Path, *cpus: str) -> None:
